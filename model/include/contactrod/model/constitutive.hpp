@@ -1,0 +1,38 @@
+#pragma once
+// Sectional constitutive law of one portion (MODEL.md §3, §4), written for double and Jet.
+#include <memory>
+
+#include "contactrod/model/material.hpp"
+#include "contactrod/model/scalar.hpp"
+
+namespace contactrod {
+
+/// Linear-elastic stiffnesses of a portion plus an optional nonlinear bending law about body y.
+/// The rod's reference line is the tube axis; the section centroid may be offset from it by c (cut
+/// portions of a notched tube). With the stretch of the centroid line v_c = v + u x c and the moment
+/// about the centroid m_c = m - c x n, the law n = K_se (v_c - v*), m_c = K_bt (u - u*) is work-conjugate
+/// and exact for an offset centroid; it is what makes the cable's lever arm r + ybar in a cut portion.
+struct SectionLaw {
+  Vec3 shear_extension_compliance = Vec3::Zero();  ///< (1/GA, 1/GA, 1/EA); 0 = rigid (inextensible)
+  Vec3 bending_stiffness = Vec3::Zero();           ///< (EI_xx, EI_yy, GJ) at the centroid, linear part
+  Vec3 centroid = Vec3::Zero();                    ///< c in the body frame (z = 0)
+  Vec3 rest_curvature = Vec3::Zero();              ///< u*
+  /// Superelastic bending about y per branch; null = linear with bending_stiffness.y().
+  std::shared_ptr<const MomentCurvatureTable> bending_loading, bending_unloading;
+
+  /// Strains (v, u) from the internal force and moment in the body frame.
+  template <typename T>
+  void strains(const Vec3T<T>& n, const Vec3T<T>& m, Branch branch, Vec3T<T>& v, Vec3T<T>& u) const {
+    const Vec3T<T> c = centroid.cast<T>();
+    const Vec3T<T> mc = m - c.cross(n);
+    Vec3T<T> du;
+    du.x() = mc.x() / bending_stiffness.x();
+    const auto& table = branch == Branch::Loading ? bending_loading : bending_unloading;
+    du.y() = table ? table->curvature(mc.y()) : mc.y() / bending_stiffness.y();
+    du.z() = mc.z() / bending_stiffness.z();
+    u = rest_curvature.cast<T>() + du;
+    v = Vec3T<T>(T(0), T(0), T(1)) + shear_extension_compliance.cast<T>().cwiseProduct(n) - du.cross(c);
+  }
+};
+
+}  // namespace contactrod

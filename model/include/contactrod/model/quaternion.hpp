@@ -1,0 +1,59 @@
+#pragma once
+// Unit quaternions, scalar first (w, x, y, z), for double and Jet. Orientation along the rod is always
+// advanced by the exact exponential map q <- q ⊗ exp(Omega), so |q| = 1 holds by construction (MODEL.md §3).
+#include "contactrod/model/scalar.hpp"
+
+namespace contactrod {
+
+template <typename T>
+using QuatT = Eigen::Matrix<T, 4, 1>;  // (w, x, y, z)
+using Quat = QuatT<double>;
+
+template <typename T>
+QuatT<T> quatMultiply(const QuatT<T>& a, const QuatT<T>& b) {
+  QuatT<T> r;
+  r[0] = a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3];
+  r[1] = a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2];
+  r[2] = a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1];
+  r[3] = a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0];
+  return r;
+}
+
+/// exp of a rotation vector Omega (rad): (cos(|Omega|/2), sin(|Omega|/2) Omega/|Omega|), series near zero.
+template <typename T>
+QuatT<T> quatExp(const Vec3T<T>& omega) {
+  const T th2 = omega.squaredNorm();
+  QuatT<T> q;
+  T half_sinc;  // sin(th/2)/th
+  if (valueOf(th2) < 1e-12) {
+    q[0] = T(1) - th2 / T(8) + th2 * th2 / T(384);
+    half_sinc = T(0.5) - th2 / T(48) + th2 * th2 / T(3840);
+  } else {
+    using std::cos;
+    using std::sin;
+    using std::sqrt;
+    const T th = sqrt(th2);
+    q[0] = cos(th / T(2));
+    half_sinc = sin(th / T(2)) / th;
+  }
+  q.template tail<3>() = half_sinc * omega;
+  return q;
+}
+
+/// Rotation matrix R(q) of a unit quaternion.
+template <typename T>
+Mat3T<T> quatToRotation(const QuatT<T>& q) {
+  const T w = q[0], x = q[1], y = q[2], z = q[3];
+  Mat3T<T> R;
+  R << T(1) - T(2) * (y * y + z * z), T(2) * (x * y - w * z), T(2) * (x * z + w * y),  //
+      T(2) * (x * y + w * z), T(1) - T(2) * (x * x + z * z), T(2) * (y * z - w * x),   //
+      T(2) * (x * z - w * y), T(2) * (y * z + w * x), T(1) - T(2) * (x * x + y * y);
+  return R;
+}
+
+inline Quat quatIdentity() { return Quat(1, 0, 0, 0); }
+
+/// Quaternion of a rotation by `angle` about the unit `axis`.
+inline Quat quatFromAxisAngle(const Vec3& axis, double angle) { return quatExp<double>(axis.normalized() * angle); }
+
+}  // namespace contactrod

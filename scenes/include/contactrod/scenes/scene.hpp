@@ -1,0 +1,68 @@
+#pragma once
+// A scene: the robot, its base, default loads and the sequence of steps to solve (docs/scene-format.md).
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "contactrod/model/robot_description.hpp"
+#include "contactrod/solver/load_case.hpp"
+
+namespace contactrod {
+
+/// One step of a navigation or actuation sequence. Unset optionals fall back to the scene defaults.
+struct StepDescription {
+  std::string label;
+  std::vector<double> tensions;  ///< proximal tension per cable, N (one value per cable)
+  double insertion = 0.0;        ///< base translation along the base z axis, m
+  double rotation = 0.0;         ///< base rotation about the base z axis, rad
+  std::optional<Vec3> tip_force, tip_moment;
+  std::optional<std::vector<PointLoad>> point_loads;
+  std::optional<Branch> branch;  ///< empty: loading when the first cable's tension rises, unloading when it falls
+};
+
+/// Numerical settings a scene may set (all optional).
+struct SolverSettings {
+  double max_step = 0.0;   ///< m, 0 = automatic (L/48)
+  double tolerance = 1e-11;
+};
+
+struct Scene {
+  std::string name;
+  std::string description;
+  std::string source_path;  ///< the file it was read from
+  RobotDescription robot;
+  Vec3 base_position = Vec3::Zero();
+  Quat base_orientation = quatIdentity();
+  Vec3 tip_force = Vec3::Zero(), tip_moment = Vec3::Zero();
+  std::vector<PointLoad> point_loads;
+  std::vector<StepDescription> steps;
+  SolverSettings solver;
+};
+
+/// A scene file that cannot be used. what() reads "FILE:LINE:COLUMN: FIELD: MESSAGE".
+class SceneError : public std::runtime_error {
+ public:
+  SceneError(std::string file, int line, int column, std::string field, std::string message);
+  const std::string& file() const { return file_; }
+  int line() const { return line_; }
+  int column() const { return column_; }
+  const std::string& field() const { return field_; }  ///< dotted path, e.g. robot.sections[1].notch.depth
+  const std::string& message() const { return message_; }
+
+ private:
+  std::string file_, field_, message_;
+  int line_, column_;
+};
+
+/// Read and validate a scene file (YAML). Throws SceneError.
+Scene loadScene(const std::string& path);
+/// The same from text; `name` stands for the file name in errors.
+Scene parseScene(const std::string& yaml_text, const std::string& name);
+
+/// The load case of every step: base pose moved by the step's insertion and rotation, the step's loads
+/// or the defaults, and the branch (explicit, or from the change of the first cable's tension: rising or
+/// equal = loading, falling = unloading; the first step is loading).
+std::vector<LoadCase> loadCases(const Scene& scene);
+
+}  // namespace contactrod

@@ -1,0 +1,40 @@
+#include "contactrod/scenes/scene.hpp"
+
+namespace contactrod {
+
+SceneError::SceneError(std::string file, int line, int column, std::string field, std::string message)
+    : std::runtime_error(file + ":" + std::to_string(line) + ":" + std::to_string(column) + ": " + field + ": " +
+                         message),
+      file_(std::move(file)),
+      field_(std::move(field)),
+      message_(std::move(message)),
+      line_(line),
+      column_(column) {}
+
+std::vector<LoadCase> loadCases(const Scene& scene) {
+  std::vector<LoadCase> cases;
+  double previous_tension = 0.0;
+  const Mat3 R0 = quatToRotation(scene.base_orientation);
+  for (std::size_t i = 0; i < scene.steps.size(); ++i) {
+    const StepDescription& st = scene.steps[i];
+    LoadCase lc;
+    // Insertion moves the base along its own axis; rotation turns it about that axis.
+    lc.base_position = scene.base_position + st.insertion * R0.col(2);
+    lc.base_orientation = quatMultiply(scene.base_orientation, quatFromAxisAngle(Vec3::UnitZ(), st.rotation));
+    lc.tensions = st.tensions;
+    lc.tip_force = st.tip_force.value_or(scene.tip_force);
+    lc.tip_moment = st.tip_moment.value_or(scene.tip_moment);
+    lc.point_loads = st.point_loads.value_or(scene.point_loads);
+    const double tension = st.tensions.empty() ? 0.0 : st.tensions.front();
+    if (st.branch) {
+      lc.branch = *st.branch;
+    } else {
+      lc.branch = (i == 0 || tension >= previous_tension) ? Branch::Loading : Branch::Unloading;
+    }
+    previous_tension = tension;
+    cases.push_back(lc);
+  }
+  return cases;
+}
+
+}  // namespace contactrod

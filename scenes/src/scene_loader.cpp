@@ -1,0 +1,568 @@
+// Scene files (YAML) -> Scene (docs/scene-format.md). A scene either loads completely or fails with one
+// SceneError that names the file, the line and column of the offending node and its dotted path, so that
+// a user can fix the file without reading this code.
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <sstream>
+#include <utility>
+
+#include "contactrod/scenes/scene.hpp"
+
+namespace contactrod {
+namespace {
+
+using Keys = std::vector<std::string>;
+
+// Caps that keep a hostile or mistyped file from exhausting memory; no real robot or ramp comes close.
+constexpr int kMaxNotches = 10000;
+constexpr int kMaxRampSteps = 10000;
+// Lengths and arc lengths are sums of decimal inputs; a bound hit within rounding is accepted.
+constexpr double kRelativeSlack = 1e-9;
+
+std::string formatNumber(double v) {
+  std::ostringstream out;
+  out << v;
+  return out.str();
+}
+
+// yaml-cpp counts lines and columns from 0; editors and compilers count from 1. No mark = position 0:0.
+SceneError errorAt(const std::string& file, const YAML::Mark& mark, const std::string& field,
+                   const std::string& message) {
+  const bool known = !mark.is_null();
+  return SceneError(file, known ? mark.line + 1 : 0, known ? mark.column + 1 : 0, field, message);
+}
+
+std::string joined(const Keys& keys) {
+  std::string out;
+  for (const std::string& k : keys) out += (out.empty() ? "" : ", ") + k;
+  return out;
+}
+
+// A YAML node with the dotted path that names it in errors. All typed reads go through here, so every
+// value in a scene is checked for type, finiteness and range in one place.
+class Field {
+ public:
+  Field(const std::string& file, YAML::Node node, std::string path)
+      : file_(&file), node_(std::move(node)), path_(std::move(path)) {}
+
+  std::string displayPath() const { return path_.empty() ? "(document)" : path_; }
+
+  [[noreturn]] void fail(const std::string& message) const { failAt(node_.Mark(), displayPath(), message); }
+  [[noreturn]] void failAt(const YAML::Mark& mark, const std::string& field, const std::string& message) const {
+    throw errorAt(*file_, mark, field, message);
+  }
+
+  std::string describe() const { return describeNode(node_); }
+  bool isMap() const { return node_.IsMap(); }
+  bool isList() const { return node_.IsSequence(); }
+  bool isScalar() const { return node_.IsScalar(); }
+  std::string scalarText() const { return node_.IsScalar() ? node_.Scalar() : std::string(); }
+
+  void expectMap() const {
+    if (!node_.IsMap()) fail("expected a map, got " + describe());
+  }
+  void expectList() const {
+    if (!node_.IsSequence()) fail("expected a list, got " + describe());
+  }
+
+  // Rejects unknown and repeated keys; `what` tells the user which kind of map was being read.
+  void checkKeys(const Keys& allowed, const std::string& what) const {
+    expectMap();
+    Keys seen;
+    for (const auto& entry : node_) {
+      const YAML::Node& key = entry.first;
+      if (!key.IsScalar()) failAt(key.Mark(), displayPath(), "keys must be plain names, got " + describeNode(key));
+      const std::string name = key.Scalar();
+      if (std::find(allowed.begin(), allowed.end(), name) == allowed.end()) {
+        failAt(key.Mark(), childPath(name),
+               "unknown key '" + name + "' in " + what + " (allowed: " + joined(allowed) + ")");
+      }
+      if (std::find(seen.begin(), seen.end(), name) != seen.end()) {
+        failAt(key.Mark(), childPath(name), "duplicate key '" + name + "'");
+      }
+      seen.push_back(name);
+    }
+  }
+
+  std::optional<Field> optional(const std::string& key) const {
+    const YAML::Node child = node_[key];
+    if (!child.IsDefined()) return std::nullopt;
+    return Field(*file_, child, childPath(key));
+  }
+  // A missing key is reported at the map that should contain it: that is where the user must add it.
+  [[noreturn]] void missing(const std::string& key, const std::string& needed_by = "") const {
+    failAt(node_.Mark(), childPath(key),
+           "missing required key '" + key + "'" + (needed_by.empty() ? "" : " (needed by " + needed_by + ")"));
+  }
+  Field required(const std::string& key) const {
+    std::optional<Field> child = optional(key);
+    if (!child) missing(key);
+    return *child;
+  }
+
+  std::vector<Field> items() const {
+    expectList();
+    std::vector<Field> out;
+    for (std::size_t i = 0; i < node_.size(); ++i) {
+      out.emplace_back(*file_, node_[i], path_ + "[" + std::to_string(i) + "]");
+    }
+    return out;
+  }
+  std::vector<Field> items(std::size_t count) const {
+    std::vector<Field> out = items();
+    if (out.size() != count) {
+      fail("expected a list of " + std::to_string(count) + " values, got " + std::to_string(out.size()));
+    }
+    return out;
+  }
+
+  // Any real number, +infinity included; callers decide whether infinity makes sense.
+  double numberOrInfinity() const {
+    const double v = convert<double>("a number");
+    if (std::isnan(v)) fail("NaN is not allowed");
+    if (v == -HUGE_VAL) fail("-infinity is not allowed");
+    return v;
+  }
+  double number() const {
+    const double v = numberOrInfinity();
+    if (!std::isfinite(v)) fail("infinity is not allowed here");
+    return v;
+  }
+  double positive() const {
+    const double v = number();
+    return checked(v, v > 0.0, "> 0");
+  }
+  double nonNegative() const {
+    const double v = number();
+    return checked(v, v >= 0.0, ">= 0");
+  }
+  int integer() const { return convert<int>("an integer"); }
+  bool boolean() const { return convert<bool>("true or false"); }
+  std::string text() const {
+    if (!node_.IsScalar()) fail("expected a string, got " + describe());
+    return node_.Scalar();
+  }
+
+  template <int N>
+  Eigen::Matrix<double, N, 1> vector() const {
+    const std::vector<Field> parts = items(static_cast<std::size_t>(N));
+    Eigen::Matrix<double, N, 1> v;
+    for (int i = 0; i < N; ++i) v[i] = parts[static_cast<std::size_t>(i)].number();
+    return v;
+  }
+
+  template <typename Enum>
+  Enum choice(const std::vector<std::pair<std::string, Enum>>& options) const {
+    const std::string value = text();
+    Keys names;
+    for (const auto& [name, e] : options) {
+      if (name == value) return e;
+      names.push_back(name);
+    }
+    fail("'" + value + "' is not one of: " + joined(names));
+  }
+
+ private:
+  std::string childPath(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
+
+  static std::string describeNode(const YAML::Node& n) {
+    switch (n.Type()) {
+      case YAML::NodeType::Null: return "nothing (null)";
+      case YAML::NodeType::Scalar: {
+        const std::string& s = n.Scalar();
+        return "'" + (s.size() > 40 ? s.substr(0, 40) + "..." : s) + "'";
+      }
+      case YAML::NodeType::Sequence: return "a list";
+      case YAML::NodeType::Map: return "a map";
+      default: return "an undefined value";
+    }
+  }
+
+  double checked(double v, bool ok, const char* rule) const {
+    if (!ok) fail(std::string("must be ") + rule + ", got " + formatNumber(v));
+    return v;
+  }
+
+  template <typename T>
+  T convert(const std::string& expected) const {
+    if (!node_.IsScalar()) fail("expected " + expected + ", got " + describe());
+    // yaml-cpp tags quoted scalars "!": in YAML "1.0" in quotes is a string, so it is refused as a number.
+    if (node_.Tag() == "!") fail("expected " + expected + ", got the quoted string " + describe());
+    try {
+      return node_.as<T>();
+    } catch (const YAML::BadConversion&) {
+      fail("expected " + expected + ", got " + describe());
+    }
+  }
+
+  const std::string* file_;
+  YAML::Node node_;
+  std::string path_;
+};
+
+// ---- robot ----------------------------------------------------------------------------------------
+
+std::vector<StressStrainPoint> parseTable(const Field& f) {
+  const std::vector<Field> rows = f.items();
+  if (rows.size() < 2) f.fail("a stress-strain table needs at least 2 points");
+  std::vector<StressStrainPoint> table;
+  for (const Field& row : rows) {
+    const Eigen::Vector2d p = row.vector<2>();
+    // Strictly increasing in both columns keeps the curve invertible and the tangent modulus positive.
+    if (table.empty() && (p[0] != 0.0 || p[1] != 0.0)) row.fail("the first point must be exactly [0, 0]");
+    if (!table.empty() && p[0] <= table.back().strain) row.fail("strains must be strictly increasing");
+    if (!table.empty() && p[1] <= table.back().stress) row.fail("stresses must be strictly increasing");
+    table.push_back({p[0], p[1]});
+  }
+  return table;
+}
+
+MaterialDescription parseMaterial(const Field& f) {
+  f.expectMap();
+  MaterialDescription m;
+  m.kind = f.required("type").choice<MaterialDescription::Kind>(
+      {{"linear", MaterialDescription::Kind::Linear}, {"superelastic", MaterialDescription::Kind::Superelastic}});
+  if (m.kind == MaterialDescription::Kind::Linear) {
+    f.checkKeys({"type", "youngs_modulus", "poisson_ratio"}, "a linear material");
+    m.youngs_modulus = f.required("youngs_modulus").positive();
+  } else {
+    // The modulus of a superelastic material is the initial slope of its loading table, never given.
+    f.checkKeys({"type", "poisson_ratio", "loading", "unloading"}, "a superelastic material");
+    m.loading = parseTable(f.required("loading"));
+    m.unloading = parseTable(f.required("unloading"));
+  }
+  if (auto nu = f.optional("poisson_ratio")) {
+    m.poisson_ratio = nu->number();
+    if (!(m.poisson_ratio > -1.0 && m.poisson_ratio < 0.5)) nu->fail("must be in (-1, 0.5)");
+  }
+  return m;
+}
+
+void parseDiameters(const Field& f, SectionDescription& s) {
+  s.outer_diameter = f.required("outer_diameter").positive();
+  const Field inner = f.required("inner_diameter");
+  s.inner_diameter = inner.nonNegative();
+  if (s.inner_diameter >= s.outer_diameter) {
+    inner.fail("must be smaller than outer_diameter (" + formatNumber(s.outer_diameter) + ")");
+  }
+}
+
+void parseNotch(const Field& f, SectionDescription& s) {
+  f.checkKeys({"count", "depth", "height", "spacing", "offset"}, "a notch");
+  const Field count = f.required("count");
+  s.notch_count = count.integer();
+  if (s.notch_count < 1 || s.notch_count > kMaxNotches) {
+    count.fail("must be an integer in [1, " + std::to_string(kMaxNotches) + "]");
+  }
+  const Field depth = f.required("depth");
+  s.notch_depth = depth.positive();
+  if (s.notch_depth >= s.outer_diameter) {
+    depth.fail("the notch must be shallower than the tube: depth must be < outer_diameter (" +
+               formatNumber(s.outer_diameter) + ")");
+  }
+  s.notch_height = f.required("height").positive();
+  s.notch_spacing = f.required("spacing").nonNegative();
+  if (auto offset = f.optional("offset")) s.notch_offset = offset->nonNegative();
+}
+
+void parseStiffness(const Field& f, SectionDescription& s) {
+  f.checkKeys({"EI_x", "EI_y", "GJ", "EA", "GA"}, "a generic stiffness");
+  s.EI_x = f.required("EI_x").positive();
+  s.EI_y = f.required("EI_y").positive();
+  s.GJ = f.required("GJ").positive();
+  // Infinite axial and shear stiffness is how a generic section is made inextensible and unshearable.
+  for (auto [key, target] : {std::pair{"EA", &s.EA}, std::pair{"GA", &s.GA}}) {
+    const Field value = f.required(key);
+    *target = value.numberOrInfinity();
+    if (!(*target > 0.0)) value.fail("must be > 0");
+  }
+}
+
+// Notched sections need not state their length: the notch layout already fixes it.
+void parseNotchedLength(const Field& f, SectionDescription& s) {
+  const double layout = s.notch_offset + s.notch_count * (s.notch_height + s.notch_spacing);
+  s.length = layout;
+  if (auto given = f.optional("length")) {
+    const double length = given->positive();
+    if (length < layout * (1.0 - kRelativeSlack)) {
+      given->fail("must be >= offset + count*(height+spacing) = " + formatNumber(layout));
+    }
+    s.length = std::max(length, layout);
+  }
+}
+
+SectionDescription parseSection(const Field& f) {
+  f.expectMap();
+  SectionDescription s;
+  s.kind = f.required("type").choice<SectionDescription::Kind>({{"tube", SectionDescription::Kind::Tube},
+                                                                 {"notched", SectionDescription::Kind::Notched},
+                                                                 {"generic", SectionDescription::Kind::Generic}});
+  Keys keys = {"name", "type", "length", "rest_curvature", "material"};
+  if (s.kind == SectionDescription::Kind::Generic) {
+    keys.insert(keys.end(), {"stiffness", "outer_radius"});
+    f.checkKeys(keys, "a generic section");
+    s.length = f.required("length").positive();
+    parseStiffness(f.required("stiffness"), s);
+    if (auto r = f.optional("outer_radius")) s.generic_outer_radius = r->nonNegative();
+  } else {
+    const bool notched = s.kind == SectionDescription::Kind::Notched;
+    keys.insert(keys.end(), {"outer_diameter", "inner_diameter", "inextensible"});
+    if (notched) keys.push_back("notch");
+    f.checkKeys(keys, notched ? "a notched section" : "a tube section");
+    parseDiameters(f, s);
+    if (notched) {
+      parseNotch(f.required("notch"), s);
+      parseNotchedLength(f, s);
+    } else {
+      s.length = f.required("length").positive();
+    }
+    if (auto inext = f.optional("inextensible")) s.inextensible = inext->boolean();
+  }
+  if (auto name = f.optional("name")) s.name = name->text();
+  if (auto u = f.optional("rest_curvature")) s.rest_curvature = u->vector<3>();
+  if (auto m = f.optional("material")) s.material = parseMaterial(*m);
+  return s;
+}
+
+double totalLength(const RobotDescription& robot) {
+  double length = 0.0;
+  for (const SectionDescription& s : robot.sections) length += s.length;
+  return length;
+}
+
+// An arc length on the robot, 0 < s <= L; a value at L within rounding is taken as the tip.
+double parseArcLength(const Field& f, double length) {
+  const double s = f.number();
+  if (!(s > 0.0) || s > length * (1.0 + kRelativeSlack)) {
+    f.fail("must be in (0, L] with L = " + formatNumber(length) + " m (the robot length), got " + formatNumber(s));
+  }
+  return std::min(s, length);
+}
+
+CableDescription parseCable(const Field& f, double length) {
+  f.checkKeys({"name", "offset", "anchor", "friction", "routing", "guide_spacing"}, "a cable");
+  CableDescription c;
+  if (auto name = f.optional("name")) c.name = name->text();
+  c.offset = f.required("offset").vector<2>();
+  if (auto anchor = f.optional("anchor")) {
+    if (!(anchor->isScalar() && anchor->scalarText() == "tip")) c.anchor_s = parseArcLength(*anchor, length);
+  }
+  if (auto mu = f.optional("friction")) c.friction = mu->nonNegative();
+  const std::optional<Field> routing = f.optional("routing");
+  if (routing) {
+    c.routing = routing->choice<CableRouting>({{"notch_edges", CableRouting::NotchEdges},
+                                               {"guide_spacing", CableRouting::GuideSpacing},
+                                               {"continuous", CableRouting::Continuous}});
+  }
+  const std::optional<Field> spacing = f.optional("guide_spacing");
+  if (spacing) c.guide_spacing = spacing->positive();
+  // Continuous routing has no guides, so a spacing would be silently ignored: refuse it instead.
+  if (spacing && c.routing == CableRouting::Continuous) spacing->fail("has no effect with routing: continuous");
+  if (!spacing && c.routing == CableRouting::GuideSpacing) f.missing("guide_spacing", "routing: guide_spacing");
+  return c;
+}
+
+RobotDescription parseRobot(const Field& f) {
+  f.checkKeys({"name", "material", "sections", "cables"}, "robot");
+  RobotDescription robot;
+  if (auto name = f.optional("name")) robot.name = name->text();
+  robot.material = parseMaterial(f.required("material"));
+  const Field sections = f.required("sections");
+  for (const Field& s : sections.items()) robot.sections.push_back(parseSection(s));
+  if (robot.sections.empty()) sections.fail("the robot needs at least one section");
+  const double length = totalLength(robot);
+  if (auto cables = f.optional("cables")) {
+    for (const Field& c : cables->items()) robot.cables.push_back(parseCable(c, length));
+  }
+  return robot;
+}
+
+// ---- base, loads, solver ---------------------------------------------------------------------------
+
+void parseBase(const Field& f, Scene& scene) {
+  f.checkKeys({"position", "quaternion_wxyz"}, "base");
+  if (auto p = f.optional("position")) scene.base_position = p->vector<3>();
+  if (auto q = f.optional("quaternion_wxyz")) {
+    const Quat value = q->vector<4>();
+    // A visibly non-unit quaternion is a typo, not rounding; only rounding is corrected.
+    if (std::abs(value.norm() - 1.0) > 1e-6) {
+      q->fail("must be a unit quaternion (norm within 1e-6 of 1), norm is " + formatNumber(value.norm()));
+    }
+    scene.base_orientation = value / value.norm();
+  }
+}
+
+std::vector<PointLoad> parsePointLoads(const Field& f, double length) {
+  std::vector<PointLoad> loads;
+  for (const Field& item : f.items()) {
+    item.checkKeys({"s", "force"}, "a point load");
+    loads.push_back({parseArcLength(item.required("s"), length), item.required("force").vector<3>()});
+  }
+  return loads;
+}
+
+void parseLoads(const Field& f, double length, Scene& scene) {
+  f.checkKeys({"tip_force", "tip_moment", "point_loads"}, "loads");
+  if (auto v = f.optional("tip_force")) scene.tip_force = v->vector<3>();
+  if (auto v = f.optional("tip_moment")) scene.tip_moment = v->vector<3>();
+  if (auto v = f.optional("point_loads")) scene.point_loads = parsePointLoads(*v, length);
+}
+
+SolverSettings parseSolver(const Field& f) {
+  f.checkKeys({"max_step", "tolerance"}, "solver");
+  SolverSettings settings;
+  if (auto v = f.optional("max_step")) settings.max_step = v->positive();
+  if (auto v = f.optional("tolerance")) settings.tolerance = v->positive();
+  return settings;
+}
+
+// ---- steps -----------------------------------------------------------------------------------------
+
+std::vector<double> parseTensions(const Field& f, std::size_t cables) {
+  // A bare number is shorthand for the common single-cable robot; otherwise one value per cable.
+  if (f.isScalar()) {
+    if (cables != 1) {
+      f.fail("a single number is allowed only for a robot with exactly one cable; give a list of " +
+             std::to_string(cables) + " values");
+    }
+    return {f.nonNegative()};
+  }
+  if (!f.isList()) f.fail("expected a number or a list of numbers (one per cable), got " + f.describe());
+  std::vector<Field> values = f.items();
+  if (values.size() != cables) {
+    f.fail("expected " + std::to_string(cables) + " tension value(s), one per cable, got " +
+           std::to_string(values.size()));
+  }
+  std::vector<double> tensions;
+  for (const Field& v : values) tensions.push_back(v.nonNegative());
+  return tensions;
+}
+
+StepDescription parseStep(const Field& f, const RobotDescription& robot, std::size_t index) {
+  f.checkKeys({"label", "tension", "insertion", "rotation", "tip_force", "tip_moment", "point_loads", "branch"},
+              "a step");
+  StepDescription step;
+  step.label = "step " + std::to_string(index + 1);
+  if (auto v = f.optional("label")) step.label = v->text();
+  const std::size_t cables = robot.cables.size();
+  if (auto v = f.optional("tension")) {
+    step.tensions = parseTensions(*v, cables);
+  } else if (cables > 0) {
+    f.missing("tension", "a robot with cables");
+  }
+  if (auto v = f.optional("insertion")) step.insertion = v->number();
+  if (auto v = f.optional("rotation")) step.rotation = v->number();
+  if (auto v = f.optional("tip_force")) step.tip_force = v->vector<3>();
+  if (auto v = f.optional("tip_moment")) step.tip_moment = v->vector<3>();
+  if (auto v = f.optional("point_loads")) step.point_loads = parsePointLoads(*v, totalLength(robot));
+  if (auto v = f.optional("branch")) {
+    step.branch = v->choice<Branch>({{"loading", Branch::Loading}, {"unloading", Branch::Unloading}});
+  }
+  return step;
+}
+
+std::vector<StepDescription> parseRamp(const Field& f, std::size_t cables) {
+  f.checkKeys({"from", "to", "count", "cable", "return"}, "a ramp");
+  if (cables == 0) f.fail("a ramp needs a robot with at least one cable");
+  const double from = f.required("from").nonNegative();
+  const double to = f.required("to").nonNegative();
+  const Field count_field = f.required("count");
+  const int count = count_field.integer();
+  if (count < 2 || count > kMaxRampSteps) {
+    count_field.fail("must be an integer in [2, " + std::to_string(kMaxRampSteps) + "]");
+  }
+  int cable = 0;
+  if (auto c = f.optional("cable")) {
+    cable = c->integer();
+    if (cable < 0 || static_cast<std::size_t>(cable) >= cables) {
+      c->fail("must be a cable index in [0, " + std::to_string(cables - 1) + "]");
+    }
+  }
+  const bool back = f.optional("return") ? f.required("return").boolean() : false;
+
+  // Up count-1 intervals, then (optionally) down again without repeating the peak.
+  std::vector<int> positions;
+  for (int k = 0; k < count; ++k) positions.push_back(k);
+  if (back) {
+    for (int k = count - 2; k >= 0; --k) positions.push_back(k);
+  }
+  std::vector<StepDescription> steps;
+  for (int k : positions) {
+    StepDescription step;
+    step.label = "ramp " + std::to_string(steps.size() + 1);
+    step.tensions.assign(cables, 0.0);
+    // The end point is set exactly so that the peak equals `to` regardless of rounding.
+    step.tensions[static_cast<std::size_t>(cable)] = k == count - 1 ? to : from + (to - from) * k / (count - 1);
+    steps.push_back(step);
+  }
+  return steps;
+}
+
+std::vector<StepDescription> parseSteps(const Field& f, const RobotDescription& robot) {
+  if (f.isMap()) {
+    f.checkKeys({"ramp"}, "steps (a map form of steps holds only a ramp)");
+    return parseRamp(f.required("ramp"), robot.cables.size());
+  }
+  if (!f.isList()) f.fail("expected a list of steps or a map {ramp: ...}, got " + f.describe());
+  std::vector<StepDescription> steps;
+  const std::vector<Field> items = f.items();
+  for (std::size_t i = 0; i < items.size(); ++i) steps.push_back(parseStep(items[i], robot, i));
+  if (steps.empty()) f.fail("at least one step is needed");
+  return steps;
+}
+
+Scene parseDocument(const Field& root, const std::string& name) {
+  if (!root.isMap()) root.fail("a scene file must be a map with keys name, robot, steps, ...");
+  root.checkKeys({"name", "description", "robot", "base", "loads", "solver", "steps"}, "the scene");
+  Scene scene;
+  scene.source_path = name;
+  scene.name = root.required("name").text();
+  if (auto d = root.optional("description")) scene.description = d->text();
+  scene.robot = parseRobot(root.required("robot"));
+  if (auto b = root.optional("base")) parseBase(*b, scene);
+  if (auto l = root.optional("loads")) parseLoads(*l, totalLength(scene.robot), scene);
+  if (auto s = root.optional("solver")) scene.solver = parseSolver(*s);
+  scene.steps = parseSteps(root.required("steps"), scene.robot);
+  return scene;
+}
+
+}  // namespace
+
+Scene parseScene(const std::string& yaml_text, const std::string& name) {
+  std::vector<YAML::Node> documents;
+  try {
+    documents = YAML::LoadAll(yaml_text);
+  } catch (const YAML::ParserException& e) {
+    throw errorAt(name, e.mark, "(syntax)", e.msg);
+  }
+  if (documents.empty()) throw SceneError(name, 1, 1, "(document)", "the file is empty; expected a scene map");
+  if (documents.size() > 1) {
+    throw errorAt(name, documents[1].Mark(), "(document)", "only one YAML document is allowed in a scene file");
+  }
+  try {
+    return parseDocument(Field(name, documents.front(), ""), name);
+  } catch (const YAML::Exception& e) {
+    // Field checks every type before yaml-cpp sees it; this only keeps an unforeseen case from escaping.
+    throw errorAt(name, e.mark, "(yaml)", e.msg);
+  }
+}
+
+Scene loadScene(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw SceneError(path, 0, 0, "(file)", "is a directory, not a file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw SceneError(path, 0, 0, "(file)", std::string("cannot open the file: ") + std::strerror(errno));
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw SceneError(path, 0, 0, "(file)", "cannot read the file");
+  return parseScene(text.str(), path);
+}
+
+}  // namespace contactrod

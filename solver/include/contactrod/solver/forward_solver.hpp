@@ -1,0 +1,69 @@
+#pragma once
+// Free-space forward problem (MODEL.md §7): the equilibrium of the rod for one load case, by shooting
+// (shooting.hpp) with a Newton iteration on the six base unknowns, automatic derivatives (ceres::Jet),
+// residuals scaled by EI/L^2 (forces) and EI/L (moments), warm starts along a sequence and load
+// continuation from a straight start when the direct iteration fails.
+#include <optional>
+
+#include "contactrod/model/robot.hpp"
+#include "contactrod/solver/load_case.hpp"
+#include "contactrod/solver/shooting.hpp"
+#include "contactrod/solver/solution.hpp"
+
+namespace contactrod {
+
+struct ForwardOptions {
+  double max_step = 0.0;             ///< integration step bound, m; 0 = L/48
+  double tolerance = 1e-11;          ///< max-norm of the scaled tip residual
+  double piece_tolerance = 1e-8;     ///< local chord mismatch accepted with a first-order correction
+  int max_iterations = 40;           ///< per Newton solve (per continuation stage)
+  double max_scaled_step = 2.0;      ///< trust bound on a Newton step in scaled units
+  int max_continuation_stages = 64;
+};
+
+/// The unknowns and lagged cable directions from which a solve starts; a converged solve leaves its own.
+struct WarmStart {
+  Vec3 E0 = Vec3::Zero(), M0 = Vec3::Zero();
+  CableDirections directions;
+  bool valid = false;
+};
+
+class ForwardSolver {
+ public:
+  explicit ForwardSolver(const Robot& robot, ForwardOptions options = {});
+
+  /// Solve one load case. With a valid warm start it starts there, else from the straight rod; on success
+  /// the warm start is replaced by this solution.
+  Solution solve(const LoadCase& loads, WarmStart& warm) const;
+  Solution solve(const LoadCase& loads) const {
+    WarmStart cold;
+    return solve(loads, cold);
+  }
+
+  const Robot& robot() const { return robot_; }
+  double forceScale() const { return force_scale_; }
+  double momentScale() const { return moment_scale_; }
+
+ private:
+  struct Attempt {
+    bool converged = false;
+    SolveStatus status = SolveStatus::NotConverged;
+    std::string message;
+    int iterations = 0;
+    double residual = 0.0, piece_residual = 0.0;
+  };
+  Attempt newton(const LoadCase& loads, const ShootingGrid& grid, WarmStart& state) const;
+  template <int N>
+  Attempt newtonWith(const LoadCase& loads, const ShootingGrid& grid, WarmStart& state) const;
+  template <int N>
+  PassRecord recordWith(const LoadCase& loads, const ShootingGrid& grid, WarmStart& state) const;
+  PassRecord record(const LoadCase& loads, const ShootingGrid& grid, WarmStart& state) const;
+  int jetCables() const;
+  WarmStart straightStart(const LoadCase& loads) const;
+
+  const Robot& robot_;
+  ForwardOptions options_;
+  double force_scale_ = 1.0, moment_scale_ = 1.0;
+};
+
+}  // namespace contactrod

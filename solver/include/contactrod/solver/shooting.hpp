@@ -1,0 +1,188 @@
+#pragma once
+// Single shooting through the quasi-static Cosserat rod (MODEL.md §3) from base to tip.
+//
+// Unknowns at the base: E0, the resultant of all external (non-cable) forces on the rod, and M0, their
+// moment about p(0). Between loads E is constant and M obeys M' = -p' x E (the balance m' + p' x n = 0 of
+// the external part). The cable is an internal load: cutting the rod and the cable at s, the cable piece
+// crossing the cut pulls the distal part with -T t, so the internal wrench is
+//     n(s) = E - sum_c T_c t_c,      m(s) = M - sum_c (x_c - p(s)) x T_c t_c,
+// with x_c any point of the crossing cable piece (MODEL.md §5 guide loads F_k = T+ t+ - T- t- telescope
+// into this). For a piece between two guides, x_c is its proximal guide and t_c its direction; for a
+// continuously routed span (Rucker-Webster), x_c = p + R r and t_c is the cable tangent R(v + u x r)/|.|,
+// found by a local fixed point because the strains depend on it.
+//
+// The direction of a piece between guides depends on the next guide position, which lies ahead of the
+// shooting. Each piece is therefore a small local problem: its direction d in the body frame of its
+// proximal guide is found by Newton's method on chord(d) - d = 0, re-integrating the piece. The local
+// unknowns ride in extra derivative slots of the Jet (6 base unknowns + 2 per discretely routed cable),
+// so the local Jacobian comes for free and the implicit-function correction keeps the derivatives of
+// the tip residual exact: dd/dy = -J_local^-1 dg/dy. Cables routed through discrete guides therefore
+// share the guide positions (the guides are features of the tube: notch edges or spacer disks).
+// Orientation is advanced with the fourth-order Runge-Kutta-Munthe-Kaas method, q <- q ⊗ exp(Omega):
+// unit quaternions by construction. Position, M and continuous-span tensions use the matching RK4 stages.
+#include <vector>
+
+#include "contactrod/model/cable_friction.hpp"
+#include "contactrod/model/quaternion.hpp"
+#include "contactrod/model/robot.hpp"
+#include "contactrod/solver/load_case.hpp"
+#include "contactrod/solver/solution.hpp"
+
+namespace contactrod {
+
+/// The integration grid of one robot and load layout: integration intervals between breakpoints
+/// (portion boundaries, guides, anchors, point loads) and the events at each breakpoint.
+struct ShootingGrid {
+  struct Event {
+    enum class Type { Guide, Anchor, PointLoad } type;
+    int cable = -1;  ///< Guide/Anchor
+    int index = -1;  ///< guide index in the cable route, or point-load index
+  };
+  struct Interval {
+    double s0 = 0.0, s1 = 0.0;
+    int portion = 0;
+    int substeps = 1;
+    std::vector<Event> events_at_end;
+  };
+  std::vector<Interval> intervals;
+
+  /// max_step bounds the integration step (m).
+  static ShootingGrid build(const Robot& robot, const LoadCase& loads, double max_step);
+};
+
+/// Warm-start guesses of the cable piece directions: dirs[cable][guide] is the direction of the piece that
+/// starts at that guide, in the body frame of that guide (unused where the guide opens a continuous span).
+using CableDirections = std::vector<std::vector<Vec3>>;
+CableDirections straightCableDirections(const Robot& robot);
+
+/// What a recording pass stores besides the tip values.
+struct PassRecord {
+  std::vector<RodNode> nodes;
+  std::vector<std::vector<GuideState>> guides;
+  std::vector<double> peak_strain;
+};
+
+struct PassOutput {
+  bool ok = true;
+  SolveStatus failure = SolveStatus::Converged;
+  std::string message;
+  CableDirections directions;  ///< the converged piece directions of this pass (body frames)
+  double piece_residual = 0.0;  ///< largest local chord mismatch before its final correction
+};
+
+namespace detail {
+
+template <typename T>
+struct CableRun {
+  bool active = false;
+  bool continuous = false;
+  int guide = 0;  ///< index of the guide the current piece or span started at
+  Vec3T<T> from;  ///< proximal guide point of the current piece
+  Vec3T<T> dir;   ///< world direction of the current piece
+  Mat3T<T> frame; ///< body frame at the proximal guide of the current piece
+  T tension;      ///< tension of the current piece / at the current point of a span
+};
+
+template <typename T>
+struct StageOut {
+  Vec3T<T> v, u, n_world, m_world;
+  std::vector<T> dtension;                   ///< d tension / ds of continuous spans
+  std::vector<Vec3T<T>> tangent_body;        ///< continuous-span cable tangents
+  bool ok = true;
+};
+
+/// Strains and internal wrench at one point (MODEL.md §3 constitutive law plus the cable term above).
+template <typename T>
+void evaluatePoint(const Robot& robot, const Portion& portion, const LoadCase& lc, const Vec3T<T>& p,
+                   const Mat3T<T>& R, const Vec3T<T>& E, const Vec3T<T>& M, const std::vector<CableRun<T>>& runs,
+                   const std::vector<T>& span_tension, StageOut<T>& out) {
+  out.ok = true;
+  Vec3T<T> n = E, m = M;
+  for (const CableRun<T>& r : runs)
+    if (r.active && !r.continuous) {
+      const Vec3T<T> f = r.tension * r.dir;
+      n -= f;
+      m -= (r.from - p).cross(f);
+    }
+  const Mat3T<T> Rt = R.transpose();
+  const Vec3T<T> nb0 = Rt * n, mb0 = Rt * m;
+  const std::size_t nc = runs.size();
+  out.tangent_body.assign(nc, Vec3T<T>(T(0), T(0), T(1)));
+  out.dtension.assign(nc, T(0));
+  bool any_span = false;
+  for (const CableRun<T>& r : runs) any_span = any_span || (r.active && r.continuous);
+  Vec3T<T> nb = nb0, mb = mb0;
+  // Local fixed point for the tangents of continuously routed cables; it contracts by about T r^2/EI.
+  for (int it = 0; it < 80; ++it) {
+    nb = nb0;
+    mb = mb0;
+    for (std::size_t c = 0; c < nc; ++c)
+      if (runs[c].active && runs[c].continuous) {
+        const Vec3T<T> r = robot.cables()[c].offset.template cast<T>();
+        const Vec3T<T> f = span_tension[c] * out.tangent_body[c];
+        nb -= f;
+        mb -= r.cross(f);
+      }
+    portion.law.strains(nb, mb, lc.branch, out.v, out.u);
+    if (!any_span) break;
+    double change = 0.0;
+    for (std::size_t c = 0; c < nc; ++c)
+      if (runs[c].active && runs[c].continuous) {
+        const Vec3T<T> r = robot.cables()[c].offset.template cast<T>();
+        const Vec3T<T> w = out.v + out.u.cross(r);
+        const Vec3T<T> t = w / w.norm();
+        double d = valueOf((t - out.tangent_body[c]).squaredNorm());
+        if (!(d == d)) d = 1.0;  // NaN: not converged
+        change = std::max(change, d);
+        out.tangent_body[c] = t;
+      }
+    if (change < 1e-30 && it > 0) break;
+    if (it == 79) out.ok = false;
+  }
+  n = R * nb;
+  m = R * mb;
+  out.n_world = n;
+  out.m_world = m;
+  // Capstan law along a span: dT/ds = -/+ mu T |dt/ds|, with the cable turning rate |u x t| of the frame
+  // (the variation of t in the body frame is neglected; it vanishes on arcs of constant curvature).
+  for (std::size_t c = 0; c < nc; ++c)
+    if (runs[c].active && runs[c].continuous) {
+      const double mu = robot.cables()[c].description.friction;
+      if (mu == 0.0) continue;
+      const Vec3T<T> turn = out.u.cross(out.tangent_body[c]);
+      const T t2 = turn.squaredNorm();
+      using std::sqrt;
+      const T rate = valueOf(t2) < 1e-300 ? T(0) : sqrt(t2);
+      out.dtension[c] = (lc.branch == Branch::Loading ? -mu : mu) * span_tension[c] * rate;
+    }
+}
+
+template <typename T>
+Vec3T<T> dexpInvRight(const Vec3T<T>& omega, const Vec3T<T>& u) {
+  // For q' = q ⊗ u with q = q0 ⊗ exp(Omega): Omega' = u + 1/2 Omega x u + 1/12 Omega x (Omega x u) + O(|Omega|^4).
+  const Vec3T<T> ou = omega.cross(u);
+  return u + T(0.5) * ou + omega.cross(ou) / T(12);
+}
+
+template <typename T>
+void portionStrainPeak(const Portion& portion, const Vec3& v, const Vec3& u, double& peak) {
+  // Axial strain of the fibre at (x, y): (v + u x r)_z - 1 = v_z - 1 + u_x y - u_y x. Sampled on the
+  // material boundary: the outer circle (where it is kept) and the ends of the cut chord.
+  const SectionProperties& g = portion.geometry;
+  const double ro = g.outer_radius;
+  auto at = [&](double x, double y) { peak = std::max(peak, std::abs(v.z() - 1.0 + u.x() * y - u.y() * x)); };
+  for (int k = 0; k < 32; ++k) {
+    const double a = 2.0 * M_PI * k / 32;
+    if (ro * std::cos(a) <= g.x_max + 1e-15) at(ro * std::cos(a), ro * std::sin(a));
+  }
+  if (g.cut) {
+    at(g.x_max, g.y_extent);
+    at(g.x_max, -g.y_extent);
+  }
+}
+
+}  // namespace detail
+
+}  // namespace contactrod
+
+#include "contactrod/solver/shooting_pass.hpp"

@@ -1,0 +1,535 @@
+#pragma once
+// The shooting pass itself (included by shooting.hpp). Written for ceres::Jet<double, N> with
+// N = 6 + 2 * (number of discretely routed cables, rounded up): slots 0-5 carry d/d(E0, M0), the rest
+// carry the local piece-direction unknowns of the piece being solved.
+#include <Eigen/LU>
+#include <algorithm>
+#include <limits>
+#include <string>
+
+namespace contactrod {
+namespace detail {
+
+/// Everything that is integrated along s, copyable so that a cable piece can be re-integrated.
+template <typename T>
+struct RodState {
+  Vec3T<T> p, E, M;
+  QuatT<T> q;
+  Mat3T<T> R;
+  std::vector<CableRun<T>> runs;
+  std::vector<T> span_tension;
+};
+
+/// Number of Jet slots used for the base unknowns.
+constexpr int kBaseSlots = 6;
+
+/// x <- x - (local slots of x) * K, for the implicit-function correction after a local solve:
+/// `shift` (m) is the Newton step of the local unknowns in values, `gain` (m x 6) its derivative part.
+template <int N>
+void correctJet(ceres::Jet<double, N>& x, const Eigen::VectorXd& shift, const Eigen::MatrixXd& gain) {
+  const int m = static_cast<int>(shift.size());
+  const Eigen::Matrix<double, 1, Eigen::Dynamic> local = x.v.segment(kBaseSlots, m).transpose();
+  x.a -= local * shift;
+  x.v.template head<kBaseSlots>() -= (local * gain).transpose();
+  x.v.segment(kBaseSlots, m).setZero();
+}
+template <int N, int R, int C>
+void correctJet(Eigen::Matrix<ceres::Jet<double, N>, R, C>& x, const Eigen::VectorXd& shift,
+                const Eigen::MatrixXd& gain) {
+  for (int i = 0; i < x.size(); ++i) correctJet(x.data()[i], shift, gain);
+}
+template <int N>
+void correctState(RodState<ceres::Jet<double, N>>& st, const Eigen::VectorXd& shift, const Eigen::MatrixXd& gain) {
+  correctJet(st.p, shift, gain);
+  correctJet(st.E, shift, gain);
+  correctJet(st.M, shift, gain);
+  correctJet(st.q, shift, gain);
+  st.R = quatToRotation(st.q);
+  for (auto& r : st.runs) {
+    correctJet(r.from, shift, gain);
+    correctJet(r.dir, shift, gain);
+    correctJet(r.tension, shift, gain);
+  }
+  for (auto& t : st.span_tension) correctJet(t, shift, gain);
+}
+
+/// Two unit vectors orthogonal to d and to each other: the tangent plane of the piece direction.
+inline std::pair<Vec3, Vec3> tangentBasis(const Vec3& d) {
+  const Vec3 helper = std::abs(d.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY();
+  const Vec3 e1 = d.cross(helper).normalized();
+  return {e1, d.cross(e1)};
+}
+
+template <int N>
+class ShootingPass {
+ public:
+  using J = ceres::Jet<double, N>;
+  static constexpr int kMaxPieces = (N - kBaseSlots) / 2;
+
+  ShootingPass(const Robot& robot, const ShootingGrid& grid, const LoadCase& lc, const CableDirections& guesses,
+               PassRecord* record, double piece_tolerance)
+      : robot_(robot), grid_(grid), lc_(lc), record_(record), piece_tol_(piece_tolerance) {
+    out_.directions = guesses;
+  }
+
+  PassOutput execute(const Vec3T<J>& E0, const Vec3T<J>& M0, Vec3T<J>& E_tip, Vec3T<J>& M_tip) {
+    const std::size_t nc = robot_.cables().size();
+    RodState<J> st;
+    st.p = lc_.base_position.cast<J>();
+    st.q = lc_.base_orientation.cast<J>();
+    st.R = quatToRotation(st.q);
+    st.E = E0;
+    st.M = M0;
+    st.runs.assign(nc, CableRun<J>{});
+    st.span_tension.assign(nc, J(0));
+    if (record_) {
+      record_->nodes.clear();
+      record_->guides.assign(nc, {});
+      record_->peak_strain.assign(robot_.portions().size(), 0.0);
+    }
+    // Every cable enters at guide 0 along the base axis with its proximal tension.
+    std::vector<Opening> opens;
+    for (std::size_t c = 0; c < nc; ++c)
+      opens.push_back({static_cast<int>(c), 0, Vec3T<J>(st.R.col(2)), J(lc_.tensions[c])});
+    std::size_t cursor = 0;
+    while (ok()) {
+      while (ok() && !opens.empty()) openAll(st, opens, cursor);
+      if (!ok() || cursor >= grid_.intervals.size()) break;
+      opens = integrateInterval(st, cursor++, nullptr);
+    }
+    if (record_ && ok()) {
+      flushNodes(pending_nodes_);
+      commitGuides();
+    }
+    E_tip = st.E;
+    M_tip = st.M;
+    return out_;
+  }
+
+ private:
+  /// A guide reached by the shooting: the cable's incoming direction and tension there.
+  struct Opening {
+    int cable, guide;
+    Vec3T<J> t_in;
+    J tension_in;
+  };
+  /// A piece closing at its distal guide or anchor, seen from the unit that solves it.
+  struct Closing {
+    int cable;
+    Vec3T<J> chord_body;  ///< chord direction in the body frame of the piece's proximal guide
+  };
+
+  bool ok() const { return out_.ok; }
+  void fail(SolveStatus why, const std::string& msg) {
+    if (!out_.ok) return;
+    out_.ok = false;
+    out_.failure = why;
+    out_.message = msg;
+  }
+
+  /// Open the pieces or spans that start at a guide. Pieces are solved together as one local problem.
+  void openAll(RodState<J>& st, std::vector<Opening>& opens, std::size_t& cursor) {
+    std::vector<Opening> pieces;
+    for (Opening& o : opens) {
+      if (robot_.cables()[o.cable].opens_continuous[o.guide]) {
+        openSpan(st, o);
+      } else {
+        pieces.push_back(o);
+      }
+    }
+    opens.clear();
+    if (pieces.empty()) return;
+    if (static_cast<int>(pieces.size()) > kMaxPieces) {
+      fail(SolveStatus::InvalidInput, "too many cable pieces open at one guide");
+      return;
+    }
+    opens = solvePieces(st, pieces, cursor);
+  }
+
+  void openSpan(RodState<J>& st, const Opening& o) {
+    const Portion& por = robot_.portions()[currentPortion()];
+    CableRun<J>& run = st.runs[o.cable];
+    run.active = true;
+    run.continuous = true;
+    run.guide = o.guide;
+    run.tension = o.tension_in;
+    st.span_tension[o.cable] = o.tension_in;
+    const Vec3T<J> t_out = spanTangentWorld(st, o.cable, por);
+    const J ratio = guideTensionRatio(o.t_in, t_out, robot_.cables()[o.cable].description.friction, lc_.branch);
+    if (valueOf(ratio) <= 0.0) return lockFailure(o);
+    run.tension = o.tension_in * ratio;
+    st.span_tension[o.cable] = run.tension;
+    recordGuide(st, o, t_out, run.tension);
+  }
+
+  void lockFailure(const Opening& o) {
+    fail(SolveStatus::FrictionLock, "unloading friction locks cable " + std::to_string(o.cable) +
+                                        " at s = " + std::to_string(robot_.cables()[o.cable].guides[o.guide]));
+  }
+
+  /// The local problem of the pieces that start at one guide (MODEL.md §5): Newton on their body-frame
+  /// directions until each chord matches, then the implicit-function correction of the whole state.
+  std::vector<Opening> solvePieces(RodState<J>& st, const std::vector<Opening>& pieces, std::size_t& cursor) {
+    const int m = static_cast<int>(pieces.size());
+    const RodState<J> start = st;
+    const std::size_t start_cursor = cursor;
+    std::vector<Vec3T<J>> dir_body(m);
+    for (int j = 0; j < m; ++j)
+      dir_body[j] = out_.directions[pieces[j].cable][pieces[j].guide].normalized().template cast<J>();
+    std::vector<Opening> next;
+    if (record_) flushNodes(pending_nodes_);  // what was recorded before this piece is final
+    commitGuides();
+    in_unit_ = true;
+    // Backtracking: the last direction that reduced the mismatch and its Newton step.
+    std::vector<Vec3T<J>> best_dir = dir_body;
+    double best_g = std::numeric_limits<double>::infinity();
+    Eigen::VectorXd best_shift;
+    Eigen::MatrixXd best_gain;
+    double damping = 1.0;
+    for (int iter = 0; iter < 40; ++iter) {
+      st = start;
+      cursor = start_cursor;
+      pending_guides_.clear();
+      pending_nodes_.clear();
+      // Seed the local unknowns: d_j(alpha) = normalize(d_j + alpha_1 e1 + alpha_2 e2).
+      std::vector<std::pair<Vec3, Vec3>> basis(m);
+      std::vector<Vec3T<J>> d(m);
+      for (int j = 0; j < m; ++j) {
+        Vec3 dv;
+        for (int i = 0; i < 3; ++i) dv[i] = dir_body[j][i].a;
+        basis[j] = tangentBasis(dv);
+        J a1(0.0, kBaseSlots + 2 * j), a2(0.0, kBaseSlots + 2 * j + 1);
+        const Vec3T<J> w = dir_body[j] + a1 * basis[j].first.cast<J>() + a2 * basis[j].second.cast<J>();
+        d[j] = w / w.norm();
+        if (!openPiece(st, pieces[j], st.R * d[j])) return {};
+      }
+      // Integrate until every piece of this guide has closed.
+      std::vector<Closing> closed;
+      while (ok() && static_cast<int>(closed.size()) < m) {
+        if (cursor >= grid_.intervals.size()) {
+          fail(SolveStatus::InvalidInput, "a cable piece runs past the tip");
+          return {};
+        }
+        std::vector<Opening> reached = integrateInterval(st, cursor++, &closed);
+        next.clear();
+        for (const Opening& o : reached) {
+          if (robot_.cables()[o.cable].opens_continuous[o.guide]) {
+            openSpan(st, o);  // spans open at once; pieces wait for the next local problem
+          } else {
+            next.push_back(o);
+          }
+        }
+        if (!next.empty() && static_cast<int>(closed.size()) < m) {
+          fail(SolveStatus::InvalidInput, "cables routed through discrete guides must share the guide positions (cable " +
+                                              std::to_string(next.front().cable) + ")");
+          return {};
+        }
+      }
+      if (!ok()) return {};
+      // Residual g = chord - d(alpha) in the tangent plane of d(0), its local Jacobian and y-derivatives.
+      // It also vanishes for a chord opposite to d: such an inverted piece (an overshooting iterate) is
+      // treated like a failed step.
+      Eigen::VectorXd g(2 * m);
+      Eigen::MatrixXd Jl(2 * m, 2 * m), Gy(2 * m, kBaseSlots);
+      bool inverted = false;
+      for (const Closing& c : closed) {
+        const int j = pieceIndex(pieces, c.cable);
+        inverted = inverted || c.chord_body.dot(d[j]).a < 0.5;
+        const Vec3T<J> diff = c.chord_body - d[j];
+        const J g1 = diff.dot(basis[j].first.cast<J>()), g2 = diff.dot(basis[j].second.cast<J>());
+        g[2 * j] = g1.a;
+        g[2 * j + 1] = g2.a;
+        Jl.row(2 * j) = g1.v.segment(kBaseSlots, 2 * m).transpose();
+        Jl.row(2 * j + 1) = g2.v.segment(kBaseSlots, 2 * m).transpose();
+        Gy.row(2 * j) = g1.v.template head<kBaseSlots>().transpose();
+        Gy.row(2 * j + 1) = g2.v.template head<kBaseSlots>().transpose();
+      }
+      const Eigen::PartialPivLU<Eigen::MatrixXd> lu(Jl);
+      const Eigen::VectorXd shift = lu.solve(g);
+      const Eigen::MatrixXd gain = lu.solve(Gy);
+      if (!shift.allFinite() || !gain.allFinite()) {
+        fail(SolveStatus::Diverged, "singular local cable-piece problem");
+        return {};
+      }
+      const double gnorm = inverted ? std::numeric_limits<double>::infinity() : g.lpNorm<Eigen::Infinity>();
+      if (std::getenv("CR_DEBUG")) fprintf(stderr, "piece guide %d iter %d g %g shift %g  J %g %g %g %g\n", pieces[0].guide, iter, gnorm, shift.norm(), Jl(0,0), Jl(0,1), Jl(1,0), Jl(1,1));
+      // Accept once the remaining step is small enough that its first-order correction is exact to
+      // rounding; a recording pass asks for a converged piece so that its stored nodes are final too.
+      if (gnorm < piece_tol_) {
+        out_.piece_residual = std::max(out_.piece_residual, gnorm);
+        correctState(st, shift, gain);
+        for (int j = 0; j < m; ++j) {
+          Vec3T<J> dj = d[j];
+          correctJet(dj, shift, gain);
+          for (int i = 0; i < 3; ++i) out_.directions[pieces[j].cable][pieces[j].guide][i] = dj[i].a;
+        }
+        for (Opening& o : next) {
+          correctJet(o.t_in, shift, gain);
+          correctJet(o.tension_in, shift, gain);
+        }
+        in_unit_ = false;
+        commitGuides();
+        if (record_) flushNodes(pending_nodes_);
+        return next;
+      }
+      if (std::isinf(gnorm) && std::isinf(best_g)) {
+        fail(SolveStatus::Diverged, "a cable piece folded back on itself (the bend exceeds what the notch allows)");
+        return {};
+      }
+      if (gnorm < best_g) {
+        best_g = gnorm;
+        best_dir = dir_body;
+        best_shift = shift;
+        best_gain = gain;
+        damping = 1.0;
+      } else {
+        damping *= 0.5;  // the full step overshot: retry a shorter step from the best point
+      }
+      const std::vector<std::pair<Vec3, Vec3>> best_basis = basesOf(best_dir);
+      // Newton step on the directions, carrying the y-derivatives of the step (implicit function).
+      for (int j = 0; j < m; ++j) {
+        Vec3T<J> w = best_dir[j];
+        for (int i = 0; i < 3; ++i) {
+          J step(0.0);
+          const Vec3& e1 = best_basis[j].first;
+          const Vec3& e2 = best_basis[j].second;
+          step.a = damping * (best_shift[2 * j] * e1[i] + best_shift[2 * j + 1] * e2[i]);
+          step.v.template head<kBaseSlots>() =
+              damping * (best_gain.row(2 * j) * e1[i] + best_gain.row(2 * j + 1) * e2[i]).transpose();
+          w[i] -= step;
+        }
+        dir_body[j] = w / w.norm();
+      }
+    }
+    fail(SolveStatus::NotConverged, "a cable piece direction did not converge");
+    return {};
+  }
+
+  static std::vector<std::pair<Vec3, Vec3>> basesOf(const std::vector<Vec3T<J>>& dirs) {
+    std::vector<std::pair<Vec3, Vec3>> b;
+    for (const Vec3T<J>& d : dirs) b.push_back(tangentBasis(Vec3(d[0].a, d[1].a, d[2].a)));
+    return b;
+  }
+  static int pieceIndex(const std::vector<Opening>& pieces, int cable) {
+    for (int j = 0; j < static_cast<int>(pieces.size()); ++j)
+      if (pieces[j].cable == cable) return j;
+    return -1;
+  }
+
+  bool openPiece(RodState<J>& st, const Opening& o, const Vec3T<J>& t_out) {
+    CableRun<J>& run = st.runs[o.cable];
+    const J ratio = guideTensionRatio(o.t_in, t_out, robot_.cables()[o.cable].description.friction, lc_.branch);
+    if (valueOf(ratio) <= 0.0) {
+      lockFailure(o);
+      return false;
+    }
+    run.active = true;
+    run.continuous = false;
+    run.guide = o.guide;
+    run.from = st.p + st.R * robot_.cables()[o.cable].offset.template cast<J>();
+    run.dir = t_out;
+    run.tension = o.tension_in * ratio;
+    run.frame = st.R;
+    recordGuide(st, o, t_out, run.tension);
+    return true;
+  }
+
+  /// Integrate one grid interval and process the events at its end. Returns the guides reached there
+  /// (to be opened by the caller); pieces that close there are appended to `closed`.
+  std::vector<Opening> integrateInterval(RodState<J>& st, std::size_t index, std::vector<Closing>* closed) {
+    const ShootingGrid::Interval& iv = grid_.intervals[index];
+    current_portion_ = iv.portion;
+    const Portion& por = robot_.portions()[iv.portion];
+    const double h = (iv.s1 - iv.s0) / iv.substeps;
+    for (int k = 0; k < iv.substeps && ok(); ++k) {
+      evaluatePoint(robot_, por, lc_, st.p, st.R, st.E, st.M, st.runs, st.span_tension, stage_[0]);
+      recordNode(st, iv.s0 + k * h, iv.portion, stage_[0]);
+      step(st, por, h);
+    }
+    if (!ok()) return {};
+    for (std::size_t c = 0; c < st.runs.size(); ++c)
+      if (st.runs[c].active && st.runs[c].continuous) st.runs[c].tension = st.span_tension[c];
+    if (record_) {  // the node at the end of the interval, still on this portion
+      evaluatePoint(robot_, por, lc_, st.p, st.R, st.E, st.M, st.runs, st.span_tension, stage_[0]);
+      recordNode(st, iv.s1, iv.portion, stage_[0]);
+    }
+    std::vector<Opening> opens;
+    for (const ShootingGrid::Event& ev : iv.events_at_end) {
+      if (ev.type == ShootingGrid::Event::Type::PointLoad) {
+        st.E -= lc_.point_loads[ev.index].force.template cast<J>();  // n(s+) = n(s-) - F at p(s)
+        continue;
+      }
+      const int c = ev.cable;
+      Vec3T<J> t_in;
+      J tension_in;
+      closeRun(st, c, por, t_in, tension_in, closed);
+      if (ev.type == ShootingGrid::Event::Type::Anchor) {
+        st.runs[c].active = false;
+        recordAnchor(st, c, t_in, tension_in);
+      } else {
+        opens.push_back({c, ev.index, t_in, tension_in});
+      }
+    }
+    return opens;
+  }
+
+  /// End the current piece or span of cable c at the present point: its incoming direction and tension.
+  void closeRun(const RodState<J>& st, int c, const Portion& por, Vec3T<J>& t_in, J& tension_in,
+                std::vector<Closing>* closed) {
+    const CableRun<J>& run = st.runs[c];
+    if (run.continuous) {
+      t_in = spanTangentWorld(st, c, por);
+      tension_in = st.span_tension[c];
+      return;
+    }
+    const Vec3T<J> x = st.p + st.R * robot_.cables()[c].offset.template cast<J>();
+    const Vec3T<J> chord = x - run.from;
+    t_in = run.dir;
+    tension_in = run.tension;
+    if (closed) closed->push_back({c, Vec3T<J>(run.frame.transpose() * (chord / chord.norm()))});
+  }
+
+  Vec3T<J> spanTangentWorld(const RodState<J>& st, int c, const Portion& por) {
+    std::vector<CableRun<J>> probe = st.runs;
+    probe[c].active = true;
+    probe[c].continuous = true;
+    evaluatePoint(robot_, por, lc_, st.p, st.R, st.E, st.M, probe, st.span_tension, probe_);
+    return st.R * probe_.tangent_body[c];
+  }
+
+  /// One RKMK4 step of length h (see shooting.hpp).
+  void step(RodState<J>& st, const Portion& por, double h) {
+    const std::size_t nc = st.runs.size();
+    Vec3T<J> dp[4], dM[4], kk[4];
+    std::vector<J> dT[4];
+    dp[0] = st.R * stage_[0].v;
+    dM[0] = -dp[0].cross(st.E);
+    dT[0] = stage_[0].dtension;
+    kk[0] = stage_[0].u;
+    const double a[3] = {0.5, 0.5, 1.0};
+    for (int j = 1; j < 4; ++j) {
+      const Vec3T<J> omega = J(a[j - 1] * h) * kk[j - 1];
+      const QuatT<J> qj = quatMultiply(st.q, quatExp(omega));
+      const Mat3T<J> Rj = quatToRotation(qj);
+      const Vec3T<J> pj = st.p + J(a[j - 1] * h) * dp[j - 1];
+      const Vec3T<J> Mj = st.M + J(a[j - 1] * h) * dM[j - 1];
+      std::vector<J> tj = st.span_tension;
+      for (std::size_t c = 0; c < nc; ++c) tj[c] += J(a[j - 1] * h) * dT[j - 1][c];
+      evaluatePoint(robot_, por, lc_, pj, Rj, st.E, Mj, st.runs, tj, stage_[j]);
+      dp[j] = Rj * stage_[j].v;
+      dM[j] = -dp[j].cross(st.E);
+      dT[j] = stage_[j].dtension;
+      kk[j] = dexpInvRight(omega, stage_[j].u);
+    }
+    for (const auto& sj : stage_)
+      if (!sj.ok) return fail(SolveStatus::Diverged, "the continuous cable tangent did not converge");
+    const J w(h / 6.0);
+    const Vec3T<J> Omega = w * (kk[0] + J(2) * kk[1] + J(2) * kk[2] + kk[3]);
+    st.p += w * (dp[0] + J(2) * dp[1] + J(2) * dp[2] + dp[3]);
+    st.M += w * (dM[0] + J(2) * dM[1] + J(2) * dM[2] + dM[3]);
+    for (std::size_t c = 0; c < nc; ++c)
+      st.span_tension[c] += w * (dT[0][c] + J(2) * dT[1][c] + J(2) * dT[2][c] + dT[3][c]);
+    st.q = quatMultiply(st.q, quatExp(Omega));
+    st.R = quatToRotation(st.q);
+    if (!std::isfinite(st.p.squaredNorm().a) || !std::isfinite(st.M.squaredNorm().a))
+      fail(SolveStatus::Diverged, "the shape left the finite numbers");
+  }
+
+  int currentPortion() const { return current_portion_; }
+
+  void recordNode(const RodState<J>& st, double s, int portion, const StageOut<J>& so) {
+    if (!record_) return;
+    RodNode node;
+    node.s = s;
+    for (int i = 0; i < 3; ++i) {
+      node.position[i] = st.p[i].a;
+      node.force[i] = so.n_world[i].a;
+      node.moment[i] = so.m_world[i].a;
+      node.v[i] = so.v[i].a;
+      node.u[i] = so.u[i].a;
+    }
+    for (int i = 0; i < 4; ++i) node.quaternion[i] = st.q[i].a;
+    node.portion = portion;
+    pending_nodes_.push_back(node);
+  }
+
+  void flushNodes(std::vector<RodNode>& nodes) {
+    for (const RodNode& n : nodes) {
+      portionStrainPeak<double>(robot_.portions()[n.portion], n.v, n.u, record_->peak_strain[n.portion]);
+      // An interval's end node and the next interval's start node coincide: keep the proximal one.
+      if (record_->nodes.empty() || n.s > record_->nodes.back().s + 1e-15) record_->nodes.push_back(n);
+    }
+    nodes.clear();
+  }
+
+  void recordGuide(const RodState<J>& st, const Opening& o, const Vec3T<J>& t_out, const J& tension_out) {
+    if (!record_) return;
+    GuideState g;
+    g.s = robot_.cables()[o.cable].guides[o.guide];
+    const Vec3T<J> x = st.p + st.R * robot_.cables()[o.cable].offset.template cast<J>();
+    for (int i = 0; i < 3; ++i) {
+      g.point[i] = x[i].a;
+      g.t_in[i] = o.t_in[i].a;
+      g.t_out[i] = t_out[i].a;
+    }
+    g.tension_in = o.tension_in.a;
+    g.tension_out = tension_out.a;
+    g.normal_force = guideNormalForce(g.tension_in, g.tension_out, g.t_in, g.t_out);
+    g.continuous_after = robot_.cables()[o.cable].opens_continuous[o.guide];
+    pending_guides_.push_back({o.cable, g});
+    if (!in_unit_) commitGuides();
+  }
+
+  void recordAnchor(const RodState<J>& st, int c, const Vec3T<J>& t_in, const J& tension_in) {
+    if (!record_) return;
+    GuideState g;
+    g.s = robot_.cables()[c].anchor_s;
+    const Vec3T<J> x = st.p + st.R * robot_.cables()[c].offset.template cast<J>();
+    for (int i = 0; i < 3; ++i) {
+      g.point[i] = x[i].a;
+      g.t_in[i] = t_in[i].a;
+    }
+    g.t_out = g.t_in;
+    g.tension_in = tension_in.a;
+    g.normal_force = g.tension_in;
+    g.anchor = true;
+    pending_guides_.push_back({c, g});
+    if (!in_unit_) commitGuides();
+  }
+
+  // Guides recorded while a piece is being solved are kept only from its accepted iteration.
+  void commitGuides() {
+    if (!record_) return;
+    for (auto& [c, g] : pending_guides_) record_->guides[c].push_back(g);
+    pending_guides_.clear();
+  }
+
+  const Robot& robot_;
+  const ShootingGrid& grid_;
+  const LoadCase& lc_;
+  PassRecord* record_;
+  double piece_tol_;
+  PassOutput out_;
+  int current_portion_ = 0;
+  bool in_unit_ = false;
+  StageOut<J> stage_[4];
+  StageOut<J> probe_;
+  std::vector<RodNode> pending_nodes_;
+  std::vector<std::pair<int, GuideState>> pending_guides_;
+};
+
+}  // namespace detail
+
+/// One shooting pass with Jet<double, N> scalars. Returns the tip values E(L), M(L) for the unknowns
+/// (E0, M0); `record` receives nodes, guides and strains. `piece_tolerance` is the local chord mismatch
+/// below which a piece is accepted with its first-order correction.
+template <int N>
+PassOutput shoot(const Robot& robot, const ShootingGrid& grid, const LoadCase& lc, const CableDirections& guesses,
+                 const Vec3T<ceres::Jet<double, N>>& E0, const Vec3T<ceres::Jet<double, N>>& M0,
+                 Vec3T<ceres::Jet<double, N>>& E_tip, Vec3T<ceres::Jet<double, N>>& M_tip, PassRecord* record,
+                 double piece_tolerance) {
+  detail::ShootingPass<N> pass(robot, grid, lc, guesses, record, piece_tolerance);
+  return pass.execute(E0, M0, E_tip, M_tip);
+}
+
+}  // namespace contactrod

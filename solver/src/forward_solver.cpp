@@ -1,0 +1,221 @@
+#include "contactrod/solver/forward_solver.hpp"
+
+#include <Eigen/LU>
+#include <chrono>
+#include <cmath>
+
+namespace contactrod {
+namespace {
+
+
+std::string validate(const Robot& robot, const LoadCase& lc) {
+  if (lc.tensions.size() != robot.cables().size())
+    return "the load case gives " + std::to_string(lc.tensions.size()) + " cable tensions for " +
+           std::to_string(robot.cables().size()) + " cables";
+  for (double t : lc.tensions)
+    if (!std::isfinite(t) || t < 0.0) return "cable tensions must be finite and >= 0";
+  if (!lc.tip_force.allFinite() || !lc.tip_moment.allFinite()) return "tip loads must be finite";
+  if (!lc.base_position.allFinite() || !lc.base_orientation.allFinite() ||
+      std::abs(lc.base_orientation.norm() - 1.0) > 1e-9)
+    return "the base pose needs a finite position and a unit quaternion";
+  for (const PointLoad& p : lc.point_loads)
+    if (!(p.s > 0.0 && p.s <= robot.length() + 1e-12) || !p.force.allFinite())
+      return "point loads need 0 < s <= L and a finite force";
+  return {};
+}
+
+}  // namespace
+
+ForwardSolver::ForwardSolver(const Robot& robot, ForwardOptions options) : robot_(robot), options_(options) {
+  if (options_.max_step <= 0.0) options_.max_step = robot_.length() / 48.0;
+  const double L = robot_.length(), EI = robot_.referenceBendingStiffness();
+  force_scale_ = EI / (L * L);
+  moment_scale_ = EI / L;
+}
+
+WarmStart ForwardSolver::straightStart(const LoadCase& lc) const {
+  // External loads on the straight rod: their resultant and moment about the base.
+  WarmStart w;
+  const Vec3 axis = quatToRotation(lc.base_orientation).col(2);
+  w.E0 = lc.tip_force;
+  w.M0 = lc.tip_moment + (robot_.length() * axis).cross(lc.tip_force);
+  for (const PointLoad& p : lc.point_loads) {
+    w.E0 += p.force;
+    w.M0 += (p.s * axis).cross(p.force);
+  }
+  w.directions = straightCableDirections(robot_);
+  w.valid = true;
+  return w;
+}
+
+int ForwardSolver::jetCables() const {
+  // Cables with at least one piece between discrete guides need two local Jet slots each.
+  int n = 0;
+  for (const CableRoute& c : robot_.cables())
+    for (bool continuous : c.opens_continuous)
+      if (!continuous) {
+        ++n;
+        break;
+      }
+  return n;
+}
+
+ForwardSolver::Attempt ForwardSolver::newton(const LoadCase& lc, const ShootingGrid& grid, WarmStart& st) const {
+  const int n = jetCables();
+  if (n <= 1) return newtonWith<8>(lc, grid, st);
+  if (n == 2) return newtonWith<10>(lc, grid, st);
+  if (n <= 4) return newtonWith<14>(lc, grid, st);
+  Attempt a;
+  a.status = SolveStatus::InvalidInput;
+  a.message = "at most 4 cables may be routed through discrete guides";
+  return a;
+}
+
+PassRecord ForwardSolver::record(const LoadCase& lc, const ShootingGrid& grid, WarmStart& st) const {
+  const int n = jetCables();
+  if (n <= 1) return recordWith<8>(lc, grid, st);
+  if (n == 2) return recordWith<10>(lc, grid, st);
+  return recordWith<14>(lc, grid, st);
+}
+
+template <int N>
+PassRecord ForwardSolver::recordWith(const LoadCase& lc, const ShootingGrid& grid, WarmStart& st) const {
+  using J = ceres::Jet<double, N>;
+  PassRecord rec;
+  Vec3T<J> E0 = st.E0.cast<J>(), M0 = st.M0.cast<J>(), EL, ML;
+  // Converge every piece fully so that the stored nodes are those of the final directions.
+  shoot<N>(robot_, grid, lc, st.directions, E0, M0, EL, ML, &rec, 1e-13);
+  return rec;
+}
+
+template <int N>
+ForwardSolver::Attempt ForwardSolver::newtonWith(const LoadCase& lc, const ShootingGrid& grid, WarmStart& st) const {
+  using J = ceres::Jet<double, N>;
+  Attempt a;
+  Eigen::Matrix<double, 6, 1> y;
+  y << st.E0 / force_scale_, st.M0 / moment_scale_;
+  for (int it = 0; it <= options_.max_iterations; ++it) {
+    Vec3T<J> E0, M0, EL, ML;
+    for (int i = 0; i < 3; ++i) {
+      E0[i] = J(y[i] * force_scale_, i);
+      E0[i].v *= force_scale_;
+      M0[i] = J(y[3 + i] * moment_scale_, 3 + i);
+      M0[i].v *= moment_scale_;
+    }
+    PassOutput pass = shoot<N>(robot_, grid, lc, st.directions, E0, M0, EL, ML, nullptr, options_.piece_tolerance);
+    a.iterations = it;
+    if (!pass.ok) {
+      a.status = pass.failure;
+      a.message = pass.message;
+      return a;
+    }
+    Eigen::Matrix<double, 6, 1> r;
+    Eigen::Matrix<double, 6, 6> Jac;
+    for (int i = 0; i < 3; ++i) {
+      const J rf = (EL[i] - lc.tip_force[i]) / force_scale_;
+      const J rm = (ML[i] - lc.tip_moment[i]) / moment_scale_;
+      r[i] = rf.a;
+      r[3 + i] = rm.a;
+      Jac.row(i) = rf.v.template head<6>().transpose();
+      Jac.row(3 + i) = rm.v.template head<6>().transpose();
+    }
+    a.residual = r.lpNorm<Eigen::Infinity>();
+    a.piece_residual = pass.piece_residual;
+    st.directions = pass.directions;
+    st.E0 = y.head<3>() * force_scale_;
+    st.M0 = y.tail<3>() * moment_scale_;
+    if (!std::isfinite(a.residual) || a.residual > 1e8) {
+      a.status = SolveStatus::Diverged;
+      a.message = "the tip residual grew without bound";
+      return a;
+    }
+    if (a.residual < options_.tolerance) {
+      a.converged = true;
+      a.status = SolveStatus::Converged;
+      return a;
+    }
+    Eigen::Matrix<double, 6, 1> step = -Jac.fullPivLu().solve(r);
+    if (!step.allFinite()) {
+      a.status = SolveStatus::Diverged;
+      a.message = "singular Jacobian of the shooting residual";
+      return a;
+    }
+    const double size = step.lpNorm<Eigen::Infinity>();
+    if (size > options_.max_scaled_step) step *= options_.max_scaled_step / size;
+    y += step;
+  }
+  a.status = SolveStatus::NotConverged;
+  a.message = "no convergence in " + std::to_string(options_.max_iterations) + " Newton iterations (residual " +
+              std::to_string(a.residual) + ")";
+  return a;
+}
+
+Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm) const {
+  const auto t0 = std::chrono::steady_clock::now();
+  Solution sol;
+  auto finish = [&]() -> Solution {
+    sol.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return sol;
+  };
+  if (std::string why = validate(robot_, lc); !why.empty()) {
+    sol.status = SolveStatus::InvalidInput;
+    sol.message = why;
+    return finish();
+  }
+  const ShootingGrid grid = ShootingGrid::build(robot_, lc, options_.max_step);
+
+  WarmStart st = warm.valid ? warm : straightStart(lc);
+  Attempt att = newton(lc, grid, st);
+  sol.iterations = att.iterations;
+  if (!att.converged && att.status != SolveStatus::FrictionLock) {
+    // Load continuation from the unloaded straight rod, with adaptive increments.
+    st = straightStart(lc.scaled(0.0));
+    double done = 0.0, inc = 0.25;
+    while (done < 1.0) {
+      const double next = std::min(1.0, done + inc);
+      WarmStart trial = st;
+      const Attempt step = newton(lc.scaled(next), grid, trial);
+      sol.iterations += step.iterations;
+      if (step.converged) {
+        st = trial;
+        done = next;
+        inc = std::min(1.0, 2.0 * inc);
+        ++sol.continuation_stages;
+        att = step;
+      } else {
+        inc *= 0.5;
+        att = step;
+        if (inc < 1.0 / 4096 || sol.continuation_stages > options_.max_continuation_stages) break;
+      }
+    }
+    if (done < 1.0) att.converged = false;
+  }
+  sol.residual = att.residual;
+  sol.cable_consistency = att.piece_residual;
+  if (!att.converged) {
+    sol.status = att.status == SolveStatus::Converged ? SolveStatus::NotConverged : att.status;
+    sol.message = att.message.empty() ? "load continuation stalled" : att.message;
+    return finish();
+  }
+
+  // Record the converged state.
+  PassRecord rec = record(lc, grid, st);
+  sol.status = SolveStatus::Converged;
+  sol.nodes = std::move(rec.nodes);
+  sol.guides = std::move(rec.guides);
+  sol.peak_strain = std::move(rec.peak_strain);
+  // Base reaction (derivation in docs/model.md): the fixture balances the external loads and the cable,
+  // which pulls the tube back along the base axis with the proximal tension at the entry point.
+  const Mat3 R0 = quatToRotation(lc.base_orientation);
+  sol.base_force = -st.E0;
+  sol.base_moment = -st.M0;
+  for (std::size_t c = 0; c < robot_.cables().size(); ++c) {
+    const Vec3 pull = lc.tensions[c] * R0.col(2);
+    sol.base_force += pull;
+    sol.base_moment += (R0 * robot_.cables()[c].offset).cross(pull);
+  }
+  warm = st;
+  return finish();
+}
+
+}  // namespace contactrod

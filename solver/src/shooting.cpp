@@ -1,0 +1,61 @@
+#include "contactrod/solver/shooting.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace contactrod {
+
+const char* toString(SolveStatus status) {
+  switch (status) {
+    case SolveStatus::Converged: return "converged";
+    case SolveStatus::NotConverged: return "not converged";
+    case SolveStatus::Diverged: return "diverged";
+    case SolveStatus::FrictionLock: return "cable friction lock";
+    case SolveStatus::InvalidInput: return "invalid input";
+  }
+  return "?";
+}
+
+ShootingGrid ShootingGrid::build(const Robot& robot, const LoadCase& loads, double max_step) {
+  constexpr double kTol = 1e-12;
+  const double L = robot.length();
+  std::vector<double> breaks = {0.0, L};
+  for (const Portion& p : robot.portions()) breaks.push_back(p.s0);
+  for (const CableRoute& c : robot.cables()) {
+    breaks.insert(breaks.end(), c.guides.begin() + 1, c.guides.end());
+    breaks.push_back(c.anchor_s);
+  }
+  for (const PointLoad& pl : loads.point_loads) breaks.push_back(pl.s);
+  std::sort(breaks.begin(), breaks.end());
+  std::vector<double> unique;
+  for (double b : breaks)
+    if (unique.empty() || b > unique.back() + kTol) unique.push_back(std::min(b, L));
+
+  ShootingGrid grid;
+  for (std::size_t i = 0; i + 1 < unique.size(); ++i) {
+    Interval iv;
+    iv.s0 = unique[i];
+    iv.s1 = unique[i + 1];
+    iv.portion = robot.portionAt(0.5 * (iv.s0 + iv.s1));
+    iv.substeps = std::max(1, static_cast<int>(std::ceil((iv.s1 - iv.s0) / max_step - 1e-9)));
+    for (int c = 0; c < static_cast<int>(robot.cables().size()); ++c) {
+      const CableRoute& route = robot.cables()[c];
+      for (int k = 1; k < static_cast<int>(route.guides.size()); ++k)
+        if (std::abs(route.guides[k] - iv.s1) < kTol) iv.events_at_end.push_back({Event::Type::Guide, c, k});
+      if (std::abs(route.anchor_s - iv.s1) < kTol) iv.events_at_end.push_back({Event::Type::Anchor, c, -1});
+    }
+    for (int j = 0; j < static_cast<int>(loads.point_loads.size()); ++j)
+      if (std::abs(loads.point_loads[j].s - iv.s1) < kTol)
+        iv.events_at_end.push_back({Event::Type::PointLoad, -1, j});
+    grid.intervals.push_back(std::move(iv));
+  }
+  return grid;
+}
+
+CableDirections straightCableDirections(const Robot& robot) {
+  CableDirections dirs;
+  for (const CableRoute& c : robot.cables()) dirs.emplace_back(c.guides.size(), Vec3::UnitZ());
+  return dirs;
+}
+
+}  // namespace contactrod

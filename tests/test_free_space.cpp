@@ -1,0 +1,360 @@
+// Free-space forward model against the references of MODEL.md §7 and the consistency checks of issue 2.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "contactrod/solver/forward_solver.hpp"
+
+using namespace contactrod;
+
+namespace {
+
+MaterialDescription linearMaterial(double E, double nu = 0.3) {
+  MaterialDescription m;
+  m.kind = MaterialDescription::Kind::Linear;
+  m.youngs_modulus = E;
+  m.poisson_ratio = nu;
+  return m;
+}
+
+MaterialDescription niti() {
+  MaterialDescription m;
+  m.kind = MaterialDescription::Kind::Superelastic;
+  m.loading = {{0, 0}, {0.0125, 500e6}, {0.06, 580e6}, {0.09, 900e6}};
+  m.unloading = {{0, 0}, {0.005, 200e6}, {0.055, 250e6}, {0.09, 900e6}};
+  return m;
+}
+
+SectionDescription tube(double length, double od, double id, bool inextensible = false) {
+  SectionDescription s;
+  s.kind = SectionDescription::Kind::Tube;
+  s.length = length;
+  s.outer_diameter = od;
+  s.inner_diameter = id;
+  s.inextensible = inextensible;
+  return s;
+}
+
+SectionDescription notched(double depth) {
+  SectionDescription s;
+  s.kind = SectionDescription::Kind::Notched;
+  s.outer_diameter = 1.8e-3;
+  s.inner_diameter = 1.4e-3;
+  s.notch_count = 4;
+  s.notch_depth = depth;
+  s.notch_height = 0.6e-3;
+  s.notch_spacing = 0.49e-3;
+  return s;
+}
+
+CableDescription cable(double x, CableRouting routing, double mu = 0.0, double spacing = 0.0) {
+  CableDescription c;
+  c.offset = Eigen::Vector2d(x, 0.0);
+  c.routing = routing;
+  c.friction = mu;
+  c.guide_spacing = spacing;
+  return c;
+}
+
+/// The VSNC robot of MODEL.md §9 (the numbers of scenes/vsnc.yaml).
+RobotDescription vsnc(const MaterialDescription& m, double mu) {
+  RobotDescription d;
+  d.material = m;
+  d.sections = {tube(13e-3, 1.8e-3, 1.4e-3), notched(1.50e-3), notched(1.55e-3), notched(1.60e-3)};
+  d.cables = {cable(0.7e-3, CableRouting::NotchEdges, mu)};
+  return d;
+}
+
+LoadCase tension(double T, Branch branch = Branch::Loading) {
+  LoadCase lc;
+  lc.tensions = {T};
+  lc.branch = branch;
+  return lc;
+}
+
+double bendAngle(const Solution& sol) {
+  const Vec3 tangent = quatToRotation(sol.tip().quaternion).col(2);
+  return std::acos(std::clamp(tangent.z(), -1.0, 1.0));
+}
+
+// Elastica of a cantilever under a dead tip load P normal to its axis (Bisshopp & Drucker 1945), through
+// the complete and incomplete elliptic integrals: alpha = sqrt(P L^2/EI) = K(k) - F(phi1, k),
+// k^2 = (1 + sin theta0)/2, sin phi1 = 1/(k sqrt 2); along-axis tip coordinate a/L = sqrt(2 sin theta0)/alpha,
+// deflection b/L = 1 - 2 (E(k) - E(phi1, k))/alpha.
+struct ElasticaTip {
+  double along, deflection;
+};
+ElasticaTip elastica(double alpha) {
+  auto gap = [&](double th0) {
+    const double k = std::sqrt((1.0 + std::sin(th0)) / 2.0);
+    const double phi1 = std::asin(1.0 / (k * std::sqrt(2.0)));
+    return std::comp_ellint_1(k) - std::ellint_1(k, phi1) - alpha;
+  };
+  double lo = 1e-12, hi = M_PI / 2 - 1e-12;
+  for (int i = 0; i < 200; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (gap(mid) < 0.0 ? lo : hi) = mid;
+  }
+  const double th0 = 0.5 * (lo + hi);
+  const double k = std::sqrt((1.0 + std::sin(th0)) / 2.0);
+  const double phi1 = std::asin(1.0 / (k * std::sqrt(2.0)));
+  return {std::sqrt(2.0 * std::sin(th0)) / alpha, 1.0 - 2.0 * (std::comp_ellint_2(k) - std::ellint_2(k, phi1)) / alpha};
+}
+
+}  // namespace
+
+TEST(PureCableMoment, CircularArcWithCurvatureTrOverEI) {
+  // A continuously routed, frictionless cable anchored at the tip loads every section with the moment T r
+  // and the axial force T: a circular arc, kappa = T r/EI per reference length, axial strain T/EA.
+  for (bool inextensible : {true, false}) {
+    const double L = 0.1, ro = 1e-3, r = 0.8e-3, E = 50e9;
+    RobotDescription d;
+    d.material = linearMaterial(E);
+    d.sections = {tube(L, 2 * ro, 0.0, inextensible)};
+    d.cables = {cable(r, CableRouting::Continuous)};
+    const Robot robot = Robot::build(d);
+    const double EI = E * M_PI / 4 * std::pow(ro, 4), EA = E * M_PI * ro * ro;
+    // Orientation is exact on an arc (constant strain, exponential map); position integrates with the
+    // RK4 quadrature, whose O(h^4) error the fine step keeps below the tolerance.
+    ForwardOptions fine;
+    fine.max_step = L / 400;
+    for (double theta : {0.5, 2.0, 3.5}) {  // up to 200 degrees
+      const double T = theta * EI / (r * L);
+      const Solution sol = ForwardSolver(robot, fine).solve(tension(T));
+      ASSERT_TRUE(sol.converged()) << sol.message;
+      const double eps = inextensible ? 0.0 : T / EA;
+      const double k = (theta / L) / (1.0 - eps);  // physical curvature of the arc
+      const Vec3 expected((1.0 - std::cos(theta)) / k, 0.0, std::sin(theta) / k);
+      EXPECT_LT((sol.tip().position - expected).norm(), 1e-9 * L) << "theta " << theta;
+      EXPECT_NEAR(bendAngle(sol), std::min(theta, 2 * M_PI - theta), 1e-9);
+      for (const RodNode& n : sol.nodes) EXPECT_NEAR(n.u.y(), theta / L, 1e-9 * theta / L);
+    }
+  }
+}
+
+class Elastica : public ::testing::TestWithParam<double> {};
+
+TEST_P(Elastica, TipWithin1e4LOfBisshoppDrucker) {
+  const double load = GetParam();  // P L^2 / EI
+  const double L = 0.4, EI = 2.0e-3;
+  RobotDescription d;
+  SectionDescription s;
+  s.kind = SectionDescription::Kind::Generic;
+  s.length = L;
+  s.EI_x = s.EI_y = EI;
+  s.GJ = EI / 1.3;
+  s.EA = s.GA = std::numeric_limits<double>::infinity();  // inextensible, unshearable
+  d.sections = {s};
+  const Robot robot = Robot::build(d);
+  LoadCase lc;
+  lc.tip_force = Vec3(load * EI / (L * L), 0.0, 0.0);
+  const Solution sol = ForwardSolver(robot).solve(lc);  // from the straight rod
+  ASSERT_TRUE(sol.converged()) << sol.message;
+  const ElasticaTip ref = elastica(std::sqrt(load));
+  EXPECT_LT(std::hypot(sol.tip().position.x() / L - ref.deflection, sol.tip().position.z() / L - ref.along), 1e-4);
+  EXPECT_NEAR(sol.tip().position.y(), 0.0, 1e-12);
+}
+INSTANTIATE_TEST_SUITE_P(BisshoppDrucker, Elastica, ::testing::Values(0.5, 1.0, 2.0, 5.0, 10.0));
+
+TEST(Elastica, ClosedFormReferenceHasTheSmallLoadLimit) {
+  // Guards the reference itself: b/L -> (PL^2/EI)/3 and a/L -> 1 - (PL^2/EI)^2/15 as the load vanishes.
+  const double a2 = 1e-3;
+  const ElasticaTip ref = elastica(std::sqrt(a2));
+  EXPECT_NEAR(ref.deflection, a2 / 3.0, 1e-8);
+  EXPECT_NEAR(1.0 - ref.along, a2 * a2 / 15.0, 1e-9);
+}
+
+namespace {
+/// A stiff precurved arc of total angle Theta with a cable on its inside, guides every L/N.
+RobotDescription capstanArc(double Theta, int guides, double mu) {
+  const double L = 0.05;
+  RobotDescription d;
+  d.material = linearMaterial(1e16);  // rigid enough that the cable does not change the arc
+  SectionDescription s = tube(L, 2e-3, 0.0, true);
+  s.rest_curvature = Vec3(0.0, Theta / L, 0.0);
+  d.sections = {s};
+  d.cables = {cable(0.5e-3, CableRouting::GuideSpacing, mu, L / guides)};
+  return d;
+}
+}  // namespace
+
+TEST(Capstan, DenseGuidesOnAnArcGiveExpMinusMuTheta) {
+  const double Theta = M_PI / 2, mu = 0.2;
+  double previous_error = 1.0;
+  for (int N : {25, 50, 100, 200, 400}) {
+    const Robot robot = Robot::build(capstanArc(Theta, N, mu));
+    for (Branch b : {Branch::Loading, Branch::Unloading}) {
+      const Solution sol = ForwardSolver(robot).solve(tension(1.0, b));
+      ASSERT_TRUE(sol.converged()) << sol.message;
+      const double ratio = sol.guides[0].back().tension_in / 1.0;
+      const double expected = std::exp((b == Branch::Loading ? -1.0 : 1.0) * mu * Theta);
+      const double error = std::abs(ratio / expected - 1.0);
+      // The polygon of guides turns the cable by (N - 1/2) dtheta with friction: error ~ mu Theta / (2N).
+      EXPECT_LT(error, mu * Theta / N) << N;
+      if (b == Branch::Loading) {
+        EXPECT_LT(error, previous_error);
+        previous_error = error;
+      }
+    }
+  }
+  EXPECT_LT(previous_error, 1e-3);
+}
+
+TEST(CableRouting, FrictionlessDenseGuidesConvergeToTheContinuousTendon) {
+  const double L = 0.1, r = 0.8e-3;
+  RobotDescription d;
+  d.material = linearMaterial(50e9);
+  d.sections = {tube(L, 2e-3, 0.0)};
+  d.cables = {cable(r, CableRouting::Continuous)};
+  LoadCase lc = tension(4.0);
+  lc.tip_force = Vec3(0.0, 0.05, 0.0);  // out of the cable plane, so that the shape is not an arc
+  const Solution reference = ForwardSolver(Robot::build(d)).solve(lc);
+  ASSERT_TRUE(reference.converged()) << reference.message;
+  double previous = 1.0;
+  for (int N : {8, 16, 32, 64, 128}) {
+    d.cables = {cable(r, CableRouting::GuideSpacing, 0.0, L / N)};
+    const Solution sol = ForwardSolver(Robot::build(d)).solve(lc);
+    ASSERT_TRUE(sol.converged()) << sol.message;
+    const double diff = (sol.tip().position - reference.tip().position).norm();
+    EXPECT_LT(diff, 0.6 * previous) << N;  // converges (second order: a factor ~4 per halving)
+    previous = diff;
+  }
+  EXPECT_LT(previous, 1e-4 * L);
+}
+
+TEST(Hysteresis, LoadingAndUnloadingDifferWithFrictionOrSuperelasticity) {
+  auto tips = [](const RobotDescription& d) {
+    const Robot robot = Robot::build(d);
+    const ForwardSolver solver(robot);
+    const Solution up = solver.solve(tension(5.0, Branch::Loading));
+    const Solution down = solver.solve(tension(5.0, Branch::Unloading));
+    EXPECT_TRUE(up.converged() && down.converged());
+    return (up.tip().position - down.tip().position).norm();
+  };
+  EXPECT_GT(tips(vsnc(linearMaterial(40e9), 0.15)), 1e-4);  // friction alone
+  EXPECT_GT(tips(vsnc(niti(), 0.0)), 1e-4);                 // material alone
+  EXPECT_EQ(tips(vsnc(linearMaterial(40e9), 0.0)), 0.0);    // neither: identical
+}
+
+TEST(GlobalBalance, BaseReactionBalancesEveryCableAndExternalLoad) {
+  RobotDescription d = vsnc(niti(), 0.15);
+  CableDescription side = cable(0.0, CableRouting::NotchEdges, 0.1);  // a second cable, out of the bending plane
+  side.offset = Eigen::Vector2d(0.0, 0.65e-3);
+  side.anchor_s = 0.02;
+  d.cables.push_back(side);
+  const Robot robot = Robot::build(d);
+  LoadCase lc;
+  lc.tensions = {3.0, 0.5};
+  lc.tip_force = Vec3(0.05, -0.02, 0.01);
+  lc.tip_moment = Vec3(1e-4, 0.0, -2e-5);
+  lc.point_loads = {{0.009, Vec3(0.0, 0.03, -0.05)}, {0.02, Vec3(-0.04, 0.0, 0.0)}};
+  lc.base_position = Vec3(0.01, -0.02, 0.005);
+  lc.base_orientation = quatFromAxisAngle(Vec3(1, 2, 0.5), 0.7);
+  const Solution sol = ForwardSolver(robot).solve(lc);
+  ASSERT_TRUE(sol.converged()) << sol.message;
+  const Vec3 p0 = lc.base_position;
+  Vec3 F = sol.base_force, M = sol.base_moment;
+  double scale_F = 0.0, scale_M = 0.0;
+  auto add = [&](const Vec3& f, const Vec3& at) {
+    F += f;
+    M += (at - p0).cross(f);
+    scale_F = std::max(scale_F, f.norm());
+    scale_M = std::max(scale_M, ((at - p0).cross(f)).norm());
+  };
+  for (const auto& guides : sol.guides)
+    for (std::size_t k = 0; k < guides.size(); ++k) {
+      const GuideState& g = guides[k];
+      add(g.tension_out * g.t_out - g.tension_in * g.t_in, g.point);
+      if (g.continuous_after) {  // the resultant of a continuously routed span
+        const GuideState& exit = guides[k + 1];
+        add(exit.tension_in * exit.t_in, exit.point);
+        add(-g.tension_out * g.t_out, g.point);
+      }
+    }
+  auto nodeAt = [&](double s) {
+    for (const RodNode& n : sol.nodes)
+      if (std::abs(n.s - s) < 1e-12) return n.position;
+    ADD_FAILURE() << "no node at s = " << s;
+    return Vec3(Vec3::Zero());
+  };
+  add(lc.tip_force, sol.tip().position);
+  M += lc.tip_moment;
+  for (const PointLoad& pl : lc.point_loads) add(pl.force, nodeAt(pl.s));
+  EXPECT_LT(F.norm(), 1e-9 * scale_F);
+  EXPECT_LT(M.norm(), 1e-9 * scale_M);
+}
+
+TEST(Quaternions, StayUnitAlongTheRodWithoutRenormalisation) {
+  const Robot robot = Robot::build(vsnc(niti(), 0.15));
+  LoadCase lc = tension(9.0);
+  lc.tip_force = Vec3(0.0, 0.1, 0.0);
+  const Solution sol = ForwardSolver(robot).solve(lc);
+  ASSERT_TRUE(sol.converged()) << sol.message;
+  for (const RodNode& n : sol.nodes) EXPECT_NEAR(n.quaternion.norm(), 1.0, 1e-12);
+}
+
+TEST(VsncRobot, SuperelasticNotchesBendPast150DegreesFromStraight) {
+  const Robot robot = Robot::build(vsnc(niti(), 0.15));
+  const Solution sol = ForwardSolver(robot).solve(tension(4.4));
+  ASSERT_TRUE(sol.converged()) << sol.message;
+  EXPECT_GT(bendAngle(sol) * 180 / M_PI, 150.0);
+  double peak = 0.0;
+  for (double e : sol.peak_strain) peak = std::max(peak, e);
+  EXPECT_LT(peak, 0.08);  // inside the recoverable range of NiTi (MODEL.md §9)
+}
+
+TEST(VsncRobot, NotchesCloseInsteadOfFoldingThrough) {
+  // Far past the working range every notch is shut: each cut portion stops near its closing angle
+  // h / (r_o - x_c) instead of folding through (docs/model.md, notch closure).
+  const Robot robot = Robot::build(vsnc(niti(), 0.15));
+  const Solution sol = ForwardSolver(robot).solve(tension(15.0));
+  ASSERT_TRUE(sol.converged()) << sol.message;
+  for (std::size_t i = 0; i < robot.portions().size(); ++i) {
+    const Portion& p = robot.portions()[i];
+    if (p.kind != Portion::Kind::NotchCut) continue;
+    double bend = 0.0;
+    int n = 0;
+    for (const RodNode& node : sol.nodes)
+      if (node.portion == static_cast<int>(i)) {
+        bend += node.u.y();
+        ++n;
+      }
+    const double closing = p.length / (p.geometry.outer_radius - p.geometry.centroid.x());
+    EXPECT_GT(bend / n * p.length, 0.97 * closing) << i;
+    EXPECT_LT(bend / n * p.length, 1.06 * closing) << i;
+  }
+}
+
+TEST(CableRouting, DiscreteCablesMustShareTheirGuides) {
+  RobotDescription d = vsnc(niti(), 0.15);
+  d.cables.push_back(cable(-0.5e-3, CableRouting::GuideSpacing, 0.1, 1e-3));
+  const Robot robot = Robot::build(d);
+  LoadCase lc;
+  lc.tensions = {1.0, 1.0};
+  const Solution sol = ForwardSolver(robot).solve(lc);
+  EXPECT_EQ(sol.status, SolveStatus::InvalidInput);
+  EXPECT_NE(sol.message.find("share the guide positions"), std::string::npos);
+}
+
+TEST(WarmStart, SequenceSolvesAgreeWithColdSolves) {
+  const Robot robot = Robot::build(vsnc(niti(), 0.15));
+  const ForwardSolver solver(robot);
+  WarmStart warm;
+  for (double T : {2.0, 4.0, 6.0, 8.0, 10.0}) {
+    const Solution w = solver.solve(tension(T), warm);
+    const Solution c = solver.solve(tension(T));
+    ASSERT_TRUE(w.converged() && c.converged());
+    EXPECT_LT((w.tip().position - c.tip().position).norm(), 1e-10);
+  }
+}
+
+TEST(Status, WrongInputIsAStatusNotAResult) {
+  const Robot robot = Robot::build(vsnc(niti(), 0.15));
+  LoadCase lc;
+  lc.tensions = {1.0, 2.0};
+  const Solution sol = ForwardSolver(robot).solve(lc);
+  EXPECT_EQ(sol.status, SolveStatus::InvalidInput);
+  EXPECT_TRUE(sol.nodes.empty());
+  LoadCase nan = tension(std::nan(""));
+  EXPECT_EQ(ForwardSolver(robot).solve(nan).status, SolveStatus::InvalidInput);
+}
