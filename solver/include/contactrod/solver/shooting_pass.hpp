@@ -252,7 +252,6 @@ class ShootingPass {
         return {};
       }
       const double gnorm = inverted ? std::numeric_limits<double>::infinity() : g.lpNorm<Eigen::Infinity>();
-      if (std::getenv("CR_DEBUG")) fprintf(stderr, "piece guide %d iter %d g %g shift %g  J %g %g %g %g\n", pieces[0].guide, iter, gnorm, shift.norm(), Jl(0,0), Jl(0,1), Jl(1,0), Jl(1,1));
       // Accept once the remaining step is small enough that its first-order correction is exact to
       // rounding; a recording pass asks for a converged piece so that its stored nodes are final too.
       if (gnorm < piece_tol_) {

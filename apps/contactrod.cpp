@@ -1,0 +1,143 @@
+// contactrod: command-line front end. Each subcommand reads a scene, runs the solver and writes results.
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <cmath>
+#include <cstdio>
+#include <iostream>
+
+#include "contactrod/scenes/result_io.hpp"
+#include "contactrod/scenes/scene.hpp"
+#include "contactrod/solver/forward_solver.hpp"
+
+namespace {
+
+using namespace contactrod;
+
+// Exit codes, documented in --help and docs/result-format.md.
+constexpr int kExitOk = 0;
+constexpr int kExitInternal = 1;
+constexpr int kExitBadInput = 2;
+constexpr int kExitSolveFailed = 3;
+
+struct SimulateArgs {
+  std::string scene;
+  std::string out;
+  double max_step = 0.0;
+  bool quiet = false;
+  bool no_timing = false;
+};
+
+std::string tensionsText(const std::vector<double>& t) {
+  std::string s;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%s%.3g", i ? "," : "", t[i]);
+    s += buf;
+  }
+  return s.empty() ? "-" : s;
+}
+
+void printProgress(std::size_t i, std::size_t n, const StepResult& st) {
+  const Solution& sol = st.solution;
+  if (sol.converged()) {
+    std::fprintf(stderr, "[%3zu/%zu] %-12s T=%s N  converged  %2d it  %7.3f ms  bend %6.1f deg\n", i + 1, n,
+                 st.label.c_str(), tensionsText(st.loads.tensions).c_str(), sol.iterations, sol.solve_time_s * 1e3,
+                 tipBendAngle(sol, st.loads) * 180.0 / M_PI);
+  } else {
+    std::fprintf(stderr, "[%3zu/%zu] %-12s T=%s N  FAILED: %s: %s\n", i + 1, n, st.label.c_str(),
+                 tensionsText(st.loads.tensions).c_str(), toString(sol.status), sol.message.c_str());
+  }
+}
+
+int runSimulate(const SimulateArgs& args) {
+  Scene scene;
+  try {
+    scene = loadScene(args.scene);
+  } catch (const SceneError& e) {
+    std::fprintf(stderr, "contactrod: %s\n", e.what());
+    return kExitBadInput;
+  }
+  std::optional<Robot> robot;
+  try {
+    robot = Robot::build(scene.robot);
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "contactrod: %s: robot: %s\n", args.scene.c_str(), e.what());
+    return kExitBadInput;
+  }
+  ForwardOptions options;
+  options.max_step = args.max_step > 0.0 ? args.max_step : scene.solver.max_step;
+  options.tolerance = scene.solver.tolerance;
+  const ForwardSolver solver(*robot, options);
+
+  const std::vector<LoadCase> cases = loadCases(scene);
+  const bool progress = !args.quiet && ::isatty(STDERR_FILENO);
+  std::vector<StepResult> results;
+  WarmStart warm;  // each step starts from the last converged one
+  std::size_t failed = 0;
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    StepResult st{scene.steps[i].label, cases[i], solver.solve(cases[i], warm)};
+    if (st.solution.status == SolveStatus::InvalidInput) {
+      std::fprintf(stderr, "contactrod: %s: steps[%zu]: %s\n", args.scene.c_str(), i, st.solution.message.c_str());
+      return kExitBadInput;
+    }
+    if (!st.solution.converged()) ++failed;
+    if (progress) printProgress(i, cases.size(), st);
+    results.push_back(std::move(st));
+  }
+  RunInfo info{"simulate", args.scene, !args.no_timing};
+  try {
+    writeResultFiles(args.out, info, scene, *robot, results);
+  } catch (const ResultWriteError& e) {
+    std::fprintf(stderr, "contactrod: %s\n", e.what());
+    return kExitInternal;
+  }
+  if (!args.quiet)
+    std::fprintf(stderr, "contactrod: %zu of %zu steps converged; wrote %s/result.json and %s/shape.csv\n",
+                 cases.size() - failed, cases.size(), args.out.c_str(), args.out.c_str());
+  return failed ? kExitSolveFailed : kExitOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "contactrod - shape and contact-force estimation for cable-driven notched-tube continuum robots.\n"
+      "A quaternion Cosserat rod model with cable friction, superelastic NiTi and notch closure.\n"
+      "All inputs and results are SI (m, N, N m, rad). Scene format: docs/scene-format.md;\n"
+      "result format: docs/result-format.md.\n\n"
+      "Exit status: 0 success, 1 internal or I/O error, 2 bad input (scene, options),\n"
+      "3 a step did not converge (its status is in result.json).",
+      "contactrod"};
+  app.set_version_flag("--version", "contactrod 0.1.0");
+  app.require_subcommand(1);
+
+  SimulateArgs sim;
+  CLI::App* simulate = app.add_subcommand(
+      "simulate",
+      "Solve the free-space equilibrium of every step of a scene, warm-starting each step from the\n"
+      "previous one, and write OUTDIR/result.json (all states, cable tensions, base reactions, strains)\n"
+      "and OUTDIR/shape.csv (centreline of every step).");
+  simulate->add_option("scene", sim.scene, "Scene file (YAML), e.g. scenes/vsnc.yaml")->required();
+  simulate->add_option("-o,--out", sim.out, "Output folder (created if missing)")->required();
+  simulate->add_option("--max-step", sim.max_step,
+                       "Longest integration step along the rod, m (overrides the scene's solver.max_step)")
+      ->check(CLI::PositiveNumber);
+  simulate->add_flag("-q,--quiet", sim.quiet, "No progress lines and no summary");
+  simulate->add_flag("--no-timing", sim.no_timing,
+                     "Write solve times as 0, so that reruns give byte-identical result files");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? kExitOk : kExitBadInput;
+  }
+  try {
+    if (*simulate) return runSimulate(sim);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "contactrod: internal error: %s\n", e.what());
+    return kExitInternal;
+  }
+  return kExitInternal;
+}

@@ -1,0 +1,44 @@
+#pragma once
+// Result files of a run (docs/result-format.md): OUTDIR/result.json and OUTDIR/shape.csv, SI units,
+// written atomically (temporary files renamed into place) so that a failure never leaves half a result.
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "contactrod/model/robot.hpp"
+#include "contactrod/scenes/scene.hpp"
+#include "contactrod/solver/solution.hpp"
+
+namespace contactrod {
+
+/// One solved step of a sequence.
+struct StepResult {
+  std::string label;
+  LoadCase loads;
+  Solution solution;
+};
+
+struct RunInfo {
+  std::string command;       ///< e.g. "simulate"
+  std::string scene_file;    ///< as given on the command line
+  bool include_timing = true;///< false: solve times are written as 0 (byte-identical reruns)
+};
+
+class ResultWriteError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// The result document as JSON text.
+std::string resultJson(const RunInfo& info, const Scene& scene, const Robot& robot,
+                       const std::vector<StepResult>& steps);
+/// The centreline of every converged step as CSV text.
+std::string shapeCsv(const std::vector<StepResult>& steps);
+/// Write result.json and shape.csv into `dir` (created if missing). Throws ResultWriteError.
+void writeResultFiles(const std::string& dir, const RunInfo& info, const Scene& scene, const Robot& robot,
+                      const std::vector<StepResult>& steps);
+
+/// Angle between the base axis and the tip tangent, rad, in [0, pi].
+double tipBendAngle(const Solution& solution, const LoadCase& loads);
+
+}  // namespace contactrod

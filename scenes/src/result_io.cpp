@@ -1,0 +1,183 @@
+#include "contactrod/scenes/result_io.hpp"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+namespace contactrod {
+namespace {
+
+using nlohmann::json;
+
+json vec(const Eigen::Ref<const Eigen::VectorXd>& v) {
+  json a = json::array();
+  for (int i = 0; i < v.size(); ++i) a.push_back(v[i]);
+  return a;
+}
+
+const char* branchName(Branch b) { return b == Branch::Loading ? "loading" : "unloading"; }
+
+json cableJson(const std::vector<GuideState>& guides) {
+  json c;
+  c["tension"] = json::array();
+  c["guides"] = json::array();
+  for (const GuideState& g : guides) {
+    if (!g.anchor) c["tension"].push_back(g.tension_out);
+    c["guides"].push_back({{"s", g.s},
+                           {"point", vec(g.point)},
+                           {"tension_in", g.tension_in},
+                           {"tension_out", g.tension_out},
+                           {"direction_in", vec(g.t_in)},
+                           {"direction_out", vec(g.t_out)},
+                           {"normal_force", g.normal_force},
+                           {"anchor", g.anchor},
+                           {"continuous_after", g.continuous_after}});
+  }
+  c["tension_at_anchor"] = guides.empty() ? 0.0 : guides.back().tension_in;
+  return c;
+}
+
+json stepJson(std::size_t index, const StepResult& st, const Robot& robot, bool timing) {
+  const Solution& sol = st.solution;
+  json j;
+  j["index"] = index;
+  j["label"] = st.label;
+  j["status"] = sol.converged() ? std::string("converged") : std::string(toString(sol.status)) + ": " + sol.message;
+  j["converged"] = sol.converged();
+  j["iterations"] = sol.iterations;
+  j["continuation_stages"] = sol.continuation_stages;
+  j["solve_time_s"] = timing ? sol.solve_time_s : 0.0;
+  j["branch"] = branchName(st.loads.branch);
+  j["input"] = {{"tension", st.loads.tensions},
+                {"base_position", vec(st.loads.base_position)},
+                {"base_quaternion_wxyz", vec(st.loads.base_orientation)},
+                {"tip_force", vec(st.loads.tip_force)},
+                {"tip_moment", vec(st.loads.tip_moment)}};
+  if (!sol.converged()) return j;  // a failed solve reports its status, never numbers that look valid
+  j["residual"] = sol.residual;
+  const RodNode& tip = sol.tip();
+  j["tip"] = {{"s", tip.s},
+              {"position", vec(tip.position)},
+              {"quaternion_wxyz", vec(tip.quaternion)},
+              {"bend_angle_deg", tipBendAngle(sol, st.loads) * 180.0 / M_PI}};
+  j["base"] = {{"position", vec(st.loads.base_position)},
+               {"quaternion_wxyz", vec(st.loads.base_orientation)},
+               {"force", vec(sol.base_force)},
+               {"moment", vec(sol.base_moment)}};
+  json s = json::array(), p = json::array(), q = json::array(), n = json::array(), m = json::array();
+  for (const RodNode& node : sol.nodes) {
+    s.push_back(node.s);
+    p.push_back(vec(node.position));
+    q.push_back(vec(node.quaternion));
+    n.push_back(vec(node.force));
+    m.push_back(vec(node.moment));
+  }
+  j["shape"] = {{"s", s}, {"position", p}, {"quaternion_wxyz", q}, {"internal_force", n}, {"internal_moment", m}};
+  json cables = json::array();
+  for (const auto& g : sol.guides) cables.push_back(cableJson(g));
+  j["cables"] = cables;
+  if (!cables.empty()) j["cable"] = cables.front();
+  json portions = json::array();
+  double peak = 0.0;
+  for (std::size_t i = 0; i < robot.portions().size(); ++i) {
+    const Portion& por = robot.portions()[i];
+    portions.push_back({{"index", i},
+                        {"kind", toString(por.kind)},
+                        {"section", robot.description().sections[por.section].name},
+                        {"s", {por.s0, por.s0 + por.length}},
+                        {"peak_strain", sol.peak_strain[i]}});
+    peak = std::max(peak, sol.peak_strain[i]);
+  }
+  j["strain"] = {{"peak", peak}, {"portions", portions}};
+  return j;
+}
+
+/// Write `text` to `path` through a temporary file in the same folder and an atomic rename.
+void writeAtomically(const std::filesystem::path& path, const std::string& text) {
+  const std::filesystem::path tmp = path.string() + ".tmp" + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw ResultWriteError("cannot write " + tmp.string());
+    out << text;
+    out.flush();
+    if (!out) {
+      std::error_code ec;
+      std::filesystem::remove(tmp, ec);
+      throw ResultWriteError("cannot write " + tmp.string() + " (disk full?)");
+    }
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ec);
+    throw ResultWriteError("cannot move the result into place at " + path.string() + ": " + ec.message());
+  }
+}
+
+}  // namespace
+
+double tipBendAngle(const Solution& sol, const LoadCase& loads) {
+  const Vec3 base_axis = quatToRotation(loads.base_orientation).col(2);
+  const Vec3 tip_axis = quatToRotation(sol.tip().quaternion).col(2);
+  return std::atan2(base_axis.cross(tip_axis).norm(), base_axis.dot(tip_axis));
+}
+
+std::string resultJson(const RunInfo& info, const Scene& scene, const Robot& robot,
+                       const std::vector<StepResult>& steps) {
+  json doc;
+  doc["format"] = "contactrod-result";
+  doc["format_version"] = 1;
+  doc["units"] = "SI (m, N, N m, rad); quaternions scalar first (w, x, y, z)";
+  doc["command"] = info.command;
+  doc["scene"] = {{"name", scene.name}, {"file", info.scene_file}, {"description", scene.description}};
+  doc["robot"] = {{"name", robot.description().name},
+                  {"length", robot.length()},
+                  {"portions", robot.portions().size()},
+                  {"cables", robot.cables().size()},
+                  {"reference_bending_stiffness", robot.referenceBendingStiffness()}};
+  std::size_t converged = 0;
+  json arr = json::array();
+  for (std::size_t i = 0; i < steps.size(); ++i) {
+    arr.push_back(stepJson(i, steps[i], robot, info.include_timing));
+    converged += steps[i].solution.converged() ? 1 : 0;
+  }
+  doc["summary"] = {{"steps", steps.size()}, {"converged", converged}, {"failed", steps.size() - converged}};
+  doc["steps"] = arr;
+  return doc.dump() + "\n";  // compact: a sequence holds thousands of nodes
+}
+
+std::string shapeCsv(const std::vector<StepResult>& steps) {
+  std::ostringstream out;
+  out << std::setprecision(17);
+  out << "step,s,x,y,z,qw,qx,qy,qz\n";
+  for (std::size_t i = 0; i < steps.size(); ++i) {
+    if (!steps[i].solution.converged()) continue;
+    for (const RodNode& n : steps[i].solution.nodes) {
+      out << i << ',' << n.s;
+      for (int k = 0; k < 3; ++k) out << ',' << n.position[k];
+      for (int k = 0; k < 4; ++k) out << ',' << n.quaternion[k];
+      out << '\n';
+    }
+  }
+  return out.str();
+}
+
+void writeResultFiles(const std::string& dir, const RunInfo& info, const Scene& scene, const Robot& robot,
+                      const std::vector<StepResult>& steps) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec || !std::filesystem::is_directory(dir)) throw ResultWriteError("cannot create the output folder " + dir);
+  // Both texts are complete before either file is touched.
+  const std::string json_text = resultJson(info, scene, robot, steps);
+  const std::string csv_text = shapeCsv(steps);
+  writeAtomically(std::filesystem::path(dir) / "shape.csv", csv_text);
+  writeAtomically(std::filesystem::path(dir) / "result.json", json_text);
+}
+
+}  // namespace contactrod
