@@ -14,3 +14,8 @@ set(CONTACTROD_SOURCE_DIR ${PROJECT_SOURCE_DIR})
 foreach(t test_scene test_free_space)
   target_compile_definitions(${t} PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endforeach()
+# End-to-end tests of the command-line tool: they run the built binary.
+contactrod_test(test_cli contactrod_scenes nlohmann_json::nlohmann_json)
+add_dependencies(test_cli contactrod)
+target_compile_definitions(test_cli PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  CONTACTROD_CLI="$<TARGET_FILE:contactrod>")

@@ -3,6 +3,7 @@
 #include <Eigen/LU>
 #include <chrono>
 #include <cmath>
+#include <optional>
 
 namespace contactrod {
 namespace {
@@ -60,70 +61,51 @@ int ForwardSolver::jetCables() const {
   return n;
 }
 
-ForwardSolver::Attempt ForwardSolver::newton(const LoadCase& lc, const ShootingGrid& grid, WarmStart& st) const {
+ForwardSolver::Attempt ForwardSolver::newton(const LoadCase& lc, const ShootingGrid& grid, WarmStart& st,
+                                             PassRecord* record) const {
   const int n = jetCables();
-  if (n <= 1) return newtonWith<8>(lc, grid, st);
-  if (n == 2) return newtonWith<10>(lc, grid, st);
-  if (n <= 4) return newtonWith<14>(lc, grid, st);
+  if (n <= 1) return newtonWith<1>(lc, grid, st, record);
+  if (n == 2) return newtonWith<2>(lc, grid, st, record);
+  if (n <= 4) return newtonWith<4>(lc, grid, st, record);
   Attempt a;
   a.status = SolveStatus::InvalidInput;
   a.message = "at most 4 cables may be routed through discrete guides";
   return a;
 }
 
-PassRecord ForwardSolver::record(const LoadCase& lc, const ShootingGrid& grid, WarmStart& st) const {
-  const int n = jetCables();
-  if (n <= 1) return recordWith<8>(lc, grid, st);
-  if (n == 2) return recordWith<10>(lc, grid, st);
-  return recordWith<14>(lc, grid, st);
-}
-
-template <int N>
-PassRecord ForwardSolver::recordWith(const LoadCase& lc, const ShootingGrid& grid, WarmStart& st) const {
-  using J = ceres::Jet<double, N>;
-  PassRecord rec;
-  Vec3T<J> E0 = st.E0.cast<J>(), M0 = st.M0.cast<J>(), EL, ML;
-  // Converge every piece fully so that the stored nodes are those of the final directions.
-  shoot<N>(robot_, grid, lc, st.directions, E0, M0, EL, ML, &rec, 1e-13);
-  return rec;
-}
-
-template <int N>
-ForwardSolver::Attempt ForwardSolver::newtonWith(const LoadCase& lc, const ShootingGrid& grid, WarmStart& st) const {
-  using J = ceres::Jet<double, N>;
+// Newton's method on the six scaled base unknowns. Each iteration first runs a value pass (Jets that
+// carry only the local cable-piece slots), which also records the state; only when its residual is not
+// yet converged does a Jacobian pass (six more slots) follow. A pure cable load is thus solved by one
+// value pass: its external resultant and moment are known at the base.
+template <int NC>
+ForwardSolver::Attempt ForwardSolver::newtonWith(const LoadCase& lc, const ShootingGrid& grid, WarmStart& st,
+                                                 PassRecord* record) const {
+  constexpr int kLocal = 2 * NC;
+  using V = ceres::Jet<double, kLocal>;
   Attempt a;
   Eigen::Matrix<double, 6, 1> y;
   y << st.E0 / force_scale_, st.M0 / moment_scale_;
   for (int it = 0; it <= options_.max_iterations; ++it) {
-    Vec3T<J> E0, M0, EL, ML;
-    for (int i = 0; i < 3; ++i) {
-      E0[i] = J(y[i] * force_scale_, i);
-      E0[i].v *= force_scale_;
-      M0[i] = J(y[3 + i] * moment_scale_, 3 + i);
-      M0[i].v *= moment_scale_;
-    }
-    PassOutput pass = shoot<N>(robot_, grid, lc, st.directions, E0, M0, EL, ML, nullptr, options_.piece_tolerance);
     a.iterations = it;
+    const Vec3 E0d = y.head<3>() * force_scale_, M0d = y.tail<3>() * moment_scale_;
+    Vec3T<V> E0 = E0d.cast<V>(), M0 = M0d.cast<V>(), EL, ML;
+    const PassOutput pass =
+        shoot<0, kLocal>(robot_, grid, lc, st.directions, E0, M0, EL, ML, record, options_.piece_tolerance);
     if (!pass.ok) {
       a.status = pass.failure;
       a.message = pass.message;
       return a;
     }
     Eigen::Matrix<double, 6, 1> r;
-    Eigen::Matrix<double, 6, 6> Jac;
     for (int i = 0; i < 3; ++i) {
-      const J rf = (EL[i] - lc.tip_force[i]) / force_scale_;
-      const J rm = (ML[i] - lc.tip_moment[i]) / moment_scale_;
-      r[i] = rf.a;
-      r[3 + i] = rm.a;
-      Jac.row(i) = rf.v.template head<6>().transpose();
-      Jac.row(3 + i) = rm.v.template head<6>().transpose();
+      r[i] = (EL[i].a - lc.tip_force[i]) / force_scale_;
+      r[3 + i] = (ML[i].a - lc.tip_moment[i]) / moment_scale_;
     }
     a.residual = r.lpNorm<Eigen::Infinity>();
     a.piece_residual = pass.piece_residual;
     st.directions = pass.directions;
-    st.E0 = y.head<3>() * force_scale_;
-    st.M0 = y.tail<3>() * moment_scale_;
+    st.E0 = E0d;
+    st.M0 = M0d;
     if (!std::isfinite(a.residual) || a.residual > 1e8) {
       a.status = SolveStatus::Diverged;
       a.message = "the tip residual grew without bound";
@@ -134,7 +116,13 @@ ForwardSolver::Attempt ForwardSolver::newtonWith(const LoadCase& lc, const Shoot
       a.status = SolveStatus::Converged;
       return a;
     }
-    Eigen::Matrix<double, 6, 1> step = -Jac.fullPivLu().solve(r);
+    const std::optional<Eigen::Matrix<double, 6, 6>> jac = jacobian<NC>(lc, grid, st, y);
+    if (!jac) {
+      a.status = SolveStatus::Diverged;
+      a.message = "the Jacobian pass failed";
+      return a;
+    }
+    Eigen::Matrix<double, 6, 1> step = -jac->fullPivLu().solve(r);
     if (!step.allFinite()) {
       a.status = SolveStatus::Diverged;
       a.message = "singular Jacobian of the shooting residual";
@@ -148,6 +136,31 @@ ForwardSolver::Attempt ForwardSolver::newtonWith(const LoadCase& lc, const Shoot
   a.message = "no convergence in " + std::to_string(options_.max_iterations) + " Newton iterations (residual " +
               std::to_string(a.residual) + ")";
   return a;
+}
+
+/// d(scaled tip residual)/d(scaled base unknowns) from a pass whose Jets also carry the six base slots.
+template <int NC>
+std::optional<Eigen::Matrix<double, 6, 6>> ForwardSolver::jacobian(const LoadCase& lc, const ShootingGrid& grid,
+                                                                   const WarmStart& st,
+                                                                   const Eigen::Matrix<double, 6, 1>& y) const {
+  constexpr int kSlots = 6 + 2 * NC;
+  using J = ceres::Jet<double, kSlots>;
+  Vec3T<J> E0, M0, EL, ML;
+  for (int i = 0; i < 3; ++i) {
+    E0[i] = J(y[i] * force_scale_, i);
+    E0[i].v *= force_scale_;
+    M0[i] = J(y[3 + i] * moment_scale_, 3 + i);
+    M0[i].v *= moment_scale_;
+  }
+  const PassOutput pass =
+      shoot<6, kSlots>(robot_, grid, lc, st.directions, E0, M0, EL, ML, nullptr, options_.piece_tolerance);
+  if (!pass.ok) return std::nullopt;
+  Eigen::Matrix<double, 6, 6> jac;
+  for (int i = 0; i < 3; ++i) {
+    jac.row(i) = EL[i].v.template head<6>().transpose() / force_scale_;
+    jac.row(3 + i) = ML[i].v.template head<6>().transpose() / moment_scale_;
+  }
+  return jac;
 }
 
 Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm) const {
@@ -164,8 +177,9 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm) const {
   }
   const ShootingGrid grid = ShootingGrid::build(robot_, lc, options_.max_step);
 
+  PassRecord rec;
   WarmStart st = warm.valid ? warm : straightStart(lc);
-  Attempt att = newton(lc, grid, st);
+  Attempt att = newton(lc, grid, st, &rec);
   sol.iterations = att.iterations;
   if (!att.converged && att.status != SolveStatus::FrictionLock) {
     // Load continuation from the unloaded straight rod, with adaptive increments.
@@ -174,7 +188,7 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm) const {
     while (done < 1.0) {
       const double next = std::min(1.0, done + inc);
       WarmStart trial = st;
-      const Attempt step = newton(lc.scaled(next), grid, trial);
+      const Attempt step = newton(lc.scaled(next), grid, trial, &rec);
       sol.iterations += step.iterations;
       if (step.converged) {
         st = trial;
@@ -198,8 +212,7 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm) const {
     return finish();
   }
 
-  // Record the converged state.
-  PassRecord rec = record(lc, grid, st);
+  // The converged state is the one the last value pass recorded.
   sol.status = SolveStatus::Converged;
   sol.nodes = std::move(rec.nodes);
   sol.guides = std::move(rec.guides);

@@ -52,12 +52,13 @@ class ForwardSolver {
     int iterations = 0;
     double residual = 0.0, piece_residual = 0.0;
   };
-  Attempt newton(const LoadCase& loads, const ShootingGrid& grid, WarmStart& state) const;
-  template <int N>
-  Attempt newtonWith(const LoadCase& loads, const ShootingGrid& grid, WarmStart& state) const;
-  template <int N>
-  PassRecord recordWith(const LoadCase& loads, const ShootingGrid& grid, WarmStart& state) const;
-  PassRecord record(const LoadCase& loads, const ShootingGrid& grid, WarmStart& state) const;
+  Attempt newton(const LoadCase& loads, const ShootingGrid& grid, WarmStart& state, PassRecord* record) const;
+  template <int NC>
+  Attempt newtonWith(const LoadCase& loads, const ShootingGrid& grid, WarmStart& state, PassRecord* record) const;
+  template <int NC>
+  std::optional<Eigen::Matrix<double, 6, 6>> jacobian(const LoadCase& loads, const ShootingGrid& grid,
+                                                      const WarmStart& state,
+                                                      const Eigen::Matrix<double, 6, 1>& y) const;
   int jetCables() const;
   WarmStart straightStart(const LoadCase& loads) const;
 

@@ -1,7 +1,7 @@
 #pragma once
-// The shooting pass itself (included by shooting.hpp). Written for ceres::Jet<double, N> with
-// N = 6 + 2 * (number of discretely routed cables, rounded up): slots 0-5 carry d/d(E0, M0), the rest
-// carry the local piece-direction unknowns of the piece being solved.
+// The shooting pass itself (included by shooting.hpp). Written for ceres::Jet<double, N>: the first B
+// slots carry d/d(E0, M0) (B = 6 for a Jacobian pass, 0 for a value pass), the remaining N - B = 2 per
+// discretely routed cable carry the local piece-direction unknowns of the piece being solved.
 #include <Eigen/LU>
 #include <algorithm>
 #include <limits>
@@ -20,37 +20,35 @@ struct RodState {
   std::vector<T> span_tension;
 };
 
-/// Number of Jet slots used for the base unknowns.
-constexpr int kBaseSlots = 6;
-
 /// x <- x - (local slots of x) * K, for the implicit-function correction after a local solve:
 /// `shift` (m) is the Newton step of the local unknowns in values, `gain` (m x 6) its derivative part.
-template <int N>
+template <int B, int N>
 void correctJet(ceres::Jet<double, N>& x, const Eigen::VectorXd& shift, const Eigen::MatrixXd& gain) {
   const int m = static_cast<int>(shift.size());
-  const Eigen::Matrix<double, 1, Eigen::Dynamic> local = x.v.segment(kBaseSlots, m).transpose();
+  const Eigen::Matrix<double, 1, Eigen::Dynamic> local = x.v.segment(B, m).transpose();
   x.a -= local * shift;
-  x.v.template head<kBaseSlots>() -= (local * gain).transpose();
-  x.v.segment(kBaseSlots, m).setZero();
+  if constexpr (B > 0) x.v.template head<B>() -= (local * gain).transpose();
+  x.v.segment(B, m).setZero();
 }
-template <int N, int R, int C>
+template <int B, int N, int R, int C>
 void correctJet(Eigen::Matrix<ceres::Jet<double, N>, R, C>& x, const Eigen::VectorXd& shift,
                 const Eigen::MatrixXd& gain) {
-  for (int i = 0; i < x.size(); ++i) correctJet(x.data()[i], shift, gain);
+  for (int i = 0; i < x.size(); ++i) correctJet<B>(x.data()[i], shift, gain);
 }
-template <int N>
+template <int B, int N>
 void correctState(RodState<ceres::Jet<double, N>>& st, const Eigen::VectorXd& shift, const Eigen::MatrixXd& gain) {
-  correctJet(st.p, shift, gain);
-  correctJet(st.E, shift, gain);
-  correctJet(st.M, shift, gain);
-  correctJet(st.q, shift, gain);
+  correctJet<B>(st.p, shift, gain);
+  correctJet<B>(st.E, shift, gain);
+  correctJet<B>(st.M, shift, gain);
+  correctJet<B>(st.q, shift, gain);
   st.R = quatToRotation(st.q);
   for (auto& r : st.runs) {
-    correctJet(r.from, shift, gain);
-    correctJet(r.dir, shift, gain);
-    correctJet(r.tension, shift, gain);
+    correctJet<B>(r.from, shift, gain);
+    correctJet<B>(r.dir, shift, gain);
+    correctJet<B>(r.frame, shift, gain);
+    correctJet<B>(r.tension, shift, gain);
   }
-  for (auto& t : st.span_tension) correctJet(t, shift, gain);
+  for (auto& t : st.span_tension) correctJet<B>(t, shift, gain);
 }
 
 /// Two unit vectors orthogonal to d and to each other: the tangent plane of the piece direction.
@@ -60,11 +58,11 @@ inline std::pair<Vec3, Vec3> tangentBasis(const Vec3& d) {
   return {e1, d.cross(e1)};
 }
 
-template <int N>
+template <int B, int N>
 class ShootingPass {
  public:
   using J = ceres::Jet<double, N>;
-  static constexpr int kMaxPieces = (N - kBaseSlots) / 2;
+  static constexpr int kMaxPieces = (N - B) / 2;
 
   ShootingPass(const Robot& robot, const ShootingGrid& grid, const LoadCase& lc, const CableDirections& guesses,
                PassRecord* record, double piece_tolerance)
@@ -198,7 +196,7 @@ class ShootingPass {
         Vec3 dv;
         for (int i = 0; i < 3; ++i) dv[i] = dir_body[j][i].a;
         basis[j] = tangentBasis(dv);
-        J a1(0.0, kBaseSlots + 2 * j), a2(0.0, kBaseSlots + 2 * j + 1);
+        J a1(0.0, B + 2 * j), a2(0.0, B + 2 * j + 1);
         const Vec3T<J> w = dir_body[j] + a1 * basis[j].first.cast<J>() + a2 * basis[j].second.cast<J>();
         d[j] = w / w.norm();
         if (!openPiece(st, pieces[j], st.R * d[j])) return {};
@@ -230,7 +228,7 @@ class ShootingPass {
       // It also vanishes for a chord opposite to d: such an inverted piece (an overshooting iterate) is
       // treated like a failed step.
       Eigen::VectorXd g(2 * m);
-      Eigen::MatrixXd Jl(2 * m, 2 * m), Gy(2 * m, kBaseSlots);
+      Eigen::MatrixXd Jl(2 * m, 2 * m), Gy(2 * m, B);
       bool inverted = false;
       for (const Closing& c : closed) {
         const int j = pieceIndex(pieces, c.cable);
@@ -239,10 +237,12 @@ class ShootingPass {
         const J g1 = diff.dot(basis[j].first.cast<J>()), g2 = diff.dot(basis[j].second.cast<J>());
         g[2 * j] = g1.a;
         g[2 * j + 1] = g2.a;
-        Jl.row(2 * j) = g1.v.segment(kBaseSlots, 2 * m).transpose();
-        Jl.row(2 * j + 1) = g2.v.segment(kBaseSlots, 2 * m).transpose();
-        Gy.row(2 * j) = g1.v.template head<kBaseSlots>().transpose();
-        Gy.row(2 * j + 1) = g2.v.template head<kBaseSlots>().transpose();
+        Jl.row(2 * j) = g1.v.segment(B, 2 * m).transpose();
+        Jl.row(2 * j + 1) = g2.v.segment(B, 2 * m).transpose();
+        if constexpr (B > 0) {
+          Gy.row(2 * j) = g1.v.template head<B>().transpose();
+          Gy.row(2 * j + 1) = g2.v.template head<B>().transpose();
+        }
       }
       const Eigen::PartialPivLU<Eigen::MatrixXd> lu(Jl);
       const Eigen::VectorXd shift = lu.solve(g);
@@ -256,16 +256,18 @@ class ShootingPass {
       // rounding; a recording pass asks for a converged piece so that its stored nodes are final too.
       if (gnorm < piece_tol_) {
         out_.piece_residual = std::max(out_.piece_residual, gnorm);
-        correctState(st, shift, gain);
+        correctState<B>(st, shift, gain);
         for (int j = 0; j < m; ++j) {
           Vec3T<J> dj = d[j];
-          correctJet(dj, shift, gain);
+          correctJet<B>(dj, shift, gain);
           for (int i = 0; i < 3; ++i) out_.directions[pieces[j].cable][pieces[j].guide][i] = dj[i].a;
         }
         for (Opening& o : next) {
-          correctJet(o.t_in, shift, gain);
-          correctJet(o.tension_in, shift, gain);
+          correctJet<B>(o.t_in, shift, gain);
+          correctJet<B>(o.tension_in, shift, gain);
         }
+        for (PendingNode& pn : pending_nodes_) correctNode(pn, shift, gain);
+        for (auto& pg : pending_guides_) correctGuide(pg.second, shift, gain);
         in_unit_ = false;
         commitGuides();
         if (record_) flushNodes(pending_nodes_);
@@ -293,8 +295,9 @@ class ShootingPass {
           const Vec3& e1 = best_basis[j].first;
           const Vec3& e2 = best_basis[j].second;
           step.a = damping * (best_shift[2 * j] * e1[i] + best_shift[2 * j + 1] * e2[i]);
-          step.v.template head<kBaseSlots>() =
-              damping * (best_gain.row(2 * j) * e1[i] + best_gain.row(2 * j + 1) * e2[i]).transpose();
+          if constexpr (B > 0)
+            step.v.template head<B>() =
+                damping * (best_gain.row(2 * j) * e1[i] + best_gain.row(2 * j + 1) * e2[i]).transpose();
           w[i] -= step;
         }
         dir_body[j] = w / w.norm();
@@ -436,24 +439,48 @@ class ShootingPass {
 
   int currentPortion() const { return current_portion_; }
 
-  void recordNode(const RodState<J>& st, double s, int portion, const StageOut<J>& so) {
-    if (!record_) return;
-    RodNode node;
-    node.s = s;
-    for (int i = 0; i < 3; ++i) {
-      node.position[i] = st.p[i].a;
-      node.force[i] = so.n_world[i].a;
-      node.moment[i] = so.m_world[i].a;
-      node.v[i] = so.v[i].a;
-      node.u[i] = so.u[i].a;
-    }
-    for (int i = 0; i < 4; ++i) node.quaternion[i] = st.q[i].a;
-    node.portion = portion;
-    pending_nodes_.push_back(node);
+  /// A node recorded inside a piece keeps its Jets until the piece is accepted, so that the piece's
+  /// final first-order correction reaches the stored values too.
+  struct PendingNode {
+    double s = 0.0;
+    int portion = 0;
+    Vec3T<J> p, force, moment, v, u;
+    QuatT<J> q;
+  };
+  struct PendingGuide {
+    GuideState value;  ///< s and flags
+    Vec3T<J> point, t_in, t_out;
+    J tension_in, tension_out;
+  };
+
+  void correctNode(PendingNode& n, const Eigen::VectorXd& shift, const Eigen::MatrixXd& gain) {
+    for (Vec3T<J>* x : {&n.p, &n.force, &n.moment, &n.v, &n.u}) correctJet<B>(*x, shift, gain);
+    correctJet<B>(n.q, shift, gain);
+  }
+  void correctGuide(PendingGuide& g, const Eigen::VectorXd& shift, const Eigen::MatrixXd& gain) {
+    for (Vec3T<J>* x : {&g.point, &g.t_in, &g.t_out}) correctJet<B>(*x, shift, gain);
+    correctJet<B>(g.tension_in, shift, gain);
+    correctJet<B>(g.tension_out, shift, gain);
   }
 
-  void flushNodes(std::vector<RodNode>& nodes) {
-    for (const RodNode& n : nodes) {
+  void recordNode(const RodState<J>& st, double s, int portion, const StageOut<J>& so) {
+    if (!record_) return;
+    pending_nodes_.push_back({s, portion, st.p, so.n_world, so.m_world, so.v, so.u, st.q});
+  }
+
+  static Vec3 values(const Vec3T<J>& x) { return Vec3(x[0].a, x[1].a, x[2].a); }
+
+  void flushNodes(std::vector<PendingNode>& nodes) {
+    for (const PendingNode& pn : nodes) {
+      RodNode n;
+      n.s = pn.s;
+      n.portion = pn.portion;
+      n.position = values(pn.p);
+      n.force = values(pn.force);
+      n.moment = values(pn.moment);
+      n.v = values(pn.v);
+      n.u = values(pn.u);
+      for (int i = 0; i < 4; ++i) n.quaternion[i] = pn.q[i].a;
       portionStrainPeak<double>(robot_.portions()[n.portion], n.v, n.u, record_->peak_strain[n.portion]);
       // An interval's end node and the next interval's start node coincide: keep the proximal one.
       if (record_->nodes.empty() || n.s > record_->nodes.back().s + 1e-15) record_->nodes.push_back(n);
@@ -463,35 +490,27 @@ class ShootingPass {
 
   void recordGuide(const RodState<J>& st, const Opening& o, const Vec3T<J>& t_out, const J& tension_out) {
     if (!record_) return;
-    GuideState g;
-    g.s = robot_.cables()[o.cable].guides[o.guide];
-    const Vec3T<J> x = st.p + st.R * robot_.cables()[o.cable].offset.template cast<J>();
-    for (int i = 0; i < 3; ++i) {
-      g.point[i] = x[i].a;
-      g.t_in[i] = o.t_in[i].a;
-      g.t_out[i] = t_out[i].a;
-    }
-    g.tension_in = o.tension_in.a;
-    g.tension_out = tension_out.a;
-    g.normal_force = guideNormalForce(g.tension_in, g.tension_out, g.t_in, g.t_out);
-    g.continuous_after = robot_.cables()[o.cable].opens_continuous[o.guide];
+    PendingGuide g;
+    g.value.s = robot_.cables()[o.cable].guides[o.guide];
+    g.value.continuous_after = robot_.cables()[o.cable].opens_continuous[o.guide];
+    g.point = st.p + st.R * robot_.cables()[o.cable].offset.template cast<J>();
+    g.t_in = o.t_in;
+    g.t_out = t_out;
+    g.tension_in = o.tension_in;
+    g.tension_out = tension_out;
     pending_guides_.push_back({o.cable, g});
     if (!in_unit_) commitGuides();
   }
 
   void recordAnchor(const RodState<J>& st, int c, const Vec3T<J>& t_in, const J& tension_in) {
     if (!record_) return;
-    GuideState g;
-    g.s = robot_.cables()[c].anchor_s;
-    const Vec3T<J> x = st.p + st.R * robot_.cables()[c].offset.template cast<J>();
-    for (int i = 0; i < 3; ++i) {
-      g.point[i] = x[i].a;
-      g.t_in[i] = t_in[i].a;
-    }
-    g.t_out = g.t_in;
-    g.tension_in = tension_in.a;
-    g.normal_force = g.tension_in;
-    g.anchor = true;
+    PendingGuide g;
+    g.value.s = robot_.cables()[c].anchor_s;
+    g.value.anchor = true;
+    g.point = st.p + st.R * robot_.cables()[c].offset.template cast<J>();
+    g.t_in = g.t_out = t_in;
+    g.tension_in = tension_in;
+    g.tension_out = J(0);
     pending_guides_.push_back({c, g});
     if (!in_unit_) commitGuides();
   }
@@ -499,7 +518,16 @@ class ShootingPass {
   // Guides recorded while a piece is being solved are kept only from its accepted iteration.
   void commitGuides() {
     if (!record_) return;
-    for (auto& [c, g] : pending_guides_) record_->guides[c].push_back(g);
+    for (auto& [c, pg] : pending_guides_) {
+      GuideState g = pg.value;
+      g.point = values(pg.point);
+      g.t_in = values(pg.t_in);
+      g.t_out = values(pg.t_out);
+      g.tension_in = pg.tension_in.a;
+      g.tension_out = pg.tension_out.a;
+      g.normal_force = g.anchor ? g.tension_in : guideNormalForce(g.tension_in, g.tension_out, g.t_in, g.t_out);
+      record_->guides[c].push_back(g);
+    }
     pending_guides_.clear();
   }
 
@@ -513,21 +541,21 @@ class ShootingPass {
   bool in_unit_ = false;
   StageOut<J> stage_[4];
   StageOut<J> probe_;
-  std::vector<RodNode> pending_nodes_;
-  std::vector<std::pair<int, GuideState>> pending_guides_;
+  std::vector<PendingNode> pending_nodes_;
+  std::vector<std::pair<int, PendingGuide>> pending_guides_;
 };
 
 }  // namespace detail
 
-/// One shooting pass with Jet<double, N> scalars. Returns the tip values E(L), M(L) for the unknowns
+/// One shooting pass with Jet<double, N> scalars whose first B slots are d/d(E0, M0). Returns the tip values E(L), M(L) for the unknowns
 /// (E0, M0); `record` receives nodes, guides and strains. `piece_tolerance` is the local chord mismatch
 /// below which a piece is accepted with its first-order correction.
-template <int N>
+template <int B, int N>
 PassOutput shoot(const Robot& robot, const ShootingGrid& grid, const LoadCase& lc, const CableDirections& guesses,
                  const Vec3T<ceres::Jet<double, N>>& E0, const Vec3T<ceres::Jet<double, N>>& M0,
                  Vec3T<ceres::Jet<double, N>>& E_tip, Vec3T<ceres::Jet<double, N>>& M_tip, PassRecord* record,
                  double piece_tolerance) {
-  detail::ShootingPass<N> pass(robot, grid, lc, guesses, record, piece_tolerance);
+  detail::ShootingPass<B, N> pass(robot, grid, lc, guesses, record, piece_tolerance);
   return pass.execute(E0, M0, E_tip, M_tip);
 }
 

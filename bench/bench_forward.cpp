@@ -1,0 +1,108 @@
+// Free-space forward solves (issue 2 targets on one core: vsnc warm <= 50 us, cold <= 1 ms).
+#include <benchmark/benchmark.h>
+
+#include "contactrod/scenes/scene.hpp"
+#include "contactrod/solver/forward_solver.hpp"
+
+namespace {
+
+using namespace contactrod;
+
+const Scene& vsncScene() {
+  static const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc.yaml");
+  return scene;
+}
+
+const Robot& vsncRobot() {
+  static const Robot robot = Robot::build(vsncScene().robot);
+  return robot;
+}
+
+/// The scene's last (highest-tension) step, and the one before it for warm starts.
+LoadCase vsncStep(int from_end) {
+  const std::vector<LoadCase> cases = loadCases(vsncScene());
+  return cases[cases.size() - 1 - from_end];
+}
+
+void BM_VsncCold(benchmark::State& state) {
+  const ForwardSolver solver(vsncRobot());
+  const LoadCase lc = vsncStep(0);
+  for (auto _ : state) {
+    Solution sol = solver.solve(lc);
+    if (!sol.converged()) state.SkipWithError("did not converge");
+    benchmark::DoNotOptimize(sol);
+  }
+}
+BENCHMARK(BM_VsncCold)->Unit(benchmark::kMicrosecond);
+
+void BM_VsncWarm(benchmark::State& state) {
+  // One step of the scene's sequence: from the converged previous tension to the next one.
+  const ForwardSolver solver(vsncRobot());
+  WarmStart previous;
+  solver.solve(vsncStep(1), previous);
+  const LoadCase lc = vsncStep(0);
+  for (auto _ : state) {
+    WarmStart warm = previous;
+    Solution sol = solver.solve(lc, warm);
+    if (!sol.converged()) state.SkipWithError("did not converge");
+    benchmark::DoNotOptimize(sol);
+  }
+}
+BENCHMARK(BM_VsncWarm)->Unit(benchmark::kMicrosecond);
+
+/// A 0.4 m solid NiTi rod (2 mm) with one tendon on spacer disks at 10 mm offset every 20 mm and a
+/// lateral tip force.
+Robot tendonRod() {
+  RobotDescription d;
+  d.material.kind = MaterialDescription::Kind::Linear;
+  d.material.youngs_modulus = 60e9;
+  SectionDescription s;
+  s.kind = SectionDescription::Kind::Tube;
+  s.length = 0.4;
+  s.outer_diameter = 2e-3;
+  s.inner_diameter = 0.0;
+  d.sections = {s};
+  CableDescription c;
+  c.offset = Eigen::Vector2d(10e-3, 0.0);
+  c.routing = CableRouting::GuideSpacing;
+  c.guide_spacing = 0.02;
+  c.friction = 0.1;
+  d.cables = {c};
+  return Robot::build(d);
+}
+
+LoadCase tendonLoads(double T) {
+  LoadCase lc;
+  lc.tensions = {T};
+  lc.tip_force = Vec3(0.0, 0.05, -0.1);
+  return lc;
+}
+
+void BM_TendonRodCold(benchmark::State& state) {
+  const Robot robot = tendonRod();
+  const ForwardSolver solver(robot);
+  for (auto _ : state) {
+    Solution sol = solver.solve(tendonLoads(2.0));
+    if (!sol.converged()) state.SkipWithError("did not converge");
+    benchmark::DoNotOptimize(sol);
+  }
+}
+BENCHMARK(BM_TendonRodCold)->Unit(benchmark::kMicrosecond);
+
+void BM_TendonRodWarm(benchmark::State& state) {
+  const Robot robot = tendonRod();
+  const ForwardSolver solver(robot);
+  WarmStart previous;
+  solver.solve(tendonLoads(1.9), previous);
+  for (auto _ : state) {
+    WarmStart warm = previous;
+    Solution sol = solver.solve(tendonLoads(2.0), warm);
+    if (!sol.converged()) state.SkipWithError("did not converge");
+    benchmark::DoNotOptimize(sol);
+  }
+}
+BENCHMARK(BM_TendonRodWarm)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();
