@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace contactrod {
 
@@ -31,13 +32,22 @@ ShootingGrid ShootingGrid::build(const Robot& robot, const LoadCase& loads, doub
   for (double b : breaks)
     if (unique.empty() || b > unique.back() + kTol) unique.push_back(std::min(b, L));
 
+  // The step of a portion grows with its bending stiffness: under a moment of similar size its curvature
+  // is smaller in proportion, and the RKMK4 error per step scales with (kappa h)^4. The softest portion
+  // takes max_step; no portion takes more than L/8.
+  double ei_min = std::numeric_limits<double>::infinity();
+  for (const Portion& p : robot.portions()) ei_min = std::min(ei_min, p.law.bending_stiffness.head<2>().minCoeff());
+  auto stepOf = [&](const Portion& p) {
+    return std::min(L / 8.0, max_step * p.law.bending_stiffness.head<2>().minCoeff() / ei_min);
+  };
   ShootingGrid grid;
   for (std::size_t i = 0; i + 1 < unique.size(); ++i) {
     Interval iv;
     iv.s0 = unique[i];
     iv.s1 = unique[i + 1];
     iv.portion = robot.portionAt(0.5 * (iv.s0 + iv.s1));
-    iv.substeps = std::max(1, static_cast<int>(std::ceil((iv.s1 - iv.s0) / max_step - 1e-9)));
+    const double h = stepOf(robot.portions()[iv.portion]);
+    iv.substeps = std::max(1, static_cast<int>(std::ceil((iv.s1 - iv.s0) / h - 1e-9)));
     for (int c = 0; c < static_cast<int>(robot.cables().size()); ++c) {
       const CableRoute& route = robot.cables()[c];
       for (int k = 1; k < static_cast<int>(route.guides.size()); ++k)

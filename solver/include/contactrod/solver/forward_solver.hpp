@@ -13,9 +13,9 @@
 namespace contactrod {
 
 struct ForwardOptions {
-  double max_step = 0.0;             ///< integration step bound, m; 0 = L/48
+  double max_step = 0.0;             ///< integration step of the softest portion, m; 0 = L/48
   double tolerance = 1e-11;          ///< max-norm of the scaled tip residual
-  double piece_tolerance = 1e-8;     ///< local chord mismatch accepted with a first-order correction
+  double piece_tolerance = 1e-6;     ///< local chord mismatch accepted with a first-order correction (leaves O(1e-12))
   int max_iterations = 40;           ///< per Newton solve (per continuation stage)
   double max_scaled_step = 2.0;      ///< trust bound on a Newton step in scaled units
   int max_continuation_stages = 64;

@@ -46,7 +46,8 @@ struct ShootingGrid {
   };
   std::vector<Interval> intervals;
 
-  /// max_step bounds the integration step (m).
+  /// max_step is the integration step of the softest portion (m); stiffer portions take longer steps in
+  /// proportion to their bending stiffness, at most L/8.
   static ShootingGrid build(const Robot& robot, const LoadCase& loads, double max_step);
 };
 
