@@ -3,6 +3,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <iostream>
 
@@ -67,6 +68,11 @@ int runSimulate(const SimulateArgs& args) {
   }
   ForwardOptions options;
   options.max_step = args.max_step > 0.0 ? args.max_step : scene.solver.max_step;
+  if (options.max_step > 0.0 && options.max_step < robot->length() * 1e-6) {
+    std::fprintf(stderr, "contactrod: max_step %g m is below L/1e6 for a %g m robot\n", options.max_step,
+                 robot->length());
+    return kExitBadInput;
+  }
   options.tolerance = scene.solver.tolerance;
   const ForwardSolver solver(*robot, options);
 
@@ -112,6 +118,17 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "contactrod 0.1.0");
   app.require_subcommand(1);
 
+  // CLI11's PositiveNumber lets NaN through and prints an unreadable range: check here instead.
+  const CLI::Validator finitePositive(
+      [](std::string& text) -> std::string {
+        char* end = nullptr;
+        const double v = std::strtod(text.c_str(), &end);
+        if (end == text.c_str() || *end != '\0') return "'" + text + "' is not a number";
+        if (!std::isfinite(v) || v <= 0.0) return "'" + text + "' must be a finite number > 0";
+        return {};
+      },
+      "POSITIVE");
+
   SimulateArgs sim;
   CLI::App* simulate = app.add_subcommand(
       "simulate",
@@ -120,9 +137,12 @@ int main(int argc, char** argv) {
       "and OUTDIR/shape.csv (centreline of every step).");
   simulate->add_option("scene", sim.scene, "Scene file (YAML), e.g. scenes/vsnc.yaml")->required();
   simulate->add_option("-o,--out", sim.out, "Output folder (created if missing)")->required();
-  simulate->add_option("--max-step", sim.max_step,
-                       "Longest integration step along the rod, m (overrides the scene's solver.max_step)")
-      ->check(CLI::PositiveNumber);
+  simulate
+      ->add_option("--max-step", sim.max_step,
+                   "Integration step of the softest portion, m; stiffer portions take longer steps in\n"
+                   "proportion to their bending stiffness (overrides the scene's solver.max_step;\n"
+                   "default L/48)")
+      ->check(finitePositive);
   simulate->add_flag("-q,--quiet", sim.quiet, "No progress lines and no summary");
   simulate->add_flag("--no-timing", sim.no_timing,
                      "Write solve times as 0, so that reruns give byte-identical result files");

@@ -328,12 +328,12 @@ TEST(VsncRobot, NotchesCloseInsteadOfFoldingThrough) {
 TEST(CableRouting, DiscreteCablesMustShareTheirGuides) {
   RobotDescription d = vsnc(niti(), 0.15);
   d.cables.push_back(cable(-0.5e-3, CableRouting::GuideSpacing, 0.1, 1e-3));
-  const Robot robot = Robot::build(d);
-  LoadCase lc;
-  lc.tensions = {1.0, 1.0};
-  const Solution sol = ForwardSolver(robot).solve(lc);
-  EXPECT_EQ(sol.status, SolveStatus::InvalidInput);
-  EXPECT_NE(sol.message.find("share the guide positions"), std::string::npos);
+  try {
+    Robot::build(d);
+    ADD_FAILURE() << "accepted two cables with different guides";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("share the guide positions"), std::string::npos) << e.what();
+  }
 }
 
 TEST(WarmStart, SequenceSolvesAgreeWithColdSolves) {

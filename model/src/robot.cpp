@@ -69,6 +69,40 @@ void validateTubeSizes(const SectionDescription& s, int i) {
     throw sectionError(s, i, "inner_diameter must be >= 0 and < outer_diameter");
 }
 
+/// Arc lengths where a cable starts a straight piece between discrete guides.
+std::vector<double> pieceStarts(const CableRoute& route) {
+  std::vector<double> starts;
+  for (std::size_t k = 0; k < route.guides.size(); ++k)
+    if (!route.opens_continuous[k]) starts.push_back(route.guides[k]);
+  return starts;
+}
+
+/// Discretely routed cables must meet the same guides (the guides are features of the tube: notch edges
+/// or spacer disks), up to the nearer anchor; the solver solves the pieces of one guide together.
+void checkSharedGuides(const std::vector<CableRoute>& cables) {
+  for (std::size_t a = 0; a < cables.size(); ++a)
+    for (std::size_t b = a + 1; b < cables.size(); ++b) {
+      const std::vector<double> pa = pieceStarts(cables[a]), pb = pieceStarts(cables[b]);
+      if (pa.empty() || pb.empty()) continue;
+      const double reach = std::min(cables[a].anchor_s, cables[b].anchor_s);
+      std::vector<double> ra, rb;
+      for (double s : pa)
+        if (s < reach - 1e-12) ra.push_back(s);
+      for (double s : pb)
+        if (s < reach - 1e-12) rb.push_back(s);
+      bool same = ra.size() == rb.size();
+      for (std::size_t k = 0; same && k < ra.size(); ++k) same = std::abs(ra[k] - rb[k]) < 1e-12;
+      if (!same) {
+        auto name = [&](std::size_t i) {
+          return cables[i].description.name.empty() ? "#" + std::to_string(i) : "'" + cables[i].description.name + "'";
+        };
+        throw std::invalid_argument("cables " + name(a) + " and " + name(b) +
+                                    ": cables routed through discrete guides must share the guide positions "
+                                    "(give them the same routing and guide_spacing)");
+      }
+    }
+}
+
 }  // namespace
 
 const char* toString(Portion::Kind kind) {
@@ -208,6 +242,7 @@ Robot Robot::build(const RobotDescription& d) {
     }
     robot.cables_.push_back(route);
   }
+  checkSharedGuides(robot.cables_);
   return robot;
 }
 

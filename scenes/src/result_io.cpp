@@ -98,26 +98,54 @@ json stepJson(std::size_t index, const StepResult& st, const Robot& robot, bool 
   return j;
 }
 
-/// Write `text` to `path` through a temporary file in the same folder and an atomic rename.
-void writeAtomically(const std::filesystem::path& path, const std::string& text) {
+/// Write `text` to a temporary file beside `path` and return its name.
+std::filesystem::path writeTemporary(const std::filesystem::path& path, const std::string& text) {
   const std::filesystem::path tmp = path.string() + ".tmp" + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw ResultWriteError("cannot write " + tmp.string());
-    out << text;
-    out.flush();
-    if (!out) {
-      std::error_code ec;
-      std::filesystem::remove(tmp, ec);
-      throw ResultWriteError("cannot write " + tmp.string() + " (disk full?)");
-    }
+  std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+  if (!out) throw ResultWriteError("cannot write " + tmp.string());
+  out << text;
+  out.flush();
+  if (!out) {
+    out.close();
+    std::error_code ignored;
+    std::filesystem::remove(tmp, ignored);
+    throw ResultWriteError("cannot write " + tmp.string() + " (disk full?)");
   }
+  return tmp;
+}
+
+/// Move finished temporaries into place as one unit: the previous files are set aside first and put
+/// back when any rename fails, so that a reader sees either the old pair or the new pair.
+void commitFiles(const std::vector<std::pair<std::filesystem::path, std::filesystem::path>>& moves) {
+  std::vector<std::pair<std::filesystem::path, std::filesystem::path>> backups, done;
   std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::filesystem::remove(tmp, ec);
-    throw ResultWriteError("cannot move the result into place at " + path.string() + ": " + ec.message());
+  auto rollback = [&]() {
+    std::error_code ignored;
+    for (const auto& m : done) std::filesystem::remove(m.second, ignored);
+    for (const auto& b : backups) std::filesystem::rename(b.second, b.first, ignored);
+    for (const auto& m : moves) std::filesystem::remove(m.first, ignored);
+  };
+  for (const auto& [tmp, target] : moves) {
+    if (std::filesystem::exists(target, ec) && !std::filesystem::is_directory(target, ec)) {
+      const std::filesystem::path backup = target.string() + ".previous" + std::to_string(::getpid());
+      std::filesystem::rename(target, backup, ec);
+      if (ec) {
+        const std::string why = ec.message();
+        rollback();
+        throw ResultWriteError("cannot replace " + target.string() + ": " + why);
+      }
+      backups.emplace_back(target, backup);
+    }
+    std::filesystem::rename(tmp, target, ec);
+    if (ec) {
+      const std::string why = ec.message();
+      rollback();
+      throw ResultWriteError("cannot move the result into place at " + target.string() + ": " + why);
+    }
+    done.emplace_back(tmp, target);
   }
+  std::error_code ignored;
+  for (const auto& b : backups) std::filesystem::remove(b.second, ignored);
 }
 
 }  // namespace
@@ -176,8 +204,18 @@ void writeResultFiles(const std::string& dir, const RunInfo& info, const Scene& 
   // Both texts are complete before either file is touched.
   const std::string json_text = resultJson(info, scene, robot, steps);
   const std::string csv_text = shapeCsv(steps);
-  writeAtomically(std::filesystem::path(dir) / "shape.csv", csv_text);
-  writeAtomically(std::filesystem::path(dir) / "result.json", json_text);
+  const std::filesystem::path csv = std::filesystem::path(dir) / "shape.csv";
+  const std::filesystem::path result = std::filesystem::path(dir) / "result.json";
+  const std::filesystem::path csv_tmp = writeTemporary(csv, csv_text);
+  std::filesystem::path result_tmp;
+  try {
+    result_tmp = writeTemporary(result, json_text);
+  } catch (...) {
+    std::error_code ignored;
+    std::filesystem::remove(csv_tmp, ignored);
+    throw;
+  }
+  commitFiles({{csv_tmp, csv}, {result_tmp, result}});
 }
 
 }  // namespace contactrod

@@ -2,6 +2,7 @@
 
 #include <Eigen/LU>
 #include <chrono>
+#include <algorithm>
 #include <cmath>
 #include <optional>
 
@@ -28,7 +29,8 @@ std::string validate(const Robot& robot, const LoadCase& lc) {
 }  // namespace
 
 ForwardSolver::ForwardSolver(const Robot& robot, ForwardOptions options) : robot_(robot), options_(options) {
-  if (options_.max_step <= 0.0) options_.max_step = robot_.length() / 48.0;
+  if (!(options_.max_step > 0.0)) options_.max_step = robot_.length() / 48.0;
+  options_.max_step = std::max(options_.max_step, robot_.length() * 1e-6);
   const double L = robot_.length(), EI = robot_.referenceBendingStiffness();
   force_scale_ = EI / (L * L);
   moment_scale_ = EI / L;

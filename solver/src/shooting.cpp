@@ -47,7 +47,8 @@ ShootingGrid ShootingGrid::build(const Robot& robot, const LoadCase& loads, doub
     iv.s1 = unique[i + 1];
     iv.portion = robot.portionAt(0.5 * (iv.s0 + iv.s1));
     const double h = stepOf(robot.portions()[iv.portion]);
-    iv.substeps = std::max(1, static_cast<int>(std::ceil((iv.s1 - iv.s0) / h - 1e-9)));
+    const double steps = std::ceil((iv.s1 - iv.s0) / h - 1e-9);  // bounded: h >= L/1e6 is validated
+    iv.substeps = std::max(1, static_cast<int>(std::min(steps, 1e7)));
     for (int c = 0; c < static_cast<int>(robot.cables().size()); ++c) {
       const CableRoute& route = robot.cables()[c];
       for (int k = 1; k < static_cast<int>(route.guides.size()); ++k)

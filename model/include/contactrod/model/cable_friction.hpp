@@ -21,7 +21,8 @@ T halfAngleTangent(const Vec3T<T>& a, const Vec3T<T>& b) {
 ///   loading (cable pulled):     T+/T- = (1 - mu tan(dtheta/2)) / (1 + mu tan(dtheta/2))
 ///   unloading (cable released): T+/T- = (1 + mu tan(dtheta/2)) / (1 - mu tan(dtheta/2))
 /// Both from the normal force N = (T- + T+) sin(dtheta/2) and friction F_f = (T- - T+) cos(dtheta/2) = ±mu N.
-/// Returns a negative value when unloading friction would lock the cable (mu tan(dtheta/2) >= 1).
+/// Returns a value <= 0 when friction would lock the cable (mu tan(dtheta/2) >= 1): no sliding
+/// equilibrium exists there.
 template <typename T>
 T guideTensionRatio(const Vec3T<T>& t_in, const Vec3T<T>& t_out, double mu, Branch branch) {
   if (mu == 0.0) return T(1);

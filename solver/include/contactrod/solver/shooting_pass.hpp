@@ -161,8 +161,9 @@ class ShootingPass {
   }
 
   void lockFailure(const Opening& o) {
-    fail(SolveStatus::FrictionLock, "unloading friction locks cable " + std::to_string(o.cable) +
-                                        " at s = " + std::to_string(robot_.cables()[o.cable].guides[o.guide]));
+    fail(SolveStatus::FrictionLock,
+         "friction locks cable " + std::to_string(o.cable) + " at the guide at s = " +
+             std::to_string(robot_.cables()[o.cable].guides[o.guide]) + " (mu tan(dtheta/2) >= 1: no sliding state)");
   }
 
   /// The local problem of the pieces that start at one guide (MODEL.md §5): Newton on their body-frame
