@@ -19,3 +19,8 @@ contactrod_test(test_cli contactrod_scenes nlohmann_json::nlohmann_json)
 add_dependencies(test_cli contactrod)
 target_compile_definitions(test_cli PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   CONTACTROD_CLI="$<TARGET_FILE:contactrod>")
+# The installed CMake package works for an outside project (find_package(contactrod)).
+add_test(NAME package_consumer
+  COMMAND ${CMAKE_COMMAND} -DBIN=${PROJECT_BINARY_DIR} -DSRC=${CMAKE_CURRENT_SOURCE_DIR}/package
+          -DWORK=${CMAKE_CURRENT_BINARY_DIR}/package-test -P ${CMAKE_CURRENT_SOURCE_DIR}/package/run.cmake)
+set_tests_properties(package_consumer PROPERTIES TIMEOUT 300)
