@@ -19,15 +19,28 @@ QuatT<T> quatMultiply(const QuatT<T>& a, const QuatT<T>& b) {
   return r;
 }
 
-/// exp of a rotation vector Omega (rad): (cos(|Omega|/2), sin(|Omega|/2) Omega/|Omega|), series near zero.
+/// exp of a rotation vector Omega (rad): (cos(|Omega|/2), sin(|Omega|/2) Omega/|Omega|). Integration steps
+/// turn by well under 0.6 rad, where the Taylor series to (|Omega|/2)^16 is exact to rounding and needs no
+/// square root or trigonometric call (and has no singular derivative at zero).
 template <typename T>
 QuatT<T> quatExp(const Vec3T<T>& omega) {
   const T th2 = omega.squaredNorm();
   QuatT<T> q;
   T half_sinc;  // sin(th/2)/th
-  if (valueOf(th2) < 1e-12) {
-    q[0] = T(1) - th2 / T(8) + th2 * th2 / T(384);
-    half_sinc = T(0.5) - th2 / T(48) + th2 * th2 / T(3840);
+  if (valueOf(th2) < 0.36) {
+    const T x2 = th2 / T(4);  // (th/2)^2
+    // cos x = sum (-1)^k x^2k/(2k)!, sin x / x = sum (-1)^k x^2k/(2k+1)!, Horner in x^2 to k = 8.
+    T c(1.0 / 20922789888000.0), sc(1.0 / 355687428096000.0);
+    const double cos_coeff[8] = {-1.0 / 87178291200.0, 1.0 / 479001600.0, -1.0 / 3628800.0, 1.0 / 40320.0,
+                                 -1.0 / 720.0,         1.0 / 24.0,        -1.0 / 2.0,       1.0};
+    const double sinc_coeff[8] = {-1.0 / 1307674368000.0, 1.0 / 6227020800.0, -1.0 / 39916800.0, 1.0 / 362880.0,
+                                  -1.0 / 5040.0,          1.0 / 120.0,        -1.0 / 6.0,        1.0};
+    for (int k = 0; k < 8; ++k) {
+      c = c * x2 + T(cos_coeff[k]);
+      sc = sc * x2 + T(sinc_coeff[k]);
+    }
+    q[0] = c;
+    half_sinc = sc / T(2);
   } else {
     using std::cos;
     using std::sin;

@@ -165,21 +165,10 @@ Vec3T<T> dexpInvRight(const Vec3T<T>& omega, const Vec3T<T>& u) {
   return u + T(0.5) * ou + omega.cross(ou) / T(12);
 }
 
-template <typename T>
-void portionStrainPeak(const Portion& portion, const Vec3& v, const Vec3& u, double& peak) {
-  // Axial strain of the fibre at (x, y): (v + u x r)_z - 1 = v_z - 1 + u_x y - u_y x. Sampled on the
-  // material boundary: the outer circle (where it is kept) and the ends of the cut chord.
-  const SectionProperties& g = portion.geometry;
-  const double ro = g.outer_radius;
-  auto at = [&](double x, double y) { peak = std::max(peak, std::abs(v.z() - 1.0 + u.x() * y - u.y() * x)); };
-  for (int k = 0; k < 32; ++k) {
-    const double a = 2.0 * M_PI * k / 32;
-    if (ro * std::cos(a) <= g.x_max + 1e-15) at(ro * std::cos(a), ro * std::sin(a));
-  }
-  if (g.cut) {
-    at(g.x_max, g.y_extent);
-    at(g.x_max, -g.y_extent);
-  }
+/// Largest |axial strain| over the fibres of a portion: (v + u x r)_z - 1 = v_z - 1 + u_x y - u_y x.
+inline void portionStrainPeak(const Portion& portion, const Vec3& v, const Vec3& u, double& peak) {
+  for (const Eigen::Vector2d& f : portion.fibres)
+    peak = std::max(peak, std::abs(v.z() - 1.0 + u.x() * f.y() - u.y() * f.x()));
 }
 
 }  // namespace detail

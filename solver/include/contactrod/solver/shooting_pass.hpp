@@ -482,7 +482,7 @@ class ShootingPass {
       n.v = values(pn.v);
       n.u = values(pn.u);
       for (int i = 0; i < 4; ++i) n.quaternion[i] = pn.q[i].a;
-      portionStrainPeak<double>(robot_.portions()[n.portion], n.v, n.u, record_->peak_strain[n.portion]);
+      portionStrainPeak(robot_.portions()[n.portion], n.v, n.u, record_->peak_strain[n.portion]);
       // An interval's end node and the next interval's start node coincide: keep the proximal one.
       if (record_->nodes.empty() || n.s > record_->nodes.back().s + 1e-15) record_->nodes.push_back(n);
     }
