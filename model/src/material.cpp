@@ -88,6 +88,15 @@ MomentCurvatureTable::MomentCurvatureTable(const StressStrainCurve& curve, const
     const double wl = 2 * hr + hl, wr = hr + 2 * hl;  // weights of the three-point formula
     slopes_[i] = (wl + wr) / (wl / secant[i - 1] + wr / secant[i]);
   }
+  constexpr std::size_t kBuckets = 2048;
+  bucket_scale_ = static_cast<double>(kBuckets) / (moments_.back() - moments_.front());
+  bucket_start_.resize(kBuckets);
+  std::size_t node = 0;
+  for (std::size_t b = 0; b < kBuckets; ++b) {
+    const double start = moments_.front() + static_cast<double>(b) / bucket_scale_;
+    while (node + 2 < moments_.size() && moments_[node + 1] <= start) ++node;
+    bucket_start_[b] = node;
+  }
 }
 
 double MomentCurvatureTable::moment(double kappa) const {

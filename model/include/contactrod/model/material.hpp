@@ -57,11 +57,11 @@ class MomentCurvatureTable {
     const std::size_t n = moments_.size();
     if (mv <= moments_.front()) return T(kappas_.front()) + (moment - T(moments_.front())) * slopes_.front();
     if (mv >= moments_.back()) return T(kappas_.back()) + (moment - T(moments_.back())) * slopes_.back();
-    std::size_t lo = 0, hi = n - 1;  // binary search: moments_[lo] <= mv < moments_[hi]
-    while (hi - lo > 1) {
-      const std::size_t mid = (lo + hi) / 2;
-      (moments_[mid] <= mv ? lo : hi) = mid;
-    }
+    // A uniform bucket grid over M gives a node at or below mv; a short walk finds the interval.
+    const double at = (mv - moments_.front()) * bucket_scale_;
+    std::size_t lo = bucket_start_[std::min(bucket_start_.size() - 1, static_cast<std::size_t>(at))];
+    while (lo + 2 < n && moments_[lo + 1] <= mv) ++lo;
+    const std::size_t hi = lo + 1;
     const double h = moments_[hi] - moments_[lo];
     const T t = (moment - T(moments_[lo])) / h;
     const T t2 = t * t, t3 = t2 * t;
@@ -73,6 +73,8 @@ class MomentCurvatureTable {
   std::vector<double> kappas_;
   std::vector<double> moments_;
   std::vector<double> slopes_;  ///< d kappa / d M at the nodes
+  std::vector<std::size_t> bucket_start_;  ///< per uniform M bucket: the last node at or below its start
+  double bucket_scale_ = 0.0;             ///< buckets per unit moment
 };
 
 /// Second moment integral of a section computed by the same quadrature as the table (for tests).

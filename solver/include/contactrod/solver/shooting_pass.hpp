@@ -20,23 +20,30 @@ struct RodState {
   std::vector<T> span_tension;
 };
 
-/// x <- x - (local slots of x) * K, for the implicit-function correction after a local solve:
-/// `shift` (m) is the Newton step of the local unknowns in values, `gain` (m x 6) its derivative part.
+/// Small fixed-capacity matrices of the local piece problems (at most 4 cables: 8 local unknowns), so
+/// that the hot loop allocates nothing.
+using LocalVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 8, 1>;
+using LocalMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 8, 8>;
+using GainMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 8, 6>;
+
+/// x <- x - (local slots of x) * (shift, gain): the implicit-function correction after a local solve.
+/// `shift` (m) is the Newton step of the local unknowns in values, `gain` (m x B) its derivative part.
 template <int B, int N>
-void correctJet(ceres::Jet<double, N>& x, const Eigen::VectorXd& shift, const Eigen::MatrixXd& gain) {
-  const int m = static_cast<int>(shift.size());
-  const Eigen::Matrix<double, 1, Eigen::Dynamic> local = x.v.segment(B, m).transpose();
-  x.a -= local * shift;
-  if constexpr (B > 0) x.v.template head<B>() -= (local * gain).transpose();
-  x.v.segment(B, m).setZero();
+void correctJet(ceres::Jet<double, N>& x, const LocalVector& shift, const GainMatrix& gain) {
+  for (int k = 0; k < shift.size(); ++k) {
+    const double dk = x.v[B + k];
+    if (dk == 0.0) continue;
+    x.a -= dk * shift[k];
+    for (int i = 0; i < B; ++i) x.v[i] -= dk * gain(k, i);
+    x.v[B + k] = 0.0;
+  }
 }
 template <int B, int N, int R, int C>
-void correctJet(Eigen::Matrix<ceres::Jet<double, N>, R, C>& x, const Eigen::VectorXd& shift,
-                const Eigen::MatrixXd& gain) {
+void correctJet(Eigen::Matrix<ceres::Jet<double, N>, R, C>& x, const LocalVector& shift, const GainMatrix& gain) {
   for (int i = 0; i < x.size(); ++i) correctJet<B>(x.data()[i], shift, gain);
 }
 template <int B, int N>
-void correctState(RodState<ceres::Jet<double, N>>& st, const Eigen::VectorXd& shift, const Eigen::MatrixXd& gain) {
+void correctState(RodState<ceres::Jet<double, N>>& st, const LocalVector& shift, const GainMatrix& gain) {
   correctJet<B>(st.p, shift, gain);
   correctJet<B>(st.E, shift, gain);
   correctJet<B>(st.M, shift, gain);
@@ -182,8 +189,8 @@ class ShootingPass {
     // Backtracking: the last direction that reduced the mismatch and its Newton step.
     std::vector<Vec3T<J>> best_dir = dir_body;
     double best_g = std::numeric_limits<double>::infinity();
-    Eigen::VectorXd best_shift;
-    Eigen::MatrixXd best_gain;
+    LocalVector best_shift;
+    GainMatrix best_gain;
     double damping = 1.0;
     for (int iter = 0; iter < 40; ++iter) {
       st = start;
@@ -228,8 +235,9 @@ class ShootingPass {
       // Residual g = chord - d(alpha) in the tangent plane of d(0), its local Jacobian and y-derivatives.
       // It also vanishes for a chord opposite to d: such an inverted piece (an overshooting iterate) is
       // treated like a failed step.
-      Eigen::VectorXd g(2 * m);
-      Eigen::MatrixXd Jl(2 * m, 2 * m), Gy(2 * m, B);
+      LocalVector g(2 * m);
+      LocalMatrix Jl(2 * m, 2 * m);
+      GainMatrix Gy(2 * m, B);
       bool inverted = false;
       for (const Closing& c : closed) {
         const int j = pieceIndex(pieces, c.cable);
@@ -245,9 +253,9 @@ class ShootingPass {
           Gy.row(2 * j + 1) = g2.v.template head<B>().transpose();
         }
       }
-      const Eigen::PartialPivLU<Eigen::MatrixXd> lu(Jl);
-      const Eigen::VectorXd shift = lu.solve(g);
-      const Eigen::MatrixXd gain = lu.solve(Gy);
+      const Eigen::PartialPivLU<LocalMatrix> lu(Jl);
+      const LocalVector shift = lu.solve(g);
+      const GainMatrix gain = lu.solve(Gy);
       if (!shift.allFinite() || !gain.allFinite()) {
         fail(SolveStatus::Diverged, "singular local cable-piece problem");
         return {};
@@ -393,7 +401,8 @@ class ShootingPass {
   }
 
   Vec3T<J> spanTangentWorld(const RodState<J>& st, int c, const Portion& por) {
-    std::vector<CableRun<J>> probe = st.runs;
+    std::vector<CableRun<J>>& probe = scratch_runs_;
+    probe = st.runs;
     probe[c].active = true;
     probe[c].continuous = true;
     evaluatePoint(robot_, por, lc_, st.p, st.R, st.E, st.M, probe, st.span_tension, probe_);
@@ -404,7 +413,7 @@ class ShootingPass {
   void step(RodState<J>& st, const Portion& por, double h) {
     const std::size_t nc = st.runs.size();
     Vec3T<J> dp[4], dM[4], kk[4];
-    std::vector<J> dT[4];
+    std::vector<J>* dT = scratch_dT_;
     dp[0] = st.R * stage_[0].v;
     dM[0] = -dp[0].cross(st.E);
     dT[0] = stage_[0].dtension;
@@ -416,7 +425,8 @@ class ShootingPass {
       const Mat3T<J> Rj = quatToRotation(qj);
       const Vec3T<J> pj = st.p + J(a[j - 1] * h) * dp[j - 1];
       const Vec3T<J> Mj = st.M + J(a[j - 1] * h) * dM[j - 1];
-      std::vector<J> tj = st.span_tension;
+      std::vector<J>& tj = scratch_tension_;
+      tj = st.span_tension;
       for (std::size_t c = 0; c < nc; ++c) tj[c] += J(a[j - 1] * h) * dT[j - 1][c];
       evaluatePoint(robot_, por, lc_, pj, Rj, st.E, Mj, st.runs, tj, stage_[j]);
       dp[j] = Rj * stage_[j].v;
@@ -454,11 +464,11 @@ class ShootingPass {
     J tension_in, tension_out;
   };
 
-  void correctNode(PendingNode& n, const Eigen::VectorXd& shift, const Eigen::MatrixXd& gain) {
+  void correctNode(PendingNode& n, const LocalVector& shift, const GainMatrix& gain) {
     for (Vec3T<J>* x : {&n.p, &n.force, &n.moment, &n.v, &n.u}) correctJet<B>(*x, shift, gain);
     correctJet<B>(n.q, shift, gain);
   }
-  void correctGuide(PendingGuide& g, const Eigen::VectorXd& shift, const Eigen::MatrixXd& gain) {
+  void correctGuide(PendingGuide& g, const LocalVector& shift, const GainMatrix& gain) {
     for (Vec3T<J>* x : {&g.point, &g.t_in, &g.t_out}) correctJet<B>(*x, shift, gain);
     correctJet<B>(g.tension_in, shift, gain);
     correctJet<B>(g.tension_out, shift, gain);
@@ -542,6 +552,10 @@ class ShootingPass {
   bool in_unit_ = false;
   StageOut<J> stage_[4];
   StageOut<J> probe_;
+  // Scratch storage reused by every step (no allocation in the integration loop).
+  std::vector<J> scratch_dT_[4];
+  std::vector<J> scratch_tension_;
+  std::vector<CableRun<J>> scratch_runs_;
   std::vector<PendingNode> pending_nodes_;
   std::vector<std::pair<int, PendingGuide>> pending_guides_;
 };
