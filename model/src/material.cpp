@@ -32,19 +32,25 @@ double StressStrainCurve::initialModulus() const { return points_[1].stress / po
 
 // M(kappa) = -∫ sigma(-kappa xi) xi w(x) dx with xi = x - x_c. The substitution x = a + (b-a)(1-cos t)/2
 // clusters nodes at the ends, where the chord width has a square-root singularity in its slope.
-double integrateSectionMoment(const SectionProperties& sec, const StressStrainCurve& curve, double kappa) {
-  constexpr int kNodes = 2000;
+SectionQuadrature::SectionQuadrature(const SectionProperties& sec, int nodes) {
   const double a = sec.x_min, b = sec.x_max, xc = sec.centroid.x();
-  double sum = 0.0;
-  const double dt = M_PI / kNodes;
-  for (int k = 0; k < kNodes; ++k) {
+  const double dt = M_PI / nodes;
+  for (int k = 0; k < nodes; ++k) {
     const double t = (k + 0.5) * dt;
     const double x = a + 0.5 * (b - a) * (1.0 - std::cos(t));
-    const double dx = 0.5 * (b - a) * std::sin(t) * dt;
-    const double xi = x - xc;
-    sum += -curve.stress(-kappa * xi) * xi * sectionWidthAt(sec, x) * dx;
+    offset.push_back(x - xc);
+    weight.push_back(sectionWidthAt(sec, x) * 0.5 * (b - a) * std::sin(t) * dt);
   }
+}
+
+double SectionQuadrature::moment(const StressStrainCurve& curve, double kappa) const {
+  double sum = 0.0;
+  for (std::size_t k = 0; k < offset.size(); ++k) sum -= curve.stress(-kappa * offset[k]) * offset[k] * weight[k];
   return sum;
+}
+
+double integrateSectionMoment(const SectionProperties& sec, const StressStrainCurve& curve, double kappa) {
+  return SectionQuadrature(sec).moment(curve, kappa);
 }
 
 double NotchClosure::moment(double kappa) const {
@@ -72,8 +78,8 @@ MomentCurvatureTable::MomentCurvatureTable(const StressStrainCurve& curve, const
   kappas_.erase(std::unique(kappas_.begin(), kappas_.end(),
                             [&](double a, double b) { return std::abs(a - b) < 1e-9 * kmax; }),
                 kappas_.end());
-  for (double k : kappas_)
-    moments_.push_back(integrateSectionMoment(sec, curve, k) + (closure ? closure->moment(k) : 0.0));
+  const SectionQuadrature quadrature(sec);
+  for (double k : kappas_) moments_.push_back(quadrature.moment(curve, k) + (closure ? closure->moment(k) : 0.0));
   samples = static_cast<int>(kappas_.size());
   for (int i = 1; i < samples; ++i)
     if (!(moments_[i] > moments_[i - 1])) throw std::logic_error("moment-curvature table is not monotone");

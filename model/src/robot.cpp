@@ -192,13 +192,15 @@ Robot Robot::build(const RobotDescription& d) {
         SectionLaw cut_law = elasticLaw(cut, mat, sd.inextensible);
         attachBendingTable(cut_law, cut, tube, mat, i, cache);
         add(Portion::Kind::Plain, sd.notch_offset, tube, tube_law, -1);
+        // Portion III of a notch and portion I of the next have the same uncut section: they form one
+        // uncut link of length c between two cuts (c/2 before the first cut and after the last).
         for (int k = 0; k < sd.notch_count; ++k) {
-          add(Portion::Kind::NotchUncut, sd.notch_spacing / 2, tube, tube_law, k);
+          add(Portion::Kind::NotchUncut, k == 0 ? sd.notch_spacing / 2 : sd.notch_spacing, tube, tube_law, k);
           const double cut_begin = s;
           add(Portion::Kind::NotchCut, sd.notch_height, cut, cut_law, k);
           notch_edges.emplace_back(cut_begin, s);
-          add(Portion::Kind::NotchUncut, sd.notch_spacing / 2, tube, tube_law, k);
         }
+        add(Portion::Kind::NotchUncut, sd.notch_spacing / 2, tube, tube_law, sd.notch_count - 1);
         add(Portion::Kind::Plain, std::max(0.0, sd.length - needed), tube, tube_law, -1);
       }
     }
@@ -258,6 +260,10 @@ Robot Robot::build(const RobotDescription& d) {
     robot.cables_.push_back(route);
   }
   checkSharedGuides(robot.cables_);
+  int discrete = 0;
+  for (const CableRoute& c : robot.cables_)
+    if (std::find(c.opens_continuous.begin(), c.opens_continuous.end(), false) != c.opens_continuous.end()) ++discrete;
+  if (discrete > 4) throw std::invalid_argument("robot: at most 4 cables may be routed through discrete guides");
   return robot;
 }
 

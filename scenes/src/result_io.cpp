@@ -21,6 +21,12 @@ json vec(const Eigen::Ref<const Eigen::VectorXd>& v) {
   return a;
 }
 
+json pointLoadsJson(const std::vector<PointLoad>& loads) {
+  json a = json::array();
+  for (const PointLoad& p : loads) a.push_back({{"s", p.s}, {"force", vec(p.force)}});
+  return a;
+}
+
 const char* branchName(Branch b) { return b == Branch::Loading ? "loading" : "unloading"; }
 
 json cableJson(const std::vector<GuideState>& guides) {
@@ -58,7 +64,8 @@ json stepJson(std::size_t index, const StepResult& st, const Robot& robot, bool 
                 {"base_position", vec(st.loads.base_position)},
                 {"base_quaternion_wxyz", vec(st.loads.base_orientation)},
                 {"tip_force", vec(st.loads.tip_force)},
-                {"tip_moment", vec(st.loads.tip_moment)}};
+                {"tip_moment", vec(st.loads.tip_moment)},
+                {"point_loads", pointLoadsJson(st.loads.point_loads)}};
   if (!sol.converged()) return j;  // a failed solve reports its status, never numbers that look valid
   j["residual"] = sol.residual;
   const RodNode& tip = sol.tip();
@@ -161,7 +168,7 @@ std::string resultJson(const RunInfo& info, const Scene& scene, const Robot& rob
   json doc;
   doc["format"] = "contactrod-result";
   doc["format_version"] = 1;
-  doc["units"] = "SI (m, N, N m, rad); quaternions scalar first (w, x, y, z)";
+  doc["units"] = "SI (m, N, N m, rad; only bend_angle_deg is in degrees); quaternions scalar first (w, x, y, z)";
   doc["command"] = info.command;
   doc["scene"] = {{"name", scene.name}, {"file", info.scene_file}, {"description", scene.description}};
   doc["robot"] = {{"name", robot.description().name},

@@ -304,8 +304,9 @@ SectionDescription parseSection(const Field& f) {
   s.kind = f.required("type").choice<SectionDescription::Kind>({{"tube", SectionDescription::Kind::Tube},
                                                                  {"notched", SectionDescription::Kind::Notched},
                                                                  {"generic", SectionDescription::Kind::Generic}});
-  Keys keys = {"name", "type", "length", "rest_curvature", "material"};
+  Keys keys = {"name", "type", "length", "rest_curvature"};
   if (s.kind == SectionDescription::Kind::Generic) {
+    // A generic section's stiffnesses are given directly: a material would have no effect.
     keys.insert(keys.end(), {"stiffness", "outer_radius"});
     f.checkKeys(keys, "a generic section");
     s.length = f.required("length").positive();
@@ -313,7 +314,7 @@ SectionDescription parseSection(const Field& f) {
     if (auto r = f.optional("outer_radius")) s.generic_outer_radius = r->nonNegative();
   } else {
     const bool notched = s.kind == SectionDescription::Kind::Notched;
-    keys.insert(keys.end(), {"outer_diameter", "inner_diameter", "inextensible"});
+    keys.insert(keys.end(), {"outer_diameter", "inner_diameter", "inextensible", "material"});
     if (notched) keys.push_back("notch");
     f.checkKeys(keys, notched ? "a notched section" : "a tube section");
     parseDiameters(f, s);

@@ -58,10 +58,12 @@ class MomentCurvatureTable {
     if (mv <= moments_.front()) return T(kappas_.front()) + (moment - T(moments_.front())) * slopes_.front();
     if (mv >= moments_.back()) return T(kappas_.back()) + (moment - T(moments_.back())) * slopes_.back();
     // A uniform bucket grid over M gives a node at or below mv; a short walk finds the interval.
-    const double at = (mv - moments_.front()) * bucket_scale_;
-    std::size_t lo = bucket_start_[std::min(bucket_start_.size() - 1, static_cast<std::size_t>(at))];
-    while (lo + 2 < n && moments_[lo + 1] <= mv) ++lo;
-    const std::size_t hi = lo + 1;
+    const std::size_t b = std::min(bucket_start_.size() - 2, static_cast<std::size_t>((mv - moments_.front()) * bucket_scale_));
+    std::size_t lo = bucket_start_[b], hi = std::min(n - 1, bucket_start_[b + 1] + 1);
+    while (hi - lo > 1) {  // moments_[lo] <= mv < moments_[hi]
+      const std::size_t mid = (lo + hi) / 2;
+      (moments_[mid] <= mv ? lo : hi) = mid;
+    }
     const double h = moments_[hi] - moments_[lo];
     const T t = (moment - T(moments_[lo])) / h;
     const T t2 = t * t, t3 = t2 * t;
@@ -77,7 +79,14 @@ class MomentCurvatureTable {
   double bucket_scale_ = 0.0;             ///< buckets per unit moment
 };
 
-/// Second moment integral of a section computed by the same quadrature as the table (for tests).
+/// Quadrature of the section for M(kappa): fibre offsets xi = x - x_c and weights w(x) dx.
+struct SectionQuadrature {
+  std::vector<double> offset, weight;
+  explicit SectionQuadrature(const SectionProperties& section, int nodes = 2000);
+  double moment(const StressStrainCurve& curve, double kappa) const;
+};
+
+/// M(kappa) of a section by the same quadrature as the table (for tests).
 double integrateSectionMoment(const SectionProperties& section, const StressStrainCurve& curve, double kappa);
 
 }  // namespace contactrod

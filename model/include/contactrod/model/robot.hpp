@@ -10,7 +10,9 @@
 namespace contactrod {
 
 /// A stretch of the rod with one constant cross-section. A notch is one calculation element of three
-/// portions: I (uncut, c/2), II (cut, h), III (uncut, c/2) (MODEL.md §2).
+/// portions: I (uncut, c/2), II (cut, h), III (uncut, c/2) (MODEL.md §2). Portion III of one notch and
+/// portion I of the next share their section, so they are kept as one uncut link of length c (the
+/// guides sit at the cut edges either way); `notch` of a link is the notch before it.
 struct Portion {
   enum class Kind { Plain, NotchUncut, NotchCut, Generic };
   Kind kind = Kind::Plain;

@@ -86,7 +86,7 @@ struct CableRun {
 
 template <typename T>
 struct StageOut {
-  Vec3T<T> v, u, n_world, m_world;
+  Vec3T<T> v, u, n_body, m_body;  ///< strains and the internal wrench in the body frame
   std::vector<T> dtension;                   ///< d tension / ds of continuous spans
   std::vector<Vec3T<T>> tangent_body;        ///< continuous-span cable tangents
   bool ok = true;
@@ -140,10 +140,8 @@ void evaluatePoint(const Robot& robot, const Portion& portion, const LoadCase& l
     if (change < 1e-30 && it > 0) break;
     if (it == 79) out.ok = false;
   }
-  n = R * nb;
-  m = R * mb;
-  out.n_world = n;
-  out.m_world = m;
+  out.n_body = nb;
+  out.m_body = mb;
   // Capstan law along a span: dT/ds = -/+ mu T |dt/ds|, with the cable turning rate |u x t| of the frame
   // (the variation of t in the body frame is neglected; it vanishes on arcs of constant curvature).
   for (std::size_t c = 0; c < nc; ++c)

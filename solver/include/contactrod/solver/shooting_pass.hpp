@@ -476,7 +476,7 @@ class ShootingPass {
 
   void recordNode(const RodState<J>& st, double s, int portion, const StageOut<J>& so) {
     if (!record_) return;
-    pending_nodes_.push_back({s, portion, st.p, so.n_world, so.m_world, so.v, so.u, st.q});
+    pending_nodes_.push_back({s, portion, st.p, Vec3T<J>(st.R * so.n_body), Vec3T<J>(st.R * so.m_body), so.v, so.u, st.q});
   }
 
   static Vec3 values(const Vec3T<J>& x) { return Vec3(x[0].a, x[1].a, x[2].a); }
