@@ -31,7 +31,8 @@ include(GNUInstallDirs)
 include(cmake/ContactrodLibrary.cmake)
 
 # One folder, one responsibility, one target. Dependencies point one way:
-#   model  <-  solver  <-  scenes (file formats)  <-  apps (CLI)
+#   geometry, model  <-  solver  <-  scenes (file formats)  <-  apps (CLI)
+add_subdirectory(geometry)
 add_subdirectory(model)
 add_subdirectory(solver)
 add_subdirectory(scenes)

@@ -24,3 +24,5 @@ add_test(NAME package_consumer
   COMMAND ${CMAKE_COMMAND} -DBIN=${PROJECT_BINARY_DIR} -DSRC=${CMAKE_CURRENT_SOURCE_DIR}/package
           -DWORK=${CMAKE_CURRENT_BINARY_DIR}/package-test -P ${CMAKE_CURRENT_SOURCE_DIR}/package/run.cmake)
 set_tests_properties(package_consumer PROPERTIES TIMEOUT 300)
+contactrod_test(test_geometry contactrod_geometry)
+contactrod_test(test_contact contactrod_solver)

@@ -165,53 +165,97 @@ std::optional<Eigen::Matrix<double, 6, 6>> ForwardSolver::jacobian(const LoadCas
   return jac;
 }
 
-Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm) const {
+ForwardSolver::Attempt ForwardSolver::freeSpace(const LoadCase& lc, const ShootingGrid& grid, WarmStart& st,
+                                                PassRecord& rec, Solution& sol) const {
+  Attempt att = newton(lc, grid, st, &rec);
+  sol.iterations += att.iterations;
+  if (att.converged || att.status == SolveStatus::FrictionLock || att.status == SolveStatus::InvalidInput) return att;
+  // Load continuation from the unloaded straight rod, with adaptive increments.
+  st = straightStart(lc.scaled(0.0));
+  double done = 0.0, inc = 0.25;
+  while (done < 1.0) {
+    const double next = std::min(1.0, done + inc);
+    WarmStart trial = st;
+    const Attempt step = newton(lc.scaled(next), grid, trial, &rec);
+    sol.iterations += step.iterations;
+    att = step;
+    if (step.converged) {
+      st = trial;
+      done = next;
+      inc = std::min(1.0, 2.0 * inc);
+      ++sol.continuation_stages;
+    } else {
+      inc *= 0.5;
+      if (inc < 1.0 / 4096 || sol.continuation_stages > options_.max_continuation_stages) break;
+    }
+  }
+  if (done < 1.0) {
+    att.converged = false;
+    if (att.status == SolveStatus::Converged) att.status = SolveStatus::NotConverged;
+    if (att.message.empty()) att.message = "load continuation stalled";
+  }
+  return att;
+}
+
+Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm, const ContactSet* contacts) const {
   const auto t0 = std::chrono::steady_clock::now();
   Solution sol;
   auto finish = [&]() -> Solution {
     sol.solve_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return sol;
   };
+  auto failWith = [&](const Attempt& att) -> Solution {
+    sol.residual = att.residual;
+    sol.status = att.status == SolveStatus::Converged ? SolveStatus::NotConverged : att.status;
+    sol.message = att.message;
+    return finish();
+  };
   if (std::string why = validate(robot_, lc); !why.empty()) {
     sol.status = SolveStatus::InvalidInput;
     sol.message = why;
     return finish();
   }
-  const ShootingGrid grid = ShootingGrid::build(robot_, lc, options_.max_step);
-
-  PassRecord rec;
-  WarmStart st = warm.valid ? warm : straightStart(lc);
-  Attempt att = newton(lc, grid, st, &rec);
-  sol.iterations = att.iterations;
-  if (!att.converged && att.status != SolveStatus::FrictionLock) {
-    // Load continuation from the unloaded straight rod, with adaptive increments.
-    st = straightStart(lc.scaled(0.0));
-    double done = 0.0, inc = 0.25;
-    while (done < 1.0) {
-      const double next = std::min(1.0, done + inc);
-      WarmStart trial = st;
-      const Attempt step = newton(lc.scaled(next), grid, trial, &rec);
-      sol.iterations += step.iterations;
-      if (step.converged) {
-        st = trial;
-        done = next;
-        inc = std::min(1.0, 2.0 * inc);
-        ++sol.continuation_stages;
-        att = step;
-      } else {
-        inc *= 0.5;
-        att = step;
-        if (inc < 1.0 / 4096 || sol.continuation_stages > options_.max_continuation_stages) break;
+  const bool with_contacts = contacts && !contacts->empty();
+  if (with_contacts) {
+    // A robot whose base already lies past a wall has no admissible shape.
+    for (const WallConstraint* wall : contacts->walls())
+      if (wall->actsOn(0.0) && wall->gap(lc.base_position, robot_.outerRadiusAt(0.0)) < 0.0) {
+        sol.status = SolveStatus::InvalidInput;
+        sol.message = "the robot base lies past wall '" + wall->id() + "' (infeasible start)";
+        return finish();
       }
-    }
-    if (done < 1.0) att.converged = false;
   }
-  sol.residual = att.residual;
-  sol.cable_consistency = att.piece_residual;
-  if (!att.converged) {
-    sol.status = att.status == SolveStatus::Converged ? SolveStatus::NotConverged : att.status;
-    sol.message = att.message.empty() ? "load continuation stalled" : att.message;
-    return finish();
+  PassRecord rec;
+  WarmStart st = warm;
+  const std::size_t n_nodes = with_contacts ? contacts->nodes().size() : 0;
+  const bool warm_contacts = warm.valid && with_contacts && warm.contact_forces.size() == n_nodes;
+  if (!warm_contacts) {
+    // Without contacts, or without a contact warm start: the contact-free equilibrium first.
+    if (!st.valid) st = straightStart(lc);
+    const ShootingGrid grid = ShootingGrid::build(robot_, lc, options_.max_step);
+    const Attempt att = freeSpace(lc, grid, st, rec, sol);
+    if (!att.converged) return failWith(att);
+    sol.residual = att.residual;
+    sol.cable_consistency = att.piece_residual;
+  }
+  std::vector<double> gaps;
+  if (with_contacts) {
+    const ShootingGrid grid = ShootingGrid::build(robot_, lc, options_.max_step, contacts);
+    if (st.contact_forces.size() != n_nodes) st.contact_forces.assign(n_nodes, 0.0);
+    Attempt att = newtonContact(lc, grid, *contacts, st, &rec, gaps);
+    sol.iterations += att.iterations;
+    if (!att.converged && warm_contacts) {
+      // The warm start was too far: start over from the contact-free shape.
+      st = straightStart(lc);
+      const Attempt free = freeSpace(lc, ShootingGrid::build(robot_, lc, options_.max_step), st, rec, sol);
+      if (!free.converged) return failWith(free);
+      st.contact_forces.assign(n_nodes, 0.0);
+      att = newtonContact(lc, grid, *contacts, st, &rec, gaps);
+      sol.iterations += att.iterations;
+    }
+    if (!att.converged) return failWith(att);
+    sol.residual = att.residual;
+    sol.cable_consistency = att.piece_residual;
   }
 
   // The converged state is the one the last value pass recorded.
@@ -219,8 +263,9 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm) const {
   sol.nodes = std::move(rec.nodes);
   sol.guides = std::move(rec.guides);
   sol.peak_strain = std::move(rec.peak_strain);
-  // Base reaction (derivation in docs/model.md): the fixture balances the external loads and the cable,
-  // which pulls the tube back along the base axis with the proximal tension at the entry point.
+  if (with_contacts) fillContacts(*contacts, st, gaps, sol);
+  // Base reaction (derivation in docs/model.md): the fixture balances the external loads (contacts
+  // included) and the cable, which pulls the tube back along the base axis at its entry point.
   const Mat3 R0 = quatToRotation(lc.base_orientation);
   sol.base_force = -st.E0;
   sol.base_moment = -st.M0;

@@ -17,7 +17,8 @@ const char* toString(SolveStatus status) {
   return "?";
 }
 
-ShootingGrid ShootingGrid::build(const Robot& robot, const LoadCase& loads, double max_step) {
+ShootingGrid ShootingGrid::build(const Robot& robot, const LoadCase& loads, double max_step,
+                                 const ContactSet* contacts) {
   constexpr double kTol = 1e-12;
   const double L = robot.length();
   std::vector<double> breaks = {0.0, L};
@@ -27,6 +28,8 @@ ShootingGrid ShootingGrid::build(const Robot& robot, const LoadCase& loads, doub
     breaks.push_back(c.anchor_s);
   }
   for (const PointLoad& pl : loads.point_loads) breaks.push_back(pl.s);
+  if (contacts)
+    for (const ContactNode& n : contacts->nodes()) breaks.push_back(n.s);
   std::sort(breaks.begin(), breaks.end());
   std::vector<double> unique;
   for (double b : breaks)
@@ -58,6 +61,9 @@ ShootingGrid ShootingGrid::build(const Robot& robot, const LoadCase& loads, doub
     for (int j = 0; j < static_cast<int>(loads.point_loads.size()); ++j)
       if (std::abs(loads.point_loads[j].s - iv.s1) < kTol)
         iv.events_at_end.push_back({Event::Type::PointLoad, -1, j});
+    if (contacts)
+      for (int j = 0; j < static_cast<int>(contacts->nodes().size()); ++j)
+        if (std::abs(contacts->nodes()[j].s - iv.s1) < kTol) iv.events_at_end.push_back({Event::Type::Contact, -1, j});
     grid.intervals.push_back(std::move(iv));
   }
   return grid;

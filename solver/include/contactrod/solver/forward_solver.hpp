@@ -25,6 +25,7 @@ struct ForwardOptions {
 struct WarmStart {
   Vec3 E0 = Vec3::Zero(), M0 = Vec3::Zero();
   CableDirections directions;
+  std::vector<double> contact_forces;  ///< lambda per candidate node, N (empty: start without contact)
   bool valid = false;
 };
 
@@ -34,7 +35,11 @@ class ForwardSolver {
 
   /// Solve one load case. With a valid warm start it starts there, else from the straight rod; on success
   /// the warm start is replaced by this solution.
-  Solution solve(const LoadCase& loads, WarmStart& warm) const;
+  Solution solve(const LoadCase& loads, WarmStart& warm) const { return solve(loads, warm, nullptr); }
+  /// With contacts (MODEL.md §6): exact complementarity at the candidate nodes of `contacts`, by a
+  /// semismooth Newton method on the Fischer-Burmeister function. A cold solve first finds the
+  /// contact-free shape and starts the contact solve from it (the paper's procedure).
+  Solution solve(const LoadCase& loads, WarmStart& warm, const ContactSet* contacts) const;
   Solution solve(const LoadCase& loads) const {
     WarmStart cold;
     return solve(loads, cold);
@@ -60,7 +65,16 @@ class ForwardSolver {
                                                       const WarmStart& state,
                                                       const Eigen::Matrix<double, 6, 1>& y) const;
   int jetCables() const;
+  Attempt newtonContact(const LoadCase& loads, const ShootingGrid& grid, const ContactSet& contacts, WarmStart& state,
+                        PassRecord* record, std::vector<double>& gaps) const;
+  template <int NC>
+  Attempt newtonContactWith(const LoadCase& loads, const ShootingGrid& grid, const ContactSet& contacts,
+                            WarmStart& state, PassRecord* record, std::vector<double>& gaps) const;
+  void fillContacts(const ContactSet& contacts, const WarmStart& state, const std::vector<double>& gaps,
+                    Solution& sol) const;
   WarmStart straightStart(const LoadCase& loads) const;
+  Attempt freeSpace(const LoadCase& loads, const ShootingGrid& grid, WarmStart& state, PassRecord& record,
+                    Solution& sol) const;
 
   const Robot& robot_;
   ForwardOptions options_;

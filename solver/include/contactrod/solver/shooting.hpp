@@ -25,6 +25,7 @@
 #include "contactrod/model/cable_friction.hpp"
 #include "contactrod/model/quaternion.hpp"
 #include "contactrod/model/robot.hpp"
+#include "contactrod/solver/contact.hpp"
 #include "contactrod/solver/load_case.hpp"
 #include "contactrod/solver/solution.hpp"
 
@@ -34,9 +35,9 @@ namespace contactrod {
 /// (portion boundaries, guides, anchors, point loads) and the events at each breakpoint.
 struct ShootingGrid {
   struct Event {
-    enum class Type { Guide, Anchor, PointLoad } type;
+    enum class Type { Guide, Anchor, PointLoad, Contact } type;
     int cable = -1;  ///< Guide/Anchor
-    int index = -1;  ///< guide index in the cable route, or point-load index
+    int index = -1;  ///< guide index in the cable route, point-load index or contact-node index
   };
   struct Interval {
     double s0 = 0.0, s1 = 0.0;
@@ -48,7 +49,8 @@ struct ShootingGrid {
 
   /// max_step is the integration step of the softest portion (m); stiffer portions take longer steps in
   /// proportion to their bending stiffness, at most L/8.
-  static ShootingGrid build(const Robot& robot, const LoadCase& loads, double max_step);
+  static ShootingGrid build(const Robot& robot, const LoadCase& loads, double max_step,
+                            const ContactSet* contacts = nullptr);
 };
 
 /// Warm-start guesses of the cable piece directions: dirs[cable][guide] is the direction of the piece that

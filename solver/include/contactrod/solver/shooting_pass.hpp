@@ -77,6 +77,14 @@ class ShootingPass {
     out_.directions = guesses;
   }
 
+  /// Contact forces lambda_i (N, along each wall's normal) to apply at the candidate nodes, and where to
+  /// put the gaps g_i (m) the pass finds there.
+  void setContacts(const ContactSet* contacts, const std::vector<J>* forces, std::vector<J>* gaps) {
+    contacts_ = contacts;
+    contact_forces_ = forces;
+    gaps_ = gaps;
+  }
+
   PassOutput execute(const Vec3T<J>& E0, const Vec3T<J>& M0, Vec3T<J>& E_tip, Vec3T<J>& M_tip) {
     const std::size_t nc = robot_.cables().size();
     RodState<J> st;
@@ -197,6 +205,7 @@ class ShootingPass {
       cursor = start_cursor;
       pending_guides_.clear();
       pending_nodes_.clear();
+      unit_gaps_.clear();
       // Seed the local unknowns: d_j(alpha) = normalize(d_j + alpha_1 e1 + alpha_2 e2).
       std::vector<std::pair<Vec3, Vec3>> basis(m);
       std::vector<Vec3T<J>> d(m);
@@ -276,6 +285,8 @@ class ShootingPass {
           correctJet<B>(o.tension_in, shift, gain);
         }
         for (PendingNode& pn : pending_nodes_) correctNode(pn, shift, gain);
+        for (int node : unit_gaps_) correctJet<B>((*gaps_)[node], shift, gain);
+        unit_gaps_.clear();
         for (auto& pg : pending_guides_) correctGuide(pg.second, shift, gain);
         in_unit_ = false;
         commitGuides();
@@ -366,6 +377,10 @@ class ShootingPass {
     }
     std::vector<Opening> opens;
     for (const ShootingGrid::Event& ev : iv.events_at_end) {
+      if (ev.type == ShootingGrid::Event::Type::Contact) {
+        applyContact(st, ev.index);
+        continue;
+      }
       if (ev.type == ShootingGrid::Event::Type::PointLoad) {
         st.E -= lc_.point_loads[ev.index].force.template cast<J>();  // n(s+) = n(s-) - F at p(s)
         continue;
@@ -382,6 +397,19 @@ class ShootingPass {
       }
     }
     return opens;
+  }
+
+  /// A candidate contact node (MODEL.md §6): the wall pushes with lambda along its normal through p(s)
+  /// (frictionless: no moment about p), and the gap g = d(p) - r_rod is recorded. The gap's derivative is
+  /// the normal times dp (the wall's normal is the gradient of its signed distance).
+  void applyContact(RodState<J>& st, int index) {
+    const ContactNode& node = contacts_->nodes()[index];
+    const SurfaceQuery q = contacts_->walls()[node.wall]->query(values(st.p));
+    Vec3T<J> dp = st.p;
+    for (int i = 0; i < 3; ++i) dp[i].a = 0.0;
+    (*gaps_)[index] = J(q.distance - node.rod_radius) + q.normal.cast<J>().dot(dp);
+    if (in_unit_) unit_gaps_.push_back(index);
+    st.E -= (*contact_forces_)[index] * q.normal.cast<J>();
   }
 
   /// End the current piece or span of cable c at the present point: its incoming direction and tension.
@@ -550,6 +578,10 @@ class ShootingPass {
   PassOutput out_;
   int current_portion_ = 0;
   bool in_unit_ = false;
+  const ContactSet* contacts_ = nullptr;
+  const std::vector<J>* contact_forces_ = nullptr;
+  std::vector<J>* gaps_ = nullptr;
+  std::vector<int> unit_gaps_;  ///< gaps recorded inside the piece being solved
   StageOut<J> stage_[4];
   StageOut<J> probe_;
   // Scratch storage reused by every step (no allocation in the integration loop).
@@ -571,6 +603,20 @@ PassOutput shoot(const Robot& robot, const ShootingGrid& grid, const LoadCase& l
                  Vec3T<ceres::Jet<double, N>>& E_tip, Vec3T<ceres::Jet<double, N>>& M_tip, PassRecord* record,
                  double piece_tolerance) {
   detail::ShootingPass<B, N> pass(robot, grid, lc, guesses, record, piece_tolerance);
+  return pass.execute(E0, M0, E_tip, M_tip);
+}
+
+/// The same pass with contact forces at the candidate nodes of `contacts`; `gaps` receives their gaps.
+template <int B, int N>
+PassOutput shootWithContacts(const Robot& robot, const ShootingGrid& grid, const LoadCase& lc,
+                             const CableDirections& guesses, const ContactSet& contacts,
+                             const std::vector<ceres::Jet<double, N>>& forces,
+                             std::vector<ceres::Jet<double, N>>& gaps, const Vec3T<ceres::Jet<double, N>>& E0,
+                             const Vec3T<ceres::Jet<double, N>>& M0, Vec3T<ceres::Jet<double, N>>& E_tip,
+                             Vec3T<ceres::Jet<double, N>>& M_tip, PassRecord* record, double piece_tolerance) {
+  detail::ShootingPass<B, N> pass(robot, grid, lc, guesses, record, piece_tolerance);
+  gaps.assign(contacts.nodes().size(), ceres::Jet<double, N>(0.0));
+  pass.setContacts(&contacts, &forces, &gaps);
   return pass.execute(E0, M0, E_tip, M_tip);
 }
 

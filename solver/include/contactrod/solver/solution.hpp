@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "contactrod/model/quaternion.hpp"
+#include "contactrod/solver/contact.hpp"
 
 namespace contactrod {
 
@@ -48,6 +49,9 @@ struct Solution {
   Vec3 base_force = Vec3::Zero();   ///< reaction of the base fixture on the tube, world, N
   Vec3 base_moment = Vec3::Zero();  ///< about the base point, N m
   std::vector<double> peak_strain;  ///< per portion, max |axial strain| over its fibres
+  std::vector<double> contact_force;  ///< per candidate node of the ContactSet: lambda_i >= 0, N
+  std::vector<double> contact_gap;    ///< per candidate node: g_i = d(p) - r_rod, m (>= 0 up to 1e-11 L)
+  std::vector<WallContact> contacts;  ///< per wall of the ContactSet
   bool converged() const { return status == SolveStatus::Converged; }
   const RodNode& tip() const { return nodes.back(); }
 };

@@ -1,0 +1,93 @@
+#pragma once
+// Common interface of the analytic wall constraints that keep the robot inside a vessel lumen.
+// SI units, world frame. The geometry library knows nothing of the rod or the solver: it only answers, for a
+// centreline point p, how far p is from the wall and in which direction the free side lies.
+#include <Eigen/Core>
+#include <memory>
+#include <optional>
+#include <string>
+#include <utility>
+
+namespace contactrod {
+
+/// Answer of a wall constraint for one point p.
+///
+/// `distance` d(p) is signed: positive on the free side (where the robot may be), negative past the wall.
+/// `normal` is the gradient of `distance` with respect to p, i.e. it points into the free side. The solver's
+/// gap is g = d(p) - r_rod and dg/dp = normal, so `normal` is the exact derivative of `distance` wherever
+/// `distance` is differentiable. For every type whose distance is the exact Euclidean distance
+/// (WallConstraint::isExactDistance()) |normal| = 1; for the first-order quadric estimate it is not (see
+/// quadric_constraint.hpp). `closest` is a point on the wall surface nearest to p (the orthogonal foot point).
+struct SurfaceQuery {
+  double distance = 0.0;                                 ///< d(p), m
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitX();    ///< grad d(p), into the free side
+  Eigen::Vector3d closest = Eigen::Vector3d::Zero();    ///< nearest point of the wall surface, m
+};
+
+/// Arc-length interval [s_min, s_max] of the robot (m, measured from the robot base) on which a constraint may act.
+using ArcLengthRegion = std::pair<double, double>;
+
+/// Which side of a closed wall (sphere, cylinder) the robot is on.
+enum class RobotSide {
+  Inside,  ///< robot in the lumen bounded by the surface (vessel, aneurysm sac); free side is the interior
+  Outside  ///< robot outside an obstacle bounded by the surface; free side is the exterior
+};
+
+/// "inside" / "outside".
+const char* toString(RobotSide side);
+
+/// Abstract wall constraint. Subclasses are immutable after construction and validate their parameters in the
+/// constructor (std::invalid_argument naming the constraint id and the offending parameter).
+class WallConstraint {
+ public:
+  virtual ~WallConstraint() = default;
+
+  /// Name of the constraint as given in the scene (used in messages and results).
+  const std::string& id() const { return id_; }
+  /// Candidate arc-length region of the robot this constraint may act on; empty = the whole robot (the solver
+  /// decides automatically which points are in contact).
+  const std::optional<ArcLengthRegion>& region() const { return region_; }
+  /// True when the robot point at arc length s is a candidate for this constraint (always true without region).
+  bool actsOn(double arc_length) const;
+
+  /// Signed distance, its gradient and the nearest wall point for the centreline point p (world frame, m).
+  virtual SurfaceQuery query(const Eigen::Vector3d& p) const = 0;
+  /// Type name: "point", "plane", "sphere", "cylinder" or "quadric".
+  virtual std::string kind() const = 0;
+  /// True when query().distance is the exact Euclidean signed distance to the surface (then |normal| = 1).
+  virtual bool isExactDistance() const { return true; }
+  /// Polymorphic copy.
+  virtual std::unique_ptr<WallConstraint> clone() const = 0;
+
+  /// Shorthand for query(p).distance.
+  double distance(const Eigen::Vector3d& p) const { return query(p).distance; }
+  /// Contact gap of a rod of outer radius rod_radius whose centreline passes through p: d(p) - rod_radius.
+  /// Its gradient with respect to p is query(p).normal.
+  double gap(const Eigen::Vector3d& p, double rod_radius) const { return query(p).distance - rod_radius; }
+
+ protected:
+  /// Checks the region (finite, s_min <= s_max); `kind` is only used in the message.
+  WallConstraint(std::string id, std::optional<ArcLengthRegion> region, const char* kind);
+  WallConstraint(const WallConstraint&) = default;
+  WallConstraint& operator=(const WallConstraint&) = default;
+
+  /// Throws std::invalid_argument("constraint '<id>' (<kind>): parameter '<parameter>' <problem>").
+  [[noreturn]] static void reject(const std::string& id, const char* kind, const std::string& parameter,
+                                  const std::string& problem);
+  /// reject() with this constraint's id.
+  [[noreturn]] void reject(const char* kind, const std::string& parameter, const std::string& problem) const {
+    reject(id_, kind, parameter, problem);
+  }
+  /// Rejects a vector with a NaN or infinite component.
+  void requireFinite(const char* kind, const std::string& parameter, const Eigen::Vector3d& v) const;
+  /// Rejects a NaN or infinite scalar.
+  void requireFinite(const char* kind, const std::string& parameter, double v) const;
+  /// Normalises a direction, rejecting zero, NaN and infinite vectors.
+  Eigen::Vector3d requireDirection(const char* kind, const std::string& parameter, const Eigen::Vector3d& v) const;
+
+ private:
+  std::string id_;
+  std::optional<ArcLengthRegion> region_;
+};
+
+}  // namespace contactrod

@@ -1,0 +1,145 @@
+#include "contactrod/geometry/constraints.hpp"
+
+#include <set>
+#include <stdexcept>
+
+namespace contactrod {
+
+namespace {
+
+std::string joined(const std::vector<std::string>& names) {
+  std::string out;
+  for (const auto& n : names) out += (out.empty() ? "" : ", ") + n;
+  return out;
+}
+
+/// Reads the parameters of one description, remembering which were used so that leftovers can be rejected.
+class ParameterReader {
+ public:
+  explicit ParameterReader(const ConstraintDescription& d) : d_(d) {}
+
+  [[noreturn]] void fail(const std::string& parameter, const std::string& problem) const {
+    throw std::invalid_argument("constraint '" + d_.id + "' (" + d_.kind + "): parameter '" + parameter + "' " +
+                                problem);
+  }
+
+  double scalar(const std::string& name) { return require(d_.scalars, name, "a scalar"); }
+  Eigen::Vector3d vector(const std::string& name) { return require(d_.vectors, name, "a vector"); }
+  Eigen::Matrix3d matrix(const std::string& name) { return require(d_.matrices, name, "a 3x3 matrix"); }
+  std::string option(const std::string& name) { return require(d_.options, name, "an option"); }
+
+  Eigen::Vector3d vectorOr(const std::string& name, const Eigen::Vector3d& fallback) {
+    return optional(d_.vectors, name).value_or(fallback);
+  }
+  std::string optionOr(const std::string& name, const std::string& fallback) {
+    return optional(d_.options, name).value_or(fallback);
+  }
+
+  RobotSide side() {
+    const std::string s = option("side");
+    if (s == "inside") return RobotSide::Inside;
+    if (s == "outside") return RobotSide::Outside;
+    fail("side", "must be 'inside' or 'outside' (got '" + s + "')");
+  }
+
+  QuadricDistance distanceMode() {
+    const std::string s = optionOr("distance", "first_order");
+    if (s == "first_order") return QuadricDistance::FirstOrder;
+    if (s == "exact") return QuadricDistance::Exact;
+    fail("distance", "must be 'first_order' or 'exact' (got '" + s + "')");
+  }
+
+  /// Throws on any parameter that was never read.
+  void rejectUnused() const {
+    checkUnused(d_.scalars, "scalar");
+    checkUnused(d_.vectors, "vector");
+    checkUnused(d_.matrices, "matrix");
+    checkUnused(d_.options, "option");
+  }
+
+ private:
+  template <class Map>
+  typename Map::mapped_type require(const Map& map, const std::string& name, const char* what) {
+    used_.insert(name);
+    const auto it = map.find(name);
+    if (it == map.end()) fail(name, std::string("is required (") + what + ")");
+    return it->second;
+  }
+  template <class Map>
+  std::optional<typename Map::mapped_type> optional(const Map& map, const std::string& name) {
+    used_.insert(name);
+    const auto it = map.find(name);
+    if (it == map.end()) return std::nullopt;
+    return it->second;
+  }
+  template <class Map>
+  void checkUnused(const Map& map, const char* what) const {
+    for (const auto& entry : map) {
+      if (!used_.count(entry.first)) fail(entry.first, std::string("(") + what + ") is not used by this kind");
+    }
+  }
+
+  const ConstraintDescription& d_;
+  std::set<std::string> used_;
+};
+
+}  // namespace
+
+const std::vector<std::string>& constraintKinds() {
+  static const std::vector<std::string> kinds = {"point", "plane", "sphere", "cylinder", "quadric",
+                                                 "elliptic_cylinder"};
+  return kinds;
+}
+
+std::unique_ptr<WallConstraint> makeConstraint(const ConstraintDescription& d) {
+  if (d.id.empty()) throw std::invalid_argument("constraint of kind '" + d.kind + "' needs a non-empty id");
+  ParameterReader in(d);
+  std::unique_ptr<WallConstraint> out;
+  if (d.kind == "point") {
+    out = std::make_unique<PointConstraint>(d.id, in.vector("position"), d.region);
+  } else if (d.kind == "plane") {
+    out = std::make_unique<PlaneConstraint>(d.id, in.vector("point"), in.vector("normal"), d.region);
+  } else if (d.kind == "sphere") {
+    const Eigen::Vector3d centre = in.vector("centre");
+    const double radius = in.scalar("radius");
+    out = std::make_unique<SphereConstraint>(d.id, centre, radius, in.side(), d.region);
+  } else if (d.kind == "cylinder") {
+    const Eigen::Vector3d point = in.vector("axis_point"), axis = in.vector("axis_direction");
+    const double radius = in.scalar("radius");
+    out = std::make_unique<CylinderConstraint>(d.id, point, axis, radius, in.side(), d.region);
+  } else if (d.kind == "quadric") {
+    const Eigen::Matrix3d A = in.matrix("A");
+    const Eigen::Vector3d b = in.vectorOr("b", Eigen::Vector3d::Zero());
+    const Eigen::Vector3d origin = in.vectorOr("origin", Eigen::Vector3d::Zero());
+    const double c = in.scalar("c");
+    const double side = in.scalar("free_side");
+    if (side != 1.0 && side != -1.0) in.fail("free_side", "must be +1 or -1 (got " + std::to_string(side) + ")");
+    out = std::make_unique<QuadricConstraint>(d.id, origin, A, b, c, side > 0.0 ? 1 : -1, in.distanceMode(),
+                                              d.region);
+  } else if (d.kind == "elliptic_cylinder") {
+    const Eigen::Vector3d point = in.vector("axis_point"), axis = in.vector("axis_direction");
+    const Eigen::Vector3d first = in.vector("first_semi_axis_direction");
+    const double a1 = in.scalar("semi_axis_1"), a2 = in.scalar("semi_axis_2");
+    out = std::make_unique<QuadricConstraint>(
+        QuadricConstraint::ellipticCylinder(d.id, point, axis, a1, a2, first, in.distanceMode(), d.region));
+  } else {
+    throw std::invalid_argument("constraint '" + d.id + "': unknown kind '" + d.kind + "' (known: " +
+                                joined(constraintKinds()) + ")");
+  }
+  in.rejectUnused();
+  return out;
+}
+
+std::vector<std::unique_ptr<WallConstraint>> makeConstraints(const std::vector<ConstraintDescription>& descriptions) {
+  std::vector<std::unique_ptr<WallConstraint>> out;
+  std::set<std::string> ids;
+  for (const auto& d : descriptions) {
+    if (!d.id.empty() && !ids.insert(d.id).second) {
+      throw std::invalid_argument("constraint '" + d.id + "': duplicate id");
+    }
+    out.push_back(makeConstraint(d));
+  }
+  return out;
+}
+
+}  // namespace contactrod

@@ -1,0 +1,29 @@
+#include "contactrod/geometry/sphere_constraint.hpp"
+
+namespace contactrod {
+
+SphereConstraint::SphereConstraint(std::string id, const Eigen::Vector3d& centre, double radius, RobotSide side,
+                                   std::optional<ArcLengthRegion> region)
+    : WallConstraint(std::move(id), region, "sphere"), centre_(centre), radius_(radius), side_(side) {
+  requireFinite("sphere", "centre", centre_);
+  requireFinite("sphere", "radius", radius_);
+  if (!(radius_ > 0.0)) reject("sphere", "radius", "must be > 0 (got " + std::to_string(radius_) + ")");
+}
+
+SurfaceQuery SphereConstraint::query(const Eigen::Vector3d& p) const {
+  SurfaceQuery q;
+  const Eigen::Vector3d r = p - centre_;
+  const double rn = r.norm();
+  const Eigen::Vector3d u = rn > 0.0 ? Eigen::Vector3d(r / rn) : Eigen::Vector3d::UnitX();
+  if (side_ == RobotSide::Inside) {
+    q.distance = radius_ - rn;
+    q.normal = -u;
+  } else {
+    q.distance = rn - radius_;
+    q.normal = u;
+  }
+  q.closest = centre_ + radius_ * u;
+  return q;
+}
+
+}  // namespace contactrod

@@ -1,0 +1,47 @@
+#include "contactrod/geometry/wall_constraint.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace contactrod {
+
+const char* toString(RobotSide side) { return side == RobotSide::Inside ? "inside" : "outside"; }
+
+WallConstraint::WallConstraint(std::string id, std::optional<ArcLengthRegion> region, const char* kind)
+    : id_(std::move(id)), region_(region) {
+  if (region_) {
+    requireFinite(kind, "region.s_min", region_->first);
+    requireFinite(kind, "region.s_max", region_->second);
+    if (region_->first > region_->second) {
+      reject(kind, "region", "must satisfy s_min <= s_max (got [" + std::to_string(region_->first) + ", " +
+                                 std::to_string(region_->second) + "])");
+    }
+  }
+}
+
+bool WallConstraint::actsOn(double s) const {
+  return !region_ || (s >= region_->first && s <= region_->second);
+}
+
+void WallConstraint::reject(const std::string& id, const char* kind, const std::string& parameter,
+                            const std::string& problem) {
+  throw std::invalid_argument("constraint '" + id + "' (" + kind + "): parameter '" + parameter + "' " + problem);
+}
+
+void WallConstraint::requireFinite(const char* kind, const std::string& parameter, const Eigen::Vector3d& v) const {
+  if (!v.allFinite()) reject(kind, parameter, "must be finite (NaN or infinite component)");
+}
+
+void WallConstraint::requireFinite(const char* kind, const std::string& parameter, double v) const {
+  if (!std::isfinite(v)) reject(kind, parameter, "must be finite (got " + std::to_string(v) + ")");
+}
+
+Eigen::Vector3d WallConstraint::requireDirection(const char* kind, const std::string& parameter,
+                                                 const Eigen::Vector3d& v) const {
+  requireFinite(kind, parameter, v);
+  const double n = v.norm();
+  if (!(n > 0.0)) reject(kind, parameter, "must be a non-zero direction");
+  return v / n;
+}
+
+}  // namespace contactrod
