@@ -9,7 +9,7 @@
 
 #include "contactrod/scenes/result_io.hpp"
 #include "contactrod/scenes/scene.hpp"
-#include "contactrod/solver/forward_solver.hpp"
+#include "contactrod/solver/navigation_solver.hpp"
 
 namespace {
 
@@ -42,9 +42,12 @@ std::string tensionsText(const std::vector<double>& t) {
 void printProgress(std::size_t i, std::size_t n, const StepResult& st) {
   const Solution& sol = st.solution;
   if (sol.converged()) {
-    std::fprintf(stderr, "[%3zu/%zu] %-12s T=%s N  converged  %2d it  %7.3f ms  bend %6.1f deg\n", i + 1, n,
+    std::string contacts;
+    for (const WallContact& c : sol.contacts)
+      if (c.magnitude > 0.0) contacts += "  " + c.id + " " + std::to_string(static_cast<int>(std::lround(c.magnitude * 1e3))) + " mN";
+    std::fprintf(stderr, "[%3zu/%zu] %-12s T=%s N  converged  %2d it  %7.3f ms  bend %6.1f deg%s\n", i + 1, n,
                  st.label.c_str(), tensionsText(st.loads.tensions).c_str(), sol.iterations, sol.solve_time_s * 1e3,
-                 tipBendAngle(sol, st.loads) * 180.0 / M_PI);
+                 tipBendAngle(sol, st.loads) * 180.0 / M_PI, contacts.c_str());
   } else {
     std::fprintf(stderr, "[%3zu/%zu] %-12s T=%s N  FAILED: %s: %s\n", i + 1, n, st.label.c_str(),
                  tensionsText(st.loads.tensions).c_str(), toString(sol.status), sol.message.c_str());
@@ -74,15 +77,20 @@ int runSimulate(const SimulateArgs& args) {
     return kExitBadInput;
   }
   options.tolerance = scene.solver.tolerance;
-  const ForwardSolver solver(*robot, options);
+  // The scene loader has validated every wall already.
+  const std::vector<std::unique_ptr<WallConstraint>> walls = makeConstraints(scene.environment);
+  std::vector<const WallConstraint*> wall_list;
+  for (const auto& w : walls) wall_list.push_back(w.get());
+  ContactOptions contact;
+  contact.spacing = scene.solver.contact_spacing;
+  NavigationSolver solver(*robot, options, wall_list, contact);  // warm-starts each step from the last
 
   const std::vector<LoadCase> cases = loadCases(scene);
   const bool progress = !args.quiet && ::isatty(STDERR_FILENO);
   std::vector<StepResult> results;
-  WarmStart warm;  // each step starts from the last converged one
   std::size_t failed = 0;
   for (std::size_t i = 0; i < cases.size(); ++i) {
-    StepResult st{scene.steps[i].label, cases[i], solver.solve(cases[i], warm)};
+    StepResult st{scene.steps[i].label, cases[i], solver.step(cases[i])};
     if (st.solution.status == SolveStatus::InvalidInput) {
       std::fprintf(stderr, "contactrod: %s: steps[%zu]: %s\n", args.scene.c_str(), i, st.solution.message.c_str());
       return kExitBadInput;
@@ -132,9 +140,10 @@ int main(int argc, char** argv) {
   SimulateArgs sim;
   CLI::App* simulate = app.add_subcommand(
       "simulate",
-      "Solve the free-space equilibrium of every step of a scene, warm-starting each step from the\n"
-      "previous one, and write OUTDIR/result.json (all states, cable tensions, base reactions, strains)\n"
-      "and OUTDIR/shape.csv (centreline of every step).");
+      "Solve the equilibrium of every step of a scene, with the contact forces of its environment\n"
+      "(exact complementarity at candidate nodes), warm-starting each step from the previous one, and\n"
+      "write OUTDIR/result.json (states, contacts, cable tensions, base reactions, strains) and\n"
+      "OUTDIR/shape.csv (centreline of every step).");
   simulate->add_option("scene", sim.scene, "Scene file (YAML), e.g. scenes/vsnc.yaml")->required();
   simulate->add_option("-o,--out", sim.out, "Output folder (created if missing)")->required();
   simulate

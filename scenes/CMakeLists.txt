@@ -2,5 +2,5 @@
 # themselves (*.yaml) live beside this file.
 contactrod_add_library(NAME contactrod_scenes EXPORT_NAME scenes
   SOURCES src/scene_loader.cpp src/load_cases.cpp src/result_io.cpp
-  PUBLIC_DEPS contactrod_solver
+  PUBLIC_DEPS contactrod_solver contactrod_geometry
   PRIVATE_DEPS yaml-cpp nlohmann_json::nlohmann_json)

@@ -118,103 +118,156 @@ Eigen::Vector3d QuadricConstraint::implicitGradient(const Eigen::Vector3d& x) co
 
 Eigen::Vector3d QuadricConstraint::footPoint(const Eigen::Vector3d& p) const {
   // Principal coordinates z = Q^T (x - origin): F = sum mu_i z_i^2 + beta_i z_i + c. The stationary points of
-  // |z - q|^2 on F = 0 are z_i(lambda) = (q_i - lambda beta_i)/(1 + 2 lambda mu_i) with phi(lambda) = F(z(lambda)) = 0,
-  // and phi'(lambda) = -sum g_i^2/(1 + 2 lambda mu_i), g = grad F(z). The global nearest point has
-  // I + 2 lambda A >= 0, i.e. lambda in [L, U]; there phi is strictly decreasing, so the root is unique and
-  // is bracketed by 0 and L (F(p) < 0) or 0 and U (F(p) > 0).
+  // |z - q|^2 on F = 0 satisfy z_i(lambda) = (q_i - lambda beta_i)/delta_i, delta_i = 1 + 2 lambda mu_i, with
+  // phi(lambda) = F(z(lambda)) = 0 and phi'(lambda) = -sum g_i^2/delta_i (g = grad F(z)). The global nearest
+  // point has I + 2 lambda A >= 0 (all delta_i >= 0), where phi is strictly decreasing: its root is unique and lies
+  // between lambda = 0 and the pole of the largest (F(p) < 0) or most negative (F(p) > 0) eigenvalue mu_k.
+  // When that pole exists the unknown is t = delta_k in (0, 1) instead of lambda, so that the small denominators
+  // near the pole keep their full relative precision.
   const Eigen::Vector3d q = Q_.transpose() * (p - origin_);
   double F0 = c_;
   for (int i = 0; i < 3; ++i) F0 += (mu_[i] * q[i] + beta_[i]) * q[i];
   if (F0 == 0.0) return p;
 
-  double L = -kInf, U = kInf;
-  for (int i = 0; i < 3; ++i) {
-    if (mu_[i] > 0.0) L = std::max(L, -0.5 / mu_[i]);
-    if (mu_[i] < 0.0) U = std::min(U, -0.5 / mu_[i]);
-  }
-  double lo = F0 > 0.0 ? 0.0 : L;
-  double hi = F0 > 0.0 ? U : 0.0;
+  // Eigenvalues at round-off level (the axis of a cylinder) have their poles far beyond any relevant multiplier
+  // and must not become the pivot.
   const double a_max = mu_.cwiseAbs().maxCoeff();
-  const double lambda_scale = a_max > 0.0 ? 1.0 / a_max : 1.0;
-
-  double lambda = 0.0;
-  for (int iteration = 0; iteration < 300; ++iteration) {
-    double phi = c_, dphi = 0.0;
-    bool admissible = true;
-    for (int i = 0; i < 3; ++i) {
-      const double delta = 1.0 + 2.0 * lambda * mu_[i];
-      if (!(delta > 0.0)) {
-        admissible = false;
-        break;
-      }
-      const double z = (q[i] - lambda * beta_[i]) / delta;
-      const double g = 2.0 * mu_[i] * z + beta_[i];
-      phi += (mu_[i] * z + beta_[i]) * z;
-      dphi -= g * g / delta;
-    }
-    if (admissible) {
-      if (phi == 0.0) break;
-      (phi > 0.0 ? lo : hi) = lambda;
+  int pivot = -1;
+  {
+    int k = 0;
+    if (F0 < 0.0) {
+      mu_.maxCoeff(&k);
+      if (mu_[k] > 1e-10 * a_max) pivot = k;
     } else {
-      // At or past a pole by round-off: phi -> +inf towards L, -inf towards U.
-      (lambda < 0.0 ? lo : hi) = lambda;
+      mu_.minCoeff(&k);
+      if (mu_[k] < -1e-10 * a_max) pivot = k;
     }
+  }
+  const double mk = pivot >= 0 ? mu_[pivot] : 0.0;
+  bool group[3];  // eigenvalues equal to the pivot: their denominators are exactly t
+  for (int i = 0; i < 3; ++i) group[i] = pivot >= 0 && std::abs(mu_[i] - mk) <= 1e-12 * std::abs(mk);
+
+  const auto lambdaOf = [&](double x) { return pivot >= 0 ? (x - 1.0) / (2.0 * mk) : x; };
+  const auto denominators = [&](double x) {
+    Eigen::Vector3d d;
+    for (int i = 0; i < 3; ++i) {
+      d[i] = pivot < 0 ? 1.0 + 2.0 * x * mu_[i] : (group[i] ? x : 1.0 + (x - 1.0) * (mu_[i] / mk));
+    }
+    return d;
+  };
+  const auto evaluate = [&](double x, double& f, double& df) {
+    const double lambda = lambdaOf(x);
+    const Eigen::Vector3d d = denominators(x);
+    f = c_;
+    double dlambda = 0.0;
+    for (int i = 0; i < 3; ++i) {
+      const double z = (q[i] - lambda * beta_[i]) / d[i];
+      const double g = 2.0 * mu_[i] * z + beta_[i];
+      f += (mu_[i] * z + beta_[i]) * z;
+      dlambda -= g * g / d[i];
+    }
+    df = pivot >= 0 ? dlambda / (2.0 * mk) : dlambda;
+  };
+
+  // Safeguarded Newton: f(pos) > 0 > f(neg). In t, the pole is t = 0 and lambda = 0 is t = 1.
+  double x, pos, neg;
+  if (pivot >= 0) {
+    x = 1.0;
+    pos = F0 > 0.0 ? 1.0 : 0.0;
+    neg = F0 > 0.0 ? 0.0 : 1.0;
+  } else {
+    x = 0.0;
+    pos = F0 > 0.0 ? 0.0 : -kInf;
+    neg = F0 > 0.0 ? kInf : 0.0;
+  }
+  const double lambda_scale = a_max > 0.0 ? 1.0 / a_max : 1.0;
+  int iteration = 0;
+  for (; iteration < 300; ++iteration) {
+    double f = 0.0, df = 0.0;
+    evaluate(x, f, df);
+    if (f == 0.0) break;
+    (f > 0.0 ? pos : neg) = x;
+    const double lo = std::min(pos, neg), hi = std::max(pos, neg);
     if (std::isfinite(lo) && std::isfinite(hi) && hi - lo <= 4.0 * kEps * std::max(std::abs(lo), std::abs(hi))) break;
-    double next = admissible && dphi < 0.0 ? lambda - phi / dphi : std::numeric_limits<double>::quiet_NaN();
+    if (pivot >= 0 && hi <= 1e-14) break;  // (near-)hard case: resolved below without dividing by t
+    double next = df != 0.0 ? x - f / df : std::numeric_limits<double>::quiet_NaN();
     if (!(next > lo && next < hi)) {
       if (std::isfinite(lo) && std::isfinite(hi)) {
         next = 0.5 * (lo + hi);
       } else if (std::isfinite(lo)) {
-        next = lo + std::max(std::abs(lo), lambda_scale);
+        next = x + std::max(std::abs(x), lambda_scale);
       } else {
-        next = hi - std::max(std::abs(hi), lambda_scale);
+        next = x - std::max(std::abs(x), lambda_scale);
       }
     }
-    if (std::abs(next - lambda) <= 2.0 * kEps * std::abs(lambda)) {
-      lambda = next;
+    if (std::abs(next - x) <= 2.0 * kEps * std::abs(x)) {
+      x = next;
       break;
     }
-    lambda = next;
+    x = next;
   }
+#ifdef CONTACTROD_FOOT_DEBUG
+  extern int g_foot_iterations; g_foot_iterations += iteration;
+#endif
 
-  // Assemble z(lambda). Components whose denominator 1 + 2 lambda mu_k is (nearly) zero, i.e. p on or near the
-  // medial set of the surface, are rebuilt without dividing: they lie on the circle/sphere of the principal
-  // subspace of mu_k centred at -beta/(2 mu_k), on the ray towards q, with the radius fixed by F = 0.
-  Eigen::Vector3d delta;
-  for (int i = 0; i < 3; ++i) delta[i] = 1.0 + 2.0 * lambda * mu_[i];
-  int k = 0;
-  delta.minCoeff(&k);
-  Eigen::Vector3d z;
-  if (delta[k] <= 1e-3 && mu_[k] != 0.0) {
-    const double mk = mu_[k];
-    bool in_group[3];
-    double rest = c_, centre_term = 0.0;
-    Eigen::Vector3d ray = Eigen::Vector3d::Zero();
-    int first = -1;
+  const auto zAt = [&](double xx) {
+    const double lambda = lambdaOf(xx);
+    const Eigen::Vector3d d = denominators(xx);
+    Eigen::Vector3d zz;
+    for (int i = 0; i < 3; ++i) zz[i] = (q[i] - lambda * beta_[i]) / d[i];
+    return zz;
+  };
+  Eigen::Vector3d z = zAt(x);
+  if (pivot < 0) return origin_ + Q_ * z;
+
+  // Near the pole (p on or near the medial set, e.g. the axis of a cylinder) the pivot components are better
+  // rebuilt without dividing by t: they lie on the circle (sphere) of the pivot eigenspace centred at
+  // -beta/(2 mu_k), on the ray towards q, with the radius fixed by F = 0.
+  // Hard case: phi has no root before the pole (the iteration stopped at t ~ 0 with F(z) still far from 0); the
+  // multiplier is then the pole itself, t = 0.
+  double f_end = c_, f_scale = std::abs(c_);
+  for (int i = 0; i < 3; ++i) {
+    f_end += (mu_[i] * z[i] + beta_[i]) * z[i];
+    f_scale += std::abs(mu_[i] * z[i] * z[i]) + std::abs(beta_[i] * z[i]);
+  }
+  const bool no_root = !(std::abs(f_end) <= 1e3 * kEps * f_scale);
+  if (no_root) {
+    x = 0.0;
     for (int i = 0; i < 3; ++i) {
-      in_group[i] = std::abs(mu_[i] - mk) <= 1e-10 * std::abs(mk);
-      if (in_group[i]) {
-        if (first < 0) first = i;
-        z[i] = -beta_[i] / (2.0 * mu_[i]);  // centre of the group's circle
-        ray[i] = q[i] - z[i];
-        centre_term += beta_[i] * beta_[i] / (4.0 * mk);
-      } else {
-        z[i] = (q[i] - lambda * beta_[i]) / delta[i];
-        rest += (mu_[i] * z[i] + beta_[i]) * z[i];
-      }
+      if (!group[i]) z[i] = zAt(0.0)[i];
     }
+  }
+  const double lambda = lambdaOf(x);
+  double rest = c_, rest_abs = std::abs(c_), centre_term = 0.0, numerator = 0.0;
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero(), ray = Eigen::Vector3d::Zero();
+  int first = -1;
+  for (int i = 0; i < 3; ++i) {
+    if (group[i]) {
+      if (first < 0) first = i;
+      centre[i] = -beta_[i] / (2.0 * mu_[i]);
+      ray[i] = q[i] - centre[i];
+      centre_term += beta_[i] * beta_[i] / (4.0 * mk);
+      numerator += std::pow(std::abs(q[i]) + std::abs(lambda * beta_[i]), 2);
+    } else {
+      rest += (mu_[i] * z[i] + beta_[i]) * z[i];
+      rest_abs += std::abs(mu_[i] * z[i] * z[i]) + std::abs(beta_[i] * z[i]);
+    }
+  }
+  // Use whichever estimate of the pivot components is more precise (or the rebuilt one in the hard case).
+  const double radius = std::sqrt(std::max(0.0, (centre_term - rest) / mk));
+  const double noise = (std::abs(centre_term) + rest_abs) / std::abs(mk);
+  const double error_construct = kEps * noise / std::max(radius, std::sqrt(kEps * noise));
+  const double error_formula = x > 0.0 ? kEps * std::sqrt(numerator) / x : kInf;
+  if (no_root || error_construct < error_formula) {
     const double ray_norm = ray.norm();
     if (ray_norm > 0.0) {
       ray /= ray_norm;
     } else {
-      ray[first] = 1.0;  // p exactly on the medial set: any nearest point will do
+      ray[first] = 1.0;  // p exactly on the medial set: any of the nearest points will do
     }
-    const double radius = std::sqrt(std::max(0.0, (centre_term - rest) / mk));
     for (int i = 0; i < 3; ++i) {
-      if (in_group[i]) z[i] += radius * ray[i];
+      if (group[i]) z[i] = centre[i] + radius * ray[i];
     }
-  } else {
-    for (int i = 0; i < 3; ++i) z[i] = (q[i] - lambda * beta_[i]) / delta[i];
   }
   return origin_ + Q_ * z;
 }

@@ -102,6 +102,16 @@ json stepJson(std::size_t index, const StepResult& st, const Robot& robot, bool 
     peak = std::max(peak, sol.peak_strain[i]);
   }
   j["strain"] = {{"peak", peak}, {"portions", portions}};
+  json contacts = json::array();
+  for (const WallContact& c : sol.contacts)
+    contacts.push_back({{"constraint", c.id},
+                        {"force", vec(c.force)},
+                        {"magnitude", c.magnitude},
+                        {"location", c.active_nodes ? json(c.location) : json(nullptr)},
+                        {"extent", c.active_nodes ? json::array({c.extent_min, c.extent_max}) : json(nullptr)},
+                        {"min_gap", std::isfinite(c.min_gap) ? json(c.min_gap) : json(nullptr)},
+                        {"active_nodes", c.active_nodes}});
+  j["contacts"] = contacts;
   return j;
 }
 

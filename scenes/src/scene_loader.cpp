@@ -149,6 +149,23 @@ class Field {
     if (!node_.IsScalar()) fail("expected a string, got " + describe());
     return node_.Scalar();
   }
+  /// A plain (unquoted) scalar that reads as a number.
+  bool isNumber() const {
+    if (!node_.IsScalar() || node_.Tag() == "!") return false;
+    try {
+      node_.as<double>();
+      return true;
+    } catch (const YAML::BadConversion&) {
+      return false;
+    }
+  }
+  /// The keys of a map, in file order.
+  std::vector<std::string> keys() const {
+    expectMap();
+    std::vector<std::string> out;
+    for (const auto& entry : node_) out.push_back(entry.first.Scalar());
+    return out;
+  }
 
   template <int N>
   Eigen::Matrix<double, N, 1> vector() const {
@@ -417,11 +434,61 @@ void parseLoads(const Field& f, double length, Scene& scene) {
 }
 
 SolverSettings parseSolver(const Field& f) {
-  f.checkKeys({"max_step", "tolerance"}, "solver");
+  f.checkKeys({"max_step", "tolerance", "contact_spacing"}, "solver");
   SolverSettings settings;
   if (auto v = f.optional("max_step")) settings.max_step = v->positive();
   if (auto v = f.optional("tolerance")) settings.tolerance = v->positive();
+  if (auto v = f.optional("contact_spacing")) settings.contact_spacing = v->positive();
   return settings;
+}
+
+// ---- environment -------------------------------------------------------------------------------------
+
+/// One wall constraint: `type`, `id`, optional `region: [s_min, s_max]`, and the parameters of its kind
+/// (numbers, 3-vectors, 3x3 matrices as lists of rows, or words such as `side: inside`). The geometry
+/// library validates the parameters; its message is reported at this entry.
+ConstraintDescription parseConstraint(const Field& f, double length) {
+  f.expectMap();
+  ConstraintDescription d;
+  d.kind = f.required("type").text();
+  d.id = f.required("id").text();
+  for (const std::string& key : f.keys()) {
+    if (key == "type" || key == "id") continue;
+    const Field v = f.required(key);
+    if (key == "region") {
+      const Eigen::Vector2d r = v.vector<2>();
+      if (!(r[0] >= 0.0 && r[0] <= r[1] && r[1] <= length * (1.0 + 1e-9)))
+        v.fail("the region must satisfy 0 <= s_min <= s_max <= L (L = " + formatNumber(length) + " m)");
+      d.region = ArcLengthRegion{r[0], std::min(r[1], length)};
+    } else if (v.isNumber()) {
+      d.scalars[key] = v.number();
+    } else if (v.isScalar()) {
+      d.options[key] = v.text();
+    } else if (v.isList() && !v.items().empty() && v.items().front().isList()) {
+      const std::vector<Field> rows = v.items(3);
+      Eigen::Matrix3d m;
+      for (int i = 0; i < 3; ++i) m.row(i) = rows[static_cast<std::size_t>(i)].vector<3>().transpose();
+      d.matrices[key] = m;
+    } else {
+      d.vectors[key] = v.vector<3>();
+    }
+  }
+  try {
+    makeConstraint(d);
+  } catch (const std::invalid_argument& e) {
+    f.fail(e.what());
+  }
+  return d;
+}
+
+std::vector<ConstraintDescription> parseEnvironment(const Field& f, double length) {
+  std::vector<ConstraintDescription> walls;
+  for (const Field& item : f.items()) {
+    walls.push_back(parseConstraint(item, length));
+    for (std::size_t k = 0; k + 1 < walls.size(); ++k)
+      if (walls[k].id == walls.back().id) item.required("id").fail("duplicate constraint id '" + walls.back().id + "'");
+  }
+  return walls;
 }
 
 // ---- steps -----------------------------------------------------------------------------------------
@@ -521,7 +588,7 @@ std::vector<StepDescription> parseSteps(const Field& f, const RobotDescription& 
 
 Scene parseDocument(const Field& root, const std::string& name) {
   if (!root.isMap()) root.fail("a scene file must be a map with keys name, robot, steps, ...");
-  root.checkKeys({"name", "description", "robot", "base", "loads", "solver", "steps"}, "the scene");
+  root.checkKeys({"name", "description", "robot", "base", "loads", "environment", "solver", "steps"}, "the scene");
   Scene scene;
   scene.source_path = name;
   scene.name = root.required("name").text();
@@ -529,6 +596,7 @@ Scene parseDocument(const Field& root, const std::string& name) {
   scene.robot = parseRobot(root.required("robot"));
   if (auto b = root.optional("base")) parseBase(*b, scene);
   if (auto l = root.optional("loads")) parseLoads(*l, totalLength(scene.robot), scene);
+  if (auto e = root.optional("environment")) scene.environment = parseEnvironment(*e, totalLength(scene.robot));
   if (auto s = root.optional("solver")) scene.solver = parseSolver(*s);
   scene.steps = parseSteps(root.required("steps"), scene.robot);
   return scene;

@@ -24,20 +24,18 @@ ContactSet ContactSet::fromShape(const Robot& robot, std::vector<const WallConst
   for (int w = 0; w < static_cast<int>(set.walls_.size()); ++w) {
     double lo = std::numeric_limits<double>::infinity(), hi = -lo;
     for (std::size_t i = 0; i < positions.size(); ++i) {
-      if (!set.walls_[w]->actsOn(s[i])) continue;
       if (set.walls_[w]->gap(positions[i], robot.outerRadiusAt(s[i])) < margin) {
         lo = std::min(lo, s[i]);
         hi = std::max(hi, s[i]);
       }
     }
-    if (lo > hi) continue;  // this wall is out of reach of the contact-free shape
     const auto& region = set.walls_[w]->region();
-    double a = std::max(0.0, lo - widen), b = std::min(robot.length(), hi + widen);
-    if (region) {
-      a = std::max(a, region->first);
-      b = std::min(b, region->second);
+    if (region) {  // a region given by the user is taken whole
+      set.addNodes(robot, w, std::max(0.0, region->first), std::min(robot.length(), region->second), spacing);
+      continue;
     }
-    set.addNodes(robot, w, a, b, spacing);
+    if (lo > hi) continue;  // this wall is out of reach of the shape
+    set.addNodes(robot, w, std::max(0.0, lo - widen), std::min(robot.length(), hi + widen), spacing);
   }
   return set;
 }

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "contactrod/geometry/constraints.hpp"
 #include "contactrod/model/robot_description.hpp"
 #include "contactrod/solver/load_case.hpp"
 
@@ -25,6 +26,7 @@ struct StepDescription {
 struct SolverSettings {
   double max_step = 0.0;   ///< m, 0 = automatic (L/48)
   double tolerance = 1e-11;
+  double contact_spacing = 0.0;  ///< m, candidate contact node spacing, 0 = automatic (L/96)
 };
 
 struct Scene {
@@ -36,6 +38,7 @@ struct Scene {
   Quat base_orientation = quatIdentity();
   Vec3 tip_force = Vec3::Zero(), tip_moment = Vec3::Zero();
   std::vector<PointLoad> point_loads;
+  std::vector<ConstraintDescription> environment;  ///< wall constraints (validated while loading)
   std::vector<StepDescription> steps;
   SolverSettings solver;
 };

@@ -25,8 +25,10 @@ class ContactSet {
   /// Candidate nodes every `spacing` (0 = L/96) over each wall's region; a wall without a region is a
   /// candidate over (0, L]. Walls are borrowed and must outlive the set.
   ContactSet(const Robot& robot, std::vector<const WallConstraint*> walls, double spacing = 0.0);
-  /// The same walls with candidates only where the given (e.g. contact-free) shape comes within
-  /// `margin` of the wall or past it, widened by `widen` on both sides (the paper's procedure).
+  /// Candidate regions found from a shape (the paper's procedure: the contact-free shape first): a wall
+  /// with a user-given region gets that region whole; a wall without one gets candidates where the shape
+  /// comes within `margin` of it or past it, widened by `widen` on both sides, or none when it is out of
+  /// reach.
   static ContactSet fromShape(const Robot& robot, std::vector<const WallConstraint*> walls,
                               const std::vector<Vec3>& positions, const std::vector<double>& s, double margin,
                               double widen, double spacing = 0.0);
@@ -34,6 +36,13 @@ class ContactSet {
   const std::vector<const WallConstraint*>& walls() const { return walls_; }
   const std::vector<ContactNode>& nodes() const { return nodes_; }
   bool empty() const { return nodes_.empty(); }
+  /// Same walls and the same nodes (so that contact forces can be carried over as a warm start).
+  bool sameNodes(const ContactSet& other) const {
+    if (nodes_.size() != other.nodes_.size() || walls_ != other.walls_) return false;
+    for (std::size_t i = 0; i < nodes_.size(); ++i)
+      if (nodes_[i].wall != other.nodes_[i].wall || nodes_[i].s != other.nodes_[i].s) return false;
+    return true;
+  }
 
  private:
   void addNodes(const Robot& robot, int wall, double a, double b, double spacing);

@@ -1,0 +1,35 @@
+#pragma once
+// A sequence of steps in an environment (issue: contact-aware navigation): each step is solved with the
+// walls, warm-started from the step before; candidate contact regions come from the user or, for walls
+// without a region, from the contact-free shape of the step (MODEL.md §6, the paper's procedure).
+#include <vector>
+
+#include "contactrod/solver/forward_solver.hpp"
+
+namespace contactrod {
+
+struct ContactOptions {
+  double spacing = 0.0;  ///< candidate node spacing, m; 0 = L/96
+  double margin = 0.0;   ///< a wall without region is a candidate where the free shape is closer than this; 0 = 2 r_max
+  double widen = 0.0;    ///< and that stretch is widened by this on both sides; 0 = L/8
+};
+
+class NavigationSolver {
+ public:
+  NavigationSolver(const Robot& robot, ForwardOptions options, std::vector<const WallConstraint*> walls,
+                   ContactOptions contact = {});
+
+  /// Solve the next step of the sequence. The contact set used is contactSet() afterwards.
+  Solution step(const LoadCase& loads);
+  const ContactSet& contactSet() const { return contacts_; }
+
+ private:
+  const Robot& robot_;
+  ForwardSolver solver_;
+  std::vector<const WallConstraint*> walls_;
+  ContactOptions contact_;
+  ContactSet contacts_;
+  WarmStart warm_, free_warm_;
+};
+
+}  // namespace contactrod
