@@ -72,3 +72,70 @@ TEST(PointContact, GlobalBalanceIncludesTheWall) {
   for (double g : sol.contact_gap) min_gap = std::min(min_gap, g);
   EXPECT_GT(min_gap, -1e-6);
 }
+
+#include "contactrod/geometry/cylinder_constraint.hpp"
+#include "contactrod/solver/navigation_solver.hpp"
+
+TEST(ContactSequence, ContactComesAndGoesAlongASequence) {
+  const double L = 0.1, EI = 1e-3, r = 0.5e-3;
+  const Robot robot = cantilever(L, EI, r);
+  const PlaneConstraint wall("wall", Vec3(3.5e-3, 0.0, 0.0), Vec3(-1.0, 0.0, 0.0));
+  NavigationSolver nav(robot, {}, {&wall});
+  std::vector<double> forces;
+  for (double P : {0.005, 0.05, 0.08, 0.001}) {
+    LoadCase lc;
+    lc.tip_force = Vec3(P, 0.0, 0.0);
+    const Solution sol = nav.step(lc);
+    ASSERT_TRUE(sol.converged()) << sol.message;
+    ASSERT_EQ(sol.contacts.size(), 1u);
+    EXPECT_GT(sol.contacts[0].min_gap, -1e-6);  // never more than 1 um into the wall
+    forces.push_back(sol.contacts[0].magnitude);
+  }
+  EXPECT_EQ(forces[0], 0.0);   // off: the free tip deflection PL^3/3EI = 1.7 mm does not reach the 3 mm gap
+  EXPECT_GT(forces[1], 0.0);   // on
+  EXPECT_GT(forces[2], forces[1]);
+  EXPECT_EQ(forces[3], 0.0);   // off again
+}
+
+TEST(ContactRegion, NoForceOutsideTheCandidateRegion) {
+  // The wall would stop the tip, but it may only act on s in [0, 0.02]: the rod passes through it.
+  const double L = 0.1, EI = 1e-3, r = 0.5e-3;
+  const Robot robot = cantilever(L, EI, r);
+  const PlaneConstraint wall("wall", Vec3(3.5e-3, 0.0, 0.0), Vec3(-1.0, 0.0, 0.0), ArcLengthRegion{0.0, 0.02});
+  const ContactSet contacts(robot, {&wall});
+  LoadCase lc;
+  lc.tip_force = Vec3(0.05, 0.0, 0.0);
+  WarmStart warm;
+  const Solution sol = ForwardSolver(robot).solve(lc, warm, &contacts);
+  ASSERT_TRUE(sol.converged()) << sol.message;
+  EXPECT_EQ(sol.contacts[0].magnitude, 0.0);
+  EXPECT_GT(sol.tip().position.x(), 3.5e-3);  // the tip is past the wall, which is not its business
+}
+
+TEST(ContactCylinder, RobotInsideAVesselStaysInside) {
+  // A tip force pushes the rod against the wall of a straight vessel around it: the force balances.
+  const double L = 0.1, EI = 1e-3, r = 0.5e-3;
+  const Robot robot = cantilever(L, EI, r);
+  const CylinderConstraint vessel("vessel", Vec3(0.0, 0.0, 0.0), Vec3(0.0, 0.0, 1.0), 2.5e-3, RobotSide::Inside);
+  NavigationSolver nav(robot, {}, {&vessel});
+  LoadCase lc;
+  lc.tip_force = Vec3(0.02, 0.02, 0.0);
+  const Solution sol = nav.step(lc);
+  ASSERT_TRUE(sol.converged()) << sol.message;
+  EXPECT_GT(sol.contacts[0].magnitude, 0.0);
+  EXPECT_GT(sol.contacts[0].min_gap, -1e-6);
+  EXPECT_LT(std::hypot(sol.tip().position.x(), sol.tip().position.y()), 2.5e-3 - r + 1e-6);
+  const Vec3 F = sol.base_force + lc.tip_force + sol.contacts[0].force;
+  EXPECT_LT(F.norm(), 1e-9 * lc.tip_force.norm());
+}
+
+TEST(ContactStatus, ABasePastTheWallIsAClearError) {
+  const Robot robot = cantilever(0.1, 1e-3, 0.5e-3);
+  const PlaneConstraint wall("wall", Vec3(-1e-3, 0.0, 0.0), Vec3(-1.0, 0.0, 0.0));  // free side x < -1 mm
+  const ContactSet contacts(robot, {&wall});
+  WarmStart warm;
+  const Solution sol = ForwardSolver(robot).solve(LoadCase{}, warm, &contacts);
+  EXPECT_EQ(sol.status, SolveStatus::InvalidInput);
+  EXPECT_NE(sol.message.find("wall"), std::string::npos);
+  EXPECT_TRUE(sol.nodes.empty());
+}

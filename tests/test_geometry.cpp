@@ -396,6 +396,17 @@ TEST(QuadricConstraint, EllipticCylinderHandComputed) {
   EXPECT_NEAR(q.closest.z(), 5.0, 1e-14);
   EXPECT_NEAR(q.normal.norm(), 1.0, 1e-14);
 
+  // On the major axis beyond the medial segment the nearest point is the vertex: (2.5, 0, 1) -> (3, 0, 1).
+  q = exact.query(Vector3d(2.5, 0.0, 1.0));
+  EXPECT_NEAR(q.distance, 0.5, 1e-14);
+  EXPECT_NEAR((q.closest - Vector3d(3.0, 0.0, 1.0)).norm(), 0.0, 1e-14);
+  EXPECT_NEAR((q.normal - Vector3d(-1.0, 0.0, 0.0)).norm(), 0.0, 1e-14);
+  q = exact.query(Vector3d(-2.0, 0.0, 0.0));
+  EXPECT_NEAR(q.distance, 1.0, 1e-14);
+  EXPECT_NEAR((q.closest - Vector3d(-3.0, 0.0, 0.0)).norm(), 0.0, 1e-14);
+  // The end of the medial segment (the centre of curvature of the vertex, x = 5/3) is where the two cases meet.
+  EXPECT_NEAR(exact.distance(Vector3d(5.0 / 3.0, 0.0, 0.0)), 4.0 / 3.0, 1e-7);
+
   // On the axis grad F = 0: the first-order estimate is unbounded (+inf on the free side, zero normal);
   // the exact distance is the minor semi-axis.
   q = first.query(Vector3d(0.0, 0.0, -2.0));

@@ -1,6 +1,8 @@
 #include "contactrod/solver/navigation_solver.hpp"
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 
 namespace contactrod {
 
@@ -32,6 +34,23 @@ Solution NavigationSolver::step(const LoadCase& loads) {
   }
   contacts_ = std::move(next);
   Solution sol = solver_.solve(loads, warm_, &contacts_);
+  if (!sol.converged()) return sol;
+  // Every wall is reported; one without candidate nodes (out of reach) with no force and its clearance
+  // over the whole shape.
+  if (sol.contacts.empty()) {
+    for (const WallConstraint* wall : walls_) {
+      WallContact c;
+      c.id = wall->id();
+      c.min_gap = std::numeric_limits<double>::infinity();
+      sol.contacts.push_back(c);
+    }
+  }
+  for (std::size_t w = 0; w < walls_.size(); ++w) {
+    WallContact& c = sol.contacts[w];
+    if (std::isfinite(c.min_gap)) continue;
+    for (const RodNode& n : sol.nodes)
+      if (walls_[w]->actsOn(n.s)) c.min_gap = std::min(c.min_gap, walls_[w]->gap(n.position, robot_.outerRadiusAt(n.s)));
+  }
   return sol;
 }
 
