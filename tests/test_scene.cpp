@@ -608,3 +608,51 @@ TEST(SceneFiles, DocumentationExampleParses) {
 
 }  // namespace
 }  // namespace contactrod
+
+namespace contactrod {
+namespace {
+
+const std::string kEnvironment = R"yaml(environment:
+  - {id: corner, type: point, position: [1.0e-3, 0, 0.012], region: [0.005, 0.012]}
+  - {id: floor, type: plane, point: [0, 0, 0.02], normal: [0, 0, -1]}
+  - {id: sac, type: sphere, centre: [0, 0, 0.01], radius: 5.0e-3, side: inside}
+  - id: vessel
+    type: cylinder
+    axis_point: [0, 0, 0]
+    axis_direction: [0, 0, 1]
+    radius: 3.0e-3
+    side: inside
+  - id: bend
+    type: quadric
+    A: [[1, 0, 0], [0, 1, 0], [0, 0, 0]]
+    c: -9.0e-6
+    free_side: -1
+)yaml";
+
+TEST(Environment, EveryConstraintKindParses) {
+  const Scene s = parseScene(kMinimal + kEnvironment, "env.yaml");
+  ASSERT_EQ(s.environment.size(), 5u);
+  EXPECT_EQ(s.environment[0].kind, "point");
+  EXPECT_EQ(s.environment[0].id, "corner");
+  ASSERT_TRUE(s.environment[0].region.has_value());
+  EXPECT_DOUBLE_EQ(s.environment[0].region->second, 0.012);
+  EXPECT_EQ(s.environment[2].options.at("side"), "inside");
+  EXPECT_DOUBLE_EQ(s.environment[3].scalars.at("radius"), 3.0e-3);
+  EXPECT_DOUBLE_EQ(s.environment[4].matrices.at("A")(1, 1), 1.0);
+  for (const auto& d : s.environment) EXPECT_NO_THROW(makeConstraint(d)) << d.id;
+}
+
+TEST(Environment, BadConstraintsNameTheirLine) {
+  const std::string base = kMinimal + kEnvironment;
+  expectRejected(replaced(base, "radius: 5.0e-3", "radius: -5.0e-3"), "environment[2]", "id: sac");
+  expectRejected(replaced(base, "side: inside}", "side: sideways}"), "environment[2]", "id: sac");
+  expectRejected(replaced(base, "type: plane", "type: wormhole"), "environment[1]", "id: floor");
+  expectRejected(replaced(base, "region: [0.005, 0.012]", "region: [0.005, 0.5]"), "environment[0].region",
+                 "region: [0.005, 0.5]");
+  expectRejected(replaced(base, "normal: [0, 0, -1]", "normal: [0, 0, .nan]"), "environment[1].normal[2]",
+                 "normal: [0, 0, .nan]");
+  expectRejected(replaced(base, "id: floor", "id: corner"), "environment[1].id", "id: corner, type: plane");
+}
+
+}  // namespace
+}  // namespace contactrod
