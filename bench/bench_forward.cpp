@@ -103,6 +103,28 @@ void BM_TendonRodWarm(benchmark::State& state) {
 }
 BENCHMARK(BM_TendonRodWarm)->Unit(benchmark::kMicrosecond);
 
+/// scenes/vsnc_wall.yaml: the vsnc robot against a flat wall (one wall active, a corner out of reach).
+void BM_VsncWallContact(benchmark::State& state, bool warm_start) {
+  static const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
+  static const Robot robot = Robot::build(scene.robot);
+  const std::vector<std::unique_ptr<WallConstraint>> walls = makeConstraints(scene.environment);
+  std::vector<const WallConstraint*> list;
+  for (const auto& w : walls) list.push_back(w.get());
+  const std::vector<LoadCase> cases = loadCases(scene);
+  const ForwardSolver solver(robot);
+  const ContactSet contacts(robot, list);
+  WarmStart previous;
+  solver.solve(cases[cases.size() - 2], previous, &contacts);
+  for (auto _ : state) {
+    WarmStart warm = warm_start ? previous : WarmStart{};
+    Solution sol = solver.solve(cases.back(), warm, &contacts);
+    if (!sol.converged()) state.SkipWithError("did not converge");
+    benchmark::DoNotOptimize(sol);
+  }
+}
+BENCHMARK_CAPTURE(BM_VsncWallContact, cold, false)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_VsncWallContact, warm, true)->Unit(benchmark::kMillisecond);
+
 }  // namespace
 
 BENCHMARK_MAIN();

@@ -235,8 +235,7 @@ TEST(SphereConstraint, InsideIsMinusOutsideAndBothAreExact) {
   const SphereConstraint in("in", c, R, RobotSide::Inside), out("out", c, R, RobotSide::Outside);
   std::mt19937 rng(13);
   for (int k = 0; k < 200; ++k) {
-    // Unit-scale copy for the finite-difference check, SI-scale for the rest.
-    const Vector3d p = randomPoint(rng, 2.0 * R, c);
+    const Vector3d p = randomPoint(rng, 2.0 * R, c);  // SI scale here; the finite differences below at unit scale
     if ((p - c).norm() < 0.05 * R) continue;
     const SurfaceQuery qi = in.query(p), qo = out.query(p);
     EXPECT_NEAR(qi.distance, -qo.distance, 1e-18);
@@ -449,6 +448,39 @@ TEST(QuadricConstraint, FirstOrderNormalIsTheExactGradientOfTheEstimate) {
       ++checked;
     }
     EXPECT_EQ(checked, 150) << wall.id();
+  }
+}
+
+TEST(QuadricConstraint, ExactNormalIsTheGradientAtRandomPoints) {
+  // Away from the medial set (a set of measure zero) the exact distance is differentiable with gradient = normal.
+  std::vector<QuadricConstraint> walls;
+  walls.emplace_back("ellipsoid", Vector3d(1.0 / 2.25, 1.0, 1.0 / 0.64).asDiagonal(), Vector3d::Zero(), -1.0, -1,
+                     QuadricDistance::Exact);
+  walls.emplace_back("two_sheets", Vector3d(1.0, -1.0, -1.0).asDiagonal(), Vector3d::Zero(), -1.0, 1,
+                     QuadricDistance::Exact);
+  walls.emplace_back("saddle", Vector3d(1.0, -1.0, 0.0).asDiagonal(), Vector3d(0.0, 0.0, -1.0), 0.0, -1,
+                     QuadricDistance::Exact);
+  walls.emplace_back("cone", Vector3d(1.0, 1.0, -0.25).asDiagonal(), Vector3d::Zero(), 0.0, -1,
+                     QuadricDistance::Exact);
+  std::mt19937 rng(25);
+  for (const QuadricConstraint& wall : walls) {
+    for (int k = 0; k < 300; ++k) {
+      const Vector3d p = randomPoint(rng, 2.0);
+      const SurfaceQuery q = wall.query(p);
+      EXPECT_NEAR(q.normal.norm(), 1.0, 1e-13);
+      EXPECT_EQ(wall.distance(p), q.distance);
+      expectNormalIsGradient(wall, p);
+    }
+  }
+}
+
+TEST(QuadricConstraint, FirstOrderDistanceShortcutMatchesTheQuery) {
+  const QuadricConstraint wall = ellipse32(QuadricDistance::FirstOrder);
+  std::mt19937 rng(26);
+  for (int k = 0; k < 100; ++k) {
+    const Vector3d p = randomPoint(rng, 4.0);
+    EXPECT_DOUBLE_EQ(wall.distance(p), wall.query(p).distance);
+    EXPECT_DOUBLE_EQ(wall.gap(p, 0.5), wall.query(p).distance - 0.5);
   }
 }
 
@@ -701,8 +733,7 @@ TEST(QuadricConstraint, AcceptsSlabsConesAndParaboloids) {
   EXPECT_NO_THROW(QuadricConstraint("cone", Vector3d(1.0, 1.0, -1.0).asDiagonal(), Vector3d::Zero(), 0.0, -1));
   EXPECT_NO_THROW(QuadricConstraint("cap", Vector3d(1.0, 1.0, 0.0).asDiagonal(), Vector3d::UnitZ(), 0.0, 1));
   EXPECT_NO_THROW(QuadricConstraint("saddle", Vector3d(1.0, -1.0, 0.0).asDiagonal(), Vector3d::UnitZ(), 0.0, 1));
-  // The slab: distance to the nearer plane in exact mode, and equal to it in first order too? No: F = x^2 - 1
-  // gives (1 - x^2)/(2|x|); check the exact mode.
+  // The slab x^2 < 1: the exact mode gives the distance to the nearer plane (first order gives (1 - x^2)/(2|x|)).
   const QuadricConstraint slab("slab", Vector3d(1.0, 0.0, 0.0).asDiagonal(), Vector3d::Zero(), -1.0, -1,
                                QuadricDistance::Exact);
   EXPECT_NEAR(slab.distance(Vector3d(0.25, 3.0, -2.0)), 0.75, 1e-15);

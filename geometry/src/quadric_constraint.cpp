@@ -196,7 +196,8 @@ Eigen::Vector3d QuadricConstraint::footPoint(const Eigen::Vector3d& p) const {
   // With a pole, the unknown is t = delta_k in (0, 1] (t = 1 is lambda = 0, t = 0 the pole), which keeps the
   // small denominators near the pole at full relative precision, and the function is G(t) = t^2 phi: smooth at
   // t = 0 (G(0) = mu_k |q_K - centre_K|^2 over the pivot eigenspace K, centre = -beta/(2 mu_k)) and nearly
-  // quadratic in t, so that Newton converges from t = 1 in a few steps (exactly as t -> sqrt(t*^2/t) for a sphere).
+  // quadratic in t, so that Newton from t = 1 converges in a few steps (for a sphere G is a concave quadratic in t
+  // and Newton from t = 1 converges monotonically).
   const double mk = mu_[pivot];
   bool group[3];  // the pivot eigenspace K: eigenvalues equal to mu_k, denominators exactly t
   double ray_noise = 0.0;
@@ -305,6 +306,16 @@ Eigen::Vector3d QuadricConstraint::footPoint(const Eigen::Vector3d& p) const {
     }
   }
   return origin_ + Q_ * z;
+}
+
+double QuadricConstraint::distance(const Eigen::Vector3d& p) const {
+  if (mode_ == QuadricDistance::Exact) return query(p).distance;
+  const Eigen::Vector3d y = p - origin_;
+  const Eigen::Vector3d Ay = A_ * y;
+  const double F = y.dot(Ay) + b_.dot(y) + c_;
+  const double G = (2.0 * Ay + b_).norm();
+  if (G > 0.0) return free_side_ * F / G;
+  return F == 0.0 ? 0.0 : free_side_ * (F > 0.0 ? kInf : -kInf);
 }
 
 SurfaceQuery QuadricConstraint::query(const Eigen::Vector3d& p) const {

@@ -26,11 +26,12 @@ enum class QuadricDistance {
 /// for the given free_side s = +1 or -1.
 ///
 /// query(p) returns, in both distance modes, the exact orthogonal foot point as `closest`: the global minimiser of
-/// |x - p| over F(x) = 0, found from the Lagrange condition x = (I + 2 lambda A)^-1 (p - lambda b) by a safeguarded
-/// Newton iteration on lambda inside the interval where I + 2 lambda A is positive definite (the global-minimum
-/// condition of a quadratically constrained distance problem), with the degenerate "hard case" (p on the medial
-/// set, e.g. the axis of a cylinder, where the nearest point is not unique) handled explicitly. So `closest` lies
-/// on the surface to round-off in both modes; in FirstOrder mode it is NOT p - d * normal away from the surface.
+/// |x - p| over F(x) = 0. In the principal frame of A the Lagrange condition gives x = (I + 2 lambda A)^-1 (p - lambda b);
+/// the global minimum is the unique root of F(x(lambda)) in the interval where I + 2 lambda A is positive
+/// semi-definite (the optimality condition of a distance problem with one quadratic constraint), found by a
+/// safeguarded Newton iteration (typically 5-10 steps, ~0.3 us), with the degenerate "hard case" (p on the medial
+/// set, e.g. the axis of a cylinder, where the nearest point is not unique) handled explicitly. So `closest` lies on
+/// the surface to round-off in both modes; in FirstOrder mode it is NOT p - d * normal away from the surface.
 ///
 /// The first-order estimate is invariant to scaling F by a constant but depends on which F describes a surface:
 /// for a circular cylinder of radius R written as F = rho^2/R^2 - 1, d = (R^2 - rho^2)/(2 rho) (inside) against the
@@ -56,6 +57,8 @@ class QuadricConstraint final : public WallConstraint {
                                             std::optional<ArcLengthRegion> region = {});
 
   SurfaceQuery query(const Eigen::Vector3d& p) const override;
+  /// In FirstOrder mode this skips the nearest-point iteration (no `closest`).
+  double distance(const Eigen::Vector3d& p) const override;
   std::string kind() const override { return "quadric"; }
   bool isExactDistance() const override { return mode_ == QuadricDistance::Exact; }
   std::unique_ptr<WallConstraint> clone() const override { return std::make_unique<QuadricConstraint>(*this); }

@@ -59,11 +59,11 @@ class WallConstraint {
   /// Polymorphic copy.
   virtual std::unique_ptr<WallConstraint> clone() const = 0;
 
-  /// Shorthand for query(p).distance.
-  double distance(const Eigen::Vector3d& p) const { return query(p).distance; }
+  /// query(p).distance alone (types may compute it without the nearest point).
+  virtual double distance(const Eigen::Vector3d& p) const { return query(p).distance; }
   /// Contact gap of a rod of outer radius rod_radius whose centreline passes through p: d(p) - rod_radius.
   /// Its gradient with respect to p is query(p).normal.
-  double gap(const Eigen::Vector3d& p, double rod_radius) const { return query(p).distance - rod_radius; }
+  double gap(const Eigen::Vector3d& p, double rod_radius) const { return distance(p) - rod_radius; }
 
  protected:
   /// Checks the region (finite, s_min <= s_max); `kind` is only used in the message.
