@@ -139,3 +139,41 @@ TEST(ContactStatus, ABasePastTheWallIsAClearError) {
   EXPECT_NE(sol.message.find("wall"), std::string::npos);
   EXPECT_TRUE(sol.nodes.empty());
 }
+
+#include "contactrod/geometry/sphere_constraint.hpp"
+
+TEST(ContactSphere, RobotInsideASphericalLumen) {
+  const double L = 0.1, EI = 1e-3, r = 0.5e-3;
+  const Robot robot = cantilever(L, EI, r);
+  const SphereConstraint sac("sac", Vec3(0.0, 0.0, 0.05), 0.052, RobotSide::Inside);
+  NavigationSolver nav(robot, {}, {&sac});
+  LoadCase lc;
+  lc.tip_force = Vec3(0.0, 0.12, 0.0);  // the free tip would swing past the lumen wall
+  const Solution sol = nav.step(lc);
+  ASSERT_TRUE(sol.converged()) << sol.message;
+  EXPECT_GT(sol.contacts[0].magnitude, 0.0);
+  EXPECT_GT(sol.contacts[0].min_gap, -1e-6);
+  EXPECT_LT((sol.tip().position - Vec3(0.0, 0.0, 0.05)).norm(), 0.052 - r + 1e-6);
+  const Vec3 F = sol.base_force + lc.tip_force + sol.contacts[0].force;
+  EXPECT_LT(F.norm(), 1e-9 * lc.tip_force.norm());
+}
+
+TEST(ContactRefinement, WallForceConvergesAsCandidateNodesGetDenser) {
+  const double L = 0.1, EI = 1e-3, r = 0.5e-3;
+  const Robot robot = cantilever(L, EI, r);
+  const PlaneConstraint wall("wall", Vec3(3e-3 + r, 0.0, 0.0), Vec3(-1.0, 0.0, 0.0), ArcLengthRegion{0.03, L});
+  LoadCase lc;
+  lc.tip_force = Vec3(0.05, 0.0, 0.0);
+  std::vector<double> force;
+  for (double h : {0.01, 0.005, 0.0025, 0.00125}) {
+    const ContactSet contacts(robot, {&wall}, h);
+    WarmStart warm;
+    const Solution sol = ForwardSolver(robot).solve(lc, warm, &contacts);
+    ASSERT_TRUE(sol.converged()) << sol.message;
+    force.push_back(sol.contacts[0].magnitude);
+  }
+  // Differences between successive refinements shrink, and the finest two agree to 1e-3.
+  for (std::size_t k = 2; k < force.size(); ++k)
+    EXPECT_LE(std::abs(force[k] - force[k - 1]), std::abs(force[k - 1] - force[k - 2]) + 1e-12);
+  EXPECT_LT(std::abs(force[3] - force[2]) / force[3], 1e-3);
+}

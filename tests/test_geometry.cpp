@@ -102,6 +102,11 @@ TEST(WallConstraint, RejectsBadRegionsNamingTheId) {
                 {"'floor'", "region.s_max"});
 }
 
+TEST(WallConstraint, RobotSideNames) {
+  EXPECT_STREQ(toString(RobotSide::Inside), "inside");
+  EXPECT_STREQ(toString(RobotSide::Outside), "outside");
+}
+
 TEST(WallConstraint, GapIsDistanceMinusRodRadiusAndCloneCopies) {
   const SphereConstraint sac("sac", Vector3d(0.0, 0.0, 0.01), 4e-3, RobotSide::Inside);
   const Vector3d p(1e-3, 0.0, 0.01);
@@ -838,8 +843,8 @@ TEST(MakeConstraint, BuildsEveryKind) {
   EXPECT_EQ(walls[4]->distance(p), QuadricConstraint("x", Vector3d(0, 0, 0.1), Vector3d(1.0, 1.0, -1.0).asDiagonal(),
                                                      Vector3d::Zero(), -1.0, -1, QuadricDistance::Exact)
                                        .distance(p));
-  EXPECT_FALSE(walls[5]->isExactDistance());  // first order by default
-  EXPECT_EQ(walls[5]->distance(p), ellipse32(QuadricDistance::FirstOrder).distance(p));
+  EXPECT_TRUE(walls[5]->isExactDistance());  // the exact distance by default
+  EXPECT_EQ(walls[5]->distance(p), ellipse32(QuadricDistance::Exact).distance(p));
 }
 
 TEST(MakeConstraint, RejectsUnknownKindNamingTheId) {

@@ -43,7 +43,9 @@ class ParameterReader {
   }
 
   QuadricDistance distanceMode() {
-    const std::string s = optionOr("distance", "first_order");
+    // The exact distance is the default: the first-order estimate over-estimates gaps off the wall (a
+    // robot would sink into a vessel wall by a fraction of a millimetre before its gap reads zero).
+    const std::string s = optionOr("distance", "exact");
     if (s == "first_order") return QuadricDistance::FirstOrder;
     if (s == "exact") return QuadricDistance::Exact;
     fail("distance", "must be 'first_order' or 'exact' (got '" + s + "')");

@@ -244,14 +244,31 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm, const Contact
     if (st.contact_forces.size() != n_nodes) st.contact_forces.assign(n_nodes, 0.0);
     Attempt att = newtonContact(lc, grid, *contacts, st, &rec, gaps);
     sol.iterations += att.iterations;
-    if (!att.converged && warm_contacts) {
-      // The warm start was too far: start over from the contact-free shape.
-      st = straightStart(lc);
-      const Attempt free = freeSpace(lc, ShootingGrid::build(robot_, lc, options_.max_step), st, rec, sol);
-      if (!free.converged) return failWith(free);
+    if (!att.converged && att.status != SolveStatus::InvalidInput && att.status != SolveStatus::FrictionLock) {
+      // Too far from the solution (a deep penetration of the contact-free shape, or a warm start from far
+      // away): load continuation with the walls present, from the unloaded straight rod.
+      st = straightStart(lc.scaled(0.0));
       st.contact_forces.assign(n_nodes, 0.0);
-      att = newtonContact(lc, grid, *contacts, st, &rec, gaps);
-      sol.iterations += att.iterations;
+      double done = 0.0, inc = 0.25;
+      while (done < 1.0) {
+        const double next = std::min(1.0, done + inc);
+        WarmStart trial = st;
+        att = newtonContact(lc.scaled(next), grid, *contacts, trial, &rec, gaps);
+        sol.iterations += att.iterations;
+        if (att.converged) {
+          st = trial;
+          done = next;
+          inc = std::min(1.0, 2.0 * inc);
+          ++sol.continuation_stages;
+        } else {
+          inc *= 0.5;
+          if (inc < 1.0 / 1024 || sol.continuation_stages > options_.max_continuation_stages) break;
+        }
+      }
+      if (done < 1.0) {
+        att.converged = false;
+        if (att.message.empty()) att.message = "contact load continuation stalled";
+      }
     }
     if (!att.converged) return failWith(att);
     sol.residual = att.residual;

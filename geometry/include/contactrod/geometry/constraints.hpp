@@ -24,7 +24,7 @@ namespace contactrod {
 ///   sphere:            vectors  centre (R); scalars radius (R); options side (R: "inside" | "outside")
 ///   cylinder:          vectors  axis_point (R), axis_direction (R); scalars radius (R); options side (R)
 ///   quadric:           matrices A (R); vectors b (o, default 0), origin (o, default 0); scalars c (R),
-///                      free_side (R, +1 or -1); options distance (o: "first_order" (default) | "exact")
+///                      free_side (R, +1 or -1); options distance (o: "exact" (default) | "first_order")
 ///   elliptic_cylinder: vectors axis_point (R), axis_direction (R), first_semi_axis_direction (R);
 ///                      scalars semi_axis_1 (R), semi_axis_2 (R); options distance (o) - a QuadricConstraint
 ///                      (kind() "quadric") with the robot inside.

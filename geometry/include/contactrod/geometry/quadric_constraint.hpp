@@ -26,8 +26,8 @@ enum class QuadricDistance {
 /// for the given free_side s = +1 or -1.
 ///
 /// query(p) returns, in both distance modes, the exact orthogonal foot point as `closest`: the global minimiser of
-/// |x - p| over F(x) = 0. In the principal frame of A the Lagrange condition gives x = (I + 2 lambda A)^-1 (p - lambda b);
-/// the global minimum is the unique root of F(x(lambda)) in the interval where I + 2 lambda A is positive
+/// |x - p| over F(x) = 0. In the principal frame of A the Lagrange condition gives
+/// x = (I + 2 lambda A)^-1 (p - lambda b); the global minimum is the unique root of F(x(lambda)) in the interval where I + 2 lambda A is positive
 /// semi-definite (the optimality condition of a distance problem with one quadratic constraint), found by a
 /// safeguarded Newton iteration (typically 5-10 steps, ~0.3 us), with the degenerate "hard case" (p on the medial
 /// set, e.g. the axis of a cylinder, where the nearest point is not unique) handled explicitly. So `closest` lies on
