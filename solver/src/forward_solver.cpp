@@ -170,16 +170,25 @@ ForwardSolver::Attempt ForwardSolver::freeSpace(const LoadCase& lc, const Shooti
   Attempt att = newton(lc, grid, st, &rec);
   sol.iterations += att.iterations;
   if (att.converged || att.status == SolveStatus::FrictionLock || att.status == SolveStatus::InvalidInput) return att;
-  // Load continuation from the unloaded straight rod, with adaptive increments.
   st = straightStart(lc.scaled(0.0));
+  return continueLoads(lc, st, sol, [&](const LoadCase& scaled, WarmStart& trial) {
+    return newton(scaled, grid, trial, &rec);
+  });
+}
+
+template <class Solve>
+ForwardSolver::Attempt ForwardSolver::continueLoads(const LoadCase& lc, WarmStart& st, Solution& sol,
+                                                    Solve solve) const {
+  // Load continuation from the unloaded state in st, with adaptive increments: doubled after a success,
+  // halved after a failure down to 1/4096 of the load.
+  Attempt att;
   double done = 0.0, inc = 0.25;
   while (done < 1.0) {
     const double next = std::min(1.0, done + inc);
     WarmStart trial = st;
-    const Attempt step = newton(lc.scaled(next), grid, trial, &rec);
-    sol.iterations += step.iterations;
-    att = step;
-    if (step.converged) {
+    att = solve(lc.scaled(next), trial);
+    sol.iterations += att.iterations;
+    if (att.converged) {
       st = trial;
       done = next;
       inc = std::min(1.0, 2.0 * inc);
@@ -249,26 +258,9 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm, const Contact
       // away): load continuation with the walls present, from the unloaded straight rod.
       st = straightStart(lc.scaled(0.0));
       st.contact_forces.assign(n_nodes, 0.0);
-      double done = 0.0, inc = 0.25;
-      while (done < 1.0) {
-        const double next = std::min(1.0, done + inc);
-        WarmStart trial = st;
-        att = newtonContact(lc.scaled(next), grid, *contacts, trial, &rec, gaps);
-        sol.iterations += att.iterations;
-        if (att.converged) {
-          st = trial;
-          done = next;
-          inc = std::min(1.0, 2.0 * inc);
-          ++sol.continuation_stages;
-        } else {
-          inc *= 0.5;
-          if (inc < 1.0 / 1024 || sol.continuation_stages > options_.max_continuation_stages) break;
-        }
-      }
-      if (done < 1.0) {
-        att.converged = false;
-        if (att.message.empty()) att.message = "contact load continuation stalled";
-      }
+      att = continueLoads(lc, st, sol, [&](const LoadCase& scaled, WarmStart& trial) {
+        return newtonContact(scaled, grid, *contacts, trial, &rec, gaps);
+      });
     }
     if (!att.converged) return failWith(att);
     sol.residual = att.residual;

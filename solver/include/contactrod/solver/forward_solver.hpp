@@ -75,6 +75,8 @@ class ForwardSolver {
   WarmStart straightStart(const LoadCase& loads) const;
   Attempt freeSpace(const LoadCase& loads, const ShootingGrid& grid, WarmStart& state, PassRecord& record,
                     Solution& sol) const;
+  template <class Solve>
+  Attempt continueLoads(const LoadCase& loads, WarmStart& state, Solution& sol, Solve solve) const;
 
   const Robot& robot_;
   ForwardOptions options_;
