@@ -91,14 +91,22 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
       st.directions = dirs;
       return a;
     }
-    // Jacobian of (tip balance, g/L) with respect to z, six unknowns per pass.
-    Eigen::MatrixXd G(m, m);
-    for (int c0 = 0; c0 < m; c0 += 6) {
+    // Jacobian of (tip balance, g/L) with respect to z, six unknowns per pass. A node without force and
+    // with an open gap has phi = 0 with the row e_i: its Newton step is exactly 0, so its column is never
+    // needed. Only the base unknowns and the other nodes are differentiated.
+    std::vector<int> columns = {0, 1, 2, 3, 4, 5};
+    for (int i = 0; i < n; ++i)
+      if (z[6 + i] > 0.0 || !(gaps[i] > 0.0)) columns.push_back(6 + i);
+    const int mc = static_cast<int>(columns.size());
+    Eigen::MatrixXd G = Eigen::MatrixXd::Zero(m, m);
+    for (int c0 = 0; c0 < mc; c0 += 6) {
       Vec3T<J> E0, M0, EL, ML;
       std::vector<J> forces(n), gj;
+      std::vector<int> slot(m, -1);
+      for (int k = 0; k < 6 && c0 + k < mc; ++k) slot[columns[c0 + k]] = k;
       auto seed = [&](int index, double value, double scale) {
         J x(value * scale);
-        if (index >= c0 && index < c0 + 6) x.v[index - c0] = scale;
+        if (slot[index] >= 0) x.v[slot[index]] = scale;
         return x;
       };
       for (int i = 0; i < 3; ++i) {
@@ -113,12 +121,13 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
         a.message = pass.message;
         return a;
       }
-      for (int k = 0; k < 6 && c0 + k < m; ++k) {
+      for (int k = 0; k < 6 && c0 + k < mc; ++k) {
+        const int col = columns[c0 + k];
         for (int i = 0; i < 3; ++i) {
-          G(i, c0 + k) = EL[i].v[k] / force_scale_;
-          G(3 + i, c0 + k) = ML[i].v[k] / moment_scale_;
+          G(i, col) = EL[i].v[k] / force_scale_;
+          G(3 + i, col) = ML[i].v[k] / moment_scale_;
         }
-        for (int i = 0; i < n; ++i) G(6 + i, c0 + k) = gj[i].v[k] / L;
+        for (int i = 0; i < n; ++i) G(6 + i, col) = gj[i].v[k] / L;
       }
     }
     // Chain rule through phi(a_i, b_i) with b_i = g_i / L.
