@@ -1,8 +1,9 @@
 #pragma once
-// Free-space forward problem (MODEL.md §7): the equilibrium of the rod for one load case, by shooting
-// (shooting.hpp) with a Newton iteration on the six base unknowns, automatic derivatives (ceres::Jet),
-// residuals scaled by EI/L^2 (forces) and EI/L (moments), warm starts along a sequence and load
-// continuation from a straight start when the direct iteration fails.
+// Forward problem (MODEL.md §7): the equilibrium of the rod for one load case, in free space or against
+// wall constraints (MODEL.md §6, contact_solver.cpp), by shooting (shooting.hpp) with a Newton iteration
+// on the six base unknowns (and the contact forces), automatic derivatives (ceres::Jet), residuals
+// scaled by EI/L^2 (forces) and EI/L (moments), warm starts along a sequence and load continuation from
+// a straight start when the direct iteration fails.
 #include <optional>
 
 #include "contactrod/model/robot.hpp"
@@ -21,7 +22,8 @@ struct ForwardOptions {
   int max_continuation_stages = 64;
 };
 
-/// The unknowns and lagged cable directions from which a solve starts; a converged solve leaves its own.
+/// The base unknowns, cable-piece directions and contact forces a solve starts from; a converged solve
+/// leaves its own.
 struct WarmStart {
   Vec3 E0 = Vec3::Zero(), M0 = Vec3::Zero();
   CableDirections directions;
