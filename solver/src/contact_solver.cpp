@@ -189,7 +189,7 @@ void ForwardSolver::fillContacts(const ContactSet& contacts, const WarmStart& st
     WallContact& c = sol.contacts[node.wall];
     c.min_gap = std::min(c.min_gap, gaps[i]);
     const double lambda = st.contact_forces[i];
-    if (lambda <= 0.0) continue;
+    if (lambda <= 1e-9 * force_scale_) continue;  // complementarity leaves only rounding on open nodes
     Vec3 p = Vec3::Zero();
     for (const RodNode& rn : sol.nodes)
       if (std::abs(rn.s - node.s) < 1e-12) p = rn.position;

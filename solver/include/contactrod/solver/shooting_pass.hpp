@@ -404,12 +404,21 @@ class ShootingPass {
   /// the normal times dp (the wall's normal is the gradient of its signed distance).
   void applyContact(RodState<J>& st, int index) {
     const ContactNode& node = contacts_->nodes()[index];
-    const SurfaceQuery q = contacts_->walls()[node.wall]->query(values(st.p));
+    const WallConstraint& wall = *contacts_->walls()[node.wall];
+    const Vec3 p = values(st.p);
+    const SurfaceQuery q = wall.query(p);
     Vec3T<J> dp = st.p;
     for (int i = 0; i < 3; ++i) dp[i].a = 0.0;
     (*gaps_)[index] = J(q.distance - node.rod_radius) + q.normal.cast<J>().dot(dp);
     if (in_unit_) unit_gaps_.push_back(index);
-    st.E -= (*contact_forces_)[index] * q.normal.cast<J>();
+    // The force turns with the normal as the node moves (strongly near a corner: dn/dp = (I - n n^T)/|p - x|).
+    // Its derivative, by central differences of the wall's normal, keeps the Newton iteration exact.
+    const double h = 1e-7 * std::max(robot_.length(), 1e-3);
+    Mat3 dn;
+    for (int k = 0; k < 3; ++k)
+      dn.col(k) = (wall.query(p + h * Vec3::Unit(k)).normal - wall.query(p - h * Vec3::Unit(k)).normal) / (2.0 * h);
+    const Vec3T<J> normal = q.normal.cast<J>() + dn.cast<J>() * dp;
+    st.E -= (*contact_forces_)[index] * normal;
   }
 
   /// End the current piece or span of cable c at the present point: its incoming direction and tension.
