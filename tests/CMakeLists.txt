@@ -25,4 +25,5 @@ add_test(NAME package_consumer
           -DWORK=${CMAKE_CURRENT_BINARY_DIR}/package-test -P ${CMAKE_CURRENT_SOURCE_DIR}/package/run.cmake)
 set_tests_properties(package_consumer PROPERTIES TIMEOUT 300)
 contactrod_test(test_geometry contactrod_geometry)
-contactrod_test(test_contact contactrod_solver)
+contactrod_test(test_contact contactrod_scenes)
+target_compile_definitions(test_contact PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -177,3 +177,33 @@ TEST(ContactRefinement, WallForceConvergesAsCandidateNodesGetDenser) {
     EXPECT_LE(std::abs(force[k] - force[k - 1]), std::abs(force[k - 1] - force[k - 2]) + 1e-12);
   EXPECT_LT(std::abs(force[3] - force[2]) / force[3], 1e-3);
 }
+
+#include "contactrod/scenes/scene.hpp"
+
+TEST(ContactVsnc, CornerAndRoofActTogetherOnTheNotchedRobot) {
+  // The reference robot bends around a sharp corner while its distal part presses on a flat roof: two
+  // interacting walls, forces of the paper's order (0.1-0.3 N), exact complementarity at both.
+  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  const PointConstraint corner("corner", Vec3(1.3e-3, 0.0, 9.8e-3), ArcLengthRegion{0.013, robot.length()});
+  const PlaneConstraint roof("roof", Vec3(0.0, 0.0, 14.2e-3), Vec3(0.0, 0.0, -1.0),
+                             ArcLengthRegion{0.015, robot.length()});
+  NavigationSolver nav(robot, {}, {&corner, &roof});
+  Solution sol;
+  LoadCase lc;
+  lc.base_position = Vec3(0.0, 0.0, -6e-3);
+  for (double T : {2.5, 3.8}) {
+    lc.tensions = {T};
+    sol = nav.step(lc);
+    ASSERT_TRUE(sol.converged()) << T << ": " << sol.message;
+  }
+  ASSERT_EQ(sol.contacts.size(), 2u);
+  for (const WallContact& c : sol.contacts) {
+    EXPECT_GT(c.magnitude, 0.03) << c.id;
+    EXPECT_LT(c.magnitude, 0.5) << c.id;
+    EXPECT_GT(c.min_gap, -1e-6) << c.id;
+  }
+  // Global force balance with the cable (which pulls the base along z with T) and both walls.
+  const Vec3 F = sol.base_force - lc.tensions[0] * Vec3::UnitZ() + sol.contacts[0].force + sol.contacts[1].force;
+  EXPECT_LT(F.norm(), 1e-9 * lc.tensions[0]);
+}
