@@ -2,3 +2,8 @@
 add_executable(bench_forward bench_forward.cpp)
 target_link_libraries(bench_forward PRIVATE contactrod_scenes benchmark::benchmark contactrod_warnings)
 target_compile_definitions(bench_forward PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Deterministic driver for callgrind instruction counts and tip-position checks (see vsnc_driver.cpp).
+add_executable(vsnc_driver vsnc_driver.cpp)
+target_link_libraries(vsnc_driver PRIVATE contactrod_scenes contactrod_warnings)
+target_compile_definitions(vsnc_driver PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -24,14 +24,14 @@ struct SectionLaw {
   template <typename T>
   void strains(const Vec3T<T>& n, const Vec3T<T>& m, Branch branch, Vec3T<T>& v, Vec3T<T>& u) const {
     const Vec3T<T> c = centroid.cast<T>();
-    const Vec3T<T> mc = m - c.cross(n);
+    const Vec3T<T> mc = m - cross3(c, n);
     Vec3T<T> du;
     du.x() = mc.x() / bending_stiffness.x();
     const auto& table = branch == Branch::Loading ? bending_loading : bending_unloading;
     du.y() = table ? table->curvature(mc.y()) : mc.y() / bending_stiffness.y();
     du.z() = mc.z() / bending_stiffness.z();
     u = rest_curvature.cast<T>() + du;
-    v = Vec3T<T>(T(0), T(0), T(1)) + shear_extension_compliance.cast<T>().cwiseProduct(n) - du.cross(c);
+    v = Vec3T<T>(T(0), T(0), T(1)) + shear_extension_compliance.cast<T>().cwiseProduct(n) - cross3(du, c);
   }
 };
 

@@ -105,10 +105,9 @@ void evaluatePoint(const Robot& robot, const Portion& portion, const LoadCase& l
     if (r.active && !r.continuous) {
       const Vec3T<T> f = r.tension * r.dir;
       n -= f;
-      m -= (r.from - p).cross(f);
+      m -= cross3<T>(r.from - p, f);
     }
-  const Mat3T<T> Rt = R.transpose();
-  const Vec3T<T> nb0 = Rt * n, mb0 = Rt * m;
+  const Vec3T<T> nb0 = mulMatT(R, n), mb0 = mulMatT(R, m);
   const std::size_t nc = runs.size();
   out.tangent_body.assign(nc, Vec3T<T>(T(0), T(0), T(1)));
   out.dtension.assign(nc, T(0));
@@ -124,7 +123,7 @@ void evaluatePoint(const Robot& robot, const Portion& portion, const LoadCase& l
         const Vec3T<T> r = robot.cables()[c].offset.template cast<T>();
         const Vec3T<T> f = span_tension[c] * out.tangent_body[c];
         nb -= f;
-        mb -= r.cross(f);
+        mb -= cross3(r, f);
       }
     portion.law.strains(nb, mb, lc.branch, out.v, out.u);
     if (!any_span) break;
@@ -132,7 +131,7 @@ void evaluatePoint(const Robot& robot, const Portion& portion, const LoadCase& l
     for (std::size_t c = 0; c < nc; ++c)
       if (runs[c].active && runs[c].continuous) {
         const Vec3T<T> r = robot.cables()[c].offset.template cast<T>();
-        const Vec3T<T> w = out.v + out.u.cross(r);
+        const Vec3T<T> w = out.v + cross3(out.u, r);
         const Vec3T<T> t = w / w.norm();
         double d = valueOf((t - out.tangent_body[c]).squaredNorm());
         if (!(d == d)) d = 1.0;  // NaN: not converged
@@ -150,7 +149,7 @@ void evaluatePoint(const Robot& robot, const Portion& portion, const LoadCase& l
     if (runs[c].active && runs[c].continuous) {
       const double mu = robot.cables()[c].description.friction;
       if (mu == 0.0) continue;
-      const Vec3T<T> turn = out.u.cross(out.tangent_body[c]);
+      const Vec3T<T> turn = cross3(out.u, out.tangent_body[c]);
       const T t2 = turn.squaredNorm();
       using std::sqrt;
       const T rate = valueOf(t2) < 1e-300 ? T(0) : sqrt(t2);
@@ -161,8 +160,8 @@ void evaluatePoint(const Robot& robot, const Portion& portion, const LoadCase& l
 template <typename T>
 Vec3T<T> dexpInvRight(const Vec3T<T>& omega, const Vec3T<T>& u) {
   // For q' = q ⊗ u with q = q0 ⊗ exp(Omega): Omega' = u + 1/2 Omega x u + 1/12 Omega x (Omega x u) + O(|Omega|^4).
-  const Vec3T<T> ou = omega.cross(u);
-  return u + T(0.5) * ou + omega.cross(ou) / T(12);
+  const Vec3T<T> ou = cross3(omega, u);
+  return u + T(0.5) * ou + cross3(omega, ou) / T(12);
 }
 
 /// Largest |axial strain| over the fibres of a portion: (v + u x r)_z - 1 = v_z - 1 + u_x y - u_y x.

@@ -216,7 +216,7 @@ class ShootingPass {
         J a1(0.0, B + 2 * j), a2(0.0, B + 2 * j + 1);
         const Vec3T<J> w = dir_body[j] + a1 * basis[j].first.cast<J>() + a2 * basis[j].second.cast<J>();
         d[j] = w / w.norm();
-        if (!openPiece(st, pieces[j], st.R * d[j])) return {};
+        if (!openPiece(st, pieces[j], mulMat(st.R, d[j]))) return {};
       }
       // Integrate until every piece of this guide has closed.
       std::vector<Closing> closed;
@@ -348,7 +348,7 @@ class ShootingPass {
     run.active = true;
     run.continuous = false;
     run.guide = o.guide;
-    run.from = st.p + st.R * robot_.cables()[o.cable].offset.template cast<J>();
+    run.from = st.p + mulMat<J>(st.R, robot_.cables()[o.cable].offset.template cast<J>());
     run.dir = t_out;
     run.tension = o.tension_in * ratio;
     run.frame = st.R;
@@ -430,11 +430,11 @@ class ShootingPass {
       tension_in = st.span_tension[c];
       return;
     }
-    const Vec3T<J> x = st.p + st.R * robot_.cables()[c].offset.template cast<J>();
+    const Vec3T<J> x = st.p + mulMat<J>(st.R, robot_.cables()[c].offset.template cast<J>());
     const Vec3T<J> chord = x - run.from;
     t_in = run.dir;
     tension_in = run.tension;
-    if (closed) closed->push_back({c, Vec3T<J>(run.frame.transpose() * (chord / chord.norm()))});
+    if (closed) closed->push_back({c, mulMatT<J>(run.frame, chord / chord.norm())});
   }
 
   Vec3T<J> spanTangentWorld(const RodState<J>& st, int c, const Portion& por) {
@@ -443,7 +443,7 @@ class ShootingPass {
     probe[c].active = true;
     probe[c].continuous = true;
     evaluatePoint(robot_, por, lc_, st.p, st.R, st.E, st.M, probe, st.span_tension, probe_);
-    return st.R * probe_.tangent_body[c];
+    return mulMat(st.R, probe_.tangent_body[c]);
   }
 
   /// One RKMK4 step of length h (see shooting.hpp).
@@ -451,8 +451,8 @@ class ShootingPass {
     const std::size_t nc = st.runs.size();
     Vec3T<J> dp[4], dM[4], kk[4];
     std::vector<J>* dT = scratch_dT_;
-    dp[0] = st.R * stage_[0].v;
-    dM[0] = -dp[0].cross(st.E);
+    dp[0] = mulMat(st.R, stage_[0].v);
+    dM[0] = -cross3(dp[0], st.E);
     dT[0] = stage_[0].dtension;
     kk[0] = stage_[0].u;
     const double a[3] = {0.5, 0.5, 1.0};
@@ -466,8 +466,8 @@ class ShootingPass {
       tj = st.span_tension;
       for (std::size_t c = 0; c < nc; ++c) tj[c] += J(a[j - 1] * h) * dT[j - 1][c];
       evaluatePoint(robot_, por, lc_, pj, Rj, st.E, Mj, st.runs, tj, stage_[j]);
-      dp[j] = Rj * stage_[j].v;
-      dM[j] = -dp[j].cross(st.E);
+      dp[j] = mulMat(Rj, stage_[j].v);
+      dM[j] = -cross3(dp[j], st.E);
       dT[j] = stage_[j].dtension;
       kk[j] = dexpInvRight(omega, stage_[j].u);
     }
