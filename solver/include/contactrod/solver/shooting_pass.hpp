@@ -188,8 +188,23 @@ class ShootingPass {
     const RodState<J> start = st;
     const std::size_t start_cursor = cursor;
     std::vector<Vec3T<J>> dir_body(m);
-    for (int j = 0; j < m; ++j)
-      dir_body[j] = out_.directions[pieces[j].cable][pieces[j].guide].normalized().template cast<J>();
+    // Predictor along a sequence: neighbouring pieces of one cable in portions of the same kind change
+    // their direction (relative to the warm-start guess) by nearly the same amount, so the initial guess
+    // is the warm-start direction plus the change the previous such piece needed in this pass. It only
+    // moves the start of the local Newton iteration (same acceptance test and tolerance), which saves
+    // about one re-integration for pieces whose warm guess misses the tolerance by a small factor.
+    // "Same kind" means the same portion kind and the same bending stiffness (e.g. the cuts of one section).
+    const Portion& start_portion =
+        robot_.portions()[grid_.intervals[std::min(cursor, grid_.intervals.size() - 1)].portion];
+    std::vector<Vec3> warm_dir(m);
+    std::vector<std::size_t> change(m);  // indices: pieceChange may grow the table
+    for (int j = 0; j < m; ++j) {
+      warm_dir[j] = out_.directions[pieces[j].cable][pieces[j].guide].normalized();
+      change[j] = pieceChange(pieces[j].cable, start_portion);
+      const PieceChange& pc = piece_change_[change[j]];
+      const Vec3 guess = pc.valid ? Vec3((warm_dir[j] + pc.change).normalized()) : warm_dir[j];
+      dir_body[j] = guess.template cast<J>();
+    }
     std::vector<Opening> next;
     if (record_) flushNodes(pending_nodes_);  // what was recorded before this piece is final
     commitGuides();
@@ -279,6 +294,8 @@ class ShootingPass {
           Vec3T<J> dj = d[j];
           correctJet<B>(dj, shift, gain);
           for (int i = 0; i < 3; ++i) out_.directions[pieces[j].cable][pieces[j].guide][i] = dj[i].a;
+          piece_change_[change[j]].change = out_.directions[pieces[j].cable][pieces[j].guide] - warm_dir[j];
+          piece_change_[change[j]].valid = true;
         }
         for (Opening& o : next) {
           correctJet<B>(o.t_in, shift, gain);
@@ -599,6 +616,28 @@ class ShootingPass {
   std::vector<CableRun<J>> scratch_runs_;
   std::vector<PendingNode> pending_nodes_;
   std::vector<std::pair<int, PendingGuide>> pending_guides_;
+  /// Per cable and kind of portion (kind and bending stiffness) the piece starts in: how much the last
+  /// accepted such piece moved from its warm-start direction (the predictor of solvePieces).
+  struct PieceChange {
+    int cable = 0;
+    Portion::Kind kind = Portion::Kind::Plain;
+    Vec3 stiffness = Vec3::Zero();
+    Vec3 change = Vec3::Zero();
+    bool valid = false;
+  };
+  std::vector<PieceChange> piece_change_;  // a handful of entries: linear search
+  std::size_t pieceChange(int cable, const Portion& por) {
+    for (std::size_t i = 0; i < piece_change_.size(); ++i) {
+      const PieceChange& pc = piece_change_[i];
+      if (pc.cable == cable && pc.kind == por.kind && pc.stiffness == por.law.bending_stiffness) return i;
+    }
+    PieceChange pc;
+    pc.cable = cable;
+    pc.kind = por.kind;
+    pc.stiffness = por.law.bending_stiffness;
+    piece_change_.push_back(pc);
+    return piece_change_.size() - 1;
+  }
 };
 
 }  // namespace detail
