@@ -109,8 +109,13 @@ void evaluatePoint(const Robot& robot, const Portion& portion, const LoadCase& l
     }
   const Vec3T<T> nb0 = mulMatT(R, n), mb0 = mulMatT(R, m);
   const std::size_t nc = runs.size();
-  out.tangent_body.assign(nc, Vec3T<T>(T(0), T(0), T(1)));
-  out.dtension.assign(nc, T(0));
+  // Sized once, then reset in place (this runs ~330 times per pass).
+  out.tangent_body.resize(nc);
+  out.dtension.resize(nc);
+  for (std::size_t c = 0; c < nc; ++c) {
+    out.tangent_body[c] = Vec3T<T>(T(0), T(0), T(1));
+    out.dtension[c] = T(0);
+  }
   bool any_span = false;
   for (const CableRun<T>& r : runs) any_span = any_span || (r.active && r.continuous);
   Vec3T<T> nb = nb0, mb = mb0;
