@@ -6,6 +6,7 @@
 #include "contactrod/geometry/plane_constraint.hpp"
 #include "contactrod/geometry/point_constraint.hpp"
 #include "contactrod/solver/forward_solver.hpp"
+#include "rods.hpp"
 
 using namespace contactrod;
 
@@ -14,18 +15,7 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 /// An inextensible cantilever along +z of length L and bending stiffness EI, outer radius r.
-Robot cantilever(double L, double EI, double r) {
-  RobotDescription d;
-  SectionDescription s;
-  s.kind = SectionDescription::Kind::Generic;
-  s.length = L;
-  s.EI_x = s.EI_y = EI;
-  s.GJ = EI / 1.3;
-  s.EA = s.GA = kInf;
-  s.generic_outer_radius = r;
-  d.sections = {s};
-  return Robot::build(d);
-}
+Robot cantilever(double L, double EI, double r) { return inextensibleRod(L, EI, r); }
 
 }  // namespace
 

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "contactrod/solver/forward_solver.hpp"
+#include "rods.hpp"
 
 using namespace contactrod;
 
@@ -137,15 +138,7 @@ class Elastica : public ::testing::TestWithParam<double> {};
 TEST_P(Elastica, TipWithin1e4LOfBisshoppDrucker) {
   const double load = GetParam();  // P L^2 / EI
   const double L = 0.4, EI = 2.0e-3;
-  RobotDescription d;
-  SectionDescription s;
-  s.kind = SectionDescription::Kind::Generic;
-  s.length = L;
-  s.EI_x = s.EI_y = EI;
-  s.GJ = EI / 1.3;
-  s.EA = s.GA = std::numeric_limits<double>::infinity();  // inextensible, unshearable
-  d.sections = {s};
-  const Robot robot = Robot::build(d);
+  const Robot robot = inextensibleRod(L, EI);
   LoadCase lc;
   lc.tip_force = Vec3(load * EI / (L * L), 0.0, 0.0);
   const Solution sol = ForwardSolver(robot).solve(lc);  // from the straight rod

@@ -15,22 +15,13 @@ CylinderConstraint::CylinderConstraint(std::string id, const Eigen::Vector3d& ax
 }
 
 SurfaceQuery CylinderConstraint::query(const Eigen::Vector3d& p) const {
-  SurfaceQuery q;
   const Eigen::Vector3d r = p - axis_point_;
   const Eigen::Vector3d on_axis = axis_point_ + r.dot(axis_) * axis_;  // foot of p on the axis
   Eigen::Vector3d w = p - on_axis;
   w -= w.dot(axis_) * axis_;  // second Gram-Schmidt pass: keeps w normal to the axis even when rho ~ round-off
   const double rho = w.norm();
   const Eigen::Vector3d u = rho > 0.0 ? Eigen::Vector3d(w / rho) : Eigen::Vector3d(axis_.unitOrthogonal());
-  if (side_ == RobotSide::Inside) {
-    q.distance = radius_ - rho;
-    q.normal = -u;
-  } else {
-    q.distance = rho - radius_;
-    q.normal = u;
-  }
-  q.closest = on_axis + radius_ * u;
-  return q;
+  return roundWallQuery(on_axis, u, rho, radius_, side_);
 }
 
 }  // namespace contactrod

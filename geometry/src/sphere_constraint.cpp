@@ -11,19 +11,10 @@ SphereConstraint::SphereConstraint(std::string id, const Eigen::Vector3d& centre
 }
 
 SurfaceQuery SphereConstraint::query(const Eigen::Vector3d& p) const {
-  SurfaceQuery q;
   const Eigen::Vector3d r = p - centre_;
   const double rn = r.norm();
   const Eigen::Vector3d u = rn > 0.0 ? Eigen::Vector3d(r / rn) : Eigen::Vector3d::UnitX();
-  if (side_ == RobotSide::Inside) {
-    q.distance = radius_ - rn;
-    q.normal = -u;
-  } else {
-    q.distance = rn - radius_;
-    q.normal = u;
-  }
-  q.closest = centre_ + radius_ * u;
-  return q;
+  return roundWallQuery(centre_, u, rn, radius_, side_);
 }
 
 }  // namespace contactrod

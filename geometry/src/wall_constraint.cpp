@@ -7,6 +7,16 @@ namespace contactrod {
 
 const char* toString(RobotSide side) { return side == RobotSide::Inside ? "inside" : "outside"; }
 
+SurfaceQuery roundWallQuery(const Eigen::Vector3d& foot, const Eigen::Vector3d& u, double rho, double radius,
+                            RobotSide side) {
+  SurfaceQuery q;
+  // Inside the lumen the free side is toward the centre; outside an obstacle it is away from it.
+  q.distance = side == RobotSide::Inside ? radius - rho : rho - radius;
+  q.normal = side == RobotSide::Inside ? Eigen::Vector3d(-u) : u;
+  q.closest = foot + radius * u;
+  return q;
+}
+
 WallConstraint::WallConstraint(std::string id, std::optional<ArcLengthRegion> region, const char* kind)
     : id_(std::move(id)), region_(region) {
   if (region_) {

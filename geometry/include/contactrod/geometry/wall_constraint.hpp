@@ -36,6 +36,11 @@ enum class RobotSide {
 /// "inside" / "outside".
 const char* toString(RobotSide side);
 
+/// Query of a round wall (sphere, cylinder) of `radius` around `foot`, the point of its centre (or axis)
+/// nearest to p, for p at distance rho from it in the unit direction u.
+SurfaceQuery roundWallQuery(const Eigen::Vector3d& foot, const Eigen::Vector3d& u, double rho, double radius,
+                            RobotSide side);
+
 /// Abstract wall constraint. Subclasses are immutable after construction and validate their parameters in the
 /// constructor (std::invalid_argument naming the constraint id and the offending parameter).
 class WallConstraint {
