@@ -1,120 +1,32 @@
-// contactrod: command-line front end. Each subcommand reads a scene, runs the solver and writes results.
-#include <unistd.h>
-
+// contactrod: command-line front end. It only wires scenes, model and solver together; each
+// subcommand lives in its own <name>_command.cpp and registers itself here.
 #include <CLI/CLI.hpp>
 #include <cmath>
-#include <cstdlib>
 #include <cstdio>
-#include <iostream>
+#include <cstdlib>
+#include <exception>
 
-#include "contactrod/scenes/result_io.hpp"
-#include "contactrod/scenes/scene.hpp"
-#include "contactrod/solver/navigation_solver.hpp"
+#include "cli_common.hpp"
 
-namespace {
+namespace contactrod::cli {
 
-using namespace contactrod;
-
-// Exit codes, documented in --help and docs/result-format.md.
-constexpr int kExitOk = 0;
-constexpr int kExitInternal = 1;
-constexpr int kExitBadInput = 2;
-constexpr int kExitSolveFailed = 3;
-
-struct SimulateArgs {
-  std::string scene;
-  std::string out;
-  double max_step = 0.0;
-  bool quiet = false;
-  bool no_timing = false;
-};
-
-std::string tensionsText(const std::vector<double>& t) {
-  std::string s;
-  for (std::size_t i = 0; i < t.size(); ++i) {
-    char buf[32];
-    std::snprintf(buf, sizeof buf, "%s%.3g", i ? "," : "", t[i]);
-    s += buf;
-  }
-  return s.empty() ? "-" : s;
+const CLI::Validator& finitePositive() {
+  static const CLI::Validator validator(
+      [](std::string& text) -> std::string {
+        char* end = nullptr;
+        const double v = std::strtod(text.c_str(), &end);
+        if (end == text.c_str() || *end != '\0') return "'" + text + "' is not a number";
+        if (!std::isfinite(v) || v <= 0.0) return "'" + text + "' must be a finite number > 0";
+        return {};
+      },
+      "POSITIVE");
+  return validator;
 }
 
-void printProgress(std::size_t i, std::size_t n, const StepResult& st) {
-  const Solution& sol = st.solution;
-  if (sol.converged()) {
-    std::string contacts;
-    for (const WallContact& c : sol.contacts)
-      if (c.magnitude > 0.0) contacts += "  " + c.id + " " + std::to_string(static_cast<int>(std::lround(c.magnitude * 1e3))) + " mN";
-    std::fprintf(stderr, "[%3zu/%zu] %-12s T=%s N  converged  %2d it  %7.3f ms  bend %6.1f deg%s\n", i + 1, n,
-                 st.label.c_str(), tensionsText(st.loads.tensions).c_str(), sol.iterations, sol.solve_time_s * 1e3,
-                 tipBendAngle(sol, st.loads) * 180.0 / M_PI, contacts.c_str());
-  } else {
-    std::fprintf(stderr, "[%3zu/%zu] %-12s T=%s N  FAILED: %s: %s\n", i + 1, n, st.label.c_str(),
-                 tensionsText(st.loads.tensions).c_str(), toString(sol.status), sol.message.c_str());
-  }
-}
-
-int runSimulate(const SimulateArgs& args) {
-  Scene scene;
-  try {
-    scene = loadScene(args.scene);
-  } catch (const SceneError& e) {
-    std::fprintf(stderr, "contactrod: %s\n", e.what());
-    return kExitBadInput;
-  }
-  std::optional<Robot> robot;
-  try {
-    robot = Robot::build(scene.robot);
-  } catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "contactrod: %s: robot: %s\n", args.scene.c_str(), e.what());
-    return kExitBadInput;
-  }
-  ForwardOptions options;
-  options.max_step = args.max_step > 0.0 ? args.max_step : scene.solver.max_step;
-  if (options.max_step > 0.0 && options.max_step < robot->length() * 1e-6) {
-    std::fprintf(stderr, "contactrod: max_step %g m is below L/1e6 for a %g m robot\n", options.max_step,
-                 robot->length());
-    return kExitBadInput;
-  }
-  options.tolerance = scene.solver.tolerance;
-  // The scene loader has validated every wall already.
-  const std::vector<std::unique_ptr<WallConstraint>> walls = makeConstraints(scene.environment);
-  std::vector<const WallConstraint*> wall_list;
-  for (const auto& w : walls) wall_list.push_back(w.get());
-  ContactOptions contact;
-  contact.spacing = scene.solver.contact_spacing;
-  NavigationSolver solver(*robot, options, wall_list, contact);  // warm-starts each step from the last
-
-  const std::vector<LoadCase> cases = loadCases(scene);
-  const bool progress = !args.quiet && ::isatty(STDERR_FILENO);
-  std::vector<StepResult> results;
-  std::size_t failed = 0;
-  for (std::size_t i = 0; i < cases.size(); ++i) {
-    StepResult st{scene.steps[i].label, cases[i], solver.step(cases[i])};
-    if (st.solution.status == SolveStatus::InvalidInput) {
-      std::fprintf(stderr, "contactrod: %s: steps[%zu]: %s\n", args.scene.c_str(), i, st.solution.message.c_str());
-      return kExitBadInput;
-    }
-    if (!st.solution.converged()) ++failed;
-    if (progress) printProgress(i, cases.size(), st);
-    results.push_back(std::move(st));
-  }
-  RunInfo info{"simulate", args.scene, !args.no_timing};
-  try {
-    writeResultFiles(args.out, info, scene, *robot, results);
-  } catch (const ResultWriteError& e) {
-    std::fprintf(stderr, "contactrod: %s\n", e.what());
-    return kExitInternal;
-  }
-  if (!args.quiet)
-    std::fprintf(stderr, "contactrod: %zu of %zu steps converged; wrote %s/result.json and %s/shape.csv\n",
-                 cases.size() - failed, cases.size(), args.out.c_str(), args.out.c_str());
-  return failed ? kExitSolveFailed : kExitOk;
-}
-
-}  // namespace
+}  // namespace contactrod::cli
 
 int main(int argc, char** argv) {
+  using namespace contactrod::cli;
   CLI::App app{
       "contactrod - shape and contact-force estimation for cable-driven notched-tube continuum robots.\n"
       "A quaternion Cosserat rod model with cable friction, superelastic NiTi and notch closure.\n"
@@ -126,35 +38,9 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "contactrod 0.1.0");
   app.require_subcommand(1);
 
-  // CLI11's PositiveNumber lets NaN through and prints an unreadable range: check here instead.
-  const CLI::Validator finitePositive(
-      [](std::string& text) -> std::string {
-        char* end = nullptr;
-        const double v = std::strtod(text.c_str(), &end);
-        if (end == text.c_str() || *end != '\0') return "'" + text + "' is not a number";
-        if (!std::isfinite(v) || v <= 0.0) return "'" + text + "' must be a finite number > 0";
-        return {};
-      },
-      "POSITIVE");
-
-  SimulateArgs sim;
-  CLI::App* simulate = app.add_subcommand(
-      "simulate",
-      "Solve the equilibrium of every step of a scene, with the contact forces of its environment\n"
-      "(exact complementarity at candidate nodes), warm-starting each step from the previous one, and\n"
-      "write OUTDIR/result.json (states, contacts, cable tensions, base reactions, strains) and\n"
-      "OUTDIR/shape.csv (centreline of every step).");
-  simulate->add_option("scene", sim.scene, "Scene file (YAML), e.g. scenes/vsnc.yaml")->required();
-  simulate->add_option("-o,--out", sim.out, "Output folder (created if missing)")->required();
-  simulate
-      ->add_option("--max-step", sim.max_step,
-                   "Integration step of the softest portion, m; stiffer portions take longer steps in\n"
-                   "proportion to their bending stiffness (overrides the scene's solver.max_step;\n"
-                   "default L/48)")
-      ->check(finitePositive);
-  simulate->add_flag("-q,--quiet", sim.quiet, "No progress lines and no summary");
-  simulate->add_flag("--no-timing", sim.no_timing,
-                     "Write solve times as 0, so that reruns give byte-identical result files");
+  const std::vector<Command> commands = {
+      addSimulateCommand(app),
+  };
 
   try {
     app.parse(argc, argv);
@@ -163,7 +49,8 @@ int main(int argc, char** argv) {
     return code == 0 ? kExitOk : kExitBadInput;
   }
   try {
-    if (*simulate) return runSimulate(sim);
+    for (const Command& c : commands)
+      if (*c.app) return c.run();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "contactrod: internal error: %s\n", e.what());
     return kExitInternal;

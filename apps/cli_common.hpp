@@ -1,0 +1,30 @@
+// Shared pieces of the command-line front end: exit codes, option validators and the way a
+// subcommand registers itself. Each subcommand lives in its own <name>_command.cpp.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <functional>
+#include <string>
+#include <vector>
+
+namespace contactrod::cli {
+
+// Exit codes, documented in --help and docs/result-format.md.
+constexpr int kExitOk = 0;
+constexpr int kExitInternal = 1;
+constexpr int kExitBadInput = 2;
+constexpr int kExitSolveFailed = 3;
+
+// A registered subcommand: its CLI11 node and what to run once the command line is parsed.
+struct Command {
+  CLI::App* app = nullptr;
+  std::function<int()> run;
+};
+
+// A finite number > 0 (CLI11's PositiveNumber lets NaN through and prints an unreadable range).
+const CLI::Validator& finitePositive();
+
+// Registration functions, one per subcommand file; main() calls them in --help order.
+Command addSimulateCommand(CLI::App& app);
+
+}  // namespace contactrod::cli
