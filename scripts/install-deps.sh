@@ -5,6 +5,8 @@ packages=(
   build-essential cmake ninja-build pkg-config
   libeigen3-dev libceres-dev libyaml-cpp-dev libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  libcgal-dev libgmp-dev libmpfr-dev libfcl-dev libccd-dev liboctomap-dev libassimp-dev
+  libosmesa6-dev libpng-dev zlib1g-dev libtinyxml2-dev
 )
 missing=()
 for p in "${packages[@]}"; do
