@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -115,6 +116,47 @@ json stepJson(std::size_t index, const StepResult& st, const Robot& robot, bool 
   return j;
 }
 
+/// The robot's shape for drawing (render/): per section its arc-length range, radii and notch cuts.
+json geometryJson(const Robot& robot) {
+  const RobotDescription& d = robot.description();
+  json sections = json::array();
+  for (std::size_t i = 0; i < d.sections.size(); ++i) {
+    const SectionDescription& sd = d.sections[i];
+    double s0 = robot.length(), s1 = 0.0;
+    json notches = json::array();
+    for (const Portion& p : robot.portions()) {
+      if (p.section != static_cast<int>(i)) continue;
+      s0 = std::min(s0, p.s0);
+      s1 = std::max(s1, p.s0 + p.length);
+      if (p.kind == Portion::Kind::NotchCut) notches.push_back({p.s0, p.s0 + p.length, sd.notch_depth});
+    }
+    const bool generic = sd.kind == SectionDescription::Kind::Generic;
+    sections.push_back({{"name", sd.name},
+                        {"kind", generic ? "generic" : sd.kind == SectionDescription::Kind::Notched ? "notched" : "tube"},
+                        {"s", {std::min(s0, s1), s1}},
+                        {"outer_radius", generic ? sd.generic_outer_radius : 0.5 * sd.outer_diameter},
+                        {"inner_radius", generic ? 0.0 : 0.5 * sd.inner_diameter},
+                        {"notches", notches},
+                        {"cut_side_body", {1.0, 0.0, 0.0}}});
+  }
+  return {{"sections", sections}};
+}
+
+/// Every wall of the scene as written there (type, id, region and its parameters, SI, world frame).
+json environmentJson(const std::vector<ConstraintDescription>& walls) {
+  json a = json::array();
+  for (const ConstraintDescription& w : walls) {
+    json j = {{"id", w.id}, {"type", w.kind}};
+    j["region"] = w.region ? json::array({w.region->first, w.region->second}) : json(nullptr);
+    for (const auto& [k, v] : w.scalars) j[k] = v;
+    for (const auto& [k, v] : w.vectors) j[k] = vec(v);
+    for (const auto& [k, m] : w.matrices) j[k] = {vec(m.row(0).transpose()), vec(m.row(1).transpose()), vec(m.row(2).transpose())};
+    for (const auto& [k, v] : w.options) j[k] = v;
+    a.push_back(j);
+  }
+  return a;
+}
+
 /// Write `text` to a temporary file beside `path` and return its name.
 std::filesystem::path writeTemporary(const std::filesystem::path& path, const std::string& text) {
   const std::filesystem::path tmp = path.string() + ".tmp" + std::to_string(::getpid());
@@ -185,7 +227,9 @@ std::string resultJson(const RunInfo& info, const Scene& scene, const Robot& rob
                   {"length", robot.length()},
                   {"portions", robot.portions().size()},
                   {"cables", robot.cables().size()},
-                  {"reference_bending_stiffness", robot.referenceBendingStiffness()}};
+                  {"reference_bending_stiffness", robot.referenceBendingStiffness()},
+                  {"geometry", geometryJson(robot)}};
+  doc["environment"] = environmentJson(scene.environment);
   std::size_t converged = 0;
   json arr = json::array();
   for (std::size_t i = 0; i < steps.size(); ++i) {
