@@ -30,3 +30,6 @@ target_compile_definitions(test_contact PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT
 # robot.geometry and environment in result.json (what the renderer draws).
 contactrod_test(test_render_result contactrod_scenes nlohmann_json::nlohmann_json)
 target_compile_definitions(test_render_result PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# Contact at large deflection (elastica reference) and the paper's case scenes (docs/scenes.md).
+contactrod_test(test_scenes_contact contactrod_scenes)
+target_compile_definitions(test_scenes_contact PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

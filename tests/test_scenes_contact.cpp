@@ -1,0 +1,404 @@
+// Contact at large deflection against an independent reference, and the paper's case scenes
+// (scenes/case1_point_plane.yaml, case2_curved_plane.yaml, exp1_point_loads.yaml; docs/scenes.md).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "contactrod/geometry/constraints.hpp"
+#include "contactrod/geometry/point_constraint.hpp"
+#include "contactrod/scenes/result_io.hpp"
+#include "contactrod/scenes/scene.hpp"
+#include "contactrod/solver/forward_solver.hpp"
+#include "contactrod/solver/navigation_solver.hpp"
+#include "rods.hpp"
+
+using namespace contactrod;
+
+namespace {
+
+// ---------------------------------------------------------------------------------------------------------
+// Independent reference: the planar inextensible elastica with two dead forces, a tip force P and a force
+// F_c at s_c, integrated here with its own classical RK4 on (theta, theta', x, z) and solved by its own
+// shooting. It shares nothing with the code under test (no quaternions, no Cosserat state, no contact
+// code): the internal force of dead loads is known in closed form (P distal of s_c, P + F_c proximal), so
+// EI theta'' = -(cos(theta) n_x - sin(theta) n_z), theta(0) = 0, theta'(L) = 0, with theta the angle of the
+// tangent from +z toward +x. theta(s) is smooth on either side of s_c, which is a grid point.
+// ---------------------------------------------------------------------------------------------------------
+struct ElasticaShape {
+  std::vector<double> s, theta, kappa, x, z;  ///< kappa = theta'
+};
+
+struct PlanarLoads {
+  double L, EI;
+  Vec3 P;        ///< tip force (x, z used)
+  double s_c;    ///< where F_c acts (a multiple of L / steps)
+  Vec3 F_c;      ///< force at s_c (x, z used)
+};
+
+ElasticaShape integrateElastica(const PlanarLoads& d, double kappa0, int steps) {
+  const double h = d.L / steps;
+  ElasticaShape out;
+  double th = 0.0, k = kappa0, x = 0.0, z = 0.0;
+  auto rhs = [&](double s_mid, double t, double kk, double& dt, double& dk, double& dx, double& dz) {
+    const Vec3 n = s_mid < d.s_c ? Vec3(d.P + d.F_c) : d.P;
+    dt = kk;
+    dk = -(std::cos(t) * n.x() - std::sin(t) * n.z()) / d.EI;
+    dx = std::sin(t);
+    dz = std::cos(t);
+  };
+  out.s.push_back(0.0);
+  out.theta.push_back(th);
+  out.kappa.push_back(k);
+  out.x.push_back(x);
+  out.z.push_back(z);
+  for (int i = 0; i < steps; ++i) {
+    const double s0 = i * h, sm = s0 + 0.5 * h;  // the force jump sits on a grid point: sm picks the side
+    double t1, k1, x1, z1, t2, k2, x2, z2, t3, k3, x3, z3, t4, k4, x4, z4;
+    rhs(sm, th, k, t1, k1, x1, z1);
+    rhs(sm, th + 0.5 * h * t1, k + 0.5 * h * k1, t2, k2, x2, z2);
+    rhs(sm, th + 0.5 * h * t2, k + 0.5 * h * k2, t3, k3, x3, z3);
+    rhs(sm, th + h * t3, k + h * k3, t4, k4, x4, z4);
+    th += h / 6 * (t1 + 2 * t2 + 2 * t3 + t4);
+    k += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+    x += h / 6 * (x1 + 2 * x2 + 2 * x3 + x4);
+    z += h / 6 * (z1 + 2 * z2 + 2 * z3 + z4);
+    out.s.push_back(s0 + h);
+    out.theta.push_back(th);
+    out.kappa.push_back(k);
+    out.x.push_back(x);
+    out.z.push_back(z);
+  }
+  return out;
+}
+
+/// Secant iteration for f(x) = 0 from x0, x1 (f of order one), to rounding.
+double secant(const std::function<double(double)>& f, double x0, double x1) {
+  double f0 = f(x0), f1 = f(x1);
+  for (int it = 0; it < 60 && std::abs(f1) > 1e-14 && f1 != f0 && x1 != x0; ++it) {
+    const double x2 = x1 - f1 * (x1 - x0) / (f1 - f0);
+    x0 = x1;
+    f0 = f1;
+    x1 = x2;
+    f1 = f(x1);
+  }
+  return x1;
+}
+
+/// theta'(L) = 0 by shooting on theta'(0): load continuation in 16 equal stages from the unloaded rod, a
+/// secant iteration per stage started from the stage before (a single secant from the small-deflection
+/// guess can jump to another branch of the elastica at these loads).
+ElasticaShape solveElastica(const PlanarLoads& d, int steps) {
+  double k0 = 0.0;
+  constexpr int kStages = 16;
+  for (int stage = 1; stage <= kStages; ++stage) {
+    PlanarLoads ds = d;
+    ds.P *= static_cast<double>(stage) / kStages;
+    ds.F_c *= static_cast<double>(stage) / kStages;
+    auto tipCurvature = [&](double k) { return integrateElastica(ds, k, steps).kappa.back() * d.L; };
+    const double step_guess = (d.P.x() * d.L + d.F_c.x() * d.s_c) / d.EI / kStages;
+    k0 = secant(tipCurvature, k0, k0 + step_guess);
+  }
+  return integrateElastica(d, k0, steps);
+}
+
+/// The frictionless contact of a corner: F_c = R (-cos theta_c, 0, sin theta_c), normal to the tangent at
+/// s_c and pushing toward -x of it. theta_c = theta(s_c) is found by an outer secant iteration.
+struct CornerReference {
+  ElasticaShape shape;
+  Vec3 F_c, corner, tip;
+  double min_gap = 0.0;      ///< smallest |p(s) - corner| - r over the whole shape
+  double touch_s = 0.0;      ///< where it is smallest
+};
+
+CornerReference cornerReference(double L, double EI, double r, const Vec3& P, double s_c, double R, int steps) {
+  const int i_c = static_cast<int>(std::lround(s_c / L * steps));
+  auto loads = [&](double theta_c) {
+    return PlanarLoads{L, EI, P, s_c, R * Vec3(-std::cos(theta_c), 0.0, std::sin(theta_c))};
+  };
+  auto mismatch = [&](double theta_c) { return solveElastica(loads(theta_c), steps).theta[i_c] - theta_c; };
+  const double th0 = solveElastica(loads(0.0), steps).theta[i_c];
+  const double theta_c = secant(mismatch, th0, th0 + 1e-3);
+  CornerReference ref;
+  const PlanarLoads d = loads(theta_c);
+  ref.shape = solveElastica(d, steps);
+  ref.F_c = d.F_c;
+  const Vec3 p_c(ref.shape.x[i_c], 0.0, ref.shape.z[i_c]);
+  ref.corner = p_c - r * d.F_c.normalized();  // the wall's normal (p - corner)/|p - corner| is along F_c
+  ref.tip = Vec3(ref.shape.x.back(), 0.0, ref.shape.z.back());
+  ref.min_gap = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < ref.shape.s.size(); ++i) {
+    const double g = (Vec3(ref.shape.x[i], 0.0, ref.shape.z[i]) - ref.corner).norm() - r;
+    if (g < ref.min_gap) {
+      ref.min_gap = g;
+      ref.touch_s = ref.shape.s[i];
+    }
+  }
+  return ref;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------------------
+// (a) A cantilever pressed against a corner at large deflection.
+// ---------------------------------------------------------------------------------------------------------
+// Reference: chosen to be independent of the code under test (see the header of this file): instead of a
+// refinement sequence of our own solver (which would only show that it converges to *something*), the
+// exact continuous solution is constructed backwards. Pick the contact force magnitude R and its arc
+// length s_c, solve the planar elastica with the tip force P and the corner force normal to the tangent at
+// s_c (a frictionless corner pushes along the normal of the rod), and place the corner at distance r from
+// p(s_c) along that force. By construction this shape satisfies every condition of the contact problem
+// (g(s_c) = 0, g > 0 elsewhere, which the reference checks, lambda = R >= 0, tip balance), so the solver
+// given P and this corner must return it. Tolerances: the tip within 1e-4 L (MODEL.md §7, the cantilever
+// elastica); the same relative size, 1e-4, for the force magnitude, and 1e-4 L for its location.
+TEST(LargeDeflectionContact, CantileverAgainstACornerMatchesTheElasticaWithAPointForce) {
+  const double L = 0.1, EI = 1e-3, r = 0.5e-3;
+  const Vec3 P(5.0 * EI / (L * L), 0.0, 0.0);  // PL^2/EI = 5: the tip ends 0.63 L to the side
+  const double s_c = 0.05, R = 0.3;           // the corner takes 0.3 N at mid-span
+  const CornerReference ref = cornerReference(L, EI, r, P, s_c, R, 4000);
+  // The reference touches the corner at s_c and nowhere else comes closer.
+  ASSERT_GT(ref.min_gap, -1e-12 * L);
+  ASSERT_NEAR(ref.touch_s, s_c, 1e-12);
+  ASSERT_GT(std::abs(ref.shape.theta.back()), 0.5) << "large deflection";
+
+  const Robot robot = inextensibleRod(L, EI, r);
+  // Candidate nodes every r/2 over [40, 60] mm: s_c = 50 mm is a node.
+  const PointConstraint corner("corner", ref.corner, ArcLengthRegion{s_c - 0.01, s_c + 0.01});
+  const ContactSet contacts(robot, {&corner}, 0.25e-3);
+  // The rod is pressed on quasi-statically: P grows in ten steps, each warm-started from the one before.
+  // (A corner is a point: its distance is unsigned, so a cold solve from the contact-free shape, which has
+  // swung past the corner, would find that shape feasible on the far side.)
+  LoadCase lc;
+  WarmStart warm;
+  const ForwardSolver solver(robot);
+  Solution sol;
+  constexpr int kSteps = 50;
+  for (int k = 1; k <= kSteps; ++k) {
+    lc.tip_force = P * (static_cast<double>(k) / kSteps);
+    sol = solver.solve(lc, warm, &contacts);
+    ASSERT_TRUE(sol.converged()) << k << ": " << sol.message;
+  }
+  ASSERT_EQ(sol.contacts.size(), 1u);
+  const WallContact& c = sol.contacts[0];
+  std::printf("  tip error %.3e L, force error %.3e, location error %.3e L, direction error %.3e, nodes %d\n",
+              (sol.tip().position - ref.tip).norm() / L, std::abs(c.magnitude - R) / R,
+              std::abs(c.location - s_c) / L, (c.force.normalized() - ref.F_c.normalized()).norm(), c.active_nodes);
+  EXPECT_LT((sol.tip().position - ref.tip).norm(), 1e-4 * L);
+  EXPECT_NEAR(c.magnitude / R, 1.0, 1e-4);
+  EXPECT_NEAR(c.location, s_c, 1e-4 * L);
+  EXPECT_LT((c.force.normalized() - ref.F_c.normalized()).norm(), 1e-4);
+  for (std::size_t i = 0; i < sol.contact_gap.size(); ++i) {
+    EXPECT_GT(sol.contact_gap[i], -1e-6);
+    EXPECT_LT(sol.contact_force[i] * std::abs(sol.contact_gap[i]) / (solver.forceScale() * L), 1e-9);
+  }
+}
+
+// ---------------------------------------------------------------------------------------------------------
+// (b) The paper's case scenes, run as `contactrod simulate` runs them (NavigationSolver, warm start).
+// ---------------------------------------------------------------------------------------------------------
+namespace {
+
+struct SceneRun {
+  Scene scene;
+  std::unique_ptr<Robot> robot;
+  std::vector<std::unique_ptr<WallConstraint>> walls;
+  std::vector<LoadCase> loads;
+  std::vector<Solution> steps;
+  double force_scale = 0.0;
+  std::vector<std::string> failures;  ///< per-step violations of the checks every scene must pass
+  double worst_gap = 0.0, worst_complementarity = 0.0, worst_force_balance = 0.0, worst_moment_balance = 0.0;
+};
+
+/// Runs a scene and checks, at every converged step: no candidate node more than 1 um inside a wall,
+/// complementarity lambda_i |g_i| / (F_s L) < 1e-9 (F_s = EI_ref / L^2, the solver's force scale), and the
+/// global balance of forces and moments about the base (base reaction, every cable load on the tube, tip
+/// and point loads, every wall's node forces) to 1e-9 of the largest term.
+SceneRun runScene(const std::string& file) {
+  SceneRun run;
+  run.scene = loadScene(std::string(CONTACTROD_SOURCE_DIR "/scenes/") + file);
+  run.robot = std::make_unique<Robot>(Robot::build(run.scene.robot));
+  const double L = run.robot->length();
+  ForwardOptions options;
+  options.max_step = run.scene.solver.max_step;
+  options.tolerance = run.scene.solver.tolerance;
+  run.walls = makeConstraints(run.scene.environment);
+  std::vector<const WallConstraint*> wall_list;
+  for (const auto& w : run.walls) wall_list.push_back(w.get());
+  ContactOptions contact;
+  contact.spacing = run.scene.solver.contact_spacing;
+  NavigationSolver nav(*run.robot, options, wall_list, contact);
+  run.force_scale = ForwardSolver(*run.robot, options).forceScale();
+  run.loads = loadCases(run.scene);
+  for (std::size_t k = 0; k < run.loads.size(); ++k) {
+    const LoadCase& lc = run.loads[k];
+    run.steps.push_back(nav.step(lc));
+    const Solution& sol = run.steps.back();
+    const std::string at = file + " step " + std::to_string(k + 1) + ": ";
+    if (!sol.converged()) {
+      run.failures.push_back(at + "not converged: " + sol.message);
+      continue;
+    }
+    auto nodeAt = [&](double s) -> Vec3 {
+      for (const RodNode& n : sol.nodes)
+        if (std::abs(n.s - s) < 1e-12) return n.position;
+      run.failures.push_back(at + "no node at s = " + std::to_string(s));
+      return Vec3::Zero();
+    };
+    const Vec3 p0 = lc.base_position;
+    Vec3 F = sol.base_force, M = sol.base_moment;
+    double scale_F = 0.0, scale_M = 0.0;
+    auto add = [&](const Vec3& f, const Vec3& x) {
+      F += f;
+      M += (x - p0).cross(f);
+      scale_F = std::max(scale_F, f.norm());
+      scale_M = std::max(scale_M, ((x - p0).cross(f)).norm());
+    };
+    for (const auto& guides : sol.guides)
+      for (std::size_t g = 0; g < guides.size(); ++g) {
+        const GuideState& gs = guides[g];
+        add(gs.tension_out * gs.t_out - gs.tension_in * gs.t_in, gs.point);
+        if (gs.continuous_after) {  // the resultant of a continuously routed span
+          add(guides[g + 1].tension_in * guides[g + 1].t_in, guides[g + 1].point);
+          add(-gs.tension_out * gs.t_out, gs.point);
+        }
+      }
+    add(lc.tip_force, sol.tip().position);
+    M += lc.tip_moment;
+    for (const PointLoad& pl : lc.point_loads) add(pl.force, nodeAt(pl.s));
+    const ContactSet& set = nav.contactSet();
+    if (sol.contact_force.size() != set.nodes().size()) {
+      run.failures.push_back(at + "contact forces do not match the candidate nodes");
+      continue;
+    }
+    for (std::size_t i = 0; i < set.nodes().size(); ++i) {
+      const double lambda = sol.contact_force[i], gap = sol.contact_gap[i];
+      run.worst_gap = std::min(run.worst_gap, gap);
+      run.worst_complementarity = std::max(run.worst_complementarity, lambda * std::abs(gap) / (run.force_scale * L));
+      if (gap < -1e-6) run.failures.push_back(at + "penetration " + std::to_string(gap) + " m");
+      // lambda >= 0 to the scaled tolerance of the complementarity (phi(lambda/F_s, g/L) < 1e-11 leaves
+      // rounding-sized negative values on open nodes).
+      if (lambda < -1e-9 * run.force_scale) run.failures.push_back(at + "negative contact force " + std::to_string(lambda));
+      if (lambda * std::abs(gap) / (run.force_scale * L) > 1e-9)
+        run.failures.push_back(at + "complementarity " + std::to_string(lambda * std::abs(gap) / (run.force_scale * L)));
+      if (lambda > 0.0) {
+        const Vec3 p = nodeAt(set.nodes()[i].s);
+        add(lambda * set.walls()[set.nodes()[i].wall]->query(p).normal, p);
+      }
+    }
+    run.worst_force_balance = std::max(run.worst_force_balance, F.norm() / scale_F);
+    run.worst_moment_balance = std::max(run.worst_moment_balance, M.norm() / scale_M);
+    if (F.norm() > 1e-9 * scale_F) run.failures.push_back(at + "force balance " + std::to_string(F.norm() / scale_F));
+    if (M.norm() > 1e-9 * scale_M) run.failures.push_back(at + "moment balance " + std::to_string(M.norm() / scale_M));
+  }
+  std::printf("  %s: min gap %.3g m, complementarity %.3g, balance force %.3g moment %.3g\n", file.c_str(),
+              run.worst_gap, run.worst_complementarity, run.worst_force_balance, run.worst_moment_balance);
+  return run;
+}
+
+double force(const Solution& sol, const std::string& id) {
+  for (const WallContact& c : sol.contacts)
+    if (c.id == id) return c.magnitude;
+  ADD_FAILURE() << "no wall " << id;
+  return 0.0;
+}
+
+double bendDegrees(const SceneRun& run, std::size_t k) { return tipBendAngle(run.steps[k], run.loads[k]) * 180.0 / M_PI; }
+
+}  // namespace
+
+TEST(CaseScenes, Case1PointFirstThenPointAndPlaneAsThePointForceFalls) {
+  const SceneRun run = runScene("case1_point_plane.yaml");
+  ASSERT_EQ(run.steps.size(), 7u);
+  for (const std::string& f : run.failures) ADD_FAILURE() << f;
+  if (!run.failures.empty()) return;
+  std::vector<double> point, plane;
+  for (const Solution& sol : run.steps) {
+    point.push_back(force(sol, "corner"));
+    plane.push_back(force(sol, "wall"));
+  }
+  // The point first, alone: from the first step, the plane not yet touched.
+  EXPECT_GT(point[0], 0.0);
+  EXPECT_EQ(plane[0], 0.0);
+  std::size_t both = 0;  // the first step with both
+  while (both < plane.size() && plane[both] == 0.0) {
+    EXPECT_GT(point[both], 0.0) << "step " << both + 1;
+    if (both > 0) {
+      EXPECT_GT(point[both], point[both - 1]) << "step " << both + 1 << ": the point force rises";
+    }
+    ++both;
+  }
+  ASSERT_GE(both, 2u) << "the point alone for at least two steps";
+  ASSERT_LT(both, plane.size()) << "the plane is touched";
+  EXPECT_LE(both, plane.size() - 3) << "point and plane together for at least three steps";
+  // Then both, the point force falling as the plane force rises.
+  for (std::size_t k = both; k < plane.size(); ++k) {
+    EXPECT_GT(point[k], 0.0) << "step " << k + 1;
+    EXPECT_GT(plane[k], 0.0) << "step " << k + 1;
+    EXPECT_LT(point[k], point[k - 1]) << "step " << k + 1;
+    if (k > both) {
+      EXPECT_GT(plane[k], plane[k - 1]) << "step " << k + 1;
+    }
+  }
+  // Forces of the paper's order (its peaks: 301 mN at the point, 246 mN on the plane).
+  const double peak_point = *std::max_element(point.begin(), point.end());
+  const double peak_plane = *std::max_element(plane.begin(), plane.end());
+  EXPECT_GE(peak_point, 0.1);
+  EXPECT_LE(peak_point, 0.3);
+  EXPECT_GE(peak_plane, 0.1);
+  EXPECT_LE(peak_plane, 0.3);
+  // About 150 degrees at the end (the paper: "around 150 degrees").
+  EXPECT_NEAR(bendDegrees(run, 6), 150.0, 5.0);
+}
+
+TEST(CaseScenes, Case2CurvedSurfaceThenCurvedSurfaceAndPlane) {
+  const SceneRun run = runScene("case2_curved_plane.yaml");
+  ASSERT_EQ(run.steps.size(), 7u);
+  for (const std::string& f : run.failures) ADD_FAILURE() << f;
+  if (!run.failures.empty()) return;
+  ASSERT_EQ(run.walls.size(), 2u);
+  EXPECT_EQ(run.walls[0]->kind(), "quadric");
+  EXPECT_EQ(run.walls[1]->kind(), "plane");
+  std::vector<double> curved, plane;
+  for (const Solution& sol : run.steps) {
+    curved.push_back(force(sol, "septum"));
+    plane.push_back(force(sol, "wall"));
+  }
+  EXPECT_GT(curved[0], 0.0);
+  EXPECT_EQ(plane[0], 0.0);
+  int together = 0;
+  for (std::size_t k = 0; k < curved.size(); ++k) together += curved[k] > 0.0 && plane[k] > 0.0;
+  EXPECT_GE(together, 2) << "curved surface and plane act together";
+  EXPECT_GT(curved.back(), 0.0);
+  EXPECT_GT(plane.back(), 0.0);
+  const double peak_curved = *std::max_element(curved.begin(), curved.end());
+  EXPECT_GE(peak_curved, 0.1);
+  EXPECT_LE(peak_curved, 0.3);
+  EXPECT_GE(*std::max_element(plane.begin(), plane.end()), 0.1);
+  EXPECT_LE(*std::max_element(plane.begin(), plane.end()), 0.3);
+  EXPECT_NEAR(bendDegrees(run, 6), 150.0, 5.0);
+}
+
+TEST(CaseScenes, Exp1HangingPointLoadsConvergeAndBalance) {
+  const SceneRun run = runScene("exp1_point_loads.yaml");
+  for (const std::string& f : run.failures) ADD_FAILURE() << f;
+  ASSERT_EQ(run.steps.size(), 5u);
+  EXPECT_TRUE(run.scene.environment.empty());
+  const std::vector<std::size_t> expected = {0, 1, 1, 2, 3};  // none, load 1, load 2, loads 3+4, loads 5+6+7
+  for (std::size_t k = 0; k < run.steps.size(); ++k) {
+    EXPECT_TRUE(run.steps[k].converged()) << k;
+    EXPECT_EQ(run.loads[k].point_loads.size(), expected[k]) << k;
+    for (const PointLoad& pl : run.loads[k].point_loads) {
+      EXPECT_GE(pl.force.norm(), 0.09);  // 10 to 25 g
+      EXPECT_LE(pl.force.norm(), 0.3);
+    }
+    if (k > 0) {  // every load set moves the tip (against the bend: the tip moves toward -x)
+      EXPECT_LT(run.steps[k].tip().position.x(), run.steps[0].tip().position.x() - 1e-4) << k;
+    }
+  }
+}
