@@ -1,6 +1,7 @@
 // The contact solve (MODEL.md §6): semismooth Newton on the tip balance and the Fischer-Burmeister
 // complementarity of every candidate node, with the shooting pass of shooting.hpp as its function.
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
 
 #include "contactrod/solver/forward_solver.hpp"
@@ -30,15 +31,65 @@ ForwardSolver::Attempt ForwardSolver::newtonContact(const LoadCase& lc, const Sh
   return newtonContactWith<4>(lc, grid, contacts, st, record, gaps);
 }
 
-// Unknowns z = (E0/F_s, M0/M_s, lambda/F_s); residuals R = (scaled tip balance, phi(lambda_i/F_s, g_i/L)).
-// The Jacobian of the tip balance and the gaps comes from passes whose Jets carry six unknowns at a time.
+// The Jacobian columns jac.columns of F = (scaled tip balance, g/L) with respect to z, six unknowns per
+// pass (Jets with six slots beside the cable-piece slots).
+template <int NC>
+bool ForwardSolver::contactJacobian(const LoadCase& lc, const ShootingGrid& grid, const ContactSet& contacts,
+                                    const CableDirections& dirs, const Eigen::VectorXd& z, ContactJacobian& jac,
+                                    Attempt& a) const {
+  using J = ceres::Jet<double, 6 + 2 * NC>;
+  const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
+  const int mc = static_cast<int>(jac.columns.size());
+  const double L = robot_.length();
+  jac.G.resize(m, mc);
+  std::vector<int> slot(m, -1);
+  for (int c0 = 0; c0 < mc; c0 += 6) {
+    std::fill(slot.begin(), slot.end(), -1);
+    for (int k = 0; k < 6 && c0 + k < mc; ++k) slot[jac.columns[c0 + k]] = k;
+    auto seed = [&](int index, double scale) {
+      J x(z[index] * scale);
+      if (slot[index] >= 0) x.v[slot[index]] = scale;
+      return x;
+    };
+    Vec3T<J> E0, M0, EL, ML;
+    std::vector<J> forces(n), gj;
+    for (int i = 0; i < 3; ++i) {
+      E0[i] = seed(i, force_scale_);
+      M0[i] = seed(3 + i, moment_scale_);
+    }
+    for (int i = 0; i < n; ++i) forces[i] = seed(6 + i, force_scale_);
+    const PassOutput pass = shootWithContacts<6, 6 + 2 * NC>(robot_, grid, lc, dirs, contacts, forces, gj, E0, M0, EL,
+                                                             ML, nullptr, options_.piece_tolerance);
+    if (!pass.ok) {
+      a.status = pass.failure;
+      a.message = pass.message;
+      return false;
+    }
+    for (int k = 0; k < 6 && c0 + k < mc; ++k) {
+      for (int i = 0; i < 3; ++i) {
+        jac.G(i, c0 + k) = EL[i].v[k] / force_scale_;
+        jac.G(3 + i, c0 + k) = ML[i].v[k] / moment_scale_;
+      }
+      for (int i = 0; i < n; ++i) jac.G(6 + i, c0 + k) = gj[i].v[k] / L;
+    }
+  }
+  return true;
+}
+
+// Unknowns z = (E0/F_s, M0/M_s, lambda/F_s); residuals R = (F_tip, phi(lambda_i/F_s, g_i/L)) with the
+// smooth part F = (scaled tip balance, g/L).
+//
+// Semismooth Newton. Two facts keep it cheap:
+// - A node without force and with an open gap has phi = 0 and the Jacobian row e_i, so its Newton step is
+//   exactly 0: the linear system only has the base unknowns and the loaded or closed nodes (a handful).
+// - dF/dz changes little from one iteration, or one step of a sequence, to the next: it is reused and
+//   corrected by Broyden's rank-one update (good Broyden on the reduced columns), and differentiated anew
+//   (Jet passes) only when a node without a column closes, or when the reused one stops contracting.
 template <int NC>
 ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, const ShootingGrid& grid,
                                                         const ContactSet& contacts, WarmStart& st,
                                                         PassRecord* record, std::vector<double>& gaps) const {
-  constexpr int kLocal = 2 * NC;
-  using V = ceres::Jet<double, kLocal>;
-  using J = ceres::Jet<double, 6 + kLocal>;
+  using V = ceres::Jet<double, 2 * NC>;
   const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
   const double L = robot_.length();
   Attempt a;
@@ -47,14 +98,16 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
   z << st.E0 / force_scale_, st.M0 / moment_scale_, Eigen::Map<const Eigen::VectorXd>(st.contact_forces.data(), n) /
                                                          force_scale_;
   CableDirections dirs = st.directions;
+  ContactJacobian& jac = st.contact_jacobian;
+  if (jac.G.rows() != m) jac.clear();
 
-  // Value pass: residual vector and gaps at z; false when the pass itself fails.
-  auto evaluate = [&](const Eigen::VectorXd& zz, Eigen::VectorXd& R, std::vector<double>& g, CableDirections& d,
+  // Value pass: the smooth part F and the gaps at z; false when the pass itself fails.
+  auto evaluate = [&](const Eigen::VectorXd& zz, Eigen::VectorXd& F, std::vector<double>& g, CableDirections& d,
                       PassRecord* rec) -> bool {
     Vec3T<V> E0 = (zz.head<3>() * force_scale_).cast<V>(), M0 = (zz.segment<3>(3) * moment_scale_).cast<V>(), EL, ML;
     std::vector<V> forces(n), gv;
     for (int i = 0; i < n; ++i) forces[i] = V(zz[6 + i] * force_scale_);
-    const PassOutput pass = shootWithContacts<0, kLocal>(robot_, grid, lc, d, contacts, forces, gv, E0, M0, EL, ML,
+    const PassOutput pass = shootWithContacts<0, 2 * NC>(robot_, grid, lc, d, contacts, forces, gv, E0, M0, EL, ML,
                                                          rec, options_.piece_tolerance);
     if (!pass.ok) {
       a.status = pass.failure;
@@ -63,21 +116,29 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     }
     d = pass.directions;
     a.piece_residual = pass.piece_residual;
-    R.resize(m);
+    F.resize(m);
     g.resize(n);
     for (int i = 0; i < 3; ++i) {
-      R[i] = (EL[i].a - lc.tip_force[i]) / force_scale_;
-      R[3 + i] = (ML[i].a - lc.tip_moment[i]) / moment_scale_;
+      F[i] = (EL[i].a - lc.tip_force[i]) / force_scale_;
+      F[3 + i] = (ML[i].a - lc.tip_moment[i]) / moment_scale_;
     }
     for (int i = 0; i < n; ++i) {
       g[i] = gv[i].a;
-      R[6 + i] = fischerBurmeister(zz[6 + i], g[i] / L).phi;
+      F[6 + i] = g[i] / L;
     }
-    return R.allFinite();
+    return F.allFinite();
+  };
+  auto residual = [&](const Eigen::VectorXd& zz, const Eigen::VectorXd& F) {
+    Eigen::VectorXd R = F;
+    for (int i = 0; i < n; ++i) R[6 + i] = fischerBurmeister(zz[6 + i], F[6 + i]).phi;
+    return R;
   };
 
-  Eigen::VectorXd R;
-  if (!evaluate(z, R, gaps, dirs, record)) return a;
+  Eigen::VectorXd F;
+  if (!evaluate(z, F, gaps, dirs, record)) return a;
+  Eigen::VectorXd R = residual(z, F);
+  bool fresh = false;  // jac was differentiated at the present z
+  std::vector<int> active, position(m, -1);
   for (int it = 0; it <= options_.max_iterations; ++it) {
     a.iterations = it;
     a.residual = R.lpNorm<Eigen::Infinity>();
@@ -91,83 +152,109 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
       st.directions = dirs;
       return a;
     }
-    // Jacobian of (tip balance, g/L) with respect to z, six unknowns per pass. A node without force and
-    // with an open gap has phi = 0 with the row e_i: its Newton step is exactly 0, so its column is never
-    // needed. Only the base unknowns and the other nodes are differentiated.
-    std::vector<int> columns = {0, 1, 2, 3, 4, 5};
+    // The unknowns of the linear system: base and the loaded or closed nodes.
+    active.assign({0, 1, 2, 3, 4, 5});
     for (int i = 0; i < n; ++i)
-      if (z[6 + i] > 0.0 || !(gaps[i] > 0.0)) columns.push_back(6 + i);
-    const int mc = static_cast<int>(columns.size());
-    Eigen::MatrixXd G = Eigen::MatrixXd::Zero(m, m);
-    for (int c0 = 0; c0 < mc; c0 += 6) {
-      Vec3T<J> E0, M0, EL, ML;
-      std::vector<J> forces(n), gj;
-      std::vector<int> slot(m, -1);
-      for (int k = 0; k < 6 && c0 + k < mc; ++k) slot[columns[c0 + k]] = k;
-      auto seed = [&](int index, double value, double scale) {
-        J x(value * scale);
-        if (slot[index] >= 0) x.v[slot[index]] = scale;
-        return x;
-      };
-      for (int i = 0; i < 3; ++i) {
-        E0[i] = seed(i, z[i], force_scale_);
-        M0[i] = seed(3 + i, z[3 + i], moment_scale_);
-      }
-      for (int i = 0; i < n; ++i) forces[i] = seed(6 + i, z[6 + i], force_scale_);
-      const PassOutput pass = shootWithContacts<6, 6 + kLocal>(robot_, grid, lc, dirs, contacts, forces, gj, E0, M0,
-                                                               EL, ML, nullptr, options_.piece_tolerance);
-      if (!pass.ok) {
-        a.status = pass.failure;
-        a.message = pass.message;
-        return a;
-      }
-      for (int k = 0; k < 6 && c0 + k < mc; ++k) {
-        const int col = columns[c0 + k];
-        for (int i = 0; i < 3; ++i) {
-          G(i, col) = EL[i].v[k] / force_scale_;
-          G(3 + i, col) = ML[i].v[k] / moment_scale_;
-        }
-        for (int i = 0; i < n; ++i) G(6 + i, col) = gj[i].v[k] / L;
-      }
+      if (z[6 + i] != 0.0 || !(F[6 + i] > 0.0)) active.push_back(6 + i);
+    std::fill(position.begin(), position.end(), -1);
+    for (std::size_t k = 0; k < jac.columns.size(); ++k) position[jac.columns[k]] = static_cast<int>(k);
+    const bool covered = std::all_of(active.begin(), active.end(), [&](int c) { return position[c] >= 0; });
+    if (!covered && !fresh) {
+      // Differentiate the active columns, and keep the ones held so far (they may be needed again).
+      std::vector<int> cols = active;
+      for (int c : jac.columns) cols.push_back(c);
+      std::sort(cols.begin(), cols.end());
+      cols.erase(std::unique(cols.begin(), cols.end()), cols.end());
+      jac.columns = cols;
+      if (!contactJacobian<NC>(lc, grid, contacts, dirs, z, jac, a)) return a;
+      fresh = true;
+      --it;  // the same iterate, with its Jacobian now
+      continue;
     }
-    // Chain rule through phi(a_i, b_i) with b_i = g_i / L.
-    Eigen::MatrixXd Jphi = G;
-    for (int i = 0; i < n; ++i) {
-      const FischerBurmeister fb = fischerBurmeister(z[6 + i], gaps[i] / L);
-      Jphi.row(6 + i) = fb.d_b * G.row(6 + i);
-      Jphi(6 + i, 6 + i) += fb.d_a;
+    const int k = static_cast<int>(active.size());
+    // Reduced generalised Jacobian: rows of the tip balance and the active nodes, chain rule through phi.
+    Eigen::MatrixXd A(k, k);
+    Eigen::VectorXd b(k);
+    for (int r = 0; r < k; ++r) {
+      const int row = r < 6 ? r : active[r];
+      b[r] = -R[row];
+      double d_a = 0.0, d_b = 1.0;
+      if (row >= 6) {
+        const FischerBurmeister fb = fischerBurmeister(z[row], F[row]);
+        d_a = fb.d_a;
+        d_b = fb.d_b;
+      }
+      for (int c = 0; c < k; ++c) A(r, c) = d_b * jac.G(row, position[active[c]]);
+      if (row >= 6) A(r, r) += d_a;
     }
-    const Eigen::VectorXd step = -Jphi.fullPivLu().solve(R);
-    if (!step.allFinite()) {
-      a.status = SolveStatus::Diverged;
-      a.message = "singular Jacobian of the contact problem";
-      return a;
-    }
-    // Backtracking on the merit 1/2 |R|^2 (the Newton direction is a descent direction for it).
+    // Backtracking on the merit 1/2 |R|^2 along a direction of the active unknowns.
     const double merit = 0.5 * R.squaredNorm();
-    double alpha = 1.0;
-    bool accepted = false;
-    for (int k = 0; k < 20 && !accepted; ++k, alpha *= 0.5) {
-      const Eigen::VectorXd trial = z + alpha * step;
-      Eigen::VectorXd Rt;
-      std::vector<double> gt;
-      CableDirections dt = dirs;
-      if (!evaluate(trial, Rt, gt, dt, record)) continue;
-      if (0.5 * Rt.squaredNorm() <= (1.0 - 1e-4 * alpha) * merit) {
-        z = trial;
-        R = Rt;
-        gaps = gt;
-        dirs = dt;
-        accepted = true;
+    Eigen::VectorXd Ft, Rt, trial;
+    std::vector<double> gt;
+    CableDirections dt;
+    auto search = [&](const Eigen::VectorXd& dz, int tries) {
+      if (!dz.allFinite()) return false;
+      Eigen::VectorXd step = Eigen::VectorXd::Zero(m);
+      for (int c = 0; c < k; ++c) step[active[c]] = dz[c];
+      double alpha = 1.0;
+      for (int ls = 0; ls < tries; ++ls, alpha *= 0.5) {
+        trial = z + alpha * step;
+        dt = dirs;
+        if (!evaluate(trial, Ft, gt, dt, record)) continue;
+        Rt = residual(trial, Ft);
+
+        if (0.5 * Rt.squaredNorm() <= (1.0 - 1e-4 * alpha) * merit) return true;
+      }
+      return false;
+    };
+    // The Newton direction is a descent direction of the merit. With a reused Jacobian only the full step
+    // is tried: if it fails, the Jacobian is differentiated anew at the same iterate.
+    bool accepted = search(A.fullPivLu().solve(b), fresh ? 20 : 1);
+    if (!accepted && !fresh) {
+      jac.clear();
+      --it;
+      continue;
+    }
+    // Near a kink of phi (a node with lambda ~ 0 and g ~ 0) the linearisation can be poor: Levenberg-
+    // Marquardt steps, (A^T A + nu D) dz = A^T b, are descent directions for any nu > 0.
+    if (!accepted) {
+      const Eigen::MatrixXd AtA = A.transpose() * A;
+      const Eigen::VectorXd Atb = A.transpose() * b;
+      const Eigen::VectorXd D = AtA.diagonal().cwiseMax(1e-12);
+      for (double nu = 1e-4; nu <= 1e4 && !accepted; nu *= 10.0) {
+        Eigen::MatrixXd M = AtA;
+        M.diagonal() += nu * D;
+        accepted = search(M.ldlt().solve(Atb), 4);
       }
     }
     if (!accepted) {
       a.status = SolveStatus::NotConverged;
       a.message = "the contact solve stalled (line search failed at residual " + std::to_string(a.residual) + ")";
       // Leave the record consistent with the last accepted iterate.
-      evaluate(z, R, gaps, dirs, record);
+      evaluate(z, F, gaps, dirs, record);
       return a;
     }
+    // Good Broyden on the held columns: G += (dF - G dz) dz^T / |dz|^2 (dz is zero outside them).
+    Eigen::VectorXd dzc(jac.columns.size());
+    for (std::size_t c = 0; c < jac.columns.size(); ++c) dzc[c] = trial[jac.columns[c]] - z[jac.columns[c]];
+    const double dz2 = dzc.squaredNorm();
+    if (dz2 > 0.0) jac.G.noalias() += ((Ft - F) - jac.G * dzc) * (dzc.transpose() / dz2);
+    // A reused Jacobian that no longer contracts well is refreshed at the next iterate.
+    const bool slow = Rt.lpNorm<Eigen::Infinity>() > 0.5 * a.residual;
+    z = trial;
+    F = Ft;
+    R = Rt;
+    // A node the step has opened keeps a rounding-level force (|lambda| << F_s): it is set to exactly 0, so
+    // that it leaves the linear system (phi(0, g) = 0 for g > 0).
+    for (int i = 0; i < n; ++i)
+      if (z[6 + i] != 0.0 && std::abs(z[6 + i]) < 1e-13 && F[6 + i] > 0.0) {
+        z[6 + i] = 0.0;
+        R[6 + i] = 0.0;
+      }
+    gaps = gt;
+    dirs = dt;
+    fresh = false;
+    if (slow) jac.clear();
   }
   a.status = SolveStatus::NotConverged;
   a.message = "no convergence of the contact solve in " + std::to_string(options_.max_iterations) + " iterations";

@@ -250,7 +250,10 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm, const Contact
   std::vector<double> gaps;
   if (with_contacts) {
     const ShootingGrid grid = ShootingGrid::build(robot_, lc, options_.max_step, contacts);
-    if (st.contact_forces.size() != n_nodes) st.contact_forces.assign(n_nodes, 0.0);
+    if (st.contact_forces.size() != n_nodes) {
+      st.contact_forces.assign(n_nodes, 0.0);
+      st.contact_jacobian.clear();
+    }
     Attempt att = newtonContact(lc, grid, *contacts, st, &rec, gaps);
     sol.iterations += att.iterations;
     if (!att.converged && att.status != SolveStatus::InvalidInput && att.status != SolveStatus::FrictionLock) {
@@ -258,6 +261,7 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm, const Contact
       // away): load continuation with the walls present, from the unloaded straight rod.
       st = straightStart(lc.scaled(0.0));
       st.contact_forces.assign(n_nodes, 0.0);
+      st.contact_jacobian.clear();
       att = continueLoads(lc, st, sol, [&](const LoadCase& scaled, WarmStart& trial) {
         return newtonContact(scaled, grid, *contacts, trial, &rec, gaps);
       });

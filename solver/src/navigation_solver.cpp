@@ -30,6 +30,7 @@ Solution NavigationSolver::step(const LoadCase& loads) {
   if (!next.sameNodes(contacts_)) {
     // Contact forces cannot be carried over to other nodes: keep the shape, restart the forces.
     warm_.contact_forces.clear();
+    warm_.contact_jacobian.clear();
     if (!warm_.valid) warm_ = free_warm_;
   }
   contacts_ = std::move(next);

@@ -22,12 +22,26 @@ struct ForwardOptions {
   int max_continuation_stages = 64;
 };
 
+/// Jacobian of the smooth part of the contact residual, F = (scaled tip balance, g/L), with respect to the
+/// scaled unknowns z = (E0/F_s, M0/M_s, lambda/F_s), for the columns it holds (the base unknowns and the
+/// nodes that were loaded or closed). A sequence reuses it, with Broyden updates, instead of differentiating
+/// the shooting pass anew at every Newton iteration (contact_solver.cpp).
+struct ContactJacobian {
+  std::vector<int> columns;  ///< indices into z, increasing
+  Eigen::MatrixXd G;         ///< (6 + nodes) x columns.size()
+  void clear() {
+    columns.clear();
+    G.resize(0, 0);
+  }
+};
+
 /// The base unknowns, cable-piece directions and contact forces a solve starts from; a converged solve
 /// leaves its own.
 struct WarmStart {
   Vec3 E0 = Vec3::Zero(), M0 = Vec3::Zero();
   CableDirections directions;
   std::vector<double> contact_forces;  ///< lambda per candidate node, N (empty: start without contact)
+  ContactJacobian contact_jacobian;    ///< for the same candidate nodes as contact_forces
   bool valid = false;
 };
 
@@ -69,6 +83,10 @@ class ForwardSolver {
   int jetCables() const;
   Attempt newtonContact(const LoadCase& loads, const ShootingGrid& grid, const ContactSet& contacts, WarmStart& state,
                         PassRecord* record, std::vector<double>& gaps) const;
+  template <int NC>
+  bool contactJacobian(const LoadCase& loads, const ShootingGrid& grid, const ContactSet& contacts,
+                       const CableDirections& directions, const Eigen::VectorXd& z, ContactJacobian& jac,
+                       Attempt& attempt) const;
   template <int NC>
   Attempt newtonContactWith(const LoadCase& loads, const ShootingGrid& grid, const ContactSet& contacts,
                             WarmStart& state, PassRecord* record, std::vector<double>& gaps) const;

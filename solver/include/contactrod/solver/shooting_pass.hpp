@@ -428,6 +428,11 @@ class ShootingPass {
     for (int i = 0; i < 3; ++i) dp[i].a = 0.0;
     (*gaps_)[index] = J(q.distance - node.rod_radius) + q.normal.cast<J>().dot(dp);
     if (in_unit_) unit_gaps_.push_back(index);
+    const J& lambda = (*contact_forces_)[index];
+    if (lambda.a == 0.0) {  // an unloaded node: lambda dn = 0, only d(lambda) n remains
+      st.E -= lambda * q.normal.cast<J>();
+      return;
+    }
     // The force turns with the normal as the node moves (strongly near a corner: dn/dp = (I - n n^T)/|p - x|).
     // Its derivative, by central differences of the wall's normal, keeps the Newton iteration exact.
     const double h = 1e-7 * std::max(robot_.length(), 1e-3);
@@ -435,7 +440,7 @@ class ShootingPass {
     for (int k = 0; k < 3; ++k)
       dn.col(k) = (wall.query(p + h * Vec3::Unit(k)).normal - wall.query(p - h * Vec3::Unit(k)).normal) / (2.0 * h);
     const Vec3T<J> normal = q.normal.cast<J>() + dn.cast<J>() * dp;
-    st.E -= (*contact_forces_)[index] * normal;
+    st.E -= lambda * normal;
   }
 
   /// End the current piece or span of cable c at the present point: its incoming direction and tension.
