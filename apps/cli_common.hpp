@@ -26,5 +26,6 @@ const CLI::Validator& finitePositive();
 
 // Registration functions, one per subcommand file; main() calls them in --help order.
 Command addSimulateCommand(CLI::App& app);
+Command addCompareCommand(CLI::App& app);
 
 }  // namespace contactrod::cli

@@ -27,6 +27,8 @@ set_tests_properties(package_consumer PROPERTIES TIMEOUT 300)
 contactrod_test(test_geometry contactrod_geometry)
 contactrod_test(test_contact contactrod_scenes)
 target_compile_definitions(test_contact PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The accuracy metrics of `contactrod compare` (MODEL.md §8).
+contactrod_test(test_compare contactrod_scenes nlohmann_json::nlohmann_json)
 # robot.geometry and environment in result.json (what the renderer draws).
 contactrod_test(test_render_result contactrod_scenes nlohmann_json::nlohmann_json)
 target_compile_definitions(test_render_result PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -209,6 +209,18 @@ void commitFiles(const std::vector<std::pair<std::filesystem::path, std::filesys
 
 }  // namespace
 
+void writeFileAtomically(const std::string& path, const std::string& text) {
+  const std::filesystem::path target(path);
+  const std::filesystem::path tmp = writeTemporary(target, text);
+  std::error_code ec;
+  std::filesystem::rename(tmp, target, ec);
+  if (ec) {
+    std::error_code ignored;
+    std::filesystem::remove(tmp, ignored);
+    throw ResultWriteError("cannot write " + path + ": " + ec.message());
+  }
+}
+
 double tipBendAngle(const Solution& sol, const LoadCase& loads) {
   const Vec3 base_axis = quatToRotation(loads.base_orientation).col(2);
   const Vec3 tip_axis = quatToRotation(sol.tip().quaternion).col(2);

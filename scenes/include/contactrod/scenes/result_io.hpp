@@ -38,6 +38,10 @@ std::string shapeCsv(const std::vector<StepResult>& steps);
 void writeResultFiles(const std::string& dir, const RunInfo& info, const Scene& scene, const Robot& robot,
                       const std::vector<StepResult>& steps);
 
+/// Write one text file atomically: a temporary beside it, renamed into place; on failure nothing changes.
+/// Throws ResultWriteError.
+void writeFileAtomically(const std::string& path, const std::string& text);
+
 /// Angle between the base axis and the tip tangent, rad, in [0, pi].
 double tipBendAngle(const Solution& solution, const LoadCase& loads);
 

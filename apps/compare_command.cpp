@@ -1,0 +1,55 @@
+// `contactrod compare ESTIMATE TRUTH`: the paper's accuracy metrics (MODEL.md §8) between two result files.
+#include <cstdio>
+#include <memory>
+
+#include "cli_common.hpp"
+#include "contactrod/scenes/result_compare.hpp"
+#include "contactrod/scenes/result_io.hpp"
+
+namespace contactrod::cli {
+namespace {
+
+struct CompareArgs {
+  std::string estimate, truth, out;
+  bool quiet = false;
+};
+
+int runCompare(const CompareArgs& args) {
+  Comparison comparison;
+  try {
+    comparison = compareResultFiles(args.estimate, args.truth);
+  } catch (const ResultReadError& e) {
+    std::fprintf(stderr, "contactrod: %s\n", e.what());
+    return kExitBadInput;
+  }
+  if (!args.quiet) std::fputs(comparisonTable(comparison).c_str(), stdout);
+  if (!args.out.empty()) {
+    try {
+      writeFileAtomically(args.out, comparisonJson(comparison, args.estimate, args.truth));
+    } catch (const ResultWriteError& e) {
+      std::fprintf(stderr, "contactrod: %s\n", e.what());
+      return kExitInternal;
+    }
+  }
+  return kExitOk;
+}
+
+}  // namespace
+
+Command addCompareCommand(CLI::App& app) {
+  auto args = std::make_shared<CompareArgs>();
+  CLI::App* compare = app.add_subcommand(
+      "compare",
+      "Compare an estimate with a ground truth, step by step (both result.json files of the same robot\n"
+      "and scene): shape error |p_est(s) - p_true(s)| at the estimate's arc lengths (mean and max; the\n"
+      "truth's centreline is interpolated by cubic Hermite), and per wall with force in either file the\n"
+      "force magnitude error ||F_est| - |F_true|| and the location error |s_est - s_true| (MODEL.md §8).\n"
+      "Prints a table in mm and mN; -o writes the same numbers as JSON in SI units.");
+  compare->add_option("estimate", args->estimate, "Result file of the estimate (or any run)")->required();
+  compare->add_option("truth", args->truth, "Result file of the ground truth")->required();
+  compare->add_option("-o,--out", args->out, "Also write the metrics as JSON to this file (written atomically)");
+  compare->add_flag("-q,--quiet", args->quiet, "Do not print the table");
+  return {compare, [args] { return runCompare(*args); }};
+}
+
+}  // namespace contactrod::cli

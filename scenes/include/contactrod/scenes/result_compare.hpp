@@ -1,0 +1,54 @@
+#pragma once
+// The paper's accuracy metrics (MODEL.md §8) between an estimate and a ground truth, both result files
+// (docs/result-format.md): shape error |p_est(s) - p_true(s)| at matched arc lengths (mean and max), force
+// magnitude error ||F_est| - |F_true|| and location error |s_est - s_true| per contact, per step and overall.
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace contactrod {
+
+/// A result file that cannot be compared. what() names the file and the field.
+class ResultReadError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct ContactComparison {
+  std::string constraint;                 ///< wall id (the same in both files)
+  double magnitude_estimate = 0.0;        ///< N
+  double magnitude_truth = 0.0;           ///< N
+  double magnitude_error = 0.0;           ///< ||F_est| - |F_true||, N
+  std::optional<double> location_error;   ///< |s_est - s_true|, m; only when both carry force
+};
+
+struct StepComparison {
+  int index = 0;
+  bool comparable = false;  ///< false when either step did not converge
+  std::string why;          ///< why not comparable
+  double shape_error_mean = 0.0, shape_error_max = 0.0;  ///< m, over the estimate's nodes
+  std::vector<ContactComparison> contacts;  ///< walls with force in the estimate or the truth
+};
+
+struct Comparison {
+  std::vector<StepComparison> steps;
+  int comparable_steps = 0;
+  double shape_error_mean = 0.0;      ///< mean over comparable steps of their mean, m
+  double shape_error_max = 0.0;       ///< max over all compared nodes, m
+  double force_error_mean = 0.0;      ///< mean over compared contacts, N
+  double location_error_mean = 0.0;   ///< mean over contacts with a location in both, m
+  int contacts_compared = 0, locations_compared = 0;
+};
+
+/// Compares two result files step by step (the same number of steps, the same robot length and walls).
+/// Throws ResultReadError.
+Comparison compareResultFiles(const std::string& estimate_path, const std::string& truth_path);
+
+/// A fixed-width text table (mm, mN), one row per step and an overall row.
+std::string comparisonTable(const Comparison& comparison);
+/// JSON (SI units), one line: {"format": "contactrod-comparison", "steps": [...], "overall": {...}}.
+std::string comparisonJson(const Comparison& comparison, const std::string& estimate_path,
+                           const std::string& truth_path);
+
+}  // namespace contactrod

@@ -1,0 +1,145 @@
+// The accuracy metrics of `contactrod compare` (MODEL.md §8) on result files with known answers.
+#include <gtest/gtest.h>
+
+#include <Eigen/Core>
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "contactrod/scenes/result_compare.hpp"
+
+namespace contactrod {
+namespace {
+
+using json = nlohmann::json;
+
+/// A result document with one step per entry of `shapes`: nodes (s, p(s), tangent angle in the x-z plane)
+/// and the walls' (magnitude, location) pairs.
+struct StepSpec {
+  std::vector<double> s;
+  std::function<Eigen::Vector3d(double)> p;
+  std::function<double(double)> angle;  ///< rotation about body y: tangent (sin a, 0, cos a)
+  std::vector<std::pair<std::string, std::pair<double, double>>> contacts;
+  bool converged = true;
+};
+
+std::string writeResult(const std::string& name, double L, const std::vector<StepSpec>& steps) {
+  json doc = {{"format", "contactrod-result"}, {"format_version", 1}, {"robot", {{"length", L}}}};
+  json js = json::array();
+  for (const StepSpec& st : steps) {
+    json j = {{"converged", st.converged}};
+    json s = json::array(), pos = json::array(), quat = json::array(), contacts = json::array();
+    for (double si : st.s) {
+      const Eigen::Vector3d p = st.p(si);
+      const double a = st.angle(si);
+      s.push_back(si);
+      pos.push_back({p.x(), p.y(), p.z()});
+      quat.push_back({std::cos(a / 2), 0.0, std::sin(a / 2), 0.0});
+    }
+    for (const auto& [id, c] : st.contacts)
+      contacts.push_back({{"constraint", id}, {"magnitude", c.first},
+                          {"location", c.first > 0 ? json(c.second) : json(nullptr)}});
+    j["shape"] = {{"s", s}, {"position", pos}, {"quaternion_wxyz", quat}};
+    j["contacts"] = contacts;
+    js.push_back(j);
+  }
+  doc["steps"] = js;
+  const std::string path = (std::filesystem::temp_directory_path() / ("contactrod_compare_" + name + ".json")).string();
+  std::ofstream(path) << doc.dump();
+  return path;
+}
+
+std::vector<double> grid(double L, int n, double offset = 0.0) {
+  std::vector<double> s;
+  for (int i = 0; i <= n; ++i) s.push_back(std::min(L, (i + offset) * L / n));
+  s.erase(std::unique(s.begin(), s.end()), s.end());
+  return s;
+}
+
+TEST(Compare, KnownOffsetsGiveExactErrors) {
+  const double L = 0.026;
+  auto straight = [](double dx) { return [dx](double s) { return Eigen::Vector3d(dx, 0.0, s); }; };
+  auto zero = [](double) { return 0.0; };
+  StepSpec truth{grid(L, 40), straight(0.0), zero, {{"wall", {0.20, 0.020}}, {"corner", {0.0, 0.0}}}};
+  StepSpec est{grid(L, 40), straight(1e-3), zero, {{"wall", {0.25, 0.021}}, {"corner", {0.0, 0.0}}}};
+  const Comparison c = compareResultFiles(writeResult("est", L, {est}), writeResult("truth", L, {truth}));
+  ASSERT_EQ(c.steps.size(), 1u);
+  EXPECT_NEAR(c.shape_error_mean, 1e-3, 1e-15);
+  EXPECT_NEAR(c.shape_error_max, 1e-3, 1e-15);
+  ASSERT_EQ(c.steps[0].contacts.size(), 1u);  // the unloaded corner is not a contact to compare
+  EXPECT_EQ(c.steps[0].contacts[0].constraint, "wall");
+  EXPECT_NEAR(c.force_error_mean, 0.05, 1e-15);
+  ASSERT_TRUE(c.steps[0].contacts[0].location_error.has_value());
+  EXPECT_NEAR(c.location_error_mean, 1e-3, 1e-15);
+}
+
+TEST(Compare, ArcSampledAtOtherArcLengthsHasNoShapeError) {
+  // A circular arc of radius rho: truth at 30 nodes, estimate at the midpoints. The Hermite interpolation
+  // of the truth must reproduce the arc far below the metrics' resolution (linear interpolation would err
+  // by h^2 / (8 rho) = 3.6e-6 m here).
+  const double L = 0.026, rho = 0.01;
+  auto arc = [rho](double s) { return Eigen::Vector3d(rho * (1 - std::cos(s / rho)), 0.0, rho * std::sin(s / rho)); };
+  auto angle = [rho](double s) { return s / rho; };
+  StepSpec truth{grid(L, 30), arc, angle, {}};
+  StepSpec est{grid(L, 30, 0.5), arc, angle, {}};
+  const Comparison c = compareResultFiles(writeResult("arc_est", L, {est}), writeResult("arc_truth", L, {truth}));
+  EXPECT_LT(c.shape_error_max, 2e-8);
+  EXPECT_GT(c.shape_error_max, 0.0);
+}
+
+TEST(Compare, ForceOnOnlyOneSideCountsWithoutLocation) {
+  const double L = 0.026;
+  auto straight = [](double s) { return Eigen::Vector3d(0.0, 0.0, s); };
+  auto zero = [](double) { return 0.0; };
+  StepSpec truth{grid(L, 10), straight, zero, {{"wall", {0.3, 0.02}}}};
+  StepSpec est{grid(L, 10), straight, zero, {{"wall", {0.0, 0.0}}}};
+  StepSpec failed = est;
+  failed.converged = false;
+  const Comparison c =
+      compareResultFiles(writeResult("one_est", L, {est, failed}), writeResult("one_truth", L, {truth, truth}));
+  ASSERT_EQ(c.steps.size(), 2u);
+  EXPECT_NEAR(c.force_error_mean, 0.3, 1e-15);
+  EXPECT_FALSE(c.steps[0].contacts[0].location_error.has_value());
+  EXPECT_EQ(c.locations_compared, 0);
+  EXPECT_FALSE(c.steps[1].comparable);
+  EXPECT_EQ(c.steps[1].why, "estimate did not converge");
+  EXPECT_EQ(c.comparable_steps, 1);
+  EXPECT_NE(comparisonTable(c).find("not compared"), std::string::npos);
+  EXPECT_EQ(json::parse(comparisonJson(c, "a", "b"))["overall"]["comparable_steps"], 1);
+}
+
+TEST(Compare, BadFilesAreClearErrors) {
+  const double L = 0.026;
+  auto straight = [](double s) { return Eigen::Vector3d(0.0, 0.0, s); };
+  auto zero = [](double) { return 0.0; };
+  const std::string one = writeResult("bad_one", L, {{grid(L, 10), straight, zero, {}}});
+  const std::string two = writeResult("bad_two", L, {{grid(L, 10), straight, zero, {}}, {grid(L, 10), straight, zero, {}}});
+  const std::string other_length = writeResult("bad_len", 2 * L, {{grid(2 * L, 10), straight, zero, {}}});
+  auto message = [](const std::string& a, const std::string& b) {
+    try {
+      compareResultFiles(a, b);
+    } catch (const ResultReadError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message("/nonexistent/result.json", one).find("cannot open"), std::string::npos);
+  EXPECT_NE(message(one, two).find("steps are compared one to one"), std::string::npos);
+  EXPECT_NE(message(one, other_length).find("differ in length"), std::string::npos);
+  // A broken field is named.
+  json doc = json::parse(std::ifstream(one));
+  doc["steps"][0]["shape"]["position"][3] = {0.0, "x", 0.0};
+  const std::string broken = (std::filesystem::temp_directory_path() / "contactrod_compare_broken.json").string();
+  std::ofstream(broken) << doc.dump();
+  EXPECT_NE(message(broken, one).find("steps[0].shape[3].position: not a finite number"), std::string::npos)
+      << message(broken, one);
+  std::ofstream(broken) << "{not json";
+  EXPECT_NE(message(broken, one).find("not valid JSON"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace contactrod
