@@ -199,6 +199,60 @@ TEST(LargeDeflectionContact, CantileverAgainstACornerMatchesTheElasticaWithAPoin
   }
 }
 
+// The same corner between two candidate nodes: the discrete contact (forces only at nodes) converges to the
+// continuous reference as the node spacing h shrinks. Two nodes share the load; the force-weighted mean
+// arc length stands for the contact point. Between the nodes the centreline comes closer to the corner
+// than at the nodes, by about h^2 / (8 r), so the error is second order in h; with h >= 2 r the rod can
+// slip past the corner between two nodes altogether (at h = 1 mm = 2 r it does: no contact at all).
+TEST(LargeDeflectionContact, CornerBetweenCandidateNodesConvergesToTheElasticaAsTheSpacingShrinks) {
+  const double L = 0.1, EI = 1e-3, r = 0.5e-3;
+  const Vec3 P(5.0 * EI / (L * L), 0.0, 0.0);
+  const double s_c = 0.05, R = 0.3;
+  const CornerReference ref = cornerReference(L, EI, r, P, s_c, R, 4000);
+  const Robot robot = inextensibleRod(L, EI, r);
+  const ForwardSolver solver(robot);
+  std::vector<double> tip_error, force_error, location_error, magnitude;
+  std::vector<Vec3> tip;
+  for (double h : {0.5e-3, 0.25e-3, 0.125e-3}) {
+    // Nodes every h over [s_c - 10 mm - h/2, s_c + 10 mm + h/2]: s_c is midway between two of them.
+    const PointConstraint corner("corner", ref.corner, ArcLengthRegion{s_c - 0.01 - h / 2, s_c + 0.01 + h / 2});
+    const ContactSet contacts(robot, {&corner}, h);
+    // Each spacing is loaded from straight, as above; the finest in 200 steps (in 50 its rod swings past
+    // the corner within one load step). Starting a fine spacing from the solution of a coarser one does not
+    // help: the old forces sit on other nodes, and the solve starts from the contact-free shape.
+    LoadCase lc;
+    Solution sol;
+    WarmStart warm;
+    const int steps = h < 0.2e-3 ? 200 : 50;
+    for (int k = 1; k <= steps; ++k) {
+      lc.tip_force = P * (static_cast<double>(k) / steps);
+      sol = solver.solve(lc, warm, &contacts);
+      ASSERT_TRUE(sol.converged()) << h << ", " << k << ": " << sol.message;
+    }
+    const WallContact& c = sol.contacts[0];
+    tip.push_back(sol.tip().position);
+    magnitude.push_back(c.magnitude);
+    tip_error.push_back((sol.tip().position - ref.tip).norm() / L);
+    force_error.push_back(std::abs(c.magnitude - R) / R);
+    location_error.push_back(std::abs(c.location - s_c) / L);
+    std::printf("  h = %.3g mm: tip error %.3e L, force error %.3e, location error %.3e L, nodes %d\n", h * 1e3,
+                tip_error.back(), force_error.back(), location_error.back(), c.active_nodes);
+    for (std::size_t i = 0; i < sol.contact_gap.size(); ++i) EXPECT_GT(sol.contact_gap[i], -1e-6);
+  }
+  for (std::size_t k = 1; k < tip_error.size(); ++k) {  // second order: halving h divides the errors by ~4
+    EXPECT_LT(tip_error[k], tip_error[k - 1] / 3) << k;
+    EXPECT_LT(force_error[k], force_error[k - 1] / 2.5) << k;
+  }
+  // The h^2 (Richardson) limit of the two finest spacings is the reference: within 1e-4 L (MODEL.md §7)
+  // for the tip and 1e-3 for the force. (The finest spacing alone, r/4, is at 1.3e-4 L.)
+  const Vec3 tip_limit = (4.0 * tip[2] - tip[1]) / 3.0;
+  const double force_limit = (4.0 * magnitude[2] - magnitude[1]) / 3.0;
+  std::printf("  h^2 limit: tip error %.3e L, force error %.3e\n", (tip_limit - ref.tip).norm() / L,
+              std::abs(force_limit - R) / R);
+  EXPECT_LT((tip_limit - ref.tip).norm(), 1e-4 * L);
+  EXPECT_NEAR(force_limit / R, 1.0, 1e-3);
+}
+
 // ---------------------------------------------------------------------------------------------------------
 // (b) The paper's case scenes, run as `contactrod simulate` runs them (NavigationSolver, warm start).
 // ---------------------------------------------------------------------------------------------------------
