@@ -20,6 +20,7 @@ struct SimulateArgs {
   double max_step = 0.0;
   bool quiet = false;
   bool no_timing = false;
+  bool render = false;
 };
 
 std::string tensionsText(const std::vector<double>& t) {
@@ -102,6 +103,10 @@ int runSimulate(const SimulateArgs& args) {
   if (!args.quiet)
     std::fprintf(stderr, "contactrod: %zu of %zu steps converged; wrote %s/result.json and %s/shape.csv\n",
                  cases.size() - failed, cases.size(), args.out.c_str(), args.out.c_str());
+  if (args.render) {  // images, plots and export of the files just written (docs/rendering.md)
+    const int status = renderResultFile(args.out + "/result.json", args.out + "/render", args.quiet);
+    if (status != kExitOk) return status;
+  }
   return failed ? kExitSolveFailed : kExitOk;
 }
 
@@ -126,6 +131,9 @@ Command addSimulateCommand(CLI::App& app) {
   simulate->add_flag("-q,--quiet", args->quiet, "No progress lines and no summary");
   simulate->add_flag("--no-timing", args->no_timing,
                      "Write solve times as 0, so that reruns give byte-identical result files");
+  simulate->add_flag("--render", args->render,
+                     "Also render every step into OUTDIR/render/ (as `contactrod render OUTDIR/result.json\n"
+                     "-o OUTDIR/render`: PNGs, plots, glTF and PLY)");
   return {simulate, [args] { return runSimulate(*args); }};
 }
 

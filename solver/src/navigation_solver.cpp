@@ -15,6 +15,44 @@ NavigationSolver::NavigationSolver(const Robot& robot, ForwardOptions options, s
   if (contact_.widen <= 0.0) contact_.widen = robot.length() / 8.0;
 }
 
+namespace {
+
+/// The loads of a step as one vector in scaled units (forces / F_s, lengths / L, moments / M_s), for the
+/// predictor's step ratio; empty when two steps cannot be compared (other cables or point loads).
+Eigen::VectorXd loadVector(const LoadCase& lc, double L, double F_s, double M_s) {
+  Eigen::VectorXd v(static_cast<Eigen::Index>(lc.tensions.size() + 13 + 3 * lc.point_loads.size()));
+  Eigen::Index k = 0;
+  for (double t : lc.tensions) v[k++] = t / F_s;
+  v.segment<3>(k) = lc.base_position / L, k += 3;
+  v.segment<4>(k) = lc.base_orientation, k += 4;
+  v.segment<3>(k) = lc.tip_force / F_s, k += 3;
+  v.segment<3>(k) = lc.tip_moment / M_s, k += 3;
+  for (const PointLoad& p : lc.point_loads) v.segment<3>(k) = p.force / F_s, k += 3;
+  return v;
+}
+
+}  // namespace
+
+void NavigationSolver::predict(const LoadCase& next) {
+  if (!last_ || !before_loads_ || !warm_.valid || !before_.valid) return;
+  if (next.branch != last_->branch || last_->branch != before_loads_->branch) return;
+  if (before_.contact_forces.size() != warm_.contact_forces.size()) return;
+  const double L = robot_.length(), F_s = solver_.forceScale(), M_s = solver_.momentScale();
+  const Eigen::VectorXd a = loadVector(*before_loads_, L, F_s, M_s), b = loadVector(*last_, L, F_s, M_s),
+                        c = loadVector(next, L, F_s, M_s);
+  if (a.size() != b.size() || b.size() != c.size()) return;
+  const Eigen::VectorXd d_last = b - a, d_next = c - b;
+  const double n2 = d_last.squaredNorm();
+  if (n2 == 0.0) return;
+  // Extrapolate only along a straight path of the loads (a ramp, a steady insertion).
+  const double r = d_next.dot(d_last) / n2;
+  if (!(r > 0.0 && r <= 2.0) || (d_next - r * d_last).norm() > 1e-6 * d_next.norm()) return;
+  warm_.E0 += r * (warm_.E0 - before_.E0);
+  warm_.M0 += r * (warm_.M0 - before_.M0);
+  for (std::size_t i = 0; i < warm_.contact_forces.size(); ++i)
+    warm_.contact_forces[i] = std::max(0.0, warm_.contact_forces[i] + r * (warm_.contact_forces[i] - before_.contact_forces[i]));
+}
+
 Solution NavigationSolver::step(const LoadCase& loads) {
   if (walls_.empty()) return solver_.solve(loads, warm_);
   // Candidate regions from the contact-free shape of this step.
@@ -33,9 +71,24 @@ Solution NavigationSolver::step(const LoadCase& loads) {
     warm_.contact_jacobian.clear();
     if (!warm_.valid) warm_ = free_warm_;
   }
+  const bool same_nodes = next.sameNodes(contacts_);
   contacts_ = std::move(next);
+  WarmStart last = warm_;
+  if (same_nodes) predict(loads);
   Solution sol = solver_.solve(loads, warm_, &contacts_);
-  if (!sol.converged()) return sol;
+  if (!sol.converged()) {
+    warm_ = last;  // the predictor's state is no start for anything
+    before_loads_.reset();
+    return sol;
+  }
+  // Remember the last two converged states for the predictor (only for the same candidate nodes).
+  if (same_nodes && last.valid) {
+    before_ = std::move(last);
+    before_loads_ = last_;
+  } else {
+    before_loads_.reset();
+  }
+  last_ = loads;
   // Every wall is reported; one without candidate nodes (out of reach) with no force and its clearance
   // over the whole shape.
   if (sol.contacts.empty()) {

@@ -2,6 +2,7 @@
 // A sequence of steps in an environment (issue: contact-aware navigation): each step is solved with the
 // walls, warm-started from the step before; candidate contact regions come from the user or, for walls
 // without a region, from the contact-free shape of the step (MODEL.md §6, the paper's procedure).
+#include <optional>
 #include <vector>
 
 #include "contactrod/solver/forward_solver.hpp"
@@ -28,8 +29,14 @@ class NavigationSolver {
   ForwardSolver solver_;
   std::vector<const WallConstraint*> walls_;
   ContactOptions contact_;
+  /// Secant predictor along the sequence: the contact solve starts from the last state extrapolated by
+  /// the change of the step before, in proportion to the change of the loads.
+  void predict(const LoadCase& next);
+
   ContactSet contacts_;
   WarmStart warm_, free_warm_;
+  WarmStart before_;                          ///< converged state of the step before the last
+  std::optional<LoadCase> last_, before_loads_;  ///< loads of the last and of the step before
 };
 
 }  // namespace contactrod

@@ -1,0 +1,208 @@
+// End-to-end tests of `contactrod render` and `simulate --render`: they run the built binary in a fresh
+// temporary folder and check exit status, messages and the files written (docs/rendering.md).
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+const std::string kCli = CONTACTROD_CLI;
+const std::string kScenes = std::string(CONTACTROD_SOURCE_DIR) + "/scenes/";
+
+std::string readFile(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::set<std::string> entries(const fs::path& dir) {
+  std::set<std::string> names;
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) return names;
+  for (const auto& e : fs::directory_iterator(dir)) names.insert(e.path().filename().string());
+  return names;
+}
+
+class TempDir {
+ public:
+  TempDir() {
+    static std::atomic<int> counter{0};
+    path_ = fs::temp_directory_path() / ("contactrod_cli_render_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
+    fs::remove_all(path_);
+    fs::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  fs::path operator/(const std::string& name) const { return path_ / name; }
+
+ private:
+  fs::path path_;
+};
+
+std::string quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += (c == '\'') ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+struct CliRun {
+  int code = -1;
+  std::string err;
+};
+
+CliRun run(const std::vector<std::string>& args, const TempDir& dir) {
+  static std::atomic<int> counter{0};
+  const fs::path err = dir / ("stderr" + std::to_string(counter++) + ".txt");
+  std::string cmd = quote(kCli);
+  for (const std::string& a : args) cmd += " " + quote(a);
+  cmd += " </dev/null >/dev/null 2>" + quote(err.string());
+  const int status = std::system(cmd.c_str());
+  CliRun r;
+  if (status != -1 && WIFEXITED(status)) r.code = WEXITSTATUS(status);
+  r.err = readFile(err);
+  fs::remove(err);
+  return r;
+}
+
+/// Width and height from a PNG's IHDR chunk.
+std::pair<int, int> pngSize(const fs::path& p) {
+  const std::string b = readFile(p);
+  if (b.size() < 24 || b.substr(1, 3) != "PNG") return {0, 0};
+  auto be32 = [&](std::size_t o) {
+    return (static_cast<unsigned char>(b[o]) << 24) | (static_cast<unsigned char>(b[o + 1]) << 16) |
+           (static_cast<unsigned char>(b[o + 2]) << 8) | static_cast<unsigned char>(b[o + 3]);
+  };
+  return {be32(16), be32(20)};
+}
+
+/// The vsnc_wall result, simulated once per test program.
+const fs::path& wallResult() {
+  static TempDir dir;
+  static const fs::path result = [] {
+    const CliRun r = run({"simulate", kScenes + "vsnc_wall.yaml", "-o", (dir / "sim").string(), "--no-timing", "-q"}, dir);
+    EXPECT_EQ(r.code, 0) << r.err;
+    return dir / "sim" / "result.json";
+  }();
+  return result;
+}
+
+}  // namespace
+
+TEST(CliRender, WritesAPngPerStepPlotsAndExports) {
+  TempDir dir;
+  const CliRun r = run({"render", wallResult().string(), "-o", (dir / "out").string(), "--width", "320", "--height", "240"}, dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.err.find("wrote 33 files"), std::string::npos) << r.err;  // 8 x (png, glb, ply, centreline) + forces
+  const std::set<std::string> files = entries(dir / "out");
+  for (int i = 0; i < 8; ++i) {
+    char name[32];
+    std::snprintf(name, sizeof name, "step_%03d", i);
+    for (const char* ext : {".png", ".glb", ".ply", "_centreline.ply"})
+      EXPECT_TRUE(files.count(std::string(name) + ext)) << name << ext;
+    EXPECT_EQ(pngSize(dir / "out" / (std::string(name) + ".png")), std::make_pair(320, 240));
+  }
+  EXPECT_TRUE(files.count("forces.png"));
+  EXPECT_FALSE(files.count("shape_error.png"));
+  EXPECT_EQ(files.size(), 33u);
+  for (const std::string& f : files) EXPECT_EQ(f.find(".tmp"), std::string::npos) << f;
+}
+
+TEST(CliRender, DefaultSizeAndTruthAndStepSelection) {
+  TempDir dir;
+  const CliRun r = run({"render", wallResult().string(), "-o", (dir / "out").string(), "--truth", wallResult().string(),
+                        "--step", "7", "--no-export", "-q"},
+                       dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err, "");
+  EXPECT_EQ(entries(dir / "out"), (std::set<std::string>{"step_007.png", "forces.png", "shape_error.png"}));
+  EXPECT_EQ(pngSize(dir / "out" / "step_007.png"), std::make_pair(1024, 768));
+}
+
+TEST(CliRender, SameInputGivesTheSameBytes) {
+  TempDir dir;
+  for (const char* out : {"a", "b"})
+    ASSERT_EQ(run({"render", wallResult().string(), "-o", (dir / out).string(), "--step", "6", "--width", "400",
+                   "--height", "300", "--no-export", "--no-plots"},
+                  dir)
+                  .code,
+              0);
+  const std::string a = readFile(dir / "a" / "step_006.png"), b = readFile(dir / "b" / "step_006.png");
+  EXPECT_GT(a.size(), 1000u);
+  EXPECT_EQ(a, b);
+}
+
+TEST(CliRender, MalformedResultIsBadInputNamingFileAndField) {
+  TempDir dir;
+  json j = json::parse(readFile(wallResult()));
+  j["steps"][3]["shape"]["quaternion_wxyz"][2] = "upright";
+  const fs::path bad = dir / "bad.json";
+  std::ofstream(bad) << j.dump();
+  const CliRun r = run({"render", bad.string(), "-o", (dir / "out").string()}, dir);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("contactrod: " + bad.string() + ": steps[3].shape.quaternion_wxyz[2]: expected an array of 4 numbers"),
+            std::string::npos)
+      << r.err;
+  EXPECT_TRUE(entries(dir / "out").empty());  // nothing written, not even the folder
+  EXPECT_FALSE(fs::exists(dir / "out"));
+
+  std::ofstream(dir / "garbage.json") << "{\"format\": ";
+  const CliRun g = run({"render", (dir / "garbage.json").string(), "-o", (dir / "out").string()}, dir);
+  EXPECT_EQ(g.code, 2);
+  EXPECT_NE(g.err.find("garbage.json: not valid JSON"), std::string::npos) << g.err;
+  const CliRun m = run({"render", (dir / "missing.json").string(), "-o", (dir / "out").string()}, dir);
+  EXPECT_EQ(m.code, 2);
+  EXPECT_NE(m.err.find("missing.json: cannot be read"), std::string::npos) << m.err;
+  const CliRun t = run({"render", wallResult().string(), "--truth", bad.string(), "-o", (dir / "out").string()}, dir);
+  EXPECT_EQ(t.code, 2);
+  EXPECT_NE(t.err.find("bad.json: steps[3]"), std::string::npos) << t.err;
+  EXPECT_FALSE(fs::exists(dir / "out"));
+}
+
+TEST(CliRender, BadOptionsAreBadInput) {
+  TempDir dir;
+  EXPECT_EQ(run({"render", wallResult().string(), "-o", (dir / "o").string(), "--samples", "9"}, dir).code, 2);
+  EXPECT_EQ(run({"render", wallResult().string(), "-o", (dir / "o").string(), "--width", "0"}, dir).code, 2);
+  EXPECT_EQ(run({"render", wallResult().string(), "-o", (dir / "o").string(), "--step", "8"}, dir).code, 2);
+  EXPECT_EQ(run({"render", wallResult().string(), "-o", (dir / "o").string(), "--eye", "0,0,1"}, dir).code, 2);
+  EXPECT_EQ(run({"render", wallResult().string()}, dir).code, 2);
+  EXPECT_FALSE(fs::exists(dir / "o"));
+}
+
+TEST(CliRender, SimulateRenderWritesIntoOutdirRender) {
+  TempDir dir;
+  const CliRun r = run({"simulate", kScenes + "vsnc.yaml", "-o", (dir / "sim").string(), "--no-timing", "--render", "-q"}, dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::set<std::string> files = entries(dir / "sim" / "render");
+  EXPECT_TRUE(files.count("step_000.png"));
+  EXPECT_TRUE(files.count("step_021.png"));
+  EXPECT_TRUE(files.count("step_021.glb"));
+  EXPECT_FALSE(files.count("forces.png"));  // no environment, no force plot
+  EXPECT_TRUE(fs::exists(dir / "sim" / "result.json"));
+}
+
+TEST(CliRender, HelpListsTheOptions) {
+  TempDir dir;
+  static std::atomic<int> n{0};
+  const fs::path out = dir / ("help" + std::to_string(n++));
+  const int status = std::system((quote(kCli) + " render --help >" + quote(out.string()) + " 2>&1").c_str());
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  const std::string help = readFile(out);
+  for (const char* opt : {"--width", "--height", "--samples", "--truth", "--step", "--azimuth", "--eye", "--force-scale"})
+    EXPECT_NE(help.find(opt), std::string::npos) << opt;
+}
