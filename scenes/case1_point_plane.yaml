@@ -14,10 +14,10 @@
 # 0.27 mm lets it reach ~10 um).
 # Steps (the loading branch throughout):
 #   1-3  the cable is pulled to 3.8, 4.0, 4.2 N: the bending notches sweep into the corner, which then
-#        holds the robot back while the distal notches curl over it (the corner force rises to ~0.30 N);
+#        holds the robot back while the distal notches curl over it (the corner force rises to 0.29 N);
 #   4-7  at 4.2 N the robot is inserted by 0.15, 0.25, 0.35, 0.5 mm: its tip meets the far wall of branch
 #        2 and slides down it while the bend tightens; the hook lifts off the corner (corner force falls)
-#        while the wall force rises to ~0.24 N; the final bend is ~152 degrees.
+#        while the wall force rises to 0.23 N; the final bend is 152 degrees.
 # Resulting forces per step: docs/scenes.md.
 name: case1-point-plane
 description: >

@@ -11,7 +11,7 @@
 #   case 1 (the rounded tip is small: radius of curvature a^2/b = 0.67 mm at its top).
 # Steps (loading branch):
 #   1-3  the cable is pulled to 3.8, 4.0, 4.2 N: the notched segment sweeps onto the rounded septum tip,
-#        whose force rises to ~0.22 N, lower than at case 1's sharp corner (0.30 N) at the same tension;
+#        whose force rises to 0.22 N, lower than at case 1's sharp corner (0.29 N) at the same tension;
 #   4-7  at 4.2 N the robot is inserted by 0.15, 0.3, 0.45, 0.6 mm: the tip meets the far wall of branch
 #        4 (from step 5), the septum force falls while the wall force rises; final bend ~153 degrees.
 # Resulting forces per step: docs/scenes.md.
