@@ -3,6 +3,7 @@
 
 #include "contactrod/scenes/scene.hpp"
 #include "contactrod/solver/forward_solver.hpp"
+#include "contactrod/solver/navigation_solver.hpp"
 
 namespace {
 
@@ -124,6 +125,26 @@ void BM_VsncWallContact(benchmark::State& state, bool warm_start) {
 }
 BENCHMARK_CAPTURE(BM_VsncWallContact, cold, false)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_VsncWallContact, warm, true)->Unit(benchmark::kMillisecond);
+
+// One navigation step as simulate runs it (contact-free shape, candidate nodes, predictor, contact solve),
+// the last of the vsnc_wall ramp after the others.
+void BM_VsncWallNavigationStep(benchmark::State& state) {
+  static const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
+  static const Robot robot = Robot::build(scene.robot);
+  const std::vector<std::unique_ptr<WallConstraint>> walls = makeConstraints(scene.environment);
+  std::vector<const WallConstraint*> list;
+  for (const auto& w : walls) list.push_back(w.get());
+  const std::vector<LoadCase> cases = loadCases(scene);
+  NavigationSolver before(robot, ForwardOptions{}, list);
+  for (std::size_t i = 0; i + 1 < cases.size(); ++i) before.step(cases[i]);
+  for (auto _ : state) {
+    NavigationSolver solver = before;
+    Solution sol = solver.step(cases.back());
+    if (!sol.converged()) state.SkipWithError("did not converge");
+    benchmark::DoNotOptimize(sol);
+  }
+}
+BENCHMARK(BM_VsncWallNavigationStep)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
