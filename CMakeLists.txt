@@ -33,10 +33,10 @@ include(cmake/ContactrodLibrary.cmake)
 # One folder, one responsibility, one target. Dependencies point one way:
 #   geometry, model  <-  solver  <-  scenes (file formats)  <-  apps (CLI)
 add_subdirectory(geometry)
+add_subdirectory(meshes)
 add_subdirectory(model)
 add_subdirectory(solver)
 add_subdirectory(scenes)
-add_subdirectory(render)  # off-screen rendering, plots, export: only apps depend on it
 add_subdirectory(apps)
 
 if(CONTACTROD_BUILD_TESTS)

@@ -40,8 +40,8 @@ int main(int argc, char** argv) {
 
   const std::vector<Command> commands = {
       addSimulateCommand(app),
-      addRenderCommand(app),
       addCompareCommand(app),
+      addConstraintsCommand(app),
   };
 
   try {

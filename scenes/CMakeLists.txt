@@ -3,4 +3,4 @@
 contactrod_add_library(NAME contactrod_scenes EXPORT_NAME scenes
   SOURCES src/scene_loader.cpp src/load_cases.cpp src/result_io.cpp src/result_compare.cpp
   PUBLIC_DEPS contactrod_solver contactrod_geometry
-  PRIVATE_DEPS yaml-cpp nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS contactrod_meshes yaml-cpp nlohmann_json::nlohmann_json)

@@ -1,5 +1,6 @@
 #include "contactrod/geometry/constraints.hpp"
 
+#include <mutex>
 #include <set>
 #include <stdexcept>
 
@@ -93,8 +94,38 @@ const std::vector<std::string>& constraintKinds() {
   return kinds;
 }
 
+namespace {
+std::mutex& registryMutex() {
+  static std::mutex m;
+  return m;
+}
+std::map<std::string, ConstraintFactory>& registry() {
+  static std::map<std::string, ConstraintFactory> r;
+  return r;
+}
+}  // namespace
+
+void registerConstraintKind(const std::string& kind, ConstraintFactory factory) {
+  const std::lock_guard<std::mutex> lock(registryMutex());
+  registry()[kind] = std::move(factory);
+}
+
+std::vector<std::string> registeredConstraintKinds() {
+  const std::lock_guard<std::mutex> lock(registryMutex());
+  std::vector<std::string> kinds;
+  for (const auto& entry : registry()) kinds.push_back(entry.first);
+  return kinds;
+}
+
 std::unique_ptr<WallConstraint> makeConstraint(const ConstraintDescription& d) {
   if (d.id.empty()) throw std::invalid_argument("constraint of kind '" + d.kind + "' needs a non-empty id");
+  ConstraintFactory external;
+  {
+    const std::lock_guard<std::mutex> lock(registryMutex());
+    const auto it = registry().find(d.kind);
+    if (it != registry().end()) external = it->second;
+  }
+  if (external) return external(d);
   ParameterReader in(d);
   std::unique_ptr<WallConstraint> out;
   if (d.kind == "point") {
@@ -126,7 +157,9 @@ std::unique_ptr<WallConstraint> makeConstraint(const ConstraintDescription& d) {
         QuadricConstraint::ellipticCylinder(d.id, point, axis, a1, a2, first, in.distanceMode(), d.region));
   } else {
     throw std::invalid_argument("constraint '" + d.id + "': unknown kind '" + d.kind + "' (known: " +
-                                joined(constraintKinds()) + ")");
+                                joined(constraintKinds()) +
+                                (registeredConstraintKinds().empty() ? "" : ", " + joined(registeredConstraintKinds())) +
+                                ")");
   }
   in.rejectUnused();
   return out;

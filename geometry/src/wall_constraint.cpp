@@ -1,6 +1,8 @@
 #include "contactrod/geometry/wall_constraint.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace contactrod {
@@ -27,6 +29,20 @@ WallConstraint::WallConstraint(std::string id, std::optional<ArcLengthRegion> re
                                  std::to_string(region_->second) + "])");
     }
   }
+}
+
+std::vector<ArcLengthRegion> WallConstraint::candidateRegions(const std::vector<Eigen::Vector3d>& positions,
+                                                              const std::vector<double>& s,
+                                                              const std::vector<double>& radii, double margin) const {
+  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  for (std::size_t i = 0; i < positions.size(); ++i) {
+    if (gap(positions[i], radii[i]) < margin) {
+      lo = std::min(lo, s[i]);
+      hi = std::max(hi, s[i]);
+    }
+  }
+  if (lo > hi) return {};
+  return {ArcLengthRegion{lo, hi}};
 }
 
 bool WallConstraint::actsOn(double s) const {

@@ -13,6 +13,7 @@
 #include <sstream>
 #include <utility>
 
+#include "contactrod/meshes/mesh_wall.hpp"
 #include "contactrod/scenes/scene.hpp"
 
 namespace contactrod {
@@ -53,6 +54,7 @@ class Field {
       : file_(&file), node_(std::move(node)), path_(std::move(path)) {}
 
   std::string displayPath() const { return path_.empty() ? "(document)" : path_; }
+  const std::string& fileName() const { return *file_; }
 
   [[noreturn]] void fail(const std::string& message) const { failAt(node_.Mark(), displayPath(), message); }
   [[noreturn]] void failAt(const YAML::Mark& mark, const std::string& field, const std::string& message) const {
@@ -464,6 +466,9 @@ ConstraintDescription parseConstraint(const Field& f, double length) {
       d.scalars[key] = v.number();
     } else if (v.isScalar()) {
       d.options[key] = v.text();
+      // A mesh file is named relative to the scene file (docs/scene-format.md, type mesh).
+      if (d.kind == "mesh" && key == "file" && std::filesystem::path(d.options[key]).is_relative())
+        d.options[key] = (std::filesystem::path(f.fileName()).parent_path() / d.options[key]).lexically_normal().string();
     } else if (v.isList() && !v.items().empty() && v.items().front().isList()) {
       const std::vector<Field> rows = v.items(3);
       Eigen::Matrix3d m;
@@ -482,6 +487,7 @@ ConstraintDescription parseConstraint(const Field& f, double length) {
 }
 
 std::vector<ConstraintDescription> parseEnvironment(const Field& f, double length) {
+  registerMeshConstraintKind();  // type: mesh (contactrod::meshes)
   std::vector<ConstraintDescription> walls;
   for (const Field& item : f.items()) {
     walls.push_back(parseConstraint(item, length));

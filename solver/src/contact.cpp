@@ -21,21 +21,28 @@ ContactSet ContactSet::fromShape(const Robot& robot, std::vector<const WallConst
                                  double widen, double spacing) {
   ContactSet set;
   set.walls_ = std::move(walls);
+  std::vector<double> radii(s.size());
+  for (std::size_t i = 0; i < s.size(); ++i) radii[i] = robot.outerRadiusAt(s[i]);
   for (int w = 0; w < static_cast<int>(set.walls_.size()); ++w) {
-    double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-    for (std::size_t i = 0; i < positions.size(); ++i) {
-      if (set.walls_[w]->gap(positions[i], robot.outerRadiusAt(s[i])) < margin) {
-        lo = std::min(lo, s[i]);
-        hi = std::max(hi, s[i]);
-      }
-    }
     const auto& region = set.walls_[w]->region();
     if (region) {  // a region given by the user is taken whole
       set.addNodes(robot, w, std::max(0.0, region->first), std::min(robot.length(), region->second), spacing);
       continue;
     }
-    if (lo > hi) continue;  // this wall is out of reach of the shape
-    set.addNodes(robot, w, std::max(0.0, lo - widen), std::min(robot.length(), hi + widen), spacing);
+    // The wall decides where the shape comes near it (analytic walls: the nodes; meshes: a capsule chain).
+    // Intervals that overlap once widened are merged so that no node is placed twice.
+    double lo = 0.0, hi = -1.0;
+    for (const ArcLengthRegion& r : set.walls_[w]->candidateRegions(positions, s, radii, margin)) {
+      const double a = std::max(0.0, r.first - widen), b = std::min(robot.length(), r.second + widen);
+      if (hi >= lo && a <= hi) {
+        hi = std::max(hi, b);
+        continue;
+      }
+      if (hi >= lo) set.addNodes(robot, w, lo, hi, spacing);
+      lo = a;
+      hi = b;
+    }
+    if (hi >= lo) set.addNodes(robot, w, lo, hi, spacing);  // none: this wall is out of reach of the shape
   }
   return set;
 }

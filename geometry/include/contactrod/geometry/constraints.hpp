@@ -1,6 +1,7 @@
 #pragma once
 // All wall-constraint types and a factory that builds them from a plain description (what a scene loader fills).
 #include <Eigen/Core>
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
@@ -39,8 +40,16 @@ struct ConstraintDescription {
   std::map<std::string, std::string> options;
 };
 
-/// The kinds makeConstraint() accepts.
+/// The built-in kinds makeConstraint() accepts.
 const std::vector<std::string>& constraintKinds();
+
+/// Builds a constraint of a kind implemented outside the geometry library (e.g. "mesh" in contactrod::meshes,
+/// which registers itself with registerMeshConstraintKind()). Throws std::invalid_argument like makeConstraint().
+using ConstraintFactory = std::function<std::unique_ptr<WallConstraint>(const ConstraintDescription&)>;
+/// Registers (or replaces) the factory of a kind that is not built in; thread-safe.
+void registerConstraintKind(const std::string& kind, ConstraintFactory factory);
+/// The kinds registered with registerConstraintKind(), sorted.
+std::vector<std::string> registeredConstraintKinds();
 
 /// Builds and validates one constraint. Throws std::invalid_argument with a message naming the constraint id
 /// and the offending kind or parameter.

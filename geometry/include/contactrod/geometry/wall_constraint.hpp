@@ -7,6 +7,7 @@
 #include <optional>
 #include <string>
 #include <utility>
+#include <vector>
 
 namespace contactrod {
 
@@ -57,7 +58,7 @@ class WallConstraint {
 
   /// Signed distance, its gradient and the nearest wall point for the centreline point p (world frame, m).
   virtual SurfaceQuery query(const Eigen::Vector3d& p) const = 0;
-  /// Type name: "point", "plane", "sphere", "cylinder" or "quadric".
+  /// Type name: "point", "plane", "sphere", "cylinder", "quadric" or "mesh".
   virtual std::string kind() const = 0;
   /// True when query().distance is the exact Euclidean signed distance to the surface (then |normal| = 1).
   virtual bool isExactDistance() const { return true; }
@@ -69,6 +70,16 @@ class WallConstraint {
   /// Contact gap of a rod of outer radius rod_radius whose centreline passes through p: d(p) - rod_radius.
   /// Its gradient with respect to p is query(p).normal.
   double gap(const Eigen::Vector3d& p, double rod_radius) const { return distance(p) - rod_radius; }
+
+  /// Candidate contact regions of a robot shape: the arc-length intervals where the robot comes within `margin`
+  /// of this wall or past it. The shape is given by centreline points positions[i] at increasing arc lengths s[i]
+  /// with outer radii radii[i] (all three the same size). The default (analytic walls) tests the nodes only and
+  /// returns at most one interval, from the first to the last node whose gap() is < margin. Mesh walls override
+  /// it with a capsule chain (FCL distance between the segments between nodes and the wall), which may return
+  /// several disjoint intervals (sorted, non-overlapping).
+  virtual std::vector<ArcLengthRegion> candidateRegions(const std::vector<Eigen::Vector3d>& positions,
+                                                        const std::vector<double>& s,
+                                                        const std::vector<double>& radii, double margin) const;
 
  protected:
   /// Checks the region (finite, s_min <= s_max); `kind` is only used in the message.

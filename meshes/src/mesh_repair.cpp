@@ -1,0 +1,143 @@
+// Repair, orientation and capping with CGAL Polygon_mesh_processing. This is one of the few translation units that
+// include CGAL (it takes about a minute to compile); keep CGAL out of headers.
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Polygon_mesh_processing/border.h>
+#include <CGAL/Polygon_mesh_processing/connected_components.h>
+#include <CGAL/Polygon_mesh_processing/orient_polygon_soup.h>
+#include <CGAL/Polygon_mesh_processing/polygon_soup_to_polygon_mesh.h>
+#include <CGAL/Polygon_mesh_processing/repair_degeneracies.h>
+#include <CGAL/Polygon_mesh_processing/repair_polygon_soup.h>
+#include <CGAL/Polygon_mesh_processing/triangulate_hole.h>
+#include <CGAL/Surface_mesh.h>
+#include <CGAL/boost/graph/helpers.h>
+
+#include <cmath>
+#include <iterator>
+
+#include "contactrod/meshes/triangle_mesh.hpp"
+
+namespace contactrod {
+
+namespace {
+
+using K = CGAL::Exact_predicates_inexact_constructions_kernel;
+using Point = K::Point_3;
+using Mesh = CGAL::Surface_mesh<Point>;
+namespace PMP = CGAL::Polygon_mesh_processing;
+
+TriangleMesh toTriangleMesh(const Mesh& m) {
+  TriangleMesh out;
+  std::vector<int> index(m.number_of_vertices() + m.number_of_removed_vertices(), -1);
+  for (const auto v : m.vertices()) {
+    index[v.idx()] = static_cast<int>(out.vertices.size());
+    const Point& p = m.point(v);
+    out.vertices.emplace_back(p.x(), p.y(), p.z());
+  }
+  for (const auto f : m.faces()) {
+    std::array<int, 3> t{};
+    int k = 0;
+    for (const auto v : CGAL::vertices_around_face(m.halfedge(f), m)) {
+      if (k < 3) t[static_cast<std::size_t>(k)] = index[v.idx()];
+      ++k;
+    }
+    if (k == 3) out.triangles.push_back(t);
+  }
+  return out;
+}
+
+}  // namespace
+
+RepairedMesh repairMesh(const TriangleMesh& input, const std::string& name, double weld_tolerance,
+                        bool keep_largest_component) {
+  RepairedMesh out;
+  MeshReport& report = out.report;
+  report.input_triangles = input.triangles.size();
+  report.input_vertices = input.vertices.size();
+  if (input.triangles.empty()) throw MeshError(name, "the mesh has no triangles");
+  for (const auto& v : input.vertices)
+    if (!v.allFinite()) throw MeshError(name, "a vertex has a NaN or infinite coordinate");
+  const double diag = input.diagonal();
+  if (!(diag > 0.0) || !std::isfinite(diag)) throw MeshError(name, "the mesh has zero extent");
+
+  TriangleMesh welded = input;
+  report.welded_vertices = weldVertices(welded, weld_tolerance * diag);
+
+  // Polygon soup -> repaired soup -> consistently oriented soup -> halfedge mesh.
+  std::vector<Point> points;
+  points.reserve(welded.vertices.size());
+  for (const auto& v : welded.vertices) points.emplace_back(v.x(), v.y(), v.z());
+  std::vector<std::vector<std::size_t>> polygons;
+  polygons.reserve(welded.triangles.size());
+  for (const auto& f : welded.triangles)
+    polygons.push_back({static_cast<std::size_t>(f[0]), static_cast<std::size_t>(f[1]), static_cast<std::size_t>(f[2])});
+  PMP::repair_polygon_soup(points, polygons);
+  report.removed_triangles = input.triangles.size() - polygons.size();
+  if (polygons.empty()) throw MeshError(name, "every triangle is degenerate");
+  const std::size_t points_before = points.size();
+  PMP::orient_polygon_soup(points, polygons);
+  report.non_manifold_vertices = points.size() - points_before;
+  if (!PMP::is_polygon_soup_a_polygon_mesh(polygons))
+    throw MeshError(name, "the surface is not an orientable manifold and cannot be repaired");
+  Mesh mesh;
+  PMP::polygon_soup_to_polygon_mesh(points, polygons, mesh);
+
+  // Geometrically degenerate faces (collinear corners) by edge collapses and flips.
+  const std::size_t faces_before = mesh.number_of_faces();
+  PMP::remove_degenerate_faces(mesh);
+  mesh.collect_garbage();
+  report.removed_triangles += faces_before - mesh.number_of_faces();
+
+  auto component = mesh.add_property_map<Mesh::Face_index, std::size_t>("f:component", 0).first;
+  report.components = PMP::connected_components(mesh, component);
+  if (report.components > 1 && keep_largest_component) {
+    PMP::keep_largest_connected_components(mesh, 1);
+    mesh.collect_garbage();
+  }
+  if (mesh.number_of_faces() < 4) throw MeshError(name, "fewer than 4 usable triangles remain after repair");
+
+  // Open ends: report and cap them. The caps are appended after the wall faces.
+  std::vector<Mesh::Halfedge_index> cycles;
+  PMP::extract_boundary_cycles(mesh, std::back_inserter(cycles));
+  report.was_closed = cycles.empty();
+  for (const auto h0 : cycles) {
+    MeshReport::Loop loop;
+    std::vector<Eigen::Vector3d> ring;
+    for (const auto h : CGAL::halfedges_around_face(h0, mesh)) {
+      const Point& p = mesh.point(mesh.target(h));
+      ring.emplace_back(p.x(), p.y(), p.z());
+    }
+    for (const auto& p : ring) loop.centroid += p;
+    loop.centroid /= static_cast<double>(ring.size());
+    for (const auto& p : ring) loop.mean_radius += (p - loop.centroid).norm();
+    loop.mean_radius /= static_cast<double>(ring.size());
+    loop.edges = ring.size();
+    report.boundary_loops.push_back(loop);
+  }
+  out.wall = toTriangleMesh(mesh);
+  Mesh closed = mesh;
+  for (const auto h0 : cycles) {
+    std::vector<Mesh::Face_index> patch;
+    PMP::triangulate_hole(closed, h0, std::back_inserter(patch));
+    if (patch.empty()) throw MeshError(name, "an open end (boundary loop) could not be capped");
+  }
+  if (!CGAL::is_closed(closed)) throw MeshError(name, "the surface could not be closed by capping its open ends");
+  out.closed = toTriangleMesh(closed);
+  // Surface_mesh keeps face order and appends new faces; check that the wall is the prefix of the closed mesh.
+  if (out.closed.triangles.size() < out.wall.triangles.size() || out.closed.vertices.size() != out.wall.vertices.size())
+    throw MeshError(name, "internal: capping changed the vertices");
+  for (std::size_t t = 0; t < out.wall.triangles.size(); ++t)
+    if (out.closed.triangles[t] != out.wall.triangles[t]) throw MeshError(name, "internal: capping reordered faces");
+
+  double volume = out.closed.signedVolume();
+  if (volume < 0.0) {
+    out.wall.flip();
+    out.closed.flip();
+    report.flipped = true;
+    volume = -volume;
+  }
+  report.volume = volume;
+  if (!(volume > 0.0)) throw MeshError(name, "the closed surface encloses no volume");
+  return out;
+}
+
+}  // namespace contactrod

@@ -1,0 +1,561 @@
+// Vessel meshes (meshes/): import and repair, rejection of unusable files, the mesh wall constraint against
+// analytic references, candidate regions from the capsule chain against brute force, constraint extraction on
+// synthetic meshes with known parameters, and `type: mesh` in scenes.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "contactrod/geometry/constraints.hpp"
+#include "contactrod/meshes/extraction.hpp"
+#include "contactrod/meshes/mesh_wall.hpp"
+#include "contactrod/meshes/phantoms.hpp"
+#include "contactrod/meshes/triangle_mesh.hpp"
+#include "contactrod/scenes/scene.hpp"
+#include "contactrod/solver/contact.hpp"
+#include "contactrod/solver/navigation_solver.hpp"
+
+using namespace contactrod;
+using Eigen::Vector3d;
+namespace fs = std::filesystem;
+
+namespace {
+
+const std::string kData = std::string(CONTACTROD_SOURCE_DIR) + "/meshes/data/";
+
+/// A fresh folder under the temporary directory, removed at the end of the test.
+class TempDir {
+ public:
+  TempDir() {
+    static int counter = 0;
+    path_ = fs::temp_directory_path() / ("contactrod_meshes_" + std::to_string(::getpid()) + "_" + std::to_string(counter++));
+    fs::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  std::string file(const std::string& name) const { return (path_ / name).string(); }
+  std::string path() const { return path_.string(); }
+
+ private:
+  fs::path path_;
+};
+
+void writeText(const std::string& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+}
+
+/// Runs f, expects a MeshError whose message contains `part`.
+template <class F>
+void expectMeshError(F f, const std::string& part) {
+  try {
+    f();
+    ADD_FAILURE() << "no MeshError; expected one mentioning '" << part << "'";
+  } catch (const MeshError& e) {
+    EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
+    EXPECT_FALSE(e.reason().empty());
+  }
+}
+
+TriangleMesh toMetres(TriangleMesh m) {
+  m.scale(1e-3);
+  return m;
+}
+
+const FittedConstraint* findKind(const std::vector<FittedConstraint>& all, const std::string& kind, std::size_t n = 0) {
+  for (const auto& f : all)
+    if (f.description.kind == kind && n-- == 0) return &f;
+  return nullptr;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------------------------
+// Import and repair
+// ---------------------------------------------------------------------------------------------------------------
+
+TEST(MeshImport, StlBinaryAsciiAndObjRoundTripAndWeld) {
+  TempDir dir;
+  const TriangleMesh cyl = tessellatedCylinder(2.0, 10.0, 32, 1.0);
+  writeStl(cyl, dir.file("c.stl"), true);
+  writeStl(cyl, dir.file("a.stl"), false);
+  writeObj(cyl, dir.file("c.obj"));
+  for (const std::string name : {"c.stl", "a.stl", "c.obj"}) {
+    const RepairedMesh m = importMesh(dir.file(name), ImportOptions{1e-3});
+    EXPECT_EQ(m.wall.triangles.size(), cyl.triangles.size()) << name;
+    EXPECT_EQ(m.wall.vertices.size(), cyl.vertices.size()) << name;  // STL facets welded back together
+    EXPECT_TRUE(m.report.was_closed) << name;
+    EXPECT_TRUE(m.report.boundary_loops.empty());
+    // Volume of the 32-gon prism, in m^3.
+    const double volume = 0.5 * 32 * 4.0 * std::sin(2 * M_PI / 32) * 10.0 * 1e-9;
+    EXPECT_NEAR(m.report.volume, volume, 1e-6 * volume) << name;
+  }
+}
+
+TEST(MeshImport, PlyWithQuads) {
+  TempDir dir;
+  // A unit cube as 6 quads (ascii PLY): triangulated, closed, outward.
+  writeText(dir.file("cube.ply"),
+            "ply\nformat ascii 1.0\nelement vertex 8\nproperty float x\nproperty float y\nproperty float z\n"
+            "element face 6\nproperty list uchar int vertex_indices\nend_header\n"
+            "0 0 0\n1 0 0\n1 1 0\n0 1 0\n0 0 1\n1 0 1\n1 1 1\n0 1 1\n"
+            "4 0 3 2 1\n4 4 5 6 7\n4 0 1 5 4\n4 1 2 6 5\n4 2 3 7 6\n4 3 0 4 7\n");
+  const RepairedMesh m = importMesh(dir.file("cube.ply"), ImportOptions{1.0});
+  EXPECT_EQ(m.wall.triangles.size(), 12u);
+  EXPECT_EQ(m.wall.vertices.size(), 8u);
+  EXPECT_NEAR(m.report.volume, 1.0, 1e-12);
+}
+
+TEST(MeshImport, RealMeshesFromTheirProvenanceNotes) {
+  // Figures from meshes/README.md (computed upstream of this code with assimp and CGAL).
+  const RepairedMesh carotid = importMesh(kData + "carotid_bifurcation_sphinxsys.stl", ImportOptions{1e-3});
+  EXPECT_EQ(carotid.wall.triangles.size(), 15068u);
+  EXPECT_EQ(carotid.wall.vertices.size(), 7536u);
+  EXPECT_TRUE(carotid.report.was_closed);
+  EXPECT_FALSE(carotid.report.flipped);
+  EXPECT_NEAR(carotid.report.volume, 1866.8e-9, 0.1e-9);
+
+  const RepairedMesh aorta = importMesh(kData + "aortoiliac_vmtk.stl", ImportOptions{1e-3});
+  EXPECT_EQ(aorta.wall.triangles.size(), 12932u);
+  EXPECT_TRUE(aorta.report.flipped);  // the file's faces point inward
+  EXPECT_NEAR(aorta.report.volume, 13184e-9, 1e-9);
+
+  const RepairedMesh gmsh = importMesh(kData + "carotid_like_bifurcation_gmsh.stl", ImportOptions{1.0});
+  EXPECT_EQ(gmsh.wall.triangles.size(), 11594u);
+  ASSERT_EQ(gmsh.report.boundary_loops.size(), 3u);
+  EXPECT_FALSE(gmsh.report.was_closed);
+  double largest = 0.0;
+  for (const auto& l : gmsh.report.boundary_loops) largest = std::max(largest, l.mean_radius);
+  EXPECT_NEAR(largest, 0.0025, 0.0002);
+  EXPECT_GT(gmsh.closed.triangles.size(), gmsh.wall.triangles.size());
+
+  const RepairedMesh ica = importMesh(kData + "ica_aneurysm_aneurisk_c0015_vampy.vtp", ImportOptions{1e-3});
+  EXPECT_EQ(ica.report.input_vertices, 3862u);
+  EXPECT_EQ(ica.report.input_triangles, 7485u);  // 7329 triangles + 78 quads split in two
+  ASSERT_EQ(ica.report.boundary_loops.size(), 3u);
+  double inlet = 0.0;
+  for (const auto& l : ica.report.boundary_loops) inlet = std::max(inlet, l.mean_radius);
+  EXPECT_NEAR(inlet, 1.56e-3, 0.05e-3);
+}
+
+TEST(MeshImport, EveryBrokenInputGivesAClearError) {
+  TempDir dir;
+  expectMeshError([&] { readMeshFile(dir.file("missing.stl")); }, "no such file");
+  writeText(dir.file("empty.stl"), "");
+  expectMeshError([&] { readMeshFile(dir.file("empty.stl")); }, "empty");
+  std::string garbage(3000, '\0');
+  std::mt19937 rng(3);
+  for (auto& c : garbage) c = static_cast<char>(rng() & 0x7F);
+  writeText(dir.file("garbage.obj"), "this is not a mesh\n" + garbage);
+  expectMeshError([&] { readMeshFile(dir.file("garbage.obj")); }, "garbage.obj");
+  writeText(dir.file("garbage.stl"), "solid x\nfacet normal what\n");
+  expectMeshError([&] { readMeshFile(dir.file("garbage.stl")); }, "garbage.stl");
+  writeText(dir.file("nan.stl"),
+            "solid x\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex nan 0 0\nvertex 0 1 0\nendloop\nendfacet\n"
+            "endsolid x\n");
+  expectMeshError([&] { readMeshFile(dir.file("nan.stl")); }, "NaN");
+  writeText(dir.file("mesh.xyz"), "1 2 3\n");
+  expectMeshError([&] { readMeshFile(dir.file("mesh.xyz")); }, "unsupported");
+  expectMeshError([&] { readMeshFile(dir.path()); }, "directory");
+
+  // VTP: truncated appended data, corrupt compressed blocks, not XML at all.
+  std::ifstream in(kData + "ica_aneurysm_aneurisk_c0015_vampy.vtp", std::ios::binary);
+  const std::string vtp((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  writeText(dir.file("cut.vtp"), vtp.substr(0, vtp.size() / 2));
+  expectMeshError([&] { readMeshFile(dir.file("cut.vtp")); }, "VTP");
+  std::string corrupt = vtp;
+  for (std::size_t i = corrupt.size() - 20000; i < corrupt.size() - 19000; ++i) corrupt[i] = 'x';
+  writeText(dir.file("corrupt.vtp"), corrupt);
+  expectMeshError([&] { readMeshFile(dir.file("corrupt.vtp")); }, "VTP");
+  writeText(dir.file("text.vtp"), "hello");
+  expectMeshError([&] { readMeshFile(dir.file("text.vtp")); }, "VTP");
+
+  // Surfaces that enclose no lumen or whose triangles are all degenerate.
+  TriangleMesh flat = box(Vector3d::Zero(), Vector3d(1, 1, 1), 0.25);
+  std::vector<std::array<int, 3>> bottom;
+  for (std::size_t t = 0; t < flat.triangles.size(); ++t) {
+    bool on = true;
+    for (int v : flat.triangles[t]) on = on && flat.vertices[static_cast<std::size_t>(v)].z() == 0.0;
+    if (on) bottom.push_back(flat.triangles[t]);
+  }
+  flat.triangles = bottom;
+  expectMeshError([&] { repairMesh(flat, "flat"); }, "volume");
+  TriangleMesh needles;
+  needles.vertices = {Vector3d(0, 0, 0), Vector3d(1, 0, 0), Vector3d(2, 0, 0), Vector3d(0, 0, 0)};
+  needles.triangles = {{0, 1, 3}, {0, 3, 1}};
+  expectMeshError([&] { repairMesh(needles, "needles"); }, "needles");
+  TriangleMesh nan = flat;
+  nan.vertices[0].x() = std::nan("");
+  expectMeshError([&] { repairMesh(nan, "nan"); }, "NaN");
+}
+
+TEST(MeshImport, InwardAndOutwardFilesGiveTheSameSurface) {
+  TempDir dir;
+  TriangleMesh b = vesselB();
+  writeStl(b, dir.file("out.stl"));
+  b.flip();
+  writeStl(b, dir.file("in.stl"));
+  const RepairedMesh out = importMesh(dir.file("out.stl"), ImportOptions{1e-3});
+  const RepairedMesh in = importMesh(dir.file("in.stl"), ImportOptions{1e-3});
+  EXPECT_FALSE(out.report.flipped);
+  EXPECT_TRUE(in.report.flipped);
+  ASSERT_EQ(in.wall.triangles.size(), out.wall.triangles.size());
+  EXPECT_NEAR(in.report.volume, out.report.volume, 1e-12 * out.report.volume);
+  for (std::size_t t = 0; t < out.wall.triangles.size(); t += 97)
+    EXPECT_LT((in.wall.faceNormal(t) - out.wall.faceNormal(t)).norm(), 1e-9);
+}
+
+// ---------------------------------------------------------------------------------------------------------------
+// The mesh wall constraint
+// ---------------------------------------------------------------------------------------------------------------
+
+TEST(MeshWall, GapAgreesWithTheAnalyticCylinderWithinTheTessellationError) {
+  const double R = 2e-3;
+  const int sides = 64;
+  const RepairedMesh mesh = repairMesh(toMetres(tessellatedCylinder(2.0, 20.0, sides, 0.5)), "cylinder");
+  const MeshWallConstraint wall("vessel", mesh);
+  const CylinderConstraint exact("exact", Vector3d::Zero(), Vector3d::UnitZ(), R, RobotSide::Inside);
+  // The facets lie inside the circle by at most R (1 - cos(pi / sides)).
+  const double tessellation = R * (1.0 - std::cos(M_PI / sides));
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> radial(0.0, 2.6e-3), angle(0.0, 2 * M_PI), axial(4e-3, 16e-3);
+  int inside = 0, outside = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const double rho = radial(rng), t = angle(rng);
+    const Vector3d p(rho * std::cos(t), rho * std::sin(t), axial(rng));
+    const SurfaceQuery q = wall.query(p);
+    const SurfaceQuery e = exact.query(p);
+    ASSERT_LE(std::abs(q.distance - e.distance), tessellation + 1e-12) << "at " << p.transpose();
+    (q.distance > 0 ? inside : outside)++;
+    EXPECT_EQ(q.distance > 0, rho < R * std::cos(M_PI / sides) - 1e-9 || (rho < R && q.distance > 0));
+    EXPECT_NEAR(q.normal.norm(), 1.0, 1e-12);
+    EXPECT_NEAR((q.closest - p).norm(), std::abs(q.distance), 1e-12);
+    // normal = gradient of the distance (finite differences, away from the facet edges)
+    // (The distance is not differentiable on the medial planes of the facets: skip the axis and the bisectors.)
+    const double facet = t / (2 * M_PI / sides);
+    if (rho > 0.5 * R && std::abs(facet - std::round(facet)) > 1e-3 && std::abs(q.distance) > 1e-5) {
+      Vector3d fd;
+      for (int k = 0; k < 3; ++k) {
+        Vector3d a = p, b = p;
+        a[k] += 1e-8;
+        b[k] -= 1e-8;
+        fd[k] = (wall.distance(a) - wall.distance(b)) / 2e-8;
+      }
+      EXPECT_LT((fd - q.normal).norm(), 1e-5) << "at " << p.transpose();
+    }
+  }
+  EXPECT_GT(inside, 100);
+  EXPECT_GT(outside, 100);
+  // The robot inside: the normal points toward the axis on the free side.
+  const SurfaceQuery q = wall.query(Vector3d(1.5e-3, 0, 10e-3));
+  EXPECT_GT(q.distance, 0.0);
+  EXPECT_LT(q.normal.x(), -0.99);
+  // Outside an obstacle of the same shape the signs flip.
+  const MeshWallConstraint obstacle("pillar", mesh, WallSide::Outside);
+  EXPECT_NEAR(obstacle.distance(Vector3d(1.5e-3, 0, 10e-3)), -q.distance, 1e-15);
+  EXPECT_EQ(wall.kind(), "mesh");
+  const auto copy = wall.clone();
+  EXPECT_EQ(copy->distance(Vector3d(0, 1e-3, 5e-3)), wall.distance(Vector3d(0, 1e-3, 5e-3)));
+}
+
+TEST(MeshWall, OpenEndsDecideTheSideButDoNotPush) {
+  // A cylinder without its end faces: the caps close it for the side test only (caps: open).
+  TriangleMesh open = toMetres(tessellatedCylinder(2.0, 20.0, 48, 0.5));
+  std::vector<std::array<int, 3>> side;
+  for (const auto& t : open.triangles) {
+    const double z0 = open.vertices[t[0]].z(), z1 = open.vertices[t[1]].z(), z2 = open.vertices[t[2]].z();
+    if (!(z0 == z1 && z1 == z2)) side.push_back(t);
+  }
+  open.triangles = side;
+  const RepairedMesh mesh = repairMesh(open, "open cylinder");
+  ASSERT_EQ(mesh.report.boundary_loops.size(), 2u);
+  const MeshWallConstraint wall("vessel", mesh);
+  // Near the open end on the axis: the nearest wall is the side wall (about R away), not the cap.
+  const Vector3d near_end(0, 0, 19.9e-3);
+  EXPECT_NEAR(wall.distance(near_end), 2e-3 * std::cos(M_PI / 48), 2e-3 * (1 - std::cos(M_PI / 48)) + 1e-9);
+  // Past the open end the point is outside the (capped) lumen.
+  EXPECT_LT(wall.distance(Vector3d(0, 0, 21e-3)), 0.0);
+  // With caps: walls the cap pushes.
+  const MeshWallConstraint capped("vessel", mesh, WallSide::Inside, std::nullopt, true);
+  EXPECT_NEAR(capped.distance(near_end), 0.1e-3, 1e-9);
+}
+
+TEST(MeshWall, ASceneWithTypeMeshLoadsAndBuildsTheWall) {
+  TempDir dir;
+  writeStl(vesselB(), dir.file("vessel_b.stl"));
+  std::ifstream in(std::string(CONTACTROD_SOURCE_DIR) + "/scenes/vsnc.yaml");
+  const std::string vsnc((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  writeText(dir.file("scene.yaml"), vsnc + "environment:\n  - {id: vessel, type: mesh, file: vessel_b.stl, scale: 1.0e-3, "
+                                           "offset: [0, 0, -0.005]}\n");
+  const Scene scene = loadScene(dir.file("scene.yaml"));
+  ASSERT_EQ(scene.environment.size(), 1u);
+  const auto walls = makeConstraints(scene.environment);
+  EXPECT_EQ(walls[0]->kind(), "mesh");
+  // The D-tube's flat wall is at x = 2 mm, its round wall of 4 mm about the z axis; shifted by -5 mm in z.
+  EXPECT_NEAR(walls[0]->distance(Vector3d(0, 0, 0.01)), 2e-3, 1e-9);
+  EXPECT_NEAR(walls[0]->query(Vector3d(0, 0, 0.01)).normal.x(), -1.0, 1e-9);
+
+  // Errors name the file, line and parameter.
+  writeText(dir.file("missing.yaml"), vsnc + "environment:\n  - {id: vessel, type: mesh, file: nowhere.stl, scale: 1.0e-3}\n");
+  try {
+    loadScene(dir.file("missing.yaml"));
+    ADD_FAILURE() << "no SceneError";
+  } catch (const SceneError& e) {
+    EXPECT_NE(std::string(e.what()).find("nowhere.stl"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("no such file"), std::string::npos) << e.what();
+    EXPECT_GT(e.line(), 0);
+  }
+  writeText(dir.file("noscale.yaml"), vsnc + "environment:\n  - {id: vessel, type: mesh, file: vessel_b.stl}\n");
+  EXPECT_THROW(loadScene(dir.file("noscale.yaml")), SceneError);
+  writeText(dir.file("typo.yaml"), vsnc + "environment:\n  - {id: vessel, type: mesh, file: vessel_b.stl, scale: 1e-3, sied: inside}\n");
+  EXPECT_THROW(loadScene(dir.file("typo.yaml")), SceneError);
+}
+
+// ---------------------------------------------------------------------------------------------------------------
+// Candidate regions: the capsule chain
+// ---------------------------------------------------------------------------------------------------------------
+
+namespace {
+/// Smallest distance from the segment [a, b] to the wall, sampled densely (a reference independent of FCL).
+double sampledSegmentDistance(const WallConstraint& wall, const Vector3d& a, const Vector3d& b) {
+  double best = std::numeric_limits<double>::infinity();
+  for (int k = 0; k <= 400; ++k) best = std::min(best, std::abs(wall.distance(a + (b - a) * (k / 400.0))));
+  return best;
+}
+}  // namespace
+
+TEST(MeshWall, CapsuleChainAgreesWithBruteForce) {
+  const RepairedMesh mesh = repairMesh(toMetres(vesselA()), "vessel A");
+  const MeshWallConstraint wall("vessel", mesh);
+  // A bent shape inside vessel A: up the vertical arm, then toward the inner corner at (2, 0, 14) mm.
+  std::vector<Vector3d> p;
+  std::vector<double> s, r;
+  for (int i = 0; i <= 40; ++i) {
+    const double t = i / 40.0;
+    p.emplace_back(1e-3 * (-0.5 + 2.3 * t * t), 0.0, 1e-3 * (1.0 + 14.0 * t));
+    s.push_back(i == 0 ? 0.0 : s.back() + (p[static_cast<std::size_t>(i)] - p[static_cast<std::size_t>(i - 1)]).norm());
+    r.push_back(0.9e-3);
+  }
+  const auto clearances = wall.capsuleClearances(p, s, r, 1e9);  // every segment through FCL
+  ASSERT_EQ(clearances.size(), p.size() - 1);
+  for (std::size_t i = 0; i < clearances.size(); ++i) {
+    const double ref = sampledSegmentDistance(wall, p[i], p[i + 1]) - r[i];
+    if (ref > 1e-6) {
+      EXPECT_TRUE(clearances[i].exact);
+      // Sampling overestimates by at most (h/800)^2 / (2 d); FCL is accurate to ~1e-6 relative.
+      EXPECT_NEAR(clearances[i].clearance, ref, 1e-8) << "segment " << i;
+    } else {
+      EXPECT_LT(clearances[i].clearance, 1e-6) << "segment " << i;
+    }
+  }
+  const double margin = 1.8e-3;
+  const auto regions = wall.candidateRegions(p, s, r, margin);
+  // Reference: the segments whose sampled clearance is below the margin.
+  for (std::size_t i = 0; i + 1 < p.size(); ++i) {
+    const double ref = sampledSegmentDistance(wall, p[i], p[i + 1]) - r[i];
+    if (std::abs(ref - margin) < 1e-6) continue;
+    const double mid = 0.5 * (s[i] + s[i + 1]);
+    bool covered = false;
+    for (const auto& reg : regions) covered = covered || (mid >= reg.first && mid <= reg.second);
+    EXPECT_EQ(covered, ref < margin) << "segment " << i << " clearance " << ref;
+  }
+  ASSERT_FALSE(regions.empty());
+  for (std::size_t k = 1; k < regions.size(); ++k) EXPECT_GT(regions[k].first, regions[k - 1].second);
+}
+
+TEST(MeshWall, CandidateRegionsOfAnalyticAndMeshWalls) {
+  // Analytic walls keep the node test; a mesh wall is asked through candidateRegions (same interface).
+  const RepairedMesh mesh = repairMesh(toMetres(tessellatedCylinder(3.0, 40.0, 64, 1.0)), "tube");
+  const MeshWallConstraint wall("vessel", mesh);
+  const PlaneConstraint plane("plane", Vector3d(0, 0, 0.0275), Vector3d(0, 0, -1));
+  std::vector<Vector3d> p;
+  std::vector<double> s, r;
+  for (int i = 0; i <= 20; ++i) {
+    p.emplace_back(0.1e-3 * i, 0.0, 1e-3 * (i + 5));  // drifts toward the wall at x = 3 mm
+    s.push_back(i == 0 ? 0.0 : s.back() + (p[static_cast<std::size_t>(i)] - p[static_cast<std::size_t>(i - 1)]).norm());
+    r.push_back(0.5e-3);
+  }
+  const auto plane_regions = plane.candidateRegions(p, s, r, 1e-3);
+  ASSERT_TRUE(plane_regions.empty());  // the plane at z = 30 mm is out of reach (tip at z = 25 mm)
+  const auto regions = wall.candidateRegions(p, s, r, 1e-3);
+  ASSERT_EQ(regions.size(), 1u);
+  // Clearance (3 mm - x) cos(pi/64) - 0.5 mm < 1 mm from node 15 (x = 1.5 mm) onward, widened by the segment
+  // before it.
+  EXPECT_NEAR(regions[0].first, s[14], 1e-12);
+  EXPECT_NEAR(regions[0].second, s[20], 1e-12);
+}
+
+// ---------------------------------------------------------------------------------------------------------------
+// Constraint extraction
+// ---------------------------------------------------------------------------------------------------------------
+
+TEST(MeshExtraction, PlanesOfABoxWithinOnePercent) {
+  const Vector3d lo(-3e-3, -2e-3, 0.0), hi(3e-3, 2e-3, 10e-3);
+  const RepairedMesh mesh = repairMesh(box(lo, hi, 0.5e-3), "box");
+  ExtractionOptions o;
+  o.spheres = o.cylinders = false;
+  const auto fitted = extractConstraints(mesh, o);
+  int planes = 0;
+  for (const auto& f : fitted) {
+    if (f.description.kind != "plane") continue;
+    ++planes;
+    const Vector3d n = f.description.vectors.at("normal").normalized();
+    const Vector3d pt = f.description.vectors.at("point");
+    // Normals point into the box (the free side of a lumen); each plane is one of the six faces.
+    int axis;
+    n.cwiseAbs().maxCoeff(&axis);
+    EXPECT_GT(std::abs(n[axis]), 0.9999) << f.description.id;
+    const double expected = n[axis] > 0 ? lo[axis] : hi[axis];
+    EXPECT_NEAR(pt[axis], expected, 0.01 * (hi[axis] - lo[axis])) << f.description.id;
+    EXPECT_LT(f.rms_residual, 1e-9);
+  }
+  EXPECT_EQ(planes, 6);
+}
+
+TEST(MeshExtraction, SphereWithinOnePercent) {
+  const RepairedMesh mesh = repairMesh(toMetres(icoSphere(5.0, 4)), "sphere");
+  ExtractionOptions o;
+  o.planes = o.cylinders = false;
+  const auto fitted = extractConstraints(mesh, o);
+  const FittedConstraint* s = findKind(fitted, "sphere");
+  ASSERT_NE(s, nullptr);
+  EXPECT_NEAR(s->description.scalars.at("radius"), 5e-3, 0.01 * 5e-3);
+  EXPECT_LT(s->description.vectors.at("centre").norm(), 0.01 * 5e-3);
+  EXPECT_EQ(s->description.options.at("side"), "inside");
+  EXPECT_LT(s->rms_residual, 0.01 * 5e-3);
+  // The fitted sphere is a valid scene constraint.
+  EXPECT_NO_THROW(makeConstraint(s->description));
+}
+
+TEST(MeshExtraction, CylinderAndPlaneOfVesselBWithinOnePercent) {
+  const VesselBParameters b;
+  const RepairedMesh mesh = repairMesh(toMetres(vesselB(b)), "vessel B");
+  ExtractionOptions o;
+  o.spheres = false;
+  // Leave out the end faces: the region of interest is the middle of the tube.
+  o.roi = std::make_pair(Vector3d(-1, -1, 2e-3), Vector3d(1, 1, 28e-3));
+  const auto fitted = extractConstraints(mesh, o);
+  const FittedConstraint* c = findKind(fitted, "cylinder");
+  ASSERT_NE(c, nullptr);
+  EXPECT_NEAR(c->description.scalars.at("radius"), 4e-3, 0.01 * 4e-3);
+  EXPECT_GT(std::abs(c->description.vectors.at("axis_direction").normalized().z()), 0.9999);
+  const Vector3d ap = c->description.vectors.at("axis_point");
+  EXPECT_LT(std::hypot(ap.x(), ap.y()), 0.01 * 4e-3);
+  EXPECT_EQ(c->description.options.at("side"), "inside");
+  const FittedConstraint* p = findKind(fitted, "plane");
+  ASSERT_NE(p, nullptr);
+  EXPECT_NEAR(p->description.vectors.at("point").x(), 2e-3, 0.01 * 2e-3);
+  EXPECT_LT(p->description.vectors.at("normal").normalized().x(), -0.9999);  // into the lumen (x < 2 mm)
+  EXPECT_EQ(findKind(fitted, "cylinder", 1), nullptr);
+  EXPECT_EQ(findKind(fitted, "point"), nullptr);  // the D-tube has no ridge that protrudes into the lumen
+}
+
+TEST(MeshExtraction, SharpInnerCornerOfVesselAWithinATenthOfAMillimetre) {
+  const VesselAParameters a;
+  const RepairedMesh mesh = repairMesh(toMetres(vesselA(a)), "vessel A");
+  const auto fitted = extractConstraints(mesh);
+  const FittedConstraint* corner = findKind(fitted, "point");
+  ASSERT_NE(corner, nullptr);
+  EXPECT_EQ(findKind(fitted, "point", 1), nullptr);  // the other corners of the L point away from the lumen
+  const Vector3d expected = 1e-3 * vesselACorner(a);
+  EXPECT_LT((corner->description.vectors.at("position") - expected).norm(), 0.1e-3)
+      << corner->description.vectors.at("position").transpose();
+  // The flat walls: the outer wall x = -2 mm and the roof z = 18 mm are among the planes.
+  bool outer = false, roof = false;
+  for (const auto& f : fitted) {
+    if (f.description.kind != "plane") continue;
+    const Vector3d n = f.description.vectors.at("normal").normalized(), pt = f.description.vectors.at("point");
+    outer = outer || (n.x() > 0.9999 && std::abs(pt.x() + 2e-3) < 0.02e-3);
+    roof = roof || (n.z() < -0.9999 && std::abs(pt.z() - 18e-3) < 0.18e-3);
+  }
+  EXPECT_TRUE(outer);
+  EXPECT_TRUE(roof);
+}
+
+TEST(MeshExtraction, InwardAndOutwardFilesGiveTheSameConstraints) {
+  TempDir dir;
+  TriangleMesh b = vesselB();
+  writeStl(b, dir.file("out.stl"));
+  b.flip();
+  writeStl(b, dir.file("in.stl"));
+  const auto out = extractConstraints(importMesh(dir.file("out.stl"), ImportOptions{1e-3}));
+  const auto in = extractConstraints(importMesh(dir.file("in.stl"), ImportOptions{1e-3}));
+  ASSERT_EQ(out.size(), in.size());
+  ASSERT_FALSE(out.empty());
+  EXPECT_EQ(environmentYaml(out, {}), environmentYaml(in, {}));
+}
+
+TEST(MeshExtraction, EnvironmentBlockLoadsInAScene) {
+  const RepairedMesh mesh = repairMesh(toMetres(vesselA()), "vessel A");
+  const std::string yaml = environmentYaml(extractConstraints(mesh), {"test"});
+  EXPECT_NE(yaml.find("residual rms"), std::string::npos);
+  std::ifstream in(std::string(CONTACTROD_SOURCE_DIR) + "/scenes/vsnc.yaml");
+  const std::string vsnc((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const Scene scene = parseScene(vsnc + yaml, "with_constraints.yaml");
+  EXPECT_GE(scene.environment.size(), 4u);
+}
+
+TEST(MeshExtraction, EmptyRegionOfInterestIsAnError) {
+  const RepairedMesh mesh = repairMesh(toMetres(vesselA()), "vessel A");
+  ExtractionOptions o;
+  o.roi = std::make_pair(Vector3d(1, 1, 1), Vector3d(2, 2, 2));
+  EXPECT_THROW(extractConstraints(mesh, o), MeshError);
+}
+
+// ---------------------------------------------------------------------------------------------------------------
+// Contact on a mesh wall against the same wall as an analytic plane
+// ---------------------------------------------------------------------------------------------------------------
+
+TEST(MeshContact, VsncOnTheFlatWallOfVesselBMatchesThePlane) {
+  // The vsnc robot bends toward +x onto the flat wall x = 2 mm of vessel B. The wall's triangles there are exactly
+  // planar, so the raw mesh and the analytic plane must give the same equilibrium and the same contact force.
+  const Scene scene = loadScene(std::string(CONTACTROD_SOURCE_DIR) + "/scenes/vsnc.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  VesselBParameters b;
+  b.length = 40.0;
+  const MeshWallConstraint mesh("vessel", repairMesh(toMetres(vesselB(b)), "vessel B"));
+  const PlaneConstraint plane("vessel", Vector3d(2e-3, 0, 0), Vector3d(-1, 0, 0));
+  LoadCase lc = loadCases(scene).front();
+  lc.base_position = Vector3d(0, 0, 2e-3);
+  lc.tensions.assign(lc.tensions.size(), 2.5);
+  NavigationSolver on_mesh(robot, ForwardOptions{}, {&mesh});
+  NavigationSolver on_plane(robot, ForwardOptions{}, {&plane});
+  const Solution a = on_mesh.step(lc);
+  const Solution p = on_plane.step(lc);
+  ASSERT_TRUE(a.converged()) << a.message;
+  ASSERT_TRUE(p.converged()) << p.message;
+  ASSERT_EQ(a.contacts.size(), 1u);
+  ASSERT_GT(p.contacts[0].magnitude, 1e-3) << "the robot should touch the flat wall";
+  EXPECT_NEAR(a.contacts[0].magnitude, p.contacts[0].magnitude, 1e-6 * p.contacts[0].magnitude + 1e-9);
+  EXPECT_NEAR(a.contacts[0].location, p.contacts[0].location, 1e-6);
+  EXPECT_LT((a.nodes.back().position - p.nodes.back().position).norm(), 1e-8);
+  EXPECT_GE(a.contacts[0].min_gap, -1e-6);
+}
+
+TEST(MeshPhantoms, CommittedFilesMatchTheGenerator) {
+  // meshes/data/phantom_vessel_{a,b}.stl are written by meshes/tools/write_phantoms.cpp (binary STL, mm).
+  const std::pair<std::string, TriangleMesh> phantoms[] = {{"phantom_vessel_a.stl", vesselA()},
+                                                           {"phantom_vessel_b.stl", vesselB()}};
+  for (const auto& [name, generated] : phantoms) {
+    const TriangleMesh file = readMeshFile(kData + name);
+    ASSERT_EQ(file.triangles.size(), generated.triangles.size()) << name;
+    for (std::size_t t = 0; t < file.triangles.size(); t += 7)
+      for (int k = 0; k < 3; ++k)
+        EXPECT_LT((file.vertices[file.triangles[t][k]] - generated.vertices[generated.triangles[t][k]]).norm(), 1e-5)
+            << name << " triangle " << t;
+  }
+  // Vessel A: the corner and the flat walls where phantoms.hpp says they are.
+  const auto box = vesselA().bounds();
+  EXPECT_NEAR(box.first.x(), -2.0, 1e-12);
+  EXPECT_NEAR(box.second.z(), 18.0, 1e-12);
+  EXPECT_NEAR(vesselACorner().x(), 2.0, 1e-12);
+  EXPECT_NEAR(vesselACorner().z(), 14.0, 1e-12);
+}
