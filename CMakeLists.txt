@@ -37,6 +37,7 @@ add_subdirectory(meshes)
 add_subdirectory(model)
 add_subdirectory(solver)
 add_subdirectory(scenes)
+add_subdirectory(render)  # off-screen rendering, plots, export: only apps depend on it
 add_subdirectory(apps)
 
 if(CONTACTROD_BUILD_TESTS)

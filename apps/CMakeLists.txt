@@ -3,4 +3,7 @@ add_executable(contactrod contactrod.cpp simulate_command.cpp constraints_comman
 target_link_libraries(contactrod PRIVATE contactrod_scenes contactrod_meshes CLI11::CLI11 contactrod_warnings)
 # `contactrod compare` (accuracy metrics between two result files).
 target_sources(contactrod PRIVATE compare_command.cpp)
+# `contactrod render` and simulate --render (render/, OSMesa).
+target_sources(contactrod PRIVATE render_command.cpp)
+target_link_libraries(contactrod PRIVATE contactrod_render)
 install(TARGETS contactrod EXPORT contactrodTargets RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -24,6 +24,10 @@ struct Command {
 // A finite number > 0 (CLI11's PositiveNumber lets NaN through and prints an unreadable range).
 const CLI::Validator& finitePositive();
 
+// `render` lives in render_command.cpp; simulate --render calls renderResultFile() on its own result.json.
+Command addRenderCommand(CLI::App& app);
+int renderResultFile(const std::string& result_json, const std::string& out_dir, bool quiet);
+
 // Registration functions, one per subcommand file; main() calls them in --help order.
 Command addSimulateCommand(CLI::App& app);
 Command addCompareCommand(CLI::App& app);

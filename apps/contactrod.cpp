@@ -40,6 +40,7 @@ int main(int argc, char** argv) {
 
   const std::vector<Command> commands = {
       addSimulateCommand(app),
+      addRenderCommand(app),
       addCompareCommand(app),
       addConstraintsCommand(app),
   };

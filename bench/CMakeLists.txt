@@ -3,6 +3,11 @@ add_executable(bench_forward bench_forward.cpp)
 target_link_libraries(bench_forward PRIVATE contactrod_scenes benchmark::benchmark contactrod_warnings)
 target_compile_definitions(bench_forward PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
+# One 1024x768 frame of the renderer (OSMesa llvmpipe, one thread): build/bench/bench_render
+add_executable(bench_render bench_render.cpp)
+target_link_libraries(bench_render PRIVATE contactrod_render contactrod_scenes benchmark::benchmark contactrod_warnings)
+target_compile_definitions(bench_render PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
 # Deterministic driver for callgrind instruction counts and tip-position checks (see vsnc_driver.cpp).
 add_executable(vsnc_driver vsnc_driver.cpp)
 target_link_libraries(vsnc_driver PRIVATE contactrod_scenes contactrod_warnings)

@@ -32,6 +32,14 @@ contactrod_test(test_compare contactrod_scenes nlohmann_json::nlohmann_json)
 # robot.geometry and environment in result.json (what the renderer draws).
 contactrod_test(test_render_result contactrod_scenes nlohmann_json::nlohmann_json)
 target_compile_definitions(test_render_result PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The renderer (render/, OSMesa) and `contactrod render` end to end (docs/rendering.md).
+find_package(assimp REQUIRED)
+contactrod_test(test_render contactrod_render contactrod_scenes assimp::assimp nlohmann_json::nlohmann_json)
+target_compile_definitions(test_render PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+contactrod_test(test_cli_render nlohmann_json::nlohmann_json)
+add_dependencies(test_cli_render contactrod)
+target_compile_definitions(test_cli_render PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  CONTACTROD_CLI="$<TARGET_FILE:contactrod>")
 # Contact at large deflection (elastica reference) and the paper's case scenes (docs/scenes.md).
 contactrod_test(test_scenes_contact contactrod_scenes)
 target_compile_definitions(test_scenes_contact PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
