@@ -168,6 +168,7 @@ TEST(ContactRefinement, WallForceConvergesAsCandidateNodesGetDenser) {
   EXPECT_LT(std::abs(force[3] - force[2]) / force[3], 1e-3);
 }
 
+#include "contactrod/scenes/result_io.hpp"
 #include "contactrod/scenes/scene.hpp"
 
 TEST(ContactVsnc, CornerAndRoofActTogetherOnTheNotchedRobot) {
@@ -197,3 +198,45 @@ TEST(ContactVsnc, CornerAndRoofActTogetherOnTheNotchedRobot) {
   const Vec3 F = sol.base_force - lc.tensions[0] * Vec3::UnitZ() + sol.contacts[0].force + sol.contacts[1].force;
   EXPECT_LT(F.norm(), 1e-9 * lc.tensions[0]);
 }
+
+namespace contactrod {
+namespace {
+
+// When the candidate nodes change between steps (automatic regions), the contact forces move to the
+// nearest new node of their wall. Restarting them from zero made the solve start from the contact-free
+// shape, which had swung past the corner of case 1 (a point's distance has no sign), and end on another
+// equilibrium (a 177 degree curl instead of 136 degrees at 4.2 N).
+TEST(ContactNavigation, AutomaticRegionsFollowTheSameEquilibriumAsGivenRegions) {
+  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/case1_point_plane.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  auto run = [&](bool with_regions) {
+    std::vector<ConstraintDescription> env = scene.environment;
+    if (!with_regions)
+      for (ConstraintDescription& d : env) d.region.reset();
+    const auto walls = makeConstraints(env);
+    std::vector<const WallConstraint*> list;
+    for (const auto& w : walls) list.push_back(w.get());
+    ContactOptions options;
+    options.spacing = scene.solver.contact_spacing;
+    NavigationSolver nav(robot, {}, list, options);
+    std::vector<Solution> out;
+    for (const LoadCase& lc : loadCases(scene)) out.push_back(nav.step(lc));
+    return out;
+  };
+  const std::vector<Solution> given = run(true), automatic = run(false);
+  const std::vector<LoadCase> cases = loadCases(scene);
+  ASSERT_EQ(given.size(), automatic.size());
+  for (std::size_t i = 0; i < given.size(); ++i) {
+    ASSERT_TRUE(given[i].converged() && automatic[i].converged()) << "step " << i;
+    // The same equilibrium up to where the candidate nodes sit (0.08 mm apart in both runs).
+    EXPECT_NEAR(tipBendAngle(automatic[i], cases[i]), tipBendAngle(given[i], cases[i]), 1.0 * M_PI / 180.0)
+        << "step " << i;
+    for (std::size_t w = 0; w < given[i].contacts.size(); ++w)
+      EXPECT_NEAR(automatic[i].contacts[w].magnitude, given[i].contacts[w].magnitude,
+                  0.05 * given[i].contacts[w].magnitude + 2e-3)
+          << "step " << i << " wall " << given[i].contacts[w].id;
+  }
+}
+
+}  // namespace
+}  // namespace contactrod

@@ -31,6 +31,32 @@ Eigen::VectorXd loadVector(const LoadCase& lc, double L, double F_s, double M_s)
   return v;
 }
 
+/// The contact forces of `from` moved onto the nodes of `to`: each loaded node's force goes to the nearest
+/// node of the same wall, so that every wall keeps its resultant (and, to the node spacing, its location).
+/// Dropping the forces instead would restart the contact solve from the contact-free shape, which may lie
+/// past a corner (whose distance has no sign) and end on another equilibrium.
+std::vector<double> transferForces(const ContactSet& from, const std::vector<double>& forces, const ContactSet& to) {
+  std::vector<double> out(to.nodes().size(), 0.0);
+  for (std::size_t i = 0; i < from.nodes().size() && i < forces.size(); ++i) {
+    if (!(forces[i] > 0.0)) continue;
+    const ContactNode& old = from.nodes()[i];
+    const WallConstraint* wall = from.walls()[old.wall];
+    std::size_t best = out.size();
+    double best_ds = std::numeric_limits<double>::infinity();
+    for (std::size_t j = 0; j < to.nodes().size(); ++j) {
+      const ContactNode& n = to.nodes()[j];
+      if (to.walls()[n.wall] != wall) continue;
+      const double ds = std::abs(n.s - old.s);
+      if (ds < best_ds) {
+        best_ds = ds;
+        best = j;
+      }
+    }
+    if (best < out.size()) out[best] += forces[i];
+  }
+  return out;
+}
+
 }  // namespace
 
 void NavigationSolver::predict(const LoadCase& next) {
@@ -66,8 +92,13 @@ Solution NavigationSolver::step(const LoadCase& loads) {
   }
   ContactSet next = ContactSet::fromShape(robot_, walls_, positions, s, contact_.margin, contact_.widen, contact_.spacing);
   if (!next.sameNodes(contacts_)) {
-    // Contact forces cannot be carried over to other nodes: keep the shape, restart the forces.
-    warm_.contact_forces.clear();
+    // Other candidate nodes: the forces move to the nearest new node of their wall; the Jacobian's
+    // columns belong to the old nodes.
+    const bool loaded = std::any_of(warm_.contact_forces.begin(), warm_.contact_forces.end(), [](double f) { return f > 0.0; });
+    if (warm_.valid && loaded)
+      warm_.contact_forces = transferForces(contacts_, warm_.contact_forces, next);
+    else
+      warm_.contact_forces.clear();
     warm_.contact_jacobian.clear();
     if (!warm_.valid) warm_ = free_warm_;
   }
