@@ -6,6 +6,7 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -543,7 +544,9 @@ TEST(MeshContact, VsncOnTheFlatWallOfVesselBMatchesThePlane) {
 TEST(MeshPhantoms, CommittedFilesMatchTheGenerator) {
   // meshes/data/phantom_vessel_{a,b}.stl are written by meshes/tools/write_phantoms.cpp (binary STL, mm).
   const std::pair<std::string, TriangleMesh> phantoms[] = {{"phantom_vessel_a.stl", vesselA()},
-                                                           {"phantom_vessel_b.stl", vesselB()}};
+                                                           {"phantom_vessel_b.stl", vesselB()},
+                                                           {"phantom_case1.stl", case1Vessel()},
+                                                           {"phantom_case2.stl", case2Vessel()}};
   for (const auto& [name, generated] : phantoms) {
     const TriangleMesh file = readMeshFile(kData + name);
     ASSERT_EQ(file.triangles.size(), generated.triangles.size()) << name;
@@ -558,4 +561,53 @@ TEST(MeshPhantoms, CommittedFilesMatchTheGenerator) {
   EXPECT_NEAR(box.second.z(), 18.0, 1e-12);
   EXPECT_NEAR(vesselACorner().x(), 2.0, 1e-12);
   EXPECT_NEAR(vesselACorner().z(), 14.0, 1e-12);
+}
+
+// ---------------------------------------------------------------------------------------------------------------
+// The paper's case scenes on the raw mesh of their vessel (meshes/scenes/case*_mesh.yaml)
+// ---------------------------------------------------------------------------------------------------------------
+
+namespace {
+/// Solves every step of two scenes with the same robot and steps; returns per step the tip distance and the
+/// difference of the total wall force (vector sum over all walls).
+void compareScenes(const std::string& analytic_path, const std::string& mesh_path, double tip_tol, double force_tol) {
+  const Scene analytic = loadScene(analytic_path);
+  const Scene mesh = loadScene(mesh_path);
+  const Robot robot = Robot::build(analytic.robot);
+  const auto walls_a = makeConstraints(analytic.environment);
+  const auto walls_m = makeConstraints(mesh.environment);
+  std::vector<const WallConstraint*> wa, wm;
+  for (const auto& w : walls_a) wa.push_back(w.get());
+  for (const auto& w : walls_m) wm.push_back(w.get());
+  ForwardOptions options;
+  options.tolerance = analytic.solver.tolerance;
+  ContactOptions contact;
+  contact.spacing = analytic.solver.contact_spacing;
+  NavigationSolver sa(robot, options, wa, contact), sm(robot, options, wm, contact);
+  const auto cases = loadCases(analytic);
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const Solution a = sa.step(cases[i]);
+    const Solution m = sm.step(cases[i]);
+    ASSERT_TRUE(a.converged()) << analytic.steps[i].label << ": " << a.message;
+    ASSERT_TRUE(m.converged()) << mesh.steps[i].label << ": " << m.message;
+    Vector3d fa = Vector3d::Zero(), fm = Vector3d::Zero();
+    for (const auto& c : a.contacts) fa += c.force;
+    for (const auto& c : m.contacts) fm += c.force;
+    EXPECT_LT((a.nodes.back().position - m.nodes.back().position).norm(), tip_tol) << analytic.steps[i].label;
+    EXPECT_LT((fa - fm).norm(), force_tol) << analytic.steps[i].label << ": analytic " << fa.transpose()
+                                           << " N, mesh " << fm.transpose() << " N";
+    std::printf("%-18s |F| analytic %.4f N, mesh %.4f N, |dF| %.2e N, tip %.2e m\n", analytic.steps[i].label.c_str(),
+                fa.norm(), fm.norm(), (fa - fm).norm(), (a.nodes.back().position - m.nodes.back().position).norm());
+  }
+}
+}  // namespace
+
+TEST(MeshScenes, Case1OnTheMeshAgreesWithThePointAndPlane) {
+  compareScenes(std::string(CONTACTROD_SOURCE_DIR) + "/scenes/case1_point_plane.yaml",
+                std::string(CONTACTROD_SOURCE_DIR) + "/meshes/scenes/case1_mesh.yaml", 1e-5, 1e-3);
+}
+
+TEST(MeshScenes, Case2OnTheMeshAgreesWithTheQuadricAndPlane) {
+  compareScenes(std::string(CONTACTROD_SOURCE_DIR) + "/scenes/case2_curved_plane.yaml",
+                std::string(CONTACTROD_SOURCE_DIR) + "/meshes/scenes/case2_mesh.yaml", 1e-4, 1e-2);
 }

@@ -8,8 +8,8 @@
 
 namespace contactrod {
 
-TriangleMesh extrudedPolygon(const std::vector<Eigen::Vector2d>& outline, const Eigen::Vector2d& kernel, double length,
-                             double spacing, const Eigen::Vector3d& u, const Eigen::Vector3d& v) {
+TriangleMesh extrudedPolygon(const std::vector<Eigen::Vector2d>& outline, const std::optional<Eigen::Vector2d>& kernel,
+                             double length, double spacing, const Eigen::Vector3d& u, const Eigen::Vector3d& v) {
   if (outline.size() < 3 || !(length > 0.0) || !(spacing > 0.0))
     throw std::invalid_argument("extrudedPolygon: needs >= 3 corners, length > 0 and spacing > 0");
   const Eigen::Vector3d w = u.cross(v);
@@ -33,10 +33,11 @@ TriangleMesh extrudedPolygon(const std::vector<Eigen::Vector2d>& outline, const 
       m.triangles.push_back({a, b, c});
       m.triangles.push_back({a, c, d});
     }
+  if (!kernel) return m;
   const int k0 = static_cast<int>(m.vertices.size());
-  m.vertices.push_back(kernel.x() * u + kernel.y() * v);
+  m.vertices.push_back(kernel->x() * u + kernel->y() * v);
   const int k1 = static_cast<int>(m.vertices.size());
-  m.vertices.push_back(kernel.x() * u + kernel.y() * v + length * w);
+  m.vertices.push_back(kernel->x() * u + kernel->y() * v + length * w);
   for (int i = 0; i < nr; ++i) {
     m.triangles.push_back({k0, (i + 1) % nr, i});
     m.triangles.push_back({k1, nz * nr + i, nz * nr + (i + 1) % nr});
@@ -50,7 +51,7 @@ TriangleMesh vesselA(const VesselAParameters& p) {
                                                 {hw, p.rise},          {hw + p.reach, p.rise},
                                                 {hw + p.reach, p.rise + p.width}, {-hw, p.rise + p.width}};
   // Outline in the x-z plane; u = x, v = z extrude along u x v = -y; shift to y in [-depth/2, depth/2].
-  TriangleMesh m = extrudedPolygon(outline, {0.0, p.rise + hw}, p.depth, p.spacing, Eigen::Vector3d::UnitX(),
+  TriangleMesh m = extrudedPolygon(outline, Eigen::Vector2d(0.0, p.rise + hw), p.depth, p.spacing, Eigen::Vector3d::UnitX(),
                                    Eigen::Vector3d::UnitZ());
   for (auto& x : m.vertices) x.y() += 0.5 * p.depth;
   return m;
@@ -68,7 +69,36 @@ TriangleMesh vesselB(const VesselBParameters& p) {
     outline.emplace_back(p.radius * std::cos(t), p.radius * std::sin(t));
   }
   // The last arc point is the lower end of the chord; the chord closes the outline back to the first point.
-  return extrudedPolygon(outline, {0.5 * (p.flat_offset - p.radius), 0.0}, p.length, p.spacing);
+  return extrudedPolygon(outline, Eigen::Vector2d(0.5 * (p.flat_offset - p.radius), 0.0), p.length, p.spacing);
+}
+
+namespace {
+/// A hairpin outline in the x-z plane (CCW), extruded over y in [-4, 4], ends open. `septum` runs from the
+/// floor up on the right of branch 1 and back down on the left of branch 2.
+TriangleMesh hairpin(const std::vector<Eigen::Vector2d>& septum, double far_wall, double spacing) {
+  std::vector<Eigen::Vector2d> outline = {{-2.32, -1.0}};
+  outline.push_back({septum.front().x(), -1.0});
+  outline.insert(outline.end(), septum.begin(), septum.end());
+  outline.push_back({septum.back().x(), -1.0});
+  outline.push_back({far_wall, -1.0});
+  outline.push_back({far_wall, 30.0});
+  outline.push_back({-2.32, 30.0});
+  TriangleMesh m = extrudedPolygon(outline, std::nullopt, 8.0, spacing, Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitZ());
+  for (auto& x : m.vertices) x.y() += 4.0;  // u x v = -y: y in [-8, 0] -> [-4, 4]
+  return m;
+}
+}  // namespace
+
+TriangleMesh case1Vessel(double spacing) { return hairpin({{2.32, 19.0}, {2.82, 19.0}}, 6.40, spacing); }
+
+TriangleMesh case2Vessel(double spacing) {
+  std::vector<Eigen::Vector2d> septum;
+  const int n = std::max(8, static_cast<int>(std::ceil(4.0 / spacing)));  // about the half-perimeter, 4 mm
+  for (int k = 0; k <= n; ++k) {
+    const double t = M_PI * (1.0 - static_cast<double>(k) / n);  // over the top from x = 2 to x = 4
+    septum.push_back({3.0 + std::cos(t), 17.6 + 1.5 * std::sin(t)});
+  }
+  return hairpin(septum, 6.62, spacing);
 }
 
 TriangleMesh tessellatedCylinder(double radius, double length, int sides, double spacing) {
@@ -77,7 +107,7 @@ TriangleMesh tessellatedCylinder(double radius, double length, int sides, double
     const double t = 2.0 * M_PI * k / sides;
     outline.emplace_back(radius * std::cos(t), radius * std::sin(t));
   }
-  return extrudedPolygon(outline, {0.0, 0.0}, length, spacing);
+  return extrudedPolygon(outline, Eigen::Vector2d(0.0, 0.0), length, spacing);
 }
 
 TriangleMesh icoSphere(double radius, int levels) {

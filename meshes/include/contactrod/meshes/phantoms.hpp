@@ -3,6 +3,7 @@
 // paper's vessels: A, a sharp inner corner plus a flat wall; B, a curved wall plus a flat wall. Also the simple
 // solids the tests and benchmarks use.
 #include <Eigen/Core>
+#include <optional>
 #include <vector>
 
 #include "contactrod/meshes/triangle_mesh.hpp"
@@ -12,9 +13,21 @@ namespace contactrod {
 /// Closed prism: a simple polygon `outline` (2D, counter-clockwise, star-shaped with respect to `kernel`) in the
 /// plane spanned by `u` and `v`, extruded along w = u x v over [0, length]. Edges of the outline are split to at
 /// most `spacing`, the extrusion too; the two end faces are fans around `kernel`.
-TriangleMesh extrudedPolygon(const std::vector<Eigen::Vector2d>& outline, const Eigen::Vector2d& kernel,
+/// Without a kernel (std::nullopt) the end faces are left open: repairMesh() caps them (any simple polygon).
+TriangleMesh extrudedPolygon(const std::vector<Eigen::Vector2d>& outline, const std::optional<Eigen::Vector2d>& kernel,
                              double length, double spacing, const Eigen::Vector3d& u = Eigen::Vector3d::UnitX(),
                              const Eigen::Vector3d& v = Eigen::Vector3d::UnitY());
+
+/// The vessels of the paper's case scenes (scenes/case1_point_plane.yaml, case2_curved_plane.yaml) as meshes, mm,
+/// world frame of those scenes: a hairpin channel in the x-z plane, extruded over y in [-4, 4] with its two y ends
+/// left open (repairMesh caps them; with `caps: open` they decide the side only). Branch 1 (x in [-2.32, 2.32])
+/// rises from the floor z = -1 around the robot, turns over a septum and comes down branch 2, whose far wall is a
+/// plane (x = 6.40 mm in case 1, 6.62 mm in case 2); the roof is z = 30.
+/// Case 1: the septum is 0.5 mm thick with a flat top at z = 19: its left top edge (2.32, y, 19) is the sharp
+/// corner (the scene's point constraint). Case 2: the septum spans x in [2, 4] and its top is the upper half of
+/// the ellipse of semi-axes 1 mm (x) and 1.5 mm (z) about (3, 17.6) (the scene's quadric).
+TriangleMesh case1Vessel(double spacing = 0.25);
+TriangleMesh case2Vessel(double spacing = 0.25);
 
 /// Vessel A: an L-shaped channel of rectangular cross-section in the x-z plane, extruded over y in [-depth/2,
 /// depth/2]. The vertical arm x in [-width/2, width/2], z in [0, rise + width] meets the arm that turns to +x,
