@@ -611,3 +611,23 @@ TEST(MeshScenes, Case2OnTheMeshAgreesWithTheQuadricAndPlane) {
   compareScenes(std::string(CONTACTROD_SOURCE_DIR) + "/scenes/case2_curved_plane.yaml",
                 std::string(CONTACTROD_SOURCE_DIR) + "/meshes/scenes/case2_mesh.yaml", 1e-4, 1e-2);
 }
+
+TEST(MeshScenes, NavigationInsideTheRealCarotidConvergesWithoutPenetration) {
+  const Scene scene = loadScene(std::string(CONTACTROD_SOURCE_DIR) + "/meshes/scenes/carotid_navigation.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  const auto walls = makeConstraints(scene.environment);
+  ForwardOptions options;
+  options.tolerance = scene.solver.tolerance;
+  NavigationSolver solver(robot, options, {walls[0].get()});
+  double last = 0.0;
+  for (const LoadCase& lc : loadCases(scene)) {
+    const Solution sol = solver.step(lc);
+    ASSERT_TRUE(sol.converged()) << sol.message;
+    ASSERT_EQ(sol.contacts.size(), 1u);
+    EXPECT_GE(sol.contacts[0].min_gap, -1e-6);  // MODEL.md §6: penetration below 1 um
+    // Every node of the robot stays in the lumen (checked on the solution's own nodes, not only the candidates).
+    for (const RodNode& n : sol.nodes) EXPECT_GT(walls[0]->distance(n.position), robot.outerRadiusAt(n.s) - 1e-6);
+    last = sol.contacts[0].magnitude;
+  }
+  EXPECT_GT(last, 0.3);  // the bent tip presses on the wall (0.58 N at 3.2 N)
+}
