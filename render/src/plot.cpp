@@ -37,7 +37,7 @@ std::string tickText(double v) {
 Image linePlot(const PlotSpec& spec) {
   Canvas c(spec.width, spec.height, 3);
   const int unit = std::max(1, static_cast<int>(std::lround(spec.height / 400.0)));
-  const double left = 80.0 * unit, right = spec.width - 20.0 * unit, top = 40.0 * unit, bottom = spec.height - 60.0 * unit;
+  const double left = 62.0 * unit, right = spec.width - 16.0 * unit, top = 34.0 * unit, bottom = spec.height - 44.0 * unit;
   double x0 = 1e300, x1 = -1e300, y1 = 0.0;
   for (const Series& s : spec.series)
     for (std::size_t i = 0; i < s.x.size(); ++i) {
@@ -56,7 +56,7 @@ Image linePlot(const PlotSpec& spec) {
   const Rgba grid{0.88f, 0.88f, 0.90f, 1}, axis{0.15f, 0.15f, 0.18f, 1};
   for (double t : ticks(y0, y1, 6)) {
     c.line(left, Y(t), right, Y(t), 1.0, grid);
-    c.text(left - 8 * unit, Y(t) - 4 * unit, tickText(t), unit, axis, 2);
+    c.text(left - 6 * unit, Y(t) - 4 * unit, tickText(t), unit, axis, 2);
   }
   std::vector<double> xt = ticks(x0, x1, 8);
   if (x1 - x0 < 30) {  // integer steps
@@ -64,7 +64,7 @@ Image linePlot(const PlotSpec& spec) {
   }
   for (double t : xt) {
     c.line(X(t), top, X(t), bottom, 1.0, grid);
-    c.text(X(t), bottom + 8 * unit, tickText(t), unit, axis, 1);
+    c.text(X(t), bottom + 6 * unit, tickText(t), unit, axis, 1);
   }
   // bands, then lines and markers
   for (const Series& s : spec.series) {
@@ -109,22 +109,21 @@ Image linePlot(const PlotSpec& spec) {
   }
   c.line(left, bottom, right, bottom, 1.5 * unit, axis);
   c.line(left, top, left, bottom, 1.5 * unit, axis);
-  c.text(spec.width / 2.0, 12.0 * unit, spec.title, 2 * unit, axis, 1);
-  c.text((left + right) / 2, bottom + 30 * unit, spec.x_label, unit * 2 > 2 ? unit + 1 : 2, axis, 1);
-  c.textVertical(18.0 * unit, (top + bottom) / 2, spec.y_label, unit * 2 > 2 ? unit + 1 : 2, axis);
+  c.text(spec.width / 2.0, 9.0 * unit, spec.title, unit + 1, axis, 1);
+  c.text((left + right) / 2, bottom + 24 * unit, spec.x_label, unit, axis, 1);
+  c.textVertical(12.0 * unit, (top + bottom) / 2, spec.y_label, unit, axis);
   // legend, top right inside the axes
   double ly = top + 10 * unit;
   for (const Series& s : spec.series) {
-    const double w = textWidth(s.name, 2 * unit) * 1.0;
-    const double lx = right - w - 50 * unit;
-    c.line(lx, ly + 7 * unit, lx + 30 * unit, ly + 7 * unit, 2.5 * unit, s.color);
+    const double lx = left + 16 * unit;  // top left: curves of a loading sequence rise to the right
+    c.line(lx, ly + 4 * unit, lx + 24 * unit, ly + 4 * unit, 2.0 * unit, s.color);
     if (s.lo.size() == s.y.size() && !s.lo.empty()) {
       Rgba band = s.color;
       band.a = 0.22f;
-      c.rect(lx, ly + 1 * unit, lx + 30 * unit, ly + 13 * unit, band);
+      c.rect(lx, ly - 1 * unit, lx + 24 * unit, ly + 9 * unit, band);
     }
-    c.text(lx + 38 * unit, ly, s.name, 2 * unit, axis, 0);
-    ly += 22 * unit;
+    c.text(lx + 30 * unit, ly, s.name, unit, axis, 0);
+    ly += 14 * unit;
   }
   return c.finish();
 }

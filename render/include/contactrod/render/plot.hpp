@@ -20,7 +20,7 @@ struct Series {
 struct PlotSpec {
   std::string title, x_label, y_label;
   std::vector<Series> series;
-  int width = 900, height = 520;
+  int width = 1000, height = 600;
 };
 
 Image linePlot(const PlotSpec& spec);
