@@ -105,13 +105,27 @@ void BM_TendonRodWarm(benchmark::State& state) {
 BENCHMARK(BM_TendonRodWarm)->Unit(benchmark::kMicrosecond);
 
 /// scenes/vsnc_wall.yaml: the vsnc robot against a flat wall (one wall active, a corner out of reach).
+struct VsncWall {
+  Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
+  Robot robot = Robot::build(scene.robot);
+  std::vector<std::unique_ptr<WallConstraint>> walls = makeConstraints(scene.environment);
+  std::vector<LoadCase> cases = loadCases(scene);
+  std::vector<const WallConstraint*> list() const {
+    std::vector<const WallConstraint*> out;
+    for (const auto& w : walls) out.push_back(w.get());
+    return out;
+  }
+};
+const VsncWall& vsncWall() {
+  static const VsncWall scene;
+  return scene;
+}
+
 void BM_VsncWallContact(benchmark::State& state, bool warm_start) {
-  static const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
-  static const Robot robot = Robot::build(scene.robot);
-  const std::vector<std::unique_ptr<WallConstraint>> walls = makeConstraints(scene.environment);
-  std::vector<const WallConstraint*> list;
-  for (const auto& w : walls) list.push_back(w.get());
-  const std::vector<LoadCase> cases = loadCases(scene);
+  const VsncWall& wall = vsncWall();
+  const Robot& robot = wall.robot;
+  const std::vector<const WallConstraint*> list = wall.list();
+  const std::vector<LoadCase>& cases = wall.cases;
   const ForwardSolver solver(robot);
   const ContactSet contacts(robot, list);
   WarmStart previous;
@@ -129,12 +143,10 @@ BENCHMARK_CAPTURE(BM_VsncWallContact, warm, true)->Unit(benchmark::kMillisecond)
 // One navigation step as simulate runs it (contact-free shape, candidate nodes, predictor, contact solve),
 // the last of the vsnc_wall ramp after the others.
 void BM_VsncWallNavigationStep(benchmark::State& state) {
-  static const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
-  static const Robot robot = Robot::build(scene.robot);
-  const std::vector<std::unique_ptr<WallConstraint>> walls = makeConstraints(scene.environment);
-  std::vector<const WallConstraint*> list;
-  for (const auto& w : walls) list.push_back(w.get());
-  const std::vector<LoadCase> cases = loadCases(scene);
+  const VsncWall& wall = vsncWall();
+  const Robot& robot = wall.robot;
+  const std::vector<const WallConstraint*> list = wall.list();
+  const std::vector<LoadCase>& cases = wall.cases;
   NavigationSolver before(robot, ForwardOptions{}, list);
   for (std::size_t i = 0; i + 1 < cases.size(); ++i) before.step(cases[i]);
   for (auto _ : state) {
