@@ -15,6 +15,8 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+
+#include "cli_support.hpp"
 #include <random>
 #include <set>
 #include <sstream>
@@ -32,13 +34,6 @@ const std::string kVsnc = std::string(CONTACTROD_SOURCE_DIR) + "/scenes/vsnc.yam
 // ---------------------------------------------------------------------------------------------------
 // Helpers
 
-std::string readFile(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
 void writeFile(const fs::path& p, const std::string& text) {
   std::ofstream out(p, std::ios::binary | std::ios::trunc);
   out << text;
@@ -53,14 +48,6 @@ std::vector<std::string> lines(const std::string& text) {
 }
 
 /// Names of the entries of a folder (empty if it does not exist).
-std::set<std::string> entries(const fs::path& dir) {
-  std::set<std::string> names;
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec)) return names;
-  for (const auto& e : fs::directory_iterator(dir)) names.insert(e.path().filename().string());
-  return names;
-}
-
 std::string describe(const std::set<std::string>& names) {
   std::string s;
   for (const auto& n : names) s += (s.empty() ? "" : ", ") + n;
@@ -97,36 +84,14 @@ class TempDir {
   fs::path path_;
 };
 
-std::string shellQuote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += (c == '\'') ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
-struct CliRun {
-  int code = -1;    ///< exit status of the binary
-  std::string out;  ///< what it wrote to stdout
-  std::string err;  ///< what it wrote to stderr
-};
+using contactrod::test::CliRun;
+using contactrod::test::entries;
+using contactrod::test::readFile;
+using contactrod::test::shellQuote;
 
 /// Run `contactrod ARGS...` with stdin from /dev/null and stdout/stderr into files in `logs`.
 CliRun runCli(const std::vector<std::string>& args, const fs::path& logs) {
-  static std::atomic<int> counter{0};
-  const int n = counter++;
-  const fs::path out = logs / ("stdout" + std::to_string(n) + ".txt");
-  const fs::path err = logs / ("stderr" + std::to_string(n) + ".txt");
-  std::string cmd = shellQuote(kCli);
-  for (const std::string& a : args) cmd += " " + shellQuote(a);
-  cmd += " </dev/null >" + shellQuote(out.string()) + " 2>" + shellQuote(err.string());
-  const int status = std::system(cmd.c_str());
-  CliRun r;
-  if (status != -1 && WIFEXITED(status)) r.code = WEXITSTATUS(status);
-  r.out = readFile(out);
-  r.err = readFile(err);
-  std::error_code ec;
-  fs::remove(out, ec);
-  fs::remove(err, ec);
-  return r;
+  return contactrod::test::runProgram(kCli, args, logs);
 }
 
 json readJson(const fs::path& p) {

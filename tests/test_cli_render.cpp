@@ -9,6 +9,8 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+
+#include "cli_support.hpp"
 #include <set>
 #include <sstream>
 #include <string>
@@ -21,21 +23,6 @@ using nlohmann::json;
 
 const std::string kCli = CONTACTROD_CLI;
 const std::string kScenes = std::string(CONTACTROD_SOURCE_DIR) + "/scenes/";
-
-std::string readFile(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-std::set<std::string> entries(const fs::path& dir) {
-  std::set<std::string> names;
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec)) return names;
-  for (const auto& e : fs::directory_iterator(dir)) names.insert(e.path().filename().string());
-  return names;
-}
 
 class TempDir {
  public:
@@ -50,34 +37,18 @@ class TempDir {
     fs::remove_all(path_, ec);
   }
   fs::path operator/(const std::string& name) const { return path_ / name; }
+  const fs::path& path() const { return path_; }
 
  private:
   fs::path path_;
 };
 
-std::string quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += (c == '\'') ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
-struct CliRun {
-  int code = -1;
-  std::string err;
-};
+using contactrod::test::CliRun;
+using contactrod::test::entries;
+using contactrod::test::readFile;
 
 CliRun run(const std::vector<std::string>& args, const TempDir& dir) {
-  static std::atomic<int> counter{0};
-  const fs::path err = dir / ("stderr" + std::to_string(counter++) + ".txt");
-  std::string cmd = quote(kCli);
-  for (const std::string& a : args) cmd += " " + quote(a);
-  cmd += " </dev/null >/dev/null 2>" + quote(err.string());
-  const int status = std::system(cmd.c_str());
-  CliRun r;
-  if (status != -1 && WIFEXITED(status)) r.code = WEXITSTATUS(status);
-  r.err = readFile(err);
-  fs::remove(err);
-  return r;
+  return contactrod::test::runProgram(kCli, args, dir.path());
 }
 
 /// Width and height from a PNG's IHDR chunk.
@@ -200,7 +171,7 @@ TEST(CliRender, HelpListsTheOptions) {
   TempDir dir;
   static std::atomic<int> n{0};
   const fs::path out = dir / ("help" + std::to_string(n++));
-  const int status = std::system((quote(kCli) + " render --help >" + quote(out.string()) + " 2>&1").c_str());
+  const int status = std::system((contactrod::test::shellQuote(kCli) + " render --help >" + contactrod::test::shellQuote(out.string()) + " 2>&1").c_str());
   EXPECT_EQ(WEXITSTATUS(status), 0);
   const std::string help = readFile(out);
   for (const char* opt : {"--width", "--height", "--samples", "--truth", "--step", "--azimuth", "--eye", "--force-scale"})
