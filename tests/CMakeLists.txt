@@ -50,3 +50,6 @@ contactrod_test(test_meshes_cli contactrod_meshes contactrod_scenes)
 add_dependencies(test_meshes_cli contactrod)
 target_compile_definitions(test_meshes_cli PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   CONTACTROD_CLI="$<TARGET_FILE:contactrod>")
+# Derivatives of the equilibrium with respect to uncertain quantities (estimation, MODEL.md §8).
+contactrod_test(test_sensitivity contactrod_scenes)
+target_compile_definitions(test_sensitivity PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

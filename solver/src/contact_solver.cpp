@@ -20,6 +20,24 @@ FischerBurmeister fischerBurmeister(double a, double b) {
   return {a + b - r, 1.0 - a / r, 1.0 - b / r};
 }
 
+/// The seeds of the parameters this pass differentiates, in their slots of the pass (-1: not this pass).
+ParameterSeeds remapSeeds(const ParameterSeeds& seeds, const std::vector<int>& parameter_slot) {
+  auto slotOf = [&](int k) { return k >= 0 && k < static_cast<int>(parameter_slot.size()) ? parameter_slot[k] : -1; };
+  ParameterSeeds out;
+  for (int k : seeds.tension) out.tension.push_back(slotOf(k));
+  out.friction = slotOf(seeds.friction);
+  out.stiffness_scale = slotOf(seeds.stiffness_scale);
+  for (ParameterSeeds::LoadForce lf : seeds.load_force) {
+    lf.slot = slotOf(lf.slot);
+    if (lf.slot >= 0) out.load_force.push_back(lf);
+  }
+  for (ParameterSeeds::LoadLocation ll : seeds.load_location) {
+    ll.slot = slotOf(ll.slot);
+    if (ll.slot >= 0) out.load_location.push_back(ll);
+  }
+  return out;
+}
+
 }  // namespace
 
 ForwardSolver::Attempt ForwardSolver::newtonContact(const LoadCase& lc, const ShootingGrid& grid,
@@ -31,27 +49,39 @@ ForwardSolver::Attempt ForwardSolver::newtonContact(const LoadCase& lc, const Sh
   return newtonContactWith<4>(lc, grid, contacts, st, record, gaps);
 }
 
-// The Jacobian columns jac.columns of F = (scaled tip balance, g/L) with respect to z, six unknowns per
-// pass (Jets with six slots beside the cable-piece slots).
+// Differentiated passes, six columns per pass (Jets with six slots beside the cable-piece slots): a
+// column of z seeds its unknown, a parameter column the model quantity (ParameterSeeds, slot remapped).
 template <int NC>
-bool ForwardSolver::contactJacobian(const LoadCase& lc, const ShootingGrid& grid, const ContactSet& contacts,
-                                    const CableDirections& dirs, const Eigen::VectorXd& z, ContactJacobian& jac,
-                                    Attempt& a) const {
+bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, const ContactSet& contacts,
+                                  const CableDirections& dirs, const Eigen::VectorXd& z,
+                                  const std::vector<int>& columns, const ParameterSeeds* seeds,
+                                  Eigen::MatrixXd& rows, Attempt& a) const {
   using J = ceres::Jet<double, 6 + 2 * NC>;
   const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
-  const int mc = static_cast<int>(jac.columns.size());
+  const int mc = static_cast<int>(columns.size());
   const double L = robot_.length();
-  jac.G.resize(m, mc);
+  rows.resize(m + 3, mc);
   std::vector<int> slot(m, -1);
+  ParameterSeeds chunk;
   for (int c0 = 0; c0 < mc; c0 += 6) {
     std::fill(slot.begin(), slot.end(), -1);
-    for (int k = 0; k < 6 && c0 + k < mc; ++k) slot[jac.columns[c0 + k]] = k;
+    std::vector<int> parameter_slot;  // theta index -> slot in this pass
+    for (int k = 0; k < 6 && c0 + k < mc; ++k) {
+      const int col = columns[c0 + k];
+      if (col < m) {
+        slot[col] = k;
+      } else {
+        parameter_slot.resize(std::max<std::size_t>(parameter_slot.size(), col - m + 1), -1);
+        parameter_slot[col - m] = k;
+      }
+    }
+    if (seeds) chunk = remapSeeds(*seeds, parameter_slot);
     auto seed = [&](int index, double scale) {
       J x(z[index] * scale);
       if (slot[index] >= 0) x.v[slot[index]] = scale;
       return x;
     };
-    Vec3T<J> E0, M0, EL, ML;
+    Vec3T<J> E0, M0, EL, ML, PL;
     std::vector<J> forces(n), gj;
     for (int i = 0; i < 3; ++i) {
       E0[i] = seed(i, force_scale_);
@@ -59,7 +89,8 @@ bool ForwardSolver::contactJacobian(const LoadCase& lc, const ShootingGrid& grid
     }
     for (int i = 0; i < n; ++i) forces[i] = seed(6 + i, force_scale_);
     const PassOutput pass = shootWithContacts<6, 6 + 2 * NC>(robot_, grid, lc, dirs, contacts, forces, gj, E0, M0, EL,
-                                                             ML, nullptr, options_.piece_tolerance);
+                                                             ML, nullptr, options_.piece_tolerance,
+                                                             seeds ? &chunk : nullptr, &PL);
     if (!pass.ok) {
       a.status = pass.failure;
       a.message = pass.message;
@@ -67,12 +98,24 @@ bool ForwardSolver::contactJacobian(const LoadCase& lc, const ShootingGrid& grid
     }
     for (int k = 0; k < 6 && c0 + k < mc; ++k) {
       for (int i = 0; i < 3; ++i) {
-        jac.G(i, c0 + k) = EL[i].v[k] / force_scale_;
-        jac.G(3 + i, c0 + k) = ML[i].v[k] / moment_scale_;
+        rows(i, c0 + k) = EL[i].v[k] / force_scale_;
+        rows(3 + i, c0 + k) = ML[i].v[k] / moment_scale_;
+        rows(m + i, c0 + k) = PL[i].v[k];
       }
-      for (int i = 0; i < n; ++i) jac.G(6 + i, c0 + k) = gj[i].v[k] / L;
+      for (int i = 0; i < n; ++i) rows(6 + i, c0 + k) = gj[i].v[k] / L;
     }
   }
+  return true;
+}
+
+// The Jacobian columns jac.columns of F = (scaled tip balance, g/L) with respect to z.
+template <int NC>
+bool ForwardSolver::contactJacobian(const LoadCase& lc, const ShootingGrid& grid, const ContactSet& contacts,
+                                    const CableDirections& dirs, const Eigen::VectorXd& z, ContactJacobian& jac,
+                                    Attempt& a) const {
+  Eigen::MatrixXd rows;
+  if (!differentiate<NC>(lc, grid, contacts, dirs, z, jac.columns, nullptr, rows, a)) return false;
+  jac.G = rows.topRows(rows.rows() - 3);
   return true;
 }
 
@@ -293,5 +336,17 @@ void ForwardSolver::fillContacts(const ContactSet& contacts, const WarmStart& st
     if (weight[w] > 0.0) c.location /= weight[w];
   }
 }
+
+
+// The sensitivity (sensitivity.cpp) differentiates through the same passes.
+template bool ForwardSolver::differentiate<1>(const LoadCase&, const ShootingGrid&, const ContactSet&,
+                                              const CableDirections&, const Eigen::VectorXd&, const std::vector<int>&,
+                                              const ParameterSeeds*, Eigen::MatrixXd&, Attempt&) const;
+template bool ForwardSolver::differentiate<2>(const LoadCase&, const ShootingGrid&, const ContactSet&,
+                                              const CableDirections&, const Eigen::VectorXd&, const std::vector<int>&,
+                                              const ParameterSeeds*, Eigen::MatrixXd&, Attempt&) const;
+template bool ForwardSolver::differentiate<4>(const LoadCase&, const ShootingGrid&, const ContactSet&,
+                                              const CableDirections&, const Eigen::VectorXd&, const std::vector<int>&,
+                                              const ParameterSeeds*, Eigen::MatrixXd&, Attempt&) const;
 
 }  // namespace contactrod

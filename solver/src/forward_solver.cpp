@@ -20,6 +20,9 @@ std::string validate(const Robot& robot, const LoadCase& lc) {
   if (!lc.base_position.allFinite() || !lc.base_orientation.allFinite() ||
       std::abs(lc.base_orientation.norm() - 1.0) > 1e-9)
     return "the base pose needs a finite position and a unit quaternion";
+  if (!std::isfinite(lc.stiffness_scale) || !(lc.stiffness_scale > 0.0)) return "the stiffness scale must be finite and > 0";
+  if (lc.friction && (!std::isfinite(*lc.friction) || *lc.friction < 0.0))
+    return "the friction coefficient must be finite and >= 0";
   for (const PointLoad& p : lc.point_loads)
     if (!(p.s > 0.0 && p.s <= robot.length() + 1e-12) || !p.force.allFinite())
       return "point loads need 0 < s <= L and a finite force";

@@ -23,9 +23,11 @@ T halfAngleTangent(const Vec3T<T>& a, const Vec3T<T>& b) {
 /// Both from the normal force N = (T- + T+) sin(dtheta/2) and friction F_f = (T- - T+) cos(dtheta/2) = ±mu N.
 /// Returns a value <= 0 when friction would lock the cable (mu tan(dtheta/2) >= 1): no sliding
 /// equilibrium exists there.
-template <typename T>
-T guideTensionRatio(const Vec3T<T>& t_in, const Vec3T<T>& t_out, double mu, Branch branch) {
-  if (mu == 0.0) return T(1);
+/// `mu` may be a double or a scalar of the same type as the directions (an uncertain friction coefficient
+/// that carries derivatives, MODEL.md §8).
+template <typename T, typename Mu>
+T guideTensionRatio(const Vec3T<T>& t_in, const Vec3T<T>& t_out, const Mu& mu, Branch branch) {
+  if (isExactZero(mu)) return T(1);
   const T a = mu * halfAngleTangent(t_in, t_out);
   if (branch == Branch::Loading) return (T(1) - a) / (T(1) + a);
   if (valueOf(a) >= 1.0) return T(-1);

@@ -22,6 +22,13 @@ double valueOf(const ceres::Jet<T, N>& x) {
   return x.a;
 }
 
+/// Zero with no derivative: a term it multiplies can be skipped without changing value or derivatives.
+inline bool isExactZero(double x) { return x == 0.0; }
+template <typename T, int N>
+bool isExactZero(const ceres::Jet<T, N>& x) {
+  return x.a == 0.0 && x.v.isZero();
+}
+
 /// Hand-written 3-vector and 3x3 products for the hot loops of the shooting pass. With Jet scalars,
 /// Eigen's cross products and matrix-vector products are out-of-line calls that build temporaries; these
 /// inline forms do the same operations (Eigen's order of summation, so results are bit-identical).

@@ -45,6 +45,17 @@ struct WarmStart {
   bool valid = false;
 };
 
+/// How a converged solution moves with uncertain model quantities theta (MODEL.md §8), from the implicit-
+/// function theorem on its equilibrium: the tip balance and, at every loaded node, the contact g = 0
+/// (complementarity is exact, so an unloaded node keeps lambda = 0 and a loaded one stays closed under a
+/// small change; a node at lambda = g = 0 is counted as open). One-sided derivatives at such kinks.
+struct Sensitivity {
+  bool ok = false;
+  std::string message;
+  Eigen::MatrixXd tip_position;   ///< 3 x P: d p(L) / d theta_k
+  Eigen::MatrixXd contact_force;  ///< nodes x P: d lambda_i / d theta_k, N per unit of theta_k
+};
+
 class ForwardSolver {
  public:
   explicit ForwardSolver(const Robot& robot, ForwardOptions options = {});
@@ -60,6 +71,12 @@ class ForwardSolver {
     WarmStart cold;
     return solve(loads, cold);
   }
+
+  /// Derivatives of the solution `solved` (the warm start a converged solve of `loads` left) with respect
+  /// to `parameters` quantities seeded by `seeds` (slot k = theta_k). Costs (6 + loaded nodes + P) / 6
+  /// differentiated passes.
+  Sensitivity sensitivity(const LoadCase& loads, const WarmStart& solved, const ContactSet* contacts,
+                          const ParameterSeeds& seeds, int parameters) const;
 
   const Robot& robot() const { return robot_; }
   double forceScale() const { return force_scale_; }
@@ -83,6 +100,15 @@ class ForwardSolver {
   int jetCables() const;
   Attempt newtonContact(const LoadCase& loads, const ShootingGrid& grid, const ContactSet& contacts, WarmStart& state,
                         PassRecord* record, std::vector<double>& gaps) const;
+  /// Rows (scaled tip balance 6, gap_i / L per candidate node, tip position 3 in m) differentiated with
+  /// respect to `columns`: indices < 6 + nodes are the scaled unknowns z, the others theta_(index - 6 - nodes).
+  template <int NC>
+  bool differentiate(const LoadCase& loads, const ShootingGrid& grid, const ContactSet& contacts,
+                     const CableDirections& directions, const Eigen::VectorXd& z, const std::vector<int>& columns,
+                     const ParameterSeeds* seeds, Eigen::MatrixXd& rows, Attempt& attempt) const;
+  template <int NC>
+  Sensitivity sensitivityWith(const LoadCase& loads, const WarmStart& solved, const ContactSet& contacts,
+                              const ParameterSeeds& seeds, int parameters) const;
   template <int NC>
   bool contactJacobian(const LoadCase& loads, const ShootingGrid& grid, const ContactSet& contacts,
                        const CableDirections& directions, const Eigen::VectorXd& z, ContactJacobian& jac,

@@ -1,5 +1,6 @@
 #pragma once
 // What one equilibrium problem applies to the robot: base pose, cable tensions, external loads (SI, world).
+#include <optional>
 #include <vector>
 
 #include "contactrod/model/material.hpp"
@@ -21,6 +22,11 @@ struct LoadCase {
   Vec3 tip_moment = Vec3::Zero();          ///< world frame, N m
   std::vector<PointLoad> point_loads;
   Branch branch = Branch::Loading;  ///< material and friction branch of this step (MODEL.md §4, §5)
+  /// Uncertain model quantities that an estimate varies from solve to solve (MODEL.md §8):
+  /// every stiffness and stress-strain curve of the robot scaled by this factor (> 0) ...
+  double stiffness_scale = 1.0;
+  /// ... and, when set, the friction coefficient of every cable in place of the robot's own.
+  std::optional<double> friction;
 
   /// The same loads scaled by lambda (base pose and branch unchanged): load continuation.
   LoadCase scaled(double lambda) const {

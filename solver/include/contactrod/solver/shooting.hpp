@@ -73,7 +73,37 @@ struct PassOutput {
   double piece_residual = 0.0;  ///< largest local chord mismatch before its final correction
 };
 
+/// Derivative slots of the uncertain model quantities (MODEL.md §8) in a Jacobian pass: each seeded
+/// quantity keeps its value from the load case and gets d/d(theta_k) = 1 (or dF/dtheta for a load) in
+/// Jet slot `slot` (< B). Unseeded quantities are constants of the pass.
+struct ParameterSeeds {
+  /// A point load whose force depends on theta_k: dF/dtheta_k = dforce (e.g. its direction for a magnitude).
+  struct LoadForce {
+    int load = 0, slot = -1;
+    Vec3 dforce = Vec3::Zero();
+  };
+  /// A point load whose arc length is theta_k (the grid keeps the load at the value in the load case).
+  struct LoadLocation {
+    int load = 0, slot = -1;
+  };
+  std::vector<int> tension;  ///< per cable: slot of its proximal tension, or -1 (empty: none)
+  int friction = -1;         ///< slot of the friction coefficient of every cable (LoadCase::friction)
+  int stiffness_scale = -1;  ///< slot of LoadCase::stiffness_scale
+  std::vector<LoadForce> load_force;
+  std::vector<LoadLocation> load_location;
+};
+
 namespace detail {
+
+/// The uncertain model quantities as scalars of one pass: friction coefficient per cable and the inverse
+/// stiffness scale, which divides the internal wrench before the constitutive law (scaling every
+/// stiffness and every stress-strain curve by kappa maps (n, m) to the strains of (n, m)/kappa).
+template <typename T>
+struct PassModel {
+  std::vector<T> friction;
+  T inverse_stiffness = T(1);
+  bool scaled = false;  ///< kappa != 1 or differentiated
+};
 
 template <typename T>
 struct CableRun {
@@ -96,9 +126,9 @@ struct StageOut {
 
 /// Strains and internal wrench at one point (MODEL.md §3 constitutive law plus the cable term above).
 template <typename T>
-void evaluatePoint(const Robot& robot, const Portion& portion, const LoadCase& lc, const Vec3T<T>& p,
-                   const Mat3T<T>& R, const Vec3T<T>& E, const Vec3T<T>& M, const std::vector<CableRun<T>>& runs,
-                   const std::vector<T>& span_tension, StageOut<T>& out) {
+void evaluatePoint(const Robot& robot, const Portion& portion, const LoadCase& lc, const PassModel<T>& model,
+                   const Vec3T<T>& p, const Mat3T<T>& R, const Vec3T<T>& E, const Vec3T<T>& M,
+                   const std::vector<CableRun<T>>& runs, const std::vector<T>& span_tension, StageOut<T>& out) {
   out.ok = true;
   Vec3T<T> n = E, m = M;
   for (const CableRun<T>& r : runs)
@@ -130,7 +160,12 @@ void evaluatePoint(const Robot& robot, const Portion& portion, const LoadCase& l
         nb -= f;
         mb -= cross3(r, f);
       }
-    portion.law.strains(nb, mb, lc.branch, out.v, out.u);
+    if (model.scaled) {
+      portion.law.strains(Vec3T<T>(nb * model.inverse_stiffness), Vec3T<T>(mb * model.inverse_stiffness), lc.branch,
+                          out.v, out.u);
+    } else {
+      portion.law.strains(nb, mb, lc.branch, out.v, out.u);
+    }
     if (!any_span) break;
     double change = 0.0;
     for (std::size_t c = 0; c < nc; ++c)
@@ -152,8 +187,8 @@ void evaluatePoint(const Robot& robot, const Portion& portion, const LoadCase& l
   // (the variation of t in the body frame is neglected; it vanishes on arcs of constant curvature).
   for (std::size_t c = 0; c < nc; ++c)
     if (runs[c].active && runs[c].continuous) {
-      const double mu = robot.cables()[c].description.friction;
-      if (mu == 0.0) continue;
+      const T& mu = model.friction[c];
+      if (isExactZero(mu)) continue;
       const Vec3T<T> turn = cross3(out.u, out.tangent_body[c]);
       const T t2 = turn.squaredNorm();
       using std::sqrt;

@@ -72,9 +72,10 @@ class ShootingPass {
   static constexpr int kMaxPieces = (N - B) / 2;
 
   ShootingPass(const Robot& robot, const ShootingGrid& grid, const LoadCase& lc, const CableDirections& guesses,
-               PassRecord* record, double piece_tolerance)
-      : robot_(robot), grid_(grid), lc_(lc), record_(record), piece_tol_(piece_tolerance) {
+               PassRecord* record, double piece_tolerance, const ParameterSeeds* seeds = nullptr)
+      : robot_(robot), grid_(grid), lc_(lc), record_(record), piece_tol_(piece_tolerance), seeds_(seeds) {
     out_.directions = guesses;
+    setUpModel();
   }
 
   /// Contact forces lambda_i (N, along each wall's normal) to apply at the candidate nodes, and where to
@@ -102,8 +103,11 @@ class ShootingPass {
     }
     // Every cable enters at guide 0 along the base axis with its proximal tension.
     std::vector<Opening> opens;
-    for (std::size_t c = 0; c < nc; ++c)
-      opens.push_back({static_cast<int>(c), 0, Vec3T<J>(st.R.col(2)), J(lc_.tensions[c])});
+    for (std::size_t c = 0; c < nc; ++c) {
+      J tension(lc_.tensions[c]);
+      if (seeds_ && c < seeds_->tension.size()) seed(tension, seeds_->tension[c], 1.0);
+      opens.push_back({static_cast<int>(c), 0, Vec3T<J>(st.R.col(2)), tension});
+    }
     std::size_t cursor = 0;
     while (ok()) {
       while (ok() && !opens.empty()) openAll(st, opens, cursor);
@@ -116,8 +120,12 @@ class ShootingPass {
     }
     E_tip = st.E;
     M_tip = st.M;
+    tip_position_ = st.p;
     return out_;
   }
+
+  /// p(L) of the last execute().
+  const Vec3T<J>& tipPosition() const { return tip_position_; }
 
  private:
   /// A guide reached by the shooting: the cable's incoming direction and tension there.
@@ -133,6 +141,56 @@ class ShootingPass {
   };
 
   bool ok() const { return out_.ok; }
+
+  static void seed(J& x, int slot, double derivative) {
+    if (slot >= 0 && slot < B) x.v[slot] += derivative;
+  }
+
+  /// The uncertain model quantities of this pass (MODEL.md §8) from the load case and the seeds.
+  void setUpModel() {
+    model_.friction.clear();
+    for (const CableRoute& c : robot_.cables()) {
+      J mu(lc_.friction.value_or(c.description.friction));
+      if (seeds_) seed(mu, seeds_->friction, 1.0);
+      model_.friction.push_back(mu);
+    }
+    const double kappa = lc_.stiffness_scale;
+    model_.inverse_stiffness = J(1.0 / kappa);
+    if (seeds_) seed(model_.inverse_stiffness, seeds_->stiffness_scale, -1.0 / (kappa * kappa));
+    model_.scaled = kappa != 1.0 || (seeds_ && seeds_->stiffness_scale >= 0);
+  }
+
+  /// A point load (MODEL.md §3): n(s+) = n(s-) - F at p(s). Moving its point of application to s + ds
+  /// leaves E = E(s-) over [s, s + ds] instead of E(s+), so with M' = -p' x E, p' = R v and q' = q u:
+  ///   dM = -ds (p'(s-) x E(s-) - p'(s+) x E(s+)),   dp = ds (p'(s-) - p'(s+)),   dq = q (ds (u(s-) - u(s+))),
+  /// the derivative with respect to its location. (u jumps where the centroid is offset from the axis, in
+  /// a cut: m_c = m - c x n; for an inextensible rod with a centred section only dM = -ds p' x F remains.)
+  void applyPointLoad(RodState<J>& st, int index, const Portion& por) {
+    Vec3T<J> force = lc_.point_loads[index].force.template cast<J>();
+    const ParameterSeeds::LoadLocation* moved = nullptr;
+    if (seeds_) {
+      for (const ParameterSeeds::LoadForce& lf : seeds_->load_force)
+        if (lf.load == index)
+          for (int i = 0; i < 3; ++i) seed(force[i], lf.slot, lf.dforce[i]);
+      for (const ParameterSeeds::LoadLocation& ll : seeds_->load_location)
+        if (ll.load == index && ll.slot >= 0) moved = &ll;
+    }
+    if (!moved) {
+      st.E -= force;
+      return;
+    }
+    evaluatePoint(robot_, por, lc_, model_, st.p, st.R, st.E, st.M, st.runs, st.span_tension, probe_);
+    const Vec3T<J> dp_before = mulMat(st.R, probe_.v), E_before = st.E, u_before = probe_.u;
+    st.E -= force;
+    evaluatePoint(robot_, por, lc_, model_, st.p, st.R, st.E, st.M, st.runs, st.span_tension, probe_);
+    const Vec3T<J> dp_after = mulMat(st.R, probe_.v);
+    J shift(0.0);
+    seed(shift, moved->slot, 1.0);
+    st.M -= shift * (cross3(dp_before, E_before) - cross3(dp_after, st.E));
+    st.p += shift * (dp_before - dp_after);
+    st.q = quatMultiply(st.q, quatExp(Vec3T<J>(shift * (u_before - probe_.u))));
+    st.R = quatToRotation(st.q);
+  }
   void fail(SolveStatus why, const std::string& msg) {
     if (!out_.ok) return;
     out_.ok = false;
@@ -168,7 +226,7 @@ class ShootingPass {
     run.tension = o.tension_in;
     st.span_tension[o.cable] = o.tension_in;
     const Vec3T<J> t_out = spanTangentWorld(st, o.cable, por);
-    const J ratio = guideTensionRatio(o.t_in, t_out, robot_.cables()[o.cable].description.friction, lc_.branch);
+    const J ratio = guideTensionRatio(o.t_in, t_out, model_.friction[o.cable], lc_.branch);
     if (valueOf(ratio) <= 0.0) return lockFailure(o);
     run.tension = o.tension_in * ratio;
     st.span_tension[o.cable] = run.tension;
@@ -357,7 +415,7 @@ class ShootingPass {
 
   bool openPiece(RodState<J>& st, const Opening& o, const Vec3T<J>& t_out) {
     CableRun<J>& run = st.runs[o.cable];
-    const J ratio = guideTensionRatio(o.t_in, t_out, robot_.cables()[o.cable].description.friction, lc_.branch);
+    const J ratio = guideTensionRatio(o.t_in, t_out, model_.friction[o.cable], lc_.branch);
     if (valueOf(ratio) <= 0.0) {
       lockFailure(o);
       return false;
@@ -381,7 +439,7 @@ class ShootingPass {
     const Portion& por = robot_.portions()[iv.portion];
     const double h = (iv.s1 - iv.s0) / iv.substeps;
     for (int k = 0; k < iv.substeps && ok(); ++k) {
-      evaluatePoint(robot_, por, lc_, st.p, st.R, st.E, st.M, st.runs, st.span_tension, stage_[0]);
+      evaluatePoint(robot_, por, lc_, model_, st.p, st.R, st.E, st.M, st.runs, st.span_tension, stage_[0]);
       recordNode(st, iv.s0 + k * h, iv.portion, stage_[0]);
       step(st, por, h);
     }
@@ -389,7 +447,7 @@ class ShootingPass {
     for (std::size_t c = 0; c < st.runs.size(); ++c)
       if (st.runs[c].active && st.runs[c].continuous) st.runs[c].tension = st.span_tension[c];
     if (record_) {  // the node at the end of the interval, still on this portion
-      evaluatePoint(robot_, por, lc_, st.p, st.R, st.E, st.M, st.runs, st.span_tension, stage_[0]);
+      evaluatePoint(robot_, por, lc_, model_, st.p, st.R, st.E, st.M, st.runs, st.span_tension, stage_[0]);
       recordNode(st, iv.s1, iv.portion, stage_[0]);
     }
     std::vector<Opening> opens;
@@ -399,7 +457,7 @@ class ShootingPass {
         continue;
       }
       if (ev.type == ShootingGrid::Event::Type::PointLoad) {
-        st.E -= lc_.point_loads[ev.index].force.template cast<J>();  // n(s+) = n(s-) - F at p(s)
+        applyPointLoad(st, ev.index, por);
         continue;
       }
       const int c = ev.cable;
@@ -464,7 +522,7 @@ class ShootingPass {
     probe = st.runs;
     probe[c].active = true;
     probe[c].continuous = true;
-    evaluatePoint(robot_, por, lc_, st.p, st.R, st.E, st.M, probe, st.span_tension, probe_);
+    evaluatePoint(robot_, por, lc_, model_, st.p, st.R, st.E, st.M, probe, st.span_tension, probe_);
     return mulMat(st.R, probe_.tangent_body[c]);
   }
 
@@ -487,7 +545,7 @@ class ShootingPass {
       std::vector<J>& tj = scratch_tension_;
       tj = st.span_tension;
       for (std::size_t c = 0; c < nc; ++c) tj[c] += J(a[j - 1] * h) * dT[j - 1][c];
-      evaluatePoint(robot_, por, lc_, pj, Rj, st.E, Mj, st.runs, tj, stage_[j]);
+      evaluatePoint(robot_, por, lc_, model_, pj, Rj, st.E, Mj, st.runs, tj, stage_[j]);
       dp[j] = mulMat(Rj, stage_[j].v);
       dM[j] = -cross3(dp[j], st.E);
       dT[j] = stage_[j].dtension;
@@ -606,6 +664,9 @@ class ShootingPass {
   const LoadCase& lc_;
   PassRecord* record_;
   double piece_tol_;
+  const ParameterSeeds* seeds_;
+  PassModel<J> model_;
+  Vec3T<J> tip_position_;
   PassOutput out_;
   int current_portion_ = 0;
   bool in_unit_ = false;
@@ -660,17 +721,22 @@ PassOutput shoot(const Robot& robot, const ShootingGrid& grid, const LoadCase& l
 }
 
 /// The same pass with contact forces at the candidate nodes of `contacts`; `gaps` receives their gaps.
+/// With `seeds`, uncertain model quantities carry derivatives in their slots; `tip_position` receives p(L).
 template <int B, int N>
 PassOutput shootWithContacts(const Robot& robot, const ShootingGrid& grid, const LoadCase& lc,
                              const CableDirections& guesses, const ContactSet& contacts,
                              const std::vector<ceres::Jet<double, N>>& forces,
                              std::vector<ceres::Jet<double, N>>& gaps, const Vec3T<ceres::Jet<double, N>>& E0,
                              const Vec3T<ceres::Jet<double, N>>& M0, Vec3T<ceres::Jet<double, N>>& E_tip,
-                             Vec3T<ceres::Jet<double, N>>& M_tip, PassRecord* record, double piece_tolerance) {
-  detail::ShootingPass<B, N> pass(robot, grid, lc, guesses, record, piece_tolerance);
+                             Vec3T<ceres::Jet<double, N>>& M_tip, PassRecord* record, double piece_tolerance,
+                             const ParameterSeeds* seeds = nullptr,
+                             Vec3T<ceres::Jet<double, N>>* tip_position = nullptr) {
+  detail::ShootingPass<B, N> pass(robot, grid, lc, guesses, record, piece_tolerance, seeds);
   gaps.assign(contacts.nodes().size(), ceres::Jet<double, N>(0.0));
   pass.setContacts(&contacts, &forces, &gaps);
-  return pass.execute(E0, M0, E_tip, M_tip);
+  PassOutput out = pass.execute(E0, M0, E_tip, M_tip);
+  if (tip_position) *tip_position = pass.tipPosition();
+  return out;
 }
 
 }  // namespace contactrod

@@ -1,0 +1,67 @@
+// Derivatives of a converged equilibrium with respect to uncertain model quantities (MODEL.md §8), by the
+// implicit-function theorem: with z_A the scaled base unknowns and the loaded nodes' forces, and F_A the
+// scaled tip balance and the loaded nodes' gaps, F_A(z_A, theta) = 0 along the solution, so
+//   dz_A/dtheta = -(dF_A/dz_A)^-1 dF_A/dtheta,   dp(L)/dtheta = dp/dz_A dz_A/dtheta + dp/dtheta.
+// All partial derivatives come from differentiated shooting passes (automatic, exact to rounding).
+#include <Eigen/LU>
+
+#include "contactrod/solver/forward_solver.hpp"
+
+namespace contactrod {
+
+Sensitivity ForwardSolver::sensitivity(const LoadCase& lc, const WarmStart& solved, const ContactSet* contacts,
+                                       const ParameterSeeds& seeds, int parameters) const {
+  const ContactSet none;
+  const ContactSet& set = contacts ? *contacts : none;
+  const int n = jetCables();
+  if (n <= 1) return sensitivityWith<1>(lc, solved, set, seeds, parameters);
+  if (n == 2) return sensitivityWith<2>(lc, solved, set, seeds, parameters);
+  return sensitivityWith<4>(lc, solved, set, seeds, parameters);
+}
+
+template <int NC>
+Sensitivity ForwardSolver::sensitivityWith(const LoadCase& lc, const WarmStart& solved, const ContactSet& contacts,
+                                           const ParameterSeeds& seeds, int parameters) const {
+  Sensitivity out;
+  const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
+  if (!solved.valid || (n > 0 && static_cast<int>(solved.contact_forces.size()) != n)) {
+    out.message = "the sensitivity needs the converged state of the same contact set";
+    return out;
+  }
+  Eigen::VectorXd z = Eigen::VectorXd::Zero(m);
+  z << solved.E0 / force_scale_, solved.M0 / moment_scale_,
+      Eigen::Map<const Eigen::VectorXd>(solved.contact_forces.data(), n) / force_scale_;
+  // z_A: the base unknowns and the loaded nodes; then the parameter columns.
+  std::vector<int> columns = {0, 1, 2, 3, 4, 5};
+  for (int i = 0; i < n; ++i)
+    if (z[6 + i] > 0.0) columns.push_back(6 + i);
+  const int k = static_cast<int>(columns.size());
+  for (int p = 0; p < parameters; ++p) columns.push_back(m + p);
+  const ShootingGrid grid = ShootingGrid::build(robot_, lc, options_.max_step, n > 0 ? &contacts : nullptr);
+  Eigen::MatrixXd rows;
+  Attempt attempt;
+  if (!differentiate<NC>(lc, grid, contacts, solved.directions, z, columns, &seeds, rows, attempt)) {
+    out.message = "differentiated pass failed: " + attempt.message;
+    return out;
+  }
+  // The equations of z_A are the rows of the same indices (tip balance 0..5, gap rows of the loaded nodes).
+  Eigen::MatrixXd A(k, k), B(k, parameters);
+  for (int r = 0; r < k; ++r) {
+    A.row(r) = rows.row(columns[r]).head(k);
+    B.row(r) = rows.row(columns[r]).tail(parameters);
+  }
+  const Eigen::FullPivLU<Eigen::MatrixXd> lu(A);
+  if (lu.rank() < k) {
+    out.message = "the equilibrium is singular (rank " + std::to_string(lu.rank()) + " of " + std::to_string(k) + ")";
+    return out;
+  }
+  const Eigen::MatrixXd X = -lu.solve(B);
+  out.tip_position = rows.bottomRows(3).rightCols(parameters) + rows.bottomRows(3).leftCols(k) * X;
+  out.contact_force = Eigen::MatrixXd::Zero(n, parameters);
+  for (int r = 6; r < k; ++r) out.contact_force.row(columns[r] - 6) = force_scale_ * X.row(r);
+  out.ok = out.tip_position.allFinite() && out.contact_force.allFinite();
+  if (!out.ok) out.message = "non-finite derivatives";
+  return out;
+}
+
+}  // namespace contactrod

@@ -1,0 +1,104 @@
+// The implicit-function derivatives of a converged equilibrium (ForwardSolver::sensitivity, MODEL.md §8)
+// against central finite differences of full forward solves, for every kind of uncertain quantity:
+// cable tension, friction coefficient, stiffness scale, point-load force and point-load location, in free
+// space and with contacts.
+#include <gtest/gtest.h>
+
+#include "contactrod/scenes/scene.hpp"
+#include "contactrod/solver/navigation_solver.hpp"
+
+namespace contactrod {
+namespace {
+
+// theta = (tension, friction, stiffness scale, load magnitude along -x, load location).
+LoadCase withTheta(LoadCase lc, const Eigen::VectorXd& theta, bool with_load) {
+  lc.tensions = {theta[0]};
+  lc.friction = theta[1];
+  lc.stiffness_scale = theta[2];
+  if (with_load) lc.point_loads = {PointLoad{theta[4], Vec3(-theta[3], 0.0, 0.0)}};
+  return lc;
+}
+
+ParameterSeeds seedsFor(bool with_load) {
+  ParameterSeeds seeds;
+  seeds.tension = {0};
+  seeds.friction = 1;
+  seeds.stiffness_scale = 2;
+  if (with_load) {
+    seeds.load_force.push_back({0, 3, Vec3(-1.0, 0.0, 0.0)});
+    seeds.load_location.push_back({0, 4});
+  }
+  return seeds;
+}
+
+struct Probe {
+  Vec3 tip;
+  std::vector<double> forces;
+};
+
+Probe solveAt(const ForwardSolver& solver, const LoadCase& lc, const WarmStart& from, const ContactSet* contacts) {
+  WarmStart warm = from;
+  const Solution sol = solver.solve(lc, warm, contacts);
+  EXPECT_TRUE(sol.converged()) << sol.message;
+  return {sol.tip().position, sol.contact_force};
+}
+
+void expectMatchesFiniteDifferences(const Robot& robot, const LoadCase& base, const Eigen::VectorXd& theta,
+                                    const Eigen::VectorXd& steps, bool with_load, const ContactSet* contacts,
+                                    double max_step = 0.0) {
+  ForwardOptions options;
+  options.max_step = max_step;
+  const ForwardSolver solver(robot, options);
+  WarmStart warm;
+  const LoadCase lc = withTheta(base, theta, with_load);
+  const Solution sol = solver.solve(lc, warm, contacts);
+  ASSERT_TRUE(sol.converged()) << sol.message;
+  const int P = static_cast<int>(theta.size());
+  const Sensitivity sens = solver.sensitivity(lc, warm, contacts, seedsFor(with_load), P);
+  ASSERT_TRUE(sens.ok) << sens.message;
+  for (int k = 0; k < P; ++k) {
+    Eigen::VectorXd up = theta, down = theta;
+    up[k] += steps[k];
+    down[k] -= steps[k];
+    const Probe a = solveAt(solver, withTheta(base, up, with_load), warm, contacts);
+    const Probe b = solveAt(solver, withTheta(base, down, with_load), warm, contacts);
+    const Vec3 fd = (a.tip - b.tip) / (2.0 * steps[k]);
+    const Vec3 ad = sens.tip_position.col(k);
+    EXPECT_LT((fd - ad).norm(), 1e-5 * fd.norm() + 1e-12) << "parameter " << k << ": fd " << fd.transpose()
+                                                           << " ift " << ad.transpose();
+    for (std::size_t i = 0; i < a.forces.size(); ++i) {
+      const double fdf = (a.forces[i] - b.forces[i]) / (2.0 * steps[k]);
+      EXPECT_NEAR(sens.contact_force(static_cast<Eigen::Index>(i), k), fdf, 1e-5 * std::abs(fdf) + 1e-7)
+          << "parameter " << k << " node " << i;
+    }
+  }
+}
+
+TEST(Sensitivity, FreeSpaceTipDerivativesMatchFiniteDifferences) {
+  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  Eigen::VectorXd theta(5), steps(5);
+  theta << 2.2, 0.1, 0.9, 0.15, 24.5e-3;  // a 150 mN load at 24.5 mm, inside a cut of section C  // a 150 mN load at 20.3 mm, inside a cut of section B
+  steps << 1e-4, 1e-5, 1e-5, 1e-5, 2e-7;
+  // The derivative with respect to the load's location is the continuum one; finite differences see the
+  // discrete solution, whose RK4 steps inside the cut change length with the location. Their difference
+  // falls at fourth order (3e-3 relative at the default step L/48, 1.5e-4 at 0.2 mm, 1.1e-5 at 0.1 mm),
+  // so the comparison runs at 0.05 mm.
+  expectMatchesFiniteDifferences(robot, LoadCase{}, theta, steps, true, nullptr, 5e-5);
+}
+
+TEST(Sensitivity, ContactForceAndTipDerivativesMatchFiniteDifferences) {
+  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  const auto walls = makeConstraints(scene.environment);
+  std::vector<const WallConstraint*> list;
+  for (const auto& w : walls) list.push_back(w.get());
+  const ContactSet contacts(robot, list, scene.solver.contact_spacing);
+  Eigen::VectorXd theta(3), steps(3);
+  theta << 3.6, 0.12, 1.05;
+  steps << 1e-4, 1e-5, 1e-5;
+  expectMatchesFiniteDifferences(robot, LoadCase{}, theta, steps, false, &contacts);
+}
+
+}  // namespace
+}  // namespace contactrod
