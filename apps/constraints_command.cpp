@@ -1,4 +1,4 @@
-// `contactrod constraints`: fit point, plane, sphere and cylinder constraints to a vessel mesh and write them as a
+// `contactrod constraints`: fit point, plane, sphere, cylinder and quadric constraints to a vessel mesh and write them as a
 // scene `environment:` block (docs/meshes.md).
 #include <unistd.h>
 
@@ -26,7 +26,7 @@ struct ConstraintsArgs {
   double sharp_angle = 45.0;
   double epsilon = 0.005;
   unsigned seed = 1;
-  bool no_planes = false, no_spheres = false, no_cylinders = false, no_corners = false;
+  bool no_planes = false, no_spheres = false, no_cylinders = false, no_quadrics = false, no_corners = false;
   bool quiet = false;
 };
 
@@ -74,6 +74,7 @@ int runConstraints(const ConstraintsArgs& args) {
   options.planes = !args.no_planes;
   options.spheres = !args.no_spheres;
   options.cylinders = !args.no_cylinders;
+  options.quadrics = !args.no_quadrics;
   options.corners = !args.no_corners;
 
   RepairedMesh mesh;
@@ -126,13 +127,13 @@ int runConstraints(const ConstraintsArgs& args) {
     return kExitInternal;
   }
   if (!args.quiet) {
-    std::size_t counts[4] = {0, 0, 0, 0};
+    std::size_t counts[5] = {0, 0, 0, 0, 0};
     for (const auto& f : fitted) {
       const std::string& k = f.description.kind;
-      ++counts[k == "plane" ? 0 : k == "cylinder" ? 1 : k == "sphere" ? 2 : 3];
+      ++counts[k == "plane" ? 0 : k == "cylinder" ? 1 : k == "sphere" ? 2 : k == "quadric" ? 3 : 4];
     }
-    std::fprintf(stderr, "contactrod: %zu planes, %zu cylinders, %zu spheres, %zu corners; wrote %s\n", counts[0],
-                 counts[1], counts[2], counts[3], args.out.c_str());
+    std::fprintf(stderr, "contactrod: %zu planes, %zu cylinders, %zu spheres, %zu quadrics, %zu corners; wrote %s\n",
+                 counts[0], counts[1], counts[2], counts[3], counts[4], args.out.c_str());
   }
   return kExitOk;
 }
@@ -144,8 +145,9 @@ Command addConstraintsCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "constraints",
       "Turn a vessel mesh into wall constraints: import it (STL ascii/binary, OBJ, PLY, OFF, VTP), weld, repair,\n"
-      "orient and cap it, then fit planes, cylinders and spheres (Efficient RANSAC + least squares) and put\n"
-      "points on sharp ridges that protrude into the lumen (inner corners of bends and bifurcations). Writes\n"
+      "orient and cap it, then fit planes, cylinders and spheres (Efficient RANSAC + least squares), quadrics\n"
+      "to smooth curved patches none of them explains (Taubin + Sampson refinement), and put points on\n"
+      "sharp ridges that protrude into the lumen (inner corners of bends and bifurcations). Writes\n"
       "an `environment:` block (SI) for a scene; each entry has a comment with its fit residual and source\n"
       "region. See docs/meshes.md. Exit status 2 for a mesh that cannot be used (the reason is printed).");
   cmd->add_option("mesh", args->mesh, "Mesh file: .stl, .obj, .ply, .off or .vtp")->required();
@@ -165,6 +167,7 @@ Command addConstraintsCommand(CLI::App& app) {
   cmd->add_flag("--no-planes", args->no_planes, "Do not fit planes");
   cmd->add_flag("--no-cylinders", args->no_cylinders, "Do not fit cylinders");
   cmd->add_flag("--no-spheres", args->no_spheres, "Do not fit spheres");
+  cmd->add_flag("--no-quadrics", args->no_quadrics, "Do not fit quadrics to smooth patches");
   cmd->add_flag("--no-corners", args->no_corners, "Do not look for sharp ridges");
   cmd->add_flag("-q,--quiet", args->quiet, "No summary line");
   return {cmd, [args] { return runConstraints(*args); }};

@@ -1,6 +1,6 @@
 # contactrod::meshes - vessel wall meshes: import (assimp, a VTP reader on tinyxml2 + zlib), repair and capping
 # (CGAL PMP), the mesh wall constraint (CGAL AABB tree), candidate contact regions (FCL), constraint extraction
-# (CGAL Efficient RANSAC) and phantoms. CGAL is compiled in three translation units only (mesh_repair, mesh_wall,
+# (CGAL Efficient RANSAC; quadrics by Taubin + a Sampson refinement in Ceres, quadric_fit.cpp only) and phantoms. CGAL is compiled in three translation units only (mesh_repair, mesh_wall,
 # ransac: about a minute each on 2 cores); its headers never reach a public header.
 # None of the CGAL parts used here needs CGAL_Eigen3_support (no jet fitting, region growing or skeletons).
 find_package(CGAL REQUIRED)
@@ -12,9 +12,9 @@ find_package(ZLIB REQUIRED)
 
 contactrod_add_library(NAME contactrod_meshes EXPORT_NAME meshes
   SOURCES src/triangle_mesh.cpp src/mesh_read.cpp src/vtp_reader.cpp src/mesh_repair.cpp src/mesh_wall.cpp
-          src/capsule_chain.cpp src/ransac.cpp src/extraction.cpp src/phantoms.cpp
+          src/capsule_chain.cpp src/ransac.cpp src/quadric_fit.cpp src/extraction.cpp src/phantoms.cpp
   PUBLIC_DEPS contactrod_geometry Eigen3::Eigen
-  PRIVATE_DEPS CGAL::CGAL fcl assimp::assimp tinyxml2::tinyxml2 ZLIB::ZLIB)
+  PRIVATE_DEPS CGAL::CGAL Ceres::ceres fcl assimp::assimp tinyxml2::tinyxml2 ZLIB::ZLIB)
 
 # Regenerates meshes/data/phantom_vessel_{a,b}.stl (not installed).
 add_executable(write_phantoms tools/write_phantoms.cpp)

@@ -504,6 +504,103 @@ TEST(MeshExtraction, EnvironmentBlockLoadsInAScene) {
   EXPECT_GE(scene.environment.size(), 4u);
 }
 
+namespace {
+/// The mesh `m` (mm) with its vertices scaled per axis, in metres: a circle becomes an ellipse, a sphere an
+/// ellipsoid (the faces keep their orientation for positive factors).
+TriangleMesh stretchedToMetres(TriangleMesh m, const Vector3d& factors) {
+  for (auto& v : m.vertices) v = 1e-3 * v.cwiseProduct(factors);
+  return m;
+}
+
+/// Largest difference of the exact distances of two walls over points between the wall and `depth` inside it,
+/// sampled on rays from `centre` through the wall points of `mesh` inside the region `roi`.
+double largestGapDifference(const WallConstraint& fitted, const WallConstraint& truth, const TriangleMesh& mesh,
+                            const Vector3d& centre, const std::pair<Vector3d, Vector3d>& roi, double depth) {
+  double worst = 0.0;
+  int used = 0;
+  for (std::size_t i = 0; i < mesh.vertices.size(); i += 7) {
+    const Vector3d& w = mesh.vertices[i];
+    if ((w.array() < roi.first.array()).any() || (w.array() > roi.second.array()).any()) continue;
+    for (const double t : {0.0, 0.5, 1.0}) {
+      const Vector3d p = w + t * depth * (centre - w).normalized();
+      worst = std::max(worst, std::abs(fitted.distance(p) - truth.distance(p)));
+    }
+    ++used;
+  }
+  EXPECT_GT(used, 100);
+  return worst;
+}
+}  // namespace
+
+TEST(MeshExtraction, EllipticCylinderIsRecoveredAsOneQuadric) {
+  // Semi-axes 4 mm (x) and 2.5 mm (y), 20 mm along z; RANSAC alone cuts such a wall into strips of cylinders.
+  const double a1 = 4e-3, a2 = 2.5e-3;
+  const TriangleMesh m = stretchedToMetres(tessellatedCylinder(1.0, 20.0, 160, 0.2), Vector3d(4, 2.5, 1));
+  const RepairedMesh mesh = repairMesh(m, "elliptic cylinder");
+  ExtractionOptions o;
+  o.roi = std::make_pair(Vector3d(-1, -1, 2e-3), Vector3d(1, 1, 18e-3));  // leave out the end faces
+  const auto fitted = extractConstraints(mesh, o);
+  const FittedConstraint* q = findKind(fitted, "quadric");
+  ASSERT_NE(q, nullptr) << environmentYaml(fitted, {});
+  EXPECT_EQ(findKind(fitted, "quadric", 1), nullptr);
+  EXPECT_EQ(findKind(fitted, "cylinder"), nullptr) << "the strips RANSAC found are replaced by the quadric";
+  EXPECT_FALSE(q->cutsLumen());
+  EXPECT_LT(q->rms_residual, 0.001 * a2);
+  EXPECT_GT(q->support, 10000u);
+  const auto wall = makeConstraint(q->description);
+  const QuadricConstraint truth = QuadricConstraint::ellipticCylinder("truth", Vector3d::Zero(), Vector3d::UnitZ(), a1, a2,
+                                                                      Vector3d::UnitX(), QuadricDistance::Exact);
+  // The robot is inside: positive on the axis, and the gap agrees with the true wall within 1 % of the semi-axes
+  // from the wall to 1 mm into the lumen.
+  EXPECT_NEAR(wall->distance(Vector3d(0, 0, 10e-3)), a2, 0.01 * a2);
+  const double worst = largestGapDifference(*wall, truth, mesh.wall, Vector3d(0, 0, 10e-3),
+                                            {Vector3d(-1, -1, 3e-3), Vector3d(1, 1, 17e-3)}, 1e-3);
+  EXPECT_LT(worst, 0.01 * a2);
+  std::printf("elliptic cylinder: quadric rms %.3g m, max %.3g m; largest gap difference %.3g m (%.3g %% of a2)\n",
+              q->rms_residual, q->max_residual, worst, 100 * worst / a2);
+  // Without quadrics RANSAC explains the wall by pieces only.
+  o.quadrics = false;
+  EXPECT_EQ(findKind(extractConstraints(mesh, o), "quadric"), nullptr);
+}
+
+TEST(MeshExtraction, EllipsoidPatchIsRecoveredAsAQuadric) {
+  // The upper half (z > 0.5 mm) of an ellipsoid of semi-axes 6, 4 and 3 mm.
+  const Vector3d semi(6e-3, 4e-3, 3e-3);
+  const RepairedMesh mesh = repairMesh(stretchedToMetres(icoSphere(1.0, 5), 1e3 * semi), "ellipsoid");
+  ExtractionOptions o;
+  o.roi = std::make_pair(Vector3d(-1, -1, 0.5e-3), Vector3d(1, 1, 1));
+  const auto fitted = extractConstraints(mesh, o);
+  const FittedConstraint* q = findKind(fitted, "quadric");
+  ASSERT_NE(q, nullptr) << environmentYaml(fitted, {});
+  EXPECT_EQ(findKind(fitted, "sphere"), nullptr);
+  EXPECT_FALSE(q->cutsLumen());
+  EXPECT_LT(q->region_min.z(), 0.6e-3);
+  const Eigen::Matrix3d A = Eigen::Vector3d(1 / (semi.x() * semi.x()), 1 / (semi.y() * semi.y()), 1 / (semi.z() * semi.z()))
+                                .asDiagonal();
+  const QuadricConstraint truth("truth", A, Vector3d::Zero(), -1.0, -1, QuadricDistance::Exact);
+  const auto wall = makeConstraint(q->description);
+  EXPECT_GT(wall->distance(Vector3d(0, 0, 1e-3)), 0.0);
+  const double worst = largestGapDifference(*wall, truth, mesh.wall, Vector3d(0, 0, 0),
+                                            {Vector3d(-1, -1, 0.8e-3), Vector3d(1, 1, 1)}, 1e-3);
+  EXPECT_LT(worst, 0.01 * semi.minCoeff());
+  std::printf("ellipsoid patch: quadric rms %.3g m, max %.3g m; largest gap difference %.3g m (%.3g %% of 3 mm)\n",
+              q->rms_residual, q->max_residual, worst, 100 * worst / semi.minCoeff());
+}
+
+TEST(MeshExtraction, QuadricEnvironmentBlockLoadsInAScene) {
+  const RepairedMesh mesh = repairMesh(stretchedToMetres(tessellatedCylinder(1.0, 20.0, 160, 0.2), Vector3d(4, 2.5, 1)),
+                                       "elliptic cylinder");
+  const std::string yaml = environmentYaml(extractConstraints(mesh), {"test"});
+  ASSERT_NE(yaml.find("type: quadric"), std::string::npos) << yaml;
+  std::ifstream in(std::string(CONTACTROD_SOURCE_DIR) + "/scenes/vsnc.yaml");
+  const std::string vsnc((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const Scene scene = parseScene(vsnc + yaml, "with_quadric.yaml");
+  const auto walls = makeConstraints(scene.environment);
+  int quadrics = 0;
+  for (const auto& w : walls) quadrics += w->kind() == "quadric";
+  EXPECT_EQ(quadrics, 1);
+}
+
 TEST(MeshExtraction, EmptyRegionOfInterestIsAnError) {
   const RepairedMesh mesh = repairMesh(toMetres(vesselA()), "vessel A");
   ExtractionOptions o;

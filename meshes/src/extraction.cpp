@@ -1,5 +1,6 @@
-// Constraint extraction: points and normals of the wall, RANSAC (ransac.cpp), least-squares refinement, sharp
-// ridges from dihedral angles, and the environment block writer. No CGAL here.
+// Constraint extraction: points and normals of the wall, RANSAC (ransac.cpp), least-squares refinement, quadrics
+// on smooth patches (quadric_fit.cpp), sharp ridges from dihedral angles, and the environment block writer. No
+// CGAL here.
 #include "contactrod/meshes/extraction.hpp"
 
 #include <Eigen/Eigenvalues>
@@ -12,6 +13,7 @@
 #include <limits>
 #include <map>
 #include <numeric>
+#include <optional>
 #include <random>
 #include <sstream>
 #include <unordered_map>
@@ -54,6 +56,110 @@ std::string number(double v) {
   return out.str();
 }
 std::string vec(const Eigen::Vector3d& v) { return "[" + number(v.x()) + ", " + number(v.y()) + ", " + number(v.z()) + "]"; }
+std::string matrix(const Eigen::Matrix3d& m) {
+  return "[" + vec(m.row(0).transpose()) + ", " + vec(m.row(1).transpose()) + ", " + vec(m.row(2).transpose()) + "]";
+}
+
+/// Union-find over integers 0..n-1 (path halving).
+struct DisjointSets {
+  std::vector<int> parent;
+  explicit DisjointSets(std::size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
+  int root(int x) {
+    while (parent[static_cast<std::size_t>(x)] != x)
+      x = parent[static_cast<std::size_t>(x)] = parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(x)])];
+    return x;
+  }
+  void join(int a, int b) { parent[static_cast<std::size_t>(root(a))] = root(b); }
+};
+
+void setSourceRegion(FittedConstraint& fc, const std::vector<Eigen::Vector3d>& src) {
+  fc.support = src.size();
+  fc.region_min = fc.region_max = src.front();
+  for (const auto& p : src) { fc.region_min = fc.region_min.cwiseMin(p); fc.region_max = fc.region_max.cwiseMax(p); }
+  fc.region_centroid = centroid(src);
+}
+
+/// The wall points grouped by smooth patch (patch id of each point; -1: none), in a deterministic order.
+std::map<int, std::vector<std::size_t>> pointsByPatch(const std::vector<int>& point_patch) {
+  std::map<int, std::vector<std::size_t>> patches;
+  for (std::size_t i = 0; i < point_patch.size(); ++i)
+    if (point_patch[i] >= 0) patches[point_patch[i]].push_back(i);
+  return patches;
+}
+
+/// The largest fraction of `patch` that one of the shapes (their inlier lists) has.
+double bestCoverage(const std::vector<std::size_t>& patch, const std::vector<int>& point_patch,
+                    const std::vector<std::vector<std::size_t>>& inliers_of) {
+  const int id = point_patch[patch.front()];
+  double best = 0.0;
+  for (const auto& inliers : inliers_of) {
+    const auto in_patch = std::count_if(inliers.begin(), inliers.end(), [&](std::size_t i) { return point_patch[i] == id; });
+    best = std::max(best, static_cast<double>(in_patch) / static_cast<double>(patch.size()));
+  }
+  return best;
+}
+
+/// Fits a quadric to a smooth patch; empty unless it fits (rms at most `rms_limit`, 95 % of the points within
+/// `epsilon`, the RANSAC inlier distance). The free side is where the points' free-side normals point.
+std::optional<FittedConstraint> quadricOfPatch(const std::vector<Eigen::Vector3d>& src,
+                                               const std::vector<Eigen::Vector3d>& src_normals, double epsilon,
+                                               double rms_limit) {
+  const QuadricFit fit = fitQuadric(src, 10.0 * rms_limit);
+  if (!fit.valid || !(fit.rms <= rms_limit)) return std::nullopt;
+  const QuadricConstraint surface("fit", fit.origin, fit.A, fit.b, fit.c, 1, QuadricDistance::Exact);
+  std::size_t within = 0;
+  double toward_positive = 0.0;
+  for (std::size_t i = 0; i < src.size(); ++i) {
+    if (std::abs(surface.distance(src[i])) <= epsilon) ++within;
+    toward_positive += src_normals[i].dot(surface.implicitGradient(src[i]));
+  }
+  if (static_cast<double>(within) < 0.95 * static_cast<double>(src.size())) return std::nullopt;
+  FittedConstraint fc;
+  setSourceRegion(fc, src);
+  fc.rms_residual = fit.rms;
+  fc.max_residual = fit.max;
+  fc.method = "quadric on a smooth patch: Taubin algebraic fit + Sampson-distance refinement (Ceres)";
+  ConstraintDescription& d = fc.description;
+  d.kind = "quadric";
+  d.matrices["A"] = fit.A;
+  d.vectors["b"] = fit.b;
+  d.vectors["origin"] = fit.origin;
+  d.scalars["c"] = fit.c;
+  d.scalars["free_side"] = toward_positive >= 0.0 ? 1.0 : -1.0;
+  d.options["distance"] = "exact";
+  return fc;
+}
+
+/// Quadrics for the smooth patches that no single plane, sphere or cylinder covers: a fitted quadric replaces the
+/// shapes that had most of their inliers in its patch (an elliptic cylinder, which RANSAC splits into strips of
+/// cylinders and planes, becomes one quadric). `inliers_of` lists the source points of each entry of `out`.
+void addQuadrics(const std::vector<Eigen::Vector3d>& points, const std::vector<Eigen::Vector3d>& normals,
+                 const std::vector<int>& point_patch, std::size_t min_points, double epsilon,
+                 const ExtractionOptions& options, std::vector<FittedConstraint>& out,
+                 std::vector<std::vector<std::size_t>>& inliers_of) {
+  int n_quadric = 0;
+  for (const auto& [id, patch] : pointsByPatch(point_patch)) {
+    if (patch.size() < min_points || bestCoverage(patch, point_patch, inliers_of) >= options.quadric_coverage) continue;
+    std::vector<Eigen::Vector3d> src, src_normals;
+    for (std::size_t i : patch) {
+      src.push_back(points[i]);
+      src_normals.push_back(normals[i]);
+    }
+    std::optional<FittedConstraint> fc = quadricOfPatch(src, src_normals, epsilon, options.quadric_rms * epsilon);
+    if (!fc) continue;
+    for (std::size_t k = out.size(); k-- > 0;) {
+      const auto& inliers = inliers_of[k];
+      const auto in_patch = std::count_if(inliers.begin(), inliers.end(), [&, id = id](std::size_t i) { return point_patch[i] == id; });
+      if (2 * static_cast<std::size_t>(in_patch) > inliers.size()) {
+        out.erase(out.begin() + static_cast<long>(k));
+        inliers_of.erase(inliers_of.begin() + static_cast<long>(k));
+      }
+    }
+    fc->description.id = "quadric_" + std::to_string(++n_quadric);
+    out.push_back(std::move(*fc));
+    inliers_of.push_back(patch);
+  }
+}
 
 }  // namespace
 
@@ -250,7 +356,9 @@ std::vector<FittedConstraint> extractConstraints(const RepairedMesh& repaired, c
   const std::size_t nf = mesh.triangles.size(), nv = mesh.vertices.size();
   std::vector<Eigen::Vector3d> fn(nf);
   std::vector<double> farea(nf);
+  std::vector<int> vertex_face(nv, -1);  // one face around each vertex
   for (std::size_t f = 0; f < nf; ++f) {
+    for (int v : mesh.triangles[f]) vertex_face[static_cast<std::size_t>(v)] = static_cast<int>(f);
     const auto& t = mesh.triangles[f];
     const Eigen::Vector3d c = (mesh.vertices[t[1]] - mesh.vertices[t[0]]).cross(mesh.vertices[t[2]] - mesh.vertices[t[0]]);
     farea[f] = 0.5 * c.norm();
@@ -271,10 +379,14 @@ std::vector<FittedConstraint> extractConstraints(const RepairedMesh& repaired, c
   std::vector<char> feature_vertex(nv, 0);
   struct Ridge { int a, b; };
   std::vector<Ridge> ridges;
+  DisjointSets smooth_patch(nf);  // faces joined across the edges that are not sharp
   for (const auto& [k, e] : edges) {
     if (e.f1 < 0) continue;
     const auto n0 = fn[static_cast<std::size_t>(e.f0)], n1 = fn[static_cast<std::size_t>(e.f1)];
-    if (n0.dot(n1) >= cos_sharp) continue;
+    if (n0.dot(n1) >= cos_sharp) {
+      smooth_patch.join(e.f0, e.f1);
+      continue;
+    }
     const int a = static_cast<int>(k >> 32), b = static_cast<int>(k & 0xFFFFFFFFu);
     feature_vertex[static_cast<std::size_t>(a)] = feature_vertex[static_cast<std::size_t>(b)] = 1;
     // The edge protrudes into the free side when the far corner of face 1 lies on the free side of face 0.
@@ -294,10 +406,12 @@ std::vector<FittedConstraint> extractConstraints(const RepairedMesh& repaired, c
   for (std::size_t f = 0; f < nf; ++f)
     for (int v : mesh.triangles[f]) vn[static_cast<std::size_t>(v)] += farea[f] * fn[f];
   std::vector<Eigen::Vector3d> points, normals;
+  std::vector<int> point_patch;  // the smooth patch of each point (a smooth vertex has all its faces in one)
   for (std::size_t v = 0; v < nv; ++v) {
     if (feature_vertex[v] || !inRoi(mesh.vertices[v]) || vn[v].norm() == 0.0) continue;
     points.push_back(mesh.vertices[v]);
     normals.push_back(vn[v].normalized());
+    point_patch.push_back(vertex_face[v] < 0 ? -1 : smooth_patch.root(vertex_face[v]));
   }
   std::vector<std::size_t> roi_faces;
   double roi_area = 0.0;
@@ -324,6 +438,7 @@ std::vector<FittedConstraint> extractConstraints(const RepairedMesh& repaired, c
         points.push_back(mesh.vertices[t[0]] + r1 * (mesh.vertices[t[1]] - mesh.vertices[t[0]]) +
                          r2 * (mesh.vertices[t[2]] - mesh.vertices[t[0]]));
         normals.push_back(fn[f]);
+        point_patch.push_back(smooth_patch.root(static_cast<int>(f)));
       }
     }
   }
@@ -332,19 +447,16 @@ std::vector<FittedConstraint> extractConstraints(const RepairedMesh& repaired, c
   const double diag = (hi - lo).norm();
 
   std::vector<FittedConstraint> out;
+  std::vector<std::vector<std::size_t>> inliers_of;  // the source points of each entry of `out`
   int n_plane = 0, n_sphere = 0, n_cyl = 0, n_corner = 0;
-  auto sourceBox = [](FittedConstraint& fc, const std::vector<Eigen::Vector3d>& src) {
-    fc.support = src.size();
-    fc.region_min = fc.region_max = src.front();
-    for (const auto& p : src) { fc.region_min = fc.region_min.cwiseMin(p); fc.region_max = fc.region_max.cwiseMax(p); }
-    fc.region_centroid = centroid(src);
-  };
+  const std::size_t min_support =
+      std::max<std::size_t>(30, static_cast<std::size_t>(options.min_support * static_cast<double>(points.size())));
   if ((options.planes || options.spheres || options.cylinders) && points.size() >= 10 && diag > 0.0) {
     RansacParameters rp;
     rp.epsilon = options.epsilon * diag;
     rp.cluster_epsilon = options.cluster_epsilon * diag;
     rp.normal_threshold = options.normal_threshold;
-    rp.min_points = std::max<std::size_t>(30, static_cast<std::size_t>(options.min_support * static_cast<double>(points.size())));
+    rp.min_points = min_support;
     rp.planes = options.planes;
     rp.spheres = options.spheres;
     rp.cylinders = options.cylinders;
@@ -361,7 +473,7 @@ std::vector<FittedConstraint> extractConstraints(const RepairedMesh& repaired, c
       for (std::size_t i : shape.inliers) { src.push_back(points[i]); mean_normal += normals[i]; }
       if (src.size() < 10) continue;
       FittedConstraint fc;
-      sourceBox(fc, src);
+      setSourceRegion(fc, src);
       fc.method = "Efficient RANSAC + least squares";
       ConstraintDescription& d = fc.description;
       if (shape.kind == RansacShape::Kind::Plane) {
@@ -402,8 +514,11 @@ std::vector<FittedConstraint> extractConstraints(const RepairedMesh& repaired, c
         fc.max_residual = f.max;
       }
       out.push_back(std::move(fc));
+      inliers_of.push_back(shape.inliers);
     }
   }
+  if (options.quadrics && diag > 0.0)
+    addQuadrics(points, normals, point_patch, min_support, options.epsilon * diag, options, out, inliers_of);
   // Unbounded fits that the rest of the wall crosses: some of the lumen lies past them.
   for (FittedConstraint& fc : out) {
     const std::unique_ptr<WallConstraint> wall = makeConstraint(fc.description);
@@ -412,9 +527,9 @@ std::vector<FittedConstraint> extractConstraints(const RepairedMesh& repaired, c
       if (wall->distance(v) < -2.0 * options.epsilon * diag) ++past;
     fc.cut_fraction = static_cast<double>(past) / static_cast<double>(std::max<std::size_t>(1, nv));
   }
-  // Order: planes, cylinders, spheres (RANSAC order is by size within a run; keep it within a kind).
+  // Order: planes, cylinders, spheres, quadrics (RANSAC order is by size within a run; keep it within a kind).
   std::stable_sort(out.begin(), out.end(), [](const FittedConstraint& x, const FittedConstraint& y) {
-    auto rank = [](const std::string& k) { return k == "plane" ? 0 : k == "cylinder" ? 1 : 2; };
+    auto rank = [](const std::string& k) { return k == "plane" ? 0 : k == "cylinder" ? 1 : k == "sphere" ? 2 : 3; };
     return rank(x.description.kind) < rank(y.description.kind);
   });
 
@@ -463,7 +578,7 @@ std::vector<FittedConstraint> extractConstraints(const RepairedMesh& repaired, c
         if ((q - target).norm() < best_d) { best_d = (q - target).norm(); best = q; }
       }
       FittedConstraint fc;
-      sourceBox(fc, src);
+      setSourceRegion(fc, src);
       // Residual: how far the ridge vertices are from their best straight line (0 for a straight edge).
       const Eigen::Vector3d c = centroid(src);
       Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
@@ -504,6 +619,7 @@ std::string environmentYaml(const std::vector<FittedConstraint>& constraints, co
     else
       out << "  ";
     out << "- {id: " << d.id << ", type: " << d.kind;
+    for (const auto& [k, v] : d.matrices) out << ", " << k << ": " << matrix(v);
     for (const auto& [k, v] : d.vectors) out << ", " << k << ": " << vec(v);
     for (const auto& [k, v] : d.scalars) out << ", " << k << ": " << number(v);
     for (const auto& [k, v] : d.options) out << ", " << k << ": " << v;

@@ -1,8 +1,10 @@
 #pragma once
 // Constraint extraction (issue 5 item 2): fits planes, spheres and cylinders to the wall (CGAL Efficient RANSAC,
-// then a least-squares refinement on the inliers) and points to sharp ridges that protrude into the lumen (the
-// inner corner of a bend or bifurcation), and writes them as a scene `environment:` block.
+// then a least-squares refinement on the inliers), quadrics to the smooth curved patches none of them explains
+// (Taubin + Sampson refinement), and points to sharp ridges that protrude into the lumen (the inner corner of a
+// bend or bifurcation), and writes them as a scene `environment:` block.
 #include <Eigen/Core>
+#include <limits>
 #include <optional>
 #include <string>
 #include <utility>
@@ -24,6 +26,14 @@ struct ExtractionOptions {
   double sharp_angle_deg = 45.0;     ///< edges whose faces turn by more than this are sharp
   std::size_t min_points = 20000;    ///< area-weighted samples are added to the vertices up to this many points
   bool planes = true, spheres = true, cylinders = true, corners = true;
+  /// Fit a quadric to each smooth patch (faces connected across edges that are not sharp) that no single plane,
+  /// sphere or cylinder covers (see quadric_coverage) and that the quadric fits (see quadric_rms).
+  bool quadrics = true;
+  /// A patch is left to the simpler shapes when one of them has at least this fraction of its points.
+  double quadric_coverage = 0.9;
+  /// A quadric is accepted when its rms distance to the patch is at most this fraction of the RANSAC epsilon and
+  /// at least 95 % of the points are within epsilon (the inlier test RANSAC applies to its shapes).
+  double quadric_rms = 0.5;
   unsigned seed = 1;  ///< RANSAC and sampling are deterministic for a given seed
 };
 
@@ -58,6 +68,21 @@ SphereFit fitSphere(const std::vector<Eigen::Vector3d>& points);
 /// Gauss-Newton from an initial axis (point, direction) and radius.
 CylinderFit fitCylinder(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& axis_point,
                         const Eigen::Vector3d& axis_direction, double radius);
+/// F(x) = (x - origin)^T A (x - origin) + b^T (x - origin) + c, scaled so that |grad F| = 1 on average over the
+/// points (F is then close to the signed distance near the wall); rms and max are exact Euclidean distances of
+/// the points to F = 0. `valid` is false for too few points or a degenerate or empty quadric.
+struct QuadricFit {
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  double c = 0.0, rms = 0.0, max = 0.0;
+  bool valid = false;
+};
+/// Taubin's algebraic fit (the generalised eigenproblem of the monomial moments against their gradient moments),
+/// refined by minimising the Sampson distance F/|grad F| with Ceres (coefficients on the unit sphere) when the
+/// algebraic fit is within `refine_below` (m, rms) of the points.
+QuadricFit fitQuadric(const std::vector<Eigen::Vector3d>& points,
+                      double refine_below = std::numeric_limits<double>::infinity());
 
 /// The `environment:` block (YAML): one flow map per constraint, preceded by a comment with its fit residual and
 /// source region; `header` lines are written as comments first. Constraints that cut the lumen (cutsLumen()) are
