@@ -53,3 +53,6 @@ target_compile_definitions(test_meshes_cli PRIVATE CONTACTROD_SOURCE_DIR="${PROJ
 # Derivatives of the equilibrium with respect to uncertain quantities (estimation, MODEL.md §8).
 contactrod_test(test_sensitivity contactrod_scenes)
 target_compile_definitions(test_sensitivity PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# Estimation from the tip position (MODEL.md §8).
+contactrod_test(test_estimation contactrod_scenes)
+target_compile_definitions(test_estimation PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

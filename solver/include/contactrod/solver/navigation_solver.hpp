@@ -23,6 +23,8 @@ class NavigationSolver {
   /// Solve the next step of the sequence. The contact set used is contactSet() afterwards.
   Solution step(const LoadCase& loads);
   const ContactSet& contactSet() const { return contacts_; }
+  /// The converged state of the last successful step (for the contact set contactSet()).
+  const WarmStart& warmStart() const { return warm_; }
 
  private:
   const Robot& robot_;

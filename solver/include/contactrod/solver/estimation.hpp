@@ -1,0 +1,114 @@
+#pragma once
+// What an estimate from the tip position knows and what it reports (MODEL.md §8): the uncertain model
+// quantities with their priors, the free point loads that no geometry explains, one step's measurements,
+// and the estimate of one step with its 1-sigma uncertainty and an honest status.
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "contactrod/solver/load_case.hpp"
+#include "contactrod/solver/solution.hpp"
+
+namespace contactrod {
+
+/// A Gaussian prior N(mean, sigma^2) on a scalar quantity, and the bounds it must stay within.
+struct Prior {
+  double mean = 0.0;
+  double sigma = 0.0;  ///< > 0; the quantity is estimated
+  double lower = -1e300, upper = 1e300;
+};
+
+/// A point load at an unknown place of a candidate interval (weights, obstacles no wall explains):
+/// magnitude >= 0 along a given direction, or a free force vector. A prior N(0, magnitude_sigma^2) on
+/// its magnitude ("minimum force") regularises it; without one (sigma 0) only the tip determines it.
+struct FreeLoad {
+  std::string id;
+  double s_min = 0.0, s_max = 0.0;     ///< candidate interval of its location, m (equal: a known location)
+  std::optional<Vec3> direction;       ///< unit, world frame; empty: the direction is estimated too
+  double magnitude_sigma = 0.0;        ///< N; 0 = no regularising prior
+  std::vector<int> steps;              ///< indices of the steps it acts in; empty: all
+  bool actsIn(int step) const;
+};
+
+/// The uncertain quantities of an estimate. Sequence constants (friction, stiffness scale) carry their
+/// posterior of one step into the next as its prior when `carry_posterior` is set (a recursive Bayesian
+/// estimate of constants); the cable tension is measured anew at every step.
+struct EstimationSetup {
+  std::optional<Prior> friction;         ///< friction coefficient of every cable
+  std::optional<Prior> stiffness_scale;  ///< every stiffness and stress-strain curve scaled by this
+  bool tension_uncertain = true;         ///< proximal tensions within the step's tension_sigma
+  std::vector<FreeLoad> free_loads;
+  bool carry_posterior = true;
+  int max_iterations = 50;               ///< trust-region iterations per step
+  double inconsistent_sigmas = 5.0;      ///< a tip residual beyond this many sigma: the model cannot reach it
+};
+
+/// One step's measurements: the loads as measured (tensions, base pose, known loads) and the tip.
+struct StepMeasurement {
+  LoadCase loads;
+  Vec3 tip = Vec3::Zero();            ///< measured tip position, world, m
+  double tip_sigma = 0.0;             ///< m, > 0
+  std::vector<double> tension_sigma;  ///< per cable, N (0 = known exactly)
+};
+
+enum class EstimateStatus {
+  Converged,     ///< the objective converged and every estimated quantity is determined
+  IllPosed,      ///< the measurements and priors cannot determine some quantity (rank deficient)
+  Inconsistent,  ///< converged, but the tip residual is far beyond its sigma: the tip is out of the model's reach
+  NotConverged,  ///< the trust-region solve stopped without convergence
+  Failed         ///< the forward model failed at the start (no estimate)
+};
+const char* toString(EstimateStatus status);
+
+/// An estimated quantity with its prior and its 1-sigma (empty when ill-posed).
+struct EstimatedQuantity {
+  std::string name;  ///< e.g. friction, stiffness_scale, tension[0], load.magnitude, load.location
+  double value = 0.0;
+  std::optional<double> sigma;
+  std::optional<double> prior, prior_sigma;
+};
+
+/// Rank and condition of the whitened Jacobian of the objective (tip and priors) with respect to the
+/// estimated quantities, each scaled by its prior sigma (or by its value's scale without a prior); and the
+/// rank the tip measurement alone gives.
+struct Observability {
+  int parameters = 0;
+  int rank = 0;
+  int tip_rank = 0;
+  double condition = 0.0;  ///< largest over smallest singular value (inf when rank deficient)
+};
+
+/// 1-sigma of a wall's reported contact (MODEL.md §8), by linear propagation of the parameter covariance
+/// through the exact sensitivities of the contact forces. The location sigma adds the spacing of the
+/// candidate nodes (uniform quantisation, h / sqrt(12)): a point contact rests on one node at a time.
+struct ContactUncertainty {
+  std::optional<double> magnitude_sigma, location_sigma;
+};
+
+/// The estimate of a free load in one step.
+struct FreeLoadEstimate {
+  std::string id;
+  Vec3 force = Vec3::Zero();
+  double magnitude = 0.0, location = 0.0;
+  std::optional<double> magnitude_sigma, location_sigma;
+};
+
+struct StepEstimate {
+  EstimateStatus status = EstimateStatus::Failed;
+  std::string message;
+  LoadCase loads;      ///< the load case at the estimate (estimated tensions, free loads as point loads)
+  Solution solution;   ///< the forward solution at the estimate
+  std::vector<EstimatedQuantity> quantities;
+  std::vector<FreeLoadEstimate> free_loads;
+  std::vector<ContactUncertainty> contact_uncertainty;  ///< per wall, as solution.contacts
+  Vec3 measured_tip = Vec3::Zero();
+  double tip_sigma = 0.0;
+  Vec3 tip_residual = Vec3::Zero();  ///< estimated minus measured tip, m
+  Observability observability;
+  double cost = 0.0;   ///< 1/2 sum of squared whitened residuals at the estimate
+  int iterations = 0;  ///< trust-region iterations
+  int forward_solves = 0;
+  double time_s = 0.0;
+};
+
+}  // namespace contactrod

@@ -1,0 +1,328 @@
+#include "contactrod/solver/estimator.hpp"
+
+#include <ceres/ceres.h>
+#include <ceres/normal_prior.h>
+
+#include <Eigen/SVD>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "contactrod/solver/tip_measurement.hpp"
+
+namespace contactrod {
+
+const char* toString(EstimateStatus status) {
+  switch (status) {
+    case EstimateStatus::Converged: return "converged";
+    case EstimateStatus::IllPosed: return "ill_posed";
+    case EstimateStatus::Inconsistent: return "inconsistent";
+    case EstimateStatus::NotConverged: return "not_converged";
+    case EstimateStatus::Failed: return "failed";
+  }
+  return "unknown";
+}
+
+namespace {
+
+using Kind = UncertainParameters::Kind;
+
+/// The priors of theta as one ceres::NormalPrior, r = A (theta - b) with A = diag(1 / sigma) on the rows of
+/// the quantities that have one.
+ceres::CostFunction* priorCost(const UncertainParameters& params) {
+  const int P = params.size();
+  std::vector<int> rows;
+  for (int k = 0; k < P; ++k)
+    if (params.entries()[k].prior && params.entries()[k].prior->sigma > 0.0) rows.push_back(k);
+  if (rows.empty()) return nullptr;
+  ceres::Matrix A = ceres::Matrix::Zero(static_cast<int>(rows.size()), P);
+  ceres::Vector b = ceres::Vector::Zero(P);
+  for (int r = 0; r < static_cast<int>(rows.size()); ++r) {
+    const Prior& prior = *params.entries()[rows[r]].prior;
+    A(r, rows[r]) = 1.0 / prior.sigma;
+    b[rows[r]] = prior.mean;
+  }
+  for (int k = 0; k < P; ++k)
+    if (params.entries()[k].prior) b[k] = params.entries()[k].prior->mean;
+  return new ceres::NormalPrior(A, b);
+}
+
+/// Coordinates the data cannot see whatever the measurement: the location of a free load that the estimate
+/// has set to zero (a zero force has no place). They are held fixed for the covariance and reported without
+/// a sigma.
+std::vector<int> undeterminedCoordinates(const UncertainParameters& params, const std::vector<double>& theta) {
+  std::vector<int> out;
+  for (int j = 0; j < static_cast<int>(params.freeLoads().size()); ++j) {
+    double magnitude = 0.0;
+    for (int k = 0; k < params.size(); ++k) {
+      const auto& e = params.entries()[k];
+      if (e.index != j) continue;
+      if (e.kind == Kind::LoadMagnitude) magnitude = std::abs(theta[k]);
+      if (e.kind == Kind::LoadForce) magnitude = std::hypot(magnitude, theta[k]);
+    }
+    const int loc = params.find(Kind::LoadLocation, j);
+    if (loc >= 0 && magnitude < 1e-6) out.push_back(loc);
+  }
+  return out;
+}
+
+/// Rank and condition of the whitened Jacobian (rows: tip, then priors) of the determined coordinates, with
+/// unit-norm columns so that the answer does not depend on units.
+Observability observe(const Eigen::MatrixXd& J, const std::vector<int>& kept) {
+  Observability o;
+  o.parameters = static_cast<int>(kept.size());
+  if (kept.empty()) return o;
+  Eigen::MatrixXd A(J.rows(), static_cast<Eigen::Index>(kept.size()));
+  for (std::size_t c = 0; c < kept.size(); ++c) {
+    A.col(c) = J.col(kept[c]);
+    const double n = A.col(c).norm();
+    if (n > 0.0) A.col(c) /= n;
+  }
+  auto rankOf = [](const Eigen::MatrixXd& M, double* condition) {
+    const Eigen::JacobiSVD<Eigen::MatrixXd> svd(M);
+    const Eigen::VectorXd sv = svd.singularValues();
+    int r = 0;
+    for (int i = 0; i < sv.size(); ++i) r += sv[i] > 1e-8 * sv[0] ? 1 : 0;
+    if (condition)
+      *condition = (r < M.cols() || sv.size() < M.cols()) ? std::numeric_limits<double>::infinity()
+                                                          : sv[0] / sv[sv.size() - 1];
+    return r;
+  };
+  o.rank = rankOf(A, &o.condition);
+  o.tip_rank = rankOf(A.topRows(3), nullptr);
+  return o;
+}
+
+}  // namespace
+
+Estimator::Estimator(const Robot& robot, ForwardOptions options, std::vector<const WallConstraint*> walls,
+                     ContactOptions contact, EstimationSetup setup)
+    : robot_(robot),
+      solver_(robot, options),
+      initial_(robot, options, walls, contact),
+      setup_(std::move(setup)),
+      contact_(contact),
+      friction_(setup_.friction),
+      stiffness_(setup_.stiffness_scale) {}
+
+StepEstimate Estimator::step(const StepMeasurement& m, int index) {
+  const auto t0 = std::chrono::steady_clock::now();
+  StepEstimate out;
+  out.measured_tip = m.tip;
+  out.tip_sigma = m.tip_sigma;
+  const UncertainParameters params(setup_, friction_, stiffness_, m, index);
+  const int P = params.size();
+  std::vector<double> theta = params.initial();
+  // Warm start along the sequence: the quantities of the step before (not the tensions: measured anew).
+  for (int k = 0; k < P; ++k) {
+    const auto& e = params.entries()[k];
+    if (e.kind == Kind::Tension) continue;
+    for (const EstimatedQuantity& q : last_)
+      if (q.name == e.name) theta[k] = std::clamp(q.value, e.lower, e.upper);
+  }
+  // The model at the initial guess (contact-free shape, candidate regions, contact solve).
+  Solution start = initial_.step(params.apply(theta.data()));
+  if (!start.converged()) {
+    out.status = EstimateStatus::Failed;
+    out.message = std::string("the model fails at the initial guess: ") + toString(start.status) + ": " + start.message;
+    out.loads = params.apply(theta.data());
+    out.solution = std::move(start);
+    return out;
+  }
+
+  ceres::Solver::Summary summary;
+  std::unique_ptr<ceres::Problem> problem;
+  TipMeasurementCost* tip = nullptr;
+  ContactSet contacts;
+  Solution final_solution;
+  // At most two rounds: a second one when the candidate nodes at the estimate differ from those at the start.
+  for (int round = 0; round < 2; ++round) {
+    contacts = initial_.contactSet();
+    problem = std::make_unique<ceres::Problem>();
+    tip = new TipMeasurementCost(solver_, &contacts, params, m.tip, m.tip_sigma, initial_.warmStart());
+    problem->AddResidualBlock(tip, nullptr, theta.data());
+    if (ceres::CostFunction* prior = priorCost(params)) problem->AddResidualBlock(prior, nullptr, theta.data());
+    for (int k = 0; k < P; ++k) {
+      const auto& e = params.entries()[k];
+      if (e.lower > -1e299) problem->SetParameterLowerBound(theta.data(), k, e.lower);
+      if (e.upper < 1e299) problem->SetParameterUpperBound(theta.data(), k, e.upper);
+    }
+    ceres::Solver::Options options;
+    options.minimizer_type = ceres::TRUST_REGION;
+    options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+    options.linear_solver_type = ceres::DENSE_QR;
+    options.max_num_iterations = setup_.max_iterations;
+    options.function_tolerance = 1e-12;
+    options.gradient_tolerance = 1e-14;
+    options.parameter_tolerance = 1e-12;
+    options.num_threads = 1;
+    options.logging_type = ceres::SILENT;
+    ceres::Solve(options, problem.get(), &summary);
+    out.iterations += static_cast<int>(summary.iterations.size()) - 1;
+    out.forward_solves += tip->forwardSolves();
+    // The reported model at the estimate, with the candidate nodes it selects itself.
+    final_solution = initial_.step(params.apply(theta.data()));
+    if (!final_solution.converged() || initial_.contactSet().sameNodes(contacts)) break;
+  }
+  out.loads = params.apply(theta.data());
+  out.solution = final_solution;
+  if (!final_solution.converged()) {
+    out.status = EstimateStatus::Failed;
+    out.message = std::string("the model fails at the estimate: ") + final_solution.message;
+    return out;
+  }
+  // The covariance problem uses the final candidate nodes.
+  if (!initial_.contactSet().sameNodes(contacts)) {
+    contacts = initial_.contactSet();
+    problem = std::make_unique<ceres::Problem>();
+    tip = new TipMeasurementCost(solver_, &contacts, params, m.tip, m.tip_sigma, initial_.warmStart());
+    problem->AddResidualBlock(tip, nullptr, theta.data());
+    if (ceres::CostFunction* prior = priorCost(params)) problem->AddResidualBlock(prior, nullptr, theta.data());
+  }
+  out.tip_residual = final_solution.tip().position - m.tip;
+
+  // Observability: the whitened Jacobian at the estimate.
+  const std::vector<int> fixed = undeterminedCoordinates(params, theta);
+  std::vector<int> kept;
+  for (int k = 0; k < P; ++k)
+    if (std::find(fixed.begin(), fixed.end(), k) == fixed.end()) kept.push_back(k);
+  double cost = 0.0;
+  ceres::CRSMatrix crs;
+  problem->Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, &crs);
+  out.cost = cost;
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
+  for (int r = 0; r < crs.num_rows; ++r)
+    for (int i = crs.rows[r]; i < crs.rows[r + 1]; ++i) J(r, crs.cols[i]) = crs.values[i];
+  out.observability = observe(J, kept);
+  const bool ill_posed = out.observability.rank < out.observability.parameters;
+
+  // Covariance of theta (Gauss-Newton, ceres::Covariance), undetermined coordinates held fixed.
+  Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(P, P);
+  bool have_cov = false;
+  if (!ill_posed && P > 0) {
+    if (!fixed.empty()) problem->SetManifold(theta.data(), new ceres::SubsetManifold(P, fixed));
+    ceres::Covariance::Options copt;
+    copt.algorithm_type = ceres::DENSE_SVD;
+    copt.num_threads = 1;
+    ceres::Covariance covariance(copt);
+    std::vector<std::pair<const double*, const double*>> blocks = {{theta.data(), theta.data()}};
+    if (covariance.Compute(blocks, problem.get())) {
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> c(P, P);
+      covariance.GetCovarianceBlock(theta.data(), theta.data(), c.data());
+      cov = c;
+      have_cov = cov.allFinite();
+    }
+  }
+  auto sigmaOf = [&](const Eigen::RowVectorXd& g) -> std::optional<double> {
+    if (!have_cov) return std::nullopt;
+    return std::sqrt(std::max(0.0, (g * cov * g.transpose())(0, 0)));
+  };
+
+  // Estimated quantities.
+  for (int k = 0; k < P; ++k) {
+    const auto& e = params.entries()[k];
+    EstimatedQuantity q;
+    q.name = e.name;
+    q.value = theta[k];
+    if (std::find(fixed.begin(), fixed.end(), k) == fixed.end()) q.sigma = sigmaOf(Eigen::RowVectorXd::Unit(P, k));
+    if (e.prior) {
+      q.prior = e.prior->mean;
+      q.prior_sigma = e.prior->sigma;
+    }
+    out.quantities.push_back(q);
+  }
+  // Free loads: force, magnitude and location with their sigmas.
+  for (int j = 0; j < static_cast<int>(params.freeLoads().size()); ++j) {
+    FreeLoadEstimate f;
+    f.id = params.freeLoads()[j]->id;
+    const PointLoad& pl = out.loads.point_loads[params.pointLoadIndex(j)];
+    f.force = pl.force;
+    f.magnitude = pl.force.norm();
+    f.location = pl.s;
+    Eigen::RowVectorXd g = Eigen::RowVectorXd::Zero(P);
+    if (const int k = params.find(Kind::LoadMagnitude, j); k >= 0) g[k] = 1.0;
+    for (int axis = 0; axis < 3; ++axis)
+      if (const int k = params.find(Kind::LoadForce, j, axis); k >= 0 && f.magnitude > 0.0)
+        g[k] = pl.force[axis] / f.magnitude;
+    f.magnitude_sigma = sigmaOf(g);
+    if (const int k = params.find(Kind::LoadLocation, j); k >= 0) {
+      if (std::find(fixed.begin(), fixed.end(), k) == fixed.end()) f.location_sigma = sigmaOf(Eigen::RowVectorXd::Unit(P, k));
+    } else {
+      f.location_sigma = 0.0;  // a known location
+    }
+    out.free_loads.push_back(f);
+  }
+  // Contacts: the covariance through the exact sensitivities d lambda / d theta.
+  out.contact_uncertainty.assign(final_solution.contacts.size(), {});
+  const ContactSet& set = initial_.contactSet();
+  const Sensitivity sens =
+      P > 0 ? solver_.sensitivity(out.loads, initial_.warmStart(), &set, params.seeds(), P) : Sensitivity{};
+  if (have_cov && sens.ok) {
+    for (std::size_t w = 0; w < final_solution.contacts.size(); ++w) {
+      const WallContact& c = final_solution.contacts[w];
+      ContactUncertainty& u = out.contact_uncertainty[w];
+      if (c.active_nodes == 0 || c.magnitude <= 0.0) {
+        u.magnitude_sigma = 0.0;  // no contact; a one-sided quantity at its bound
+        continue;
+      }
+      const Vec3 dir = c.force / c.magnitude;
+      Eigen::RowVectorXd g_mag = Eigen::RowVectorXd::Zero(P), g_loc = Eigen::RowVectorXd::Zero(P);
+      double total = 0.0, spacing = robot_.length();
+      double prev_s = -1.0;
+      for (std::size_t i = 0; i < set.nodes().size(); ++i) {
+        const ContactNode& node = set.nodes()[i];
+        if (node.wall != static_cast<int>(w) || i >= final_solution.contact_force.size()) continue;
+        if (prev_s >= 0.0) spacing = std::min(spacing, node.s - prev_s);
+        prev_s = node.s;
+        const double lambda = final_solution.contact_force[i];
+        if (!(lambda > 0.0)) continue;
+        Vec3 p = Vec3::Zero();
+        for (const RodNode& rn : final_solution.nodes)
+          if (std::abs(rn.s - node.s) < 1e-12) p = rn.position;
+        const Vec3 n = set.walls()[node.wall]->query(p).normal;
+        g_mag += dir.dot(n) * sens.contact_force.row(static_cast<Eigen::Index>(i));
+        g_loc += (node.s - c.location) * sens.contact_force.row(static_cast<Eigen::Index>(i));
+        total += lambda;
+      }
+      u.magnitude_sigma = sigmaOf(g_mag);
+      if (total > 0.0) {
+        const std::optional<double> s = sigmaOf(g_loc / total);
+        if (s) u.location_sigma = std::sqrt(*s * *s + spacing * spacing / 12.0);
+      }
+    }
+  }
+
+  // Status.
+  const double residual_sigmas = out.tip_residual.norm() / m.tip_sigma;
+  if (ill_posed) {  // first: an ill-posed problem need not converge, and that is not the news
+    out.status = EstimateStatus::IllPosed;
+    out.message = "the tip and the priors determine only " + std::to_string(out.observability.rank) + " of " +
+                  std::to_string(out.observability.parameters) +
+                  " estimated quantities: add a prior or a measurement";
+  } else if (summary.termination_type != ceres::CONVERGENCE) {
+    out.status = EstimateStatus::NotConverged;
+    out.message = summary.message;
+  } else if (residual_sigmas > setup_.inconsistent_sigmas) {
+    out.status = EstimateStatus::Inconsistent;
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "the model cannot reach the measured tip: residual %.3g mm = %.1f sigma",
+                  out.tip_residual.norm() * 1e3, residual_sigmas);
+    out.message = buf;
+  } else {
+    out.status = EstimateStatus::Converged;
+  }
+  // The posterior of the sequence constants becomes the next step's prior.
+  if (out.status == EstimateStatus::Converged && setup_.carry_posterior) {
+    for (const EstimatedQuantity& q : out.quantities) {
+      if (!q.sigma || !(*q.sigma > 0.0)) continue;
+      if (q.name == "friction" && friction_) friction_ = Prior{q.value, *q.sigma, friction_->lower, friction_->upper};
+      if (q.name == "stiffness_scale" && stiffness_)
+        stiffness_ = Prior{q.value, *q.sigma, stiffness_->lower, stiffness_->upper};
+    }
+  }
+  if (out.status != EstimateStatus::NotConverged) last_ = out.quantities;
+  out.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+}  // namespace contactrod

@@ -1,0 +1,217 @@
+// Estimation from the tip position (MODEL.md §8, issue 4): recovery from synthetic truth made by the
+// forward model, ill-posed problems reported as such, the covariance against the tip sigma, the residual
+// derivatives against finite differences, and an unreachable tip.
+#include <gtest/gtest.h>
+
+#include "contactrod/scenes/scene.hpp"
+#include "contactrod/solver/estimator.hpp"
+#include "contactrod/solver/tip_measurement.hpp"
+
+namespace contactrod {
+namespace {
+
+struct Walls {
+  std::vector<std::unique_ptr<WallConstraint>> owned;
+  std::vector<const WallConstraint*> list;
+  explicit Walls(const Scene& scene) : owned(makeConstraints(scene.environment)) {
+    for (const auto& w : owned) list.push_back(w.get());
+  }
+};
+
+// The wall scene at 3.6 N: the tip presses on the flat wall (one contact).
+TEST(Estimation, NoiseFreeRecoveryOfOneContactForce) {
+  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  const Walls walls(scene);
+  LoadCase truth_loads;
+  truth_loads.tensions = {3.6};
+  truth_loads.stiffness_scale = 0.93;
+  NavigationSolver truth_solver(robot, {}, walls.list);
+  const Solution truth = truth_solver.step(truth_loads);
+  ASSERT_TRUE(truth.converged()) << truth.message;
+  ASSERT_GT(truth.contacts[1].magnitude, 0.05);
+
+  EstimationSetup setup;
+  setup.stiffness_scale = Prior{1.0, 0.3, 0.2, 5.0};
+  Estimator estimator(robot, {}, walls.list, {}, setup);
+  StepMeasurement m;
+  m.loads.tensions = {3.6};       // measured exactly (tension and stiffness scale are one direction for
+  m.tension_sigma = {0.0};        // the shape: TensionAndStiffnessScaleLookTheSameToTheTip)
+  m.tip = truth.tip().position;  // exact,
+  m.tip_sigma = 1e-9;             // and trusted far above the priors
+  const StepEstimate est = estimator.step(m, 0);
+  ASSERT_EQ(est.status, EstimateStatus::Converged) << est.message;
+  EXPECT_NEAR(est.loads.stiffness_scale, 0.93, 1e-6);
+  for (std::size_t w = 0; w < truth.contacts.size(); ++w)
+    EXPECT_NEAR(est.solution.contacts[w].magnitude, truth.contacts[w].magnitude, 1e-6 * truth.contacts[1].magnitude)
+        << truth.contacts[w].id;
+  ASSERT_TRUE(est.contact_uncertainty[1].magnitude_sigma.has_value());
+  EXPECT_GT(*est.contact_uncertainty[1].magnitude_sigma, 0.0);
+}
+
+// Scaling the tension and every stiffness by the same factor scales every load of the contact equilibrium
+// with it and leaves the strains, hence the shape, unchanged: from the tip alone the two are one direction.
+// The observability says so (tip rank 1 of 2) and the priors decide between them.
+TEST(Estimation, TensionAndStiffnessScaleLookTheSameToTheTip) {
+  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  const Walls walls(scene);
+  LoadCase truth_loads;
+  truth_loads.tensions = {3.6};
+  NavigationSolver truth_solver(robot, {}, walls.list);
+  const Solution truth = truth_solver.step(truth_loads);
+  ASSERT_TRUE(truth.converged()) << truth.message;
+  EstimationSetup setup;
+  setup.stiffness_scale = Prior{1.1, 0.1, 0.2, 5.0};
+  Estimator estimator(robot, {}, walls.list, {}, setup);
+  StepMeasurement m;
+  m.loads.tensions = {3.6};
+  m.tension_sigma = {0.1};
+  m.tip = truth.tip().position;
+  m.tip_sigma = 1e-7;
+  const StepEstimate est = estimator.step(m, 0);
+  ASSERT_EQ(est.status, EstimateStatus::Converged) << est.message;
+  EXPECT_EQ(est.observability.rank, 2);
+  EXPECT_EQ(est.observability.tip_rank, 1);
+  EXPECT_NEAR(est.loads.tensions[0] / est.loads.stiffness_scale, 3.6, 1e-5);  // the ratio is what the tip sees
+  EXPECT_LT((est.solution.tip().position - truth.tip().position).norm(), 1e-9);
+}
+
+class ExpOne : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/exp1_point_loads.yaml");
+    robot.emplace(Robot::build(scene.robot));
+  }
+  /// The tip under a 196 mN load at 24.5 mm along -x (step 1 of the scene) at 2.6 N.
+  Vec3 trueTip() const {
+    LoadCase lc;
+    lc.tensions = {2.6};
+    lc.point_loads = {PointLoad{24.5e-3, Vec3(-0.1962, 0.0, 0.0)}};
+    const Solution sol = ForwardSolver(*robot).solve(lc);
+    EXPECT_TRUE(sol.converged());
+    return sol.tip().position;
+  }
+  static FreeLoad load(const std::string& id, double a, double b, double sigma = 0.0) {
+    FreeLoad f;
+    f.id = id;
+    f.s_min = a;
+    f.s_max = b;
+    f.direction = Vec3(-1.0, 0.0, 0.0);
+    f.magnitude_sigma = sigma;
+    return f;
+  }
+  StepEstimate estimate(const EstimationSetup& setup, const Vec3& tip, double sigma) const {
+    Estimator estimator(*robot, {}, {}, {}, setup);
+    StepMeasurement m;
+    m.loads.tensions = {2.6};
+    m.tension_sigma = {0.0};
+    m.tip = tip;
+    m.tip_sigma = sigma;
+    return estimator.step(m, 0);
+  }
+  Scene scene;
+  std::optional<Robot> robot;
+};
+
+TEST_F(ExpOne, RecoversASingleFreeLoadMagnitudeAndLocation) {
+  EstimationSetup setup;
+  setup.free_loads = {load("weight", 21.72e-3, 26.08e-3)};  // anywhere on section C
+  const StepEstimate est = estimate(setup, trueTip(), 1e-9);
+  ASSERT_EQ(est.status, EstimateStatus::Converged) << est.message;
+  ASSERT_EQ(est.free_loads.size(), 1u);
+  EXPECT_NEAR(est.free_loads[0].magnitude, 0.1962, 1e-6 * 0.1962);
+  EXPECT_NEAR(est.free_loads[0].location, 24.5e-3, 1e-6 * 24.5e-3);
+  EXPECT_EQ(est.observability.rank, 2);
+}
+
+TEST_F(ExpOne, TwoFreeLoadsFromTheTipAloneWithoutAPriorAreIllPosed) {
+  EstimationSetup setup;
+  setup.free_loads = {load("a", 13e-3, 21.72e-3), load("b", 21.72e-3, 26.08e-3)};
+  const StepEstimate est = estimate(setup, trueTip(), 1e-4);
+  EXPECT_EQ(est.status, EstimateStatus::IllPosed) << est.message;
+  EXPECT_LT(est.observability.rank, est.observability.parameters);
+  for (const FreeLoadEstimate& f : est.free_loads) EXPECT_FALSE(f.magnitude_sigma.has_value()) << f.id;
+}
+
+TEST_F(ExpOne, CovarianceShrinksWithTheTipSigma) {
+  EstimationSetup setup;
+  setup.free_loads = {load("weight", 21.72e-3, 26.08e-3)};
+  const Vec3 tip = trueTip();
+  const StepEstimate wide = estimate(setup, tip, 1e-4), narrow = estimate(setup, tip, 1e-5);
+  ASSERT_EQ(wide.status, EstimateStatus::Converged) << wide.message;
+  ASSERT_EQ(narrow.status, EstimateStatus::Converged) << narrow.message;
+  // Without priors the covariance is (J^T J)^-1 sigma^2: a tenth of the sigma, a tenth of the spread.
+  ASSERT_TRUE(wide.free_loads[0].magnitude_sigma && narrow.free_loads[0].magnitude_sigma);
+  EXPECT_NEAR(*narrow.free_loads[0].magnitude_sigma / *wide.free_loads[0].magnitude_sigma, 0.1, 1e-3);
+  EXPECT_NEAR(*narrow.free_loads[0].location_sigma / *wide.free_loads[0].location_sigma, 0.1, 1e-3);
+}
+
+TEST_F(ExpOne, AnUnreachableTipIsReportedNotCrashed) {
+  EstimationSetup setup;
+  setup.free_loads = {load("weight", 21.72e-3, 26.08e-3, 0.5)};
+  const StepEstimate est = estimate(setup, trueTip() + Vec3(0.0, 0.0, 8e-3), 1e-4);  // 8 mm beyond the tip
+  EXPECT_TRUE(est.status == EstimateStatus::Inconsistent || est.status == EstimateStatus::NotConverged)
+      << toString(est.status) << ": " << est.message;
+  EXPECT_FALSE(est.message.empty());
+}
+
+// The tip residual's Jacobian (implicit-function theorem through the contact equilibrium) against finite
+// differences, for every kind of uncertain quantity at once (tension, friction, stiffness scale, the three
+// components of a free force and its location); the prior residual is Ceres' NormalPrior (linear, its
+// derivative is its A).
+TEST(EstimationResiduals, TipResidualDerivativesMatchFiniteDifferences) {
+  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  const Walls walls(scene);
+  EstimationSetup setup;
+  setup.friction = Prior{0.1, 0.05, 0.0, 0.9};
+  setup.stiffness_scale = Prior{1.0, 0.1};
+  FreeLoad f;
+  f.id = "push";
+  f.s_min = 14e-3;
+  f.s_max = 20e-3;
+  f.magnitude_sigma = 0.1;  // free direction: three force components
+  setup.free_loads = {f};
+  StepMeasurement m;
+  m.loads.tensions = {3.6};
+  m.tension_sigma = {0.1};
+  m.tip = Vec3(4e-3, 0.0, 24e-3);
+  m.tip_sigma = 1e-4;
+  const UncertainParameters params(setup, setup.friction, setup.stiffness_scale, m, 0);
+  ASSERT_EQ(params.size(), 7);
+  std::vector<double> theta = {3.6, 0.1, 1.02, -0.03, 0.01, 0.02, 17.3e-3};
+  NavigationSolver nav(robot, {}, walls.list);
+  ASSERT_TRUE(nav.step(params.apply(theta.data())).converged());
+  const ContactSet contacts = nav.contactSet();
+  ForwardOptions tight;  // re-solves converged far below the differences' steps
+  tight.tolerance = 1e-13;
+  const ForwardSolver solver(robot, tight);
+  TipMeasurementCost cost(solver, &contacts, params, m.tip, m.tip_sigma, nav.warmStart());
+  // Central differences of full re-solves, steps of 1e-5 of each quantity's scale.
+  const double scale[] = {3.6, 1.0, 1.0, 1.0, 1.0, 1.0, 1e-2};
+  const double* blocks[] = {theta.data()};
+  double residual[3], jacobian[3 * 7];
+  double* jacobians[] = {jacobian};
+  ASSERT_TRUE(cost.Evaluate(blocks, residual, jacobians));
+  for (int k = 0; k < 7; ++k) {
+    const double h = 1e-5 * scale[k];
+    std::vector<double> up = theta, down = theta;
+    up[k] += h;
+    down[k] -= h;
+    double r_up[3], r_down[3];
+    const double* b_up[] = {up.data()};
+    const double* b_down[] = {down.data()};
+    ASSERT_TRUE(cost.Evaluate(b_up, r_up, nullptr) && cost.Evaluate(b_down, r_down, nullptr));
+    Vec3 fd, ad;
+    for (int i = 0; i < 3; ++i) {
+      fd[i] = (r_up[i] - r_down[i]) / (2.0 * h);
+      ad[i] = jacobian[i * 7 + k];
+    }
+    EXPECT_LT((fd - ad).norm(), 1e-5 * fd.norm() + 1e-6) << params.entries()[k].name << ": fd " << fd.transpose()
+                                                         << " analytic " << ad.transpose();
+  }
+}
+
+}  // namespace
+}  // namespace contactrod
