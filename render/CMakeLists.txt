@@ -8,4 +8,4 @@ contactrod_add_library(NAME contactrod_render EXPORT_NAME render
   SOURCES src/result_document.cpp src/geometry_builder.cpp src/renderer.cpp src/image.cpp src/font.cpp
           src/plot.cpp src/export.cpp src/render_run.cpp
   PUBLIC_DEPS contactrod_geometry Eigen3::Eigen
-  PRIVATE_DEPS PkgConfig::OSMESA PNG::PNG assimp::assimp nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS contactrod_meshes PkgConfig::OSMESA PNG::PNG assimp::assimp nlohmann_json::nlohmann_json)

@@ -177,3 +177,36 @@ TEST(CliRender, HelpListsTheOptions) {
   for (const char* opt : {"--width", "--height", "--samples", "--truth", "--step", "--azimuth", "--eye", "--force-scale"})
     EXPECT_NE(help.find(opt), std::string::npos) << opt;
 }
+
+TEST(CliRender, MeshWallsAreDrawnAndAMissingMeshIsBadInput) {
+  TempDir dir;
+  const CliRun sim = run({"simulate", std::string(CONTACTROD_SOURCE_DIR) + "/meshes/scenes/case1_mesh.yaml", "-o",
+                          (dir / "sim").string(), "--no-timing", "-q"},
+                         dir);
+  ASSERT_EQ(sim.code, 0) << sim.err;
+  json j = json::parse(readFile(dir / "sim" / "result.json"));
+  const json& wall = j.at("environment").at(0);
+  EXPECT_EQ(wall.at("type"), "mesh");
+  const fs::path resolved = wall.at("resolved").at("file").get<std::string>();
+  EXPECT_TRUE(resolved.is_absolute()) << resolved;
+  EXPECT_TRUE(fs::exists(resolved)) << resolved;
+  EXPECT_EQ(resolved.filename(), "phantom_case1.stl");
+
+  const CliRun r = run({"render", (dir / "sim" / "result.json").string(), "-o", (dir / "out").string(), "--step", "6",
+                        "--width", "320", "--height", "240", "--no-export", "--no-plots"},
+                       dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.err.find("cannot draw"), std::string::npos) << r.err;  // the wall is drawn, not left out
+  EXPECT_EQ(pngSize(dir / "out" / "step_006.png"), std::make_pair(320, 240));
+
+  j["environment"][0]["file"] = "gone.stl";
+  j["environment"][0]["resolved"]["file"] = (dir / "gone.stl").string();
+  const fs::path bad = dir / "gone.json";
+  std::ofstream(bad) << j.dump();
+  const CliRun m = run({"render", bad.string(), "-o", (dir / "missing").string()}, dir);
+  EXPECT_EQ(m.code, 2);
+  EXPECT_NE(m.err.find("contactrod: " + bad.string() + ": environment[0].file: the mesh file gone.stl does not exist"),
+            std::string::npos)
+      << m.err;
+  EXPECT_FALSE(fs::exists(dir / "missing"));  // nothing written
+}

@@ -4,6 +4,9 @@
 
 #include <assimp/Importer.hpp>
 #include <assimp/scene.h>
+#include <unistd.h>
+
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -14,9 +17,7 @@
 #include "contactrod/render/renderer.hpp"
 #include "contactrod/render/result_document.hpp"
 #include "contactrod/render/scene_geometry.hpp"
-#include "contactrod/scenes/result_io.hpp"
-#include "contactrod/scenes/scene.hpp"
-#include "contactrod/solver/navigation_solver.hpp"
+#include "test_render_support.hpp"
 
 using namespace contactrod;
 using namespace contactrod::render;
@@ -24,27 +25,16 @@ using nlohmann::json;
 
 namespace {
 
-/// result.json text of a scene file, solved here (no timing: deterministic).
-std::string solveScene(const std::string& name) {
-  const Scene scene = loadScene(std::string(CONTACTROD_SOURCE_DIR) + "/scenes/" + name);
-  const Robot robot = Robot::build(scene.robot);
-  const auto walls = makeConstraints(scene.environment);
-  std::vector<const WallConstraint*> list;
-  for (const auto& w : walls) list.push_back(w.get());
-  ForwardOptions options;
-  options.max_step = scene.solver.max_step;
-  options.tolerance = scene.solver.tolerance;
-  ContactOptions contact;
-  contact.spacing = scene.solver.contact_spacing;
-  NavigationSolver solver(robot, options, list, contact);
-  std::vector<StepResult> steps;
-  const std::vector<LoadCase> cases = loadCases(scene);
-  for (std::size_t i = 0; i < cases.size(); ++i) steps.push_back({scene.steps[i].label, cases[i], solver.step(cases[i])});
-  return resultJson(RunInfo{"simulate", name, false}, scene, robot, steps);
+using contactrod::test::solveSceneResult;
+
+/// The free bend of scenes/vsnc.yaml: no environment.
+const std::string& freeText() {
+  static const std::string text = solveSceneResult("scenes/vsnc.yaml");
+  return text;
 }
 
 const std::string& wallText() {
-  static const std::string text = solveScene("vsnc_wall.yaml");
+  static const std::string text = solveSceneResult("scenes/vsnc_wall.yaml");
   return text;
 }
 
@@ -164,7 +154,7 @@ TEST(RenderImage, ArrowPixelsWhereTheContactsAre) {
   EXPECT_EQ(arrows, 1u);
   EXPECT_GT(countLayer(r.image, Layer::Arrow), 50u);
   // No contact in the first step of vsnc.yaml's free bend: no arrow pixels at all.
-  const ResultDocument free_doc = parseResultDocument(solveScene("vsnc.yaml"), "vsnc.json");
+  const ResultDocument free_doc = parseResultDocument(freeText(), "vsnc.json");
   EXPECT_EQ(countLayer(renderStep(free_doc, 0, idView()).image, Layer::Arrow), 0u);
 }
 
@@ -259,7 +249,7 @@ TEST(RenderDocument, MalformedFilesNameTheField) {
 
 TEST(RenderDocument, UnknownWallKindsAreKeptButNotDrawn) {
   json j = json::parse(wallText());
-  j["environment"].push_back({{"id", "aorta"}, {"type", "mesh"}, {"file", "aorta.stl"}, {"region", nullptr}});
+  j["environment"].push_back({{"id", "aorta"}, {"type", "voxels"}, {"file", "aorta.raw"}, {"region", nullptr}});
   const ResultDocument doc = parseResultDocument(j.dump(), "mesh.json");
   ASSERT_EQ(doc.environment.size(), 3u);
   const SequenceGeometry geo(doc, nullptr);
@@ -326,4 +316,195 @@ TEST(RenderExport, GltfAndPlyHoldTheRobotTheArrowsAndTheCentreline) {
   EXPECT_NE(cs.str().find("element vertex " + std::to_string(nodes) + "\n"), std::string::npos) << cs.str().substr(0, 300);
   EXPECT_NE(cs.str().find("element edge " + std::to_string(nodes - 1) + "\n"), std::string::npos);
   std::filesystem::remove_all(dir);
+}
+
+// ---- vessel wall meshes (type: mesh) ------------------------------------------------------------------------
+
+namespace {
+
+/// A folder for the test's mesh files, removed when the program ends.
+struct MeshFolder {
+  std::filesystem::path path =
+      std::filesystem::temp_directory_path() / ("contactrod-render-mesh-" + std::to_string(::getpid()));
+  MeshFolder() { std::filesystem::create_directories(path); }
+  ~MeshFolder() {
+    std::error_code ec;
+    std::filesystem::remove_all(path, ec);
+  }
+};
+
+const std::filesystem::path& meshFolder() {
+  static const MeshFolder folder;
+  return folder.path;
+}
+
+/// An open tube (ASCII STL, mm) of radius 9 mm about the vertical line x = 3 mm, y = 0, z in [-10, 45] mm: it
+/// holds every shape of the free bend of vsnc.yaml (x in [0, 6.2] mm, z in [0, 26] mm) and reaches past the box
+/// the walls are cut to at both ends.
+std::string tubeStl() {
+  const std::filesystem::path path = meshFolder() / "tube.stl";
+  if (std::filesystem::exists(path)) return path.string();
+  std::ofstream out(path);
+  out << "solid tube\n";
+  const int sides = 48, rings = 22;
+  auto corner = [&](int j, int k) {
+    const double a = 2.0 * 3.14159265358979323846 * j / sides;
+    return Vec3(3.0 + 9.0 * std::cos(a), 9.0 * std::sin(a), -10.0 + 55.0 * k / rings);
+  };
+  auto facet = [&](const Vec3& a, const Vec3& b, const Vec3& c) {
+    out << "facet normal 0 0 0\nouter loop\n";
+    for (const Vec3* v : {&a, &b, &c}) out << "vertex " << v->x() << " " << v->y() << " " << v->z() << "\n";
+    out << "endloop\nendfacet\n";
+  };
+  for (int k = 0; k < rings; ++k)
+    for (int j = 0; j < sides; ++j) {
+      facet(corner(j, k), corner(j + 1, k), corner(j + 1, k + 1));
+      facet(corner(j, k), corner(j + 1, k + 1), corner(j, k + 1));
+    }
+  out << "endsolid tube\n";
+  return path.string();
+}
+
+/// The free bend of vsnc.yaml inside the tube, as a result.json with a mesh wall names it: `file` as the run saw
+/// it and `resolved.file` absolute.
+json tubeResult(const std::string& file, const std::string& resolved) {
+  json j = json::parse(freeText());
+  json wall = {{"id", "vessel"}, {"type", "mesh"}, {"file", file}, {"scale", 1e-3}, {"region", nullptr}};
+  if (!resolved.empty()) wall["resolved"] = {{"file", resolved}};
+  j["environment"] = json::array({wall});
+  return j;
+}
+
+/// Colour render without text (so that only geometry colours the pixels).
+Rendered colourStep(const ResultDocument& doc, std::size_t step) {
+  ViewOptions view;
+  view.width = 400;
+  view.height = 300;
+  view.samples = 1;
+  view.labels = false;
+  return renderStep(doc, step, view);
+}
+
+std::string parseError(const json& j) {
+  try {
+    parseResultDocument(j.dump(), "mesh.json");
+  } catch (const ResultFormatError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+}  // namespace
+
+TEST(RenderMeshWall, TheMeshIsReadFromResolvedFileOrFile) {
+  const std::string tube = tubeStl();
+  // `file` is relative to another working directory: the absolute path of the run finds the mesh.
+  const ResultDocument doc = parseResultDocument(tubeResult("elsewhere/tube.stl", tube).dump(), "mesh.json");
+  ASSERT_EQ(doc.environment.size(), 1u);
+  ASSERT_TRUE(doc.environment[0].mesh);
+  EXPECT_EQ(doc.environment[0].mesh->path, tube);
+  EXPECT_EQ(doc.environment[0].mesh->triangles.size(), 48u * 22u * 2u);  // the wall, without the caps
+  double r_min = 1.0, r_max = 0.0;
+  for (const Vec3& v : doc.environment[0].mesh->vertices) {
+    r_min = std::min(r_min, std::hypot(v.x() - 3e-3, v.y()));
+    r_max = std::max(r_max, std::hypot(v.x() - 3e-3, v.y()));
+  }
+  EXPECT_NEAR(r_min, 9e-3, 1e-7);  // scaled to metres (the file has 6 digits)
+  EXPECT_NEAR(r_max, 9e-3, 1e-7);
+  // An older result without `resolved`: `file` as written.
+  EXPECT_TRUE(parseResultDocument(tubeResult(tube, "").dump(), "mesh.json").environment[0].mesh);
+  // A resolved path that no longer exists: `file` is tried next.
+  EXPECT_TRUE(parseResultDocument(tubeResult(tube, "/nonexistent/tube.stl").dump(), "mesh.json").environment[0].mesh);
+}
+
+TEST(RenderMeshWall, MissingOrBrokenMeshesNameTheField) {
+  EXPECT_NE(parseError(tubeResult("gone/tube.stl", "/nonexistent/tube.stl"))
+                .find("mesh.json: environment[0].file: the mesh file gone/tube.stl does not exist (nor /nonexistent/tube.stl)"),
+            std::string::npos)
+      << parseError(tubeResult("gone/tube.stl", "/nonexistent/tube.stl"));
+  const std::filesystem::path garbage = meshFolder() / "garbage.stl";
+  std::ofstream(garbage) << "solid nothing\nthis is not a facet\n";
+  EXPECT_NE(parseError(tubeResult(garbage.string(), "")).find("mesh.json: environment[0].file: the mesh cannot be used: "),
+            std::string::npos)
+      << parseError(tubeResult(garbage.string(), ""));
+  json no_scale = tubeResult(tubeStl(), "");
+  no_scale["environment"][0].erase("scale");
+  EXPECT_NE(parseError(no_scale).find("mesh.json: environment[0].scale: missing"), std::string::npos) << parseError(no_scale);
+}
+
+TEST(RenderMeshWall, TheWallIsCutToTheWallBox) {
+  const ResultDocument doc = parseResultDocument(tubeResult(tubeStl(), "").dump(), "mesh.json");
+  const SequenceGeometry geo(doc, nullptr);
+  EXPECT_TRUE(geo.undrawnWalls().empty());
+  const FrameGeometry frame = geo.frame(0);
+  const Part* wall = nullptr;
+  for (const Part& p : frame.parts)
+    if (p.layer == Layer::Wall) wall = &p;
+  ASSERT_NE(wall, nullptr);
+  EXPECT_TRUE(wall->transparent);
+  EXPECT_EQ(wall->name, "wall vessel");
+  const Box& box = geo.wallBox();
+  Box seen;
+  for (const Vec3& v : wall->mesh.positions) {
+    seen.add(v);
+    EXPECT_NEAR(std::hypot(v.x() - 3e-3, v.y()), 9e-3, 1e-4);  // on the tube (a cut lies on a chord)
+  }
+  // The tube reaches past the box at both ends: it is cut exactly at the box's faces.
+  EXPECT_NEAR(seen.lo.z(), box.lo.z(), 1e-12);
+  EXPECT_NEAR(seen.hi.z(), box.hi.z(), 1e-12);
+  EXPECT_GE(seen.lo.x(), box.lo.x() - 1e-12);
+  EXPECT_LE(seen.hi.y(), box.hi.y() + 1e-12);
+  bool legend = false;
+  for (const auto& entry : frame.legend) legend = legend || entry.first == "vessel wall";
+  EXPECT_TRUE(legend);
+}
+
+TEST(RenderMeshWall, WallPixelsAreBlendedAndTheRobotShowsThrough) {
+  const ResultDocument doc = parseResultDocument(tubeResult(tubeStl(), "").dump(), "mesh.json");
+  ResultDocument bare = doc;
+  bare.environment.clear();
+  const Rendered with = colourStep(doc, 0), without = colourStep(bare, 0);
+  // Beside the robot, where only the tube projects: the background tinted by the wall.
+  const Eigen::Vector3d axis(3e-3, 0.0, 13e-3);
+  for (double side : {-1.0, 1.0}) {
+    const Eigen::Vector2d px = with.camera.project(axis + side * 6e-3 * with.camera.right());
+    const auto c = with.image.pixel(static_cast<int>(px.x()), static_cast<int>(px.y()));
+    const auto c0 = without.image.pixel(static_cast<int>(px.x()), static_cast<int>(px.y()));
+    EXPECT_EQ(c0, (std::array<std::uint8_t, 3>{255, 255, 255})) << side;
+    EXPECT_LT(c[1], 250) << side;         // not the background
+    EXPECT_GT(c[0], c[1] + 4) << side;    // pink: the wall colour blended over white
+    EXPECT_GT(c[1], 150) << side;         // and still light: semi-transparent
+  }
+  // Where the robot is (id image), the picture is the robot seen through the front wall: changed by the wall, but
+  // much less than an opaque wall would change it.
+  const Rendered id = renderStep(doc, 0, idView());
+  double diff = 0.0, brightness = 0.0;
+  std::size_t n = 0;
+  for (int y = 0; y < 300; ++y)
+    for (int x = 0; x < 400; ++x) {
+      if (layerOfIdPixel(id.image.pixel(x, y)) != Layer::Robot) continue;
+      const auto c = with.image.pixel(x, y), c0 = without.image.pixel(x, y);
+      for (int k = 0; k < 3; ++k) {
+        diff += std::abs(c[static_cast<std::size_t>(k)] - c0[static_cast<std::size_t>(k)]) / 3.0;
+        brightness += c[static_cast<std::size_t>(k)] / 3.0;
+      }
+      ++n;
+    }
+  ASSERT_GT(n, 300u);
+  const double pixels = static_cast<double>(n);
+  // Measured: 12 levels and 149; with an opaque wall 49 and 176.
+  EXPECT_GT(diff / pixels, 2.0);   // the front wall is drawn over the robot
+  EXPECT_LT(diff / pixels, 30.0);  // but the robot shows through
+  EXPECT_LT(brightness / pixels, 165.0);
+}
+
+TEST(RenderMeshWall, TheSameInputGivesTheSameBytes) {
+  const std::string text = tubeResult(tubeStl(), "").dump();
+  ViewOptions view;
+  view.width = 400;
+  view.height = 300;
+  const std::vector<std::uint8_t> a = encodePng(renderStep(parseResultDocument(text, "a.json"), 21, view).image);
+  const std::vector<std::uint8_t> b = encodePng(renderStep(parseResultDocument(text, "b.json"), 21, view).image);
+  EXPECT_GT(a.size(), 1000u);
+  EXPECT_EQ(a, b);
 }

@@ -204,6 +204,52 @@ void marchTet(Mesh& m, const std::array<Vec3, 4>& p, const std::array<double, 4>
     flip ? m.addTriangle(ids[0], ids[k + 1], ids[k]) : m.addTriangle(ids[0], ids[k], ids[k + 1]);
 }
 
+// ---- vessel wall meshes ---------------------------------------------------------------------------------
+
+/// Area-weighted vertex normals (the cross product is twice the area), for smooth shading over the facets.
+std::vector<Vec3> vertexNormals(const WallMesh& wall) {
+  std::vector<Vec3> n(wall.vertices.size(), Vec3::Zero());
+  for (const auto& t : wall.triangles) {
+    const Vec3 fn = (wall.vertices[t[1]] - wall.vertices[t[0]]).cross(wall.vertices[t[2]] - wall.vertices[t[0]]);
+    for (std::uint32_t v : t) n[v] += fn;
+  }
+  for (Vec3& v : n) v = v.norm() > 0.0 ? Vec3(v.normalized()) : Vec3(Vec3::UnitZ());
+  return n;
+}
+
+struct ClipVertex {
+  Vec3 p, n;
+};
+/// A triangle clipped by the six planes of a box has at most 9 corners.
+using ClipPolygon = std::array<ClipVertex, 12>;
+
+/// Sutherland-Hodgman step: the part of the convex polygon `in` (`count` corners) where sign * (p[axis] - bound)
+/// <= 0, into `out`; returns its corner count. Normals are interpolated like the positions.
+int clipAgainst(const ClipPolygon& in, int count, int axis, double bound, double sign, ClipPolygon& out) {
+  int m = 0;
+  for (int k = 0; k < count; ++k) {
+    const ClipVertex& a = in[static_cast<std::size_t>(k)];
+    const ClipVertex& b = in[static_cast<std::size_t>((k + 1) % count)];
+    const double da = sign * (a.p[axis] - bound), db = sign * (b.p[axis] - bound);
+    if (da <= 0.0) out[static_cast<std::size_t>(m++)] = a;
+    if ((da < 0.0) != (db < 0.0) && da != 0.0 && db != 0.0) {  // a corner on the plane is kept as it is
+      const double t = da / (da - db);
+      out[static_cast<std::size_t>(m++)] = {a.p + t * (b.p - a.p), a.n + t * (b.n - a.n)};
+    }
+  }
+  return m;
+}
+
+/// Clips a triangle to `box`; returns the corner count of what is left (0 when nothing).
+int clipToBox(ClipPolygon& poly, ClipPolygon& scratch, const Box& box) {
+  int count = 3;
+  for (int axis = 0; axis < 3 && count >= 3; ++axis) {
+    count = clipAgainst(poly, count, axis, box.hi[axis], 1.0, scratch);
+    if (count >= 3) count = clipAgainst(scratch, count, axis, box.lo[axis], -1.0, poly);
+  }
+  return count >= 3 ? count : 0;
+}
+
 }  // namespace
 
 const char* toString(Layer layer) {
@@ -424,6 +470,39 @@ Mesh wallSurface(const WallConstraint& wall, const Box& box, int cells, const Rg
   return m;
 }
 
+Mesh wallMeshSurface(const WallMesh& wall, const Box& box, const Rgba& color) {
+  Mesh m;
+  if (!box.valid()) return m;
+  const std::vector<Vec3> normals = vertexNormals(wall);
+  // Triangles wholly inside share their vertices; cut ones get their own corners.
+  std::vector<std::uint32_t> shared(wall.vertices.size(), std::numeric_limits<std::uint32_t>::max());
+  auto sharedVertex = [&](std::uint32_t v) {
+    if (shared[v] == std::numeric_limits<std::uint32_t>::max()) shared[v] = m.addVertex(wall.vertices[v], normals[v], color);
+    return shared[v];
+  };
+  auto inside = [&](const Vec3& p) { return (p.array() >= box.lo.array()).all() && (p.array() <= box.hi.array()).all(); };
+  ClipPolygon poly, scratch;
+  for (const auto& t : wall.triangles) {
+    const Vec3 &a = wall.vertices[t[0]], &b = wall.vertices[t[1]], &c = wall.vertices[t[2]];
+    if (inside(a) && inside(b) && inside(c)) {
+      m.addTriangle(sharedVertex(t[0]), sharedVertex(t[1]), sharedVertex(t[2]));
+      continue;
+    }
+    const Vec3 lo = a.cwiseMin(b).cwiseMin(c), hi = a.cwiseMax(b).cwiseMax(c);
+    if ((hi.array() < box.lo.array()).any() || (lo.array() > box.hi.array()).any()) continue;  // wholly outside
+    for (int k = 0; k < 3; ++k) poly[static_cast<std::size_t>(k)] = {wall.vertices[t[k]], normals[t[k]]};
+    const int count = clipToBox(poly, scratch, box);
+    if (count == 0) continue;
+    const std::uint32_t first = static_cast<std::uint32_t>(m.positions.size());
+    for (int k = 0; k < count; ++k) {
+      const ClipVertex& v = poly[static_cast<std::size_t>(k)];
+      m.addVertex(v.p, v.n.norm() > 0.0 ? Vec3(v.n.normalized()) : Vec3(Vec3::UnitZ()), color);
+    }
+    for (int k = 1; k + 1 < count; ++k) m.addTriangle(first, first + k, first + k + 1);  // a convex fan
+  }
+  return m;
+}
+
 std::optional<std::pair<double, double>> shapeError(const StepFrames& step, const StepFrames& truth) {
   if (!step.converged || !truth.converged || step.s.size() < 2 || truth.s.size() < 2) return std::nullopt;
   const Centreline t(truth);
@@ -477,6 +556,10 @@ SequenceGeometry::SequenceGeometry(const ResultDocument& doc, const ResultDocume
   }
   std::vector<std::unique_ptr<WallConstraint>> walls;
   for (const WallEntry& w : doc.environment) {
+    if (w.mesh) {  // drawn from its triangles, below
+      walls.push_back(nullptr);
+      continue;
+    }
     if (!w.drawable) {
       undrawn_.push_back(w.description.id);
       walls.push_back(nullptr);
@@ -495,6 +578,11 @@ SequenceGeometry::SequenceGeometry(const ResultDocument& doc, const ResultDocume
   wall_box_.add(focus_.lo - Vec3::Constant(margin));
   wall_box_.add(focus_.hi + Vec3::Constant(margin));
   for (std::size_t i = 0; i < walls.size(); ++i) {
+    if (const WallEntry& w = doc.environment[i]; w.mesh) {
+      // Cut to the same box as the patches: a whole carotid would fill the picture in front of the robot.
+      walls_.push_back(Part{"wall " + w.description.id, Layer::Wall, true, wallMeshSurface(*w.mesh, wall_box_, colors::kWall)});
+      continue;
+    }
     if (!walls[i]) continue;
     const ConstraintDescription& d = doc.environment[i].description;
     Part part;
@@ -565,7 +653,11 @@ FrameGeometry SequenceGeometry::frame(std::size_t i) const {
   bool any_force = false;
   for (const ContactForce& c : st.contacts) any_force = any_force || c.magnitude > 0.0;
   if (any_force) f.legend.push_back({"contact force", colors::kArrow});
-  if (!walls_.empty()) f.legend.push_back({"constraint", Rgba{0.35f, 0.55f, 0.90f, 1.0f}});
+  auto shows = [&](Layer layer) {
+    return std::any_of(walls_.begin(), walls_.end(), [&](const Part& p) { return p.layer == layer; });
+  };
+  if (shows(Layer::Wall)) f.legend.push_back({"vessel wall", Rgba{0.95f, 0.70f, 0.70f, 1.0f}});
+  if (shows(Layer::Constraint)) f.legend.push_back({"constraint", Rgba{0.35f, 0.55f, 0.90f, 1.0f}});
   if (truth_drawn) f.legend.push_back({"ground truth", Rgba{0.15f, 0.65f, 0.30f, 1.0f}});
   return f;
 }

@@ -67,6 +67,53 @@ void draw(const GlBuffers& b, const std::vector<GLuint>& idx, bool use_colors) {
   glDrawElements(GL_TRIANGLES, static_cast<GLsizei>(idx.size()), GL_UNSIGNED_INT, idx.data());
 }
 
+/// Vessel walls seen edge-on are more opaque (a rim, as glass looks): it shows the shape of the lumen, which a
+/// uniform 20 % film hides. alpha = a (1 + 2 (1 - |n.f|)^2), at most 0.75.
+void rimAlpha(GlBuffers& b, const Mesh& m, std::size_t first, const Vec3& forward) {
+  for (std::size_t i = 0; i < m.positions.size(); ++i) {
+    const double grazing = 1.0 - std::abs(m.normals[i].dot(forward));
+    const double a = m.colors[i].a * (1.0 + 2.0 * grazing * grazing);
+    b.col[4 * (first + i) + 3] = static_cast<float>(std::min(a, 0.75));
+  }
+}
+
+/// Transparent surfaces last, triangle by triangle from far to near (by centroid depth; a stable sort, so the
+/// order and the pixels are reproducible), depth-tested against the opaque parts but not writing depth.
+void drawTransparent(const FrameGeometry& frame, const Camera& cam, GlBuffers& buf) {
+  Mesh all;
+  std::vector<std::pair<std::size_t, const Mesh*>> walls;  // first vertex in `all` of each vessel wall
+  for (const Part& p : frame.parts)
+    if (p.transparent) {
+      if (p.layer == Layer::Wall) walls.emplace_back(all.positions.size(), &p.mesh);
+      all.append(p.mesh);
+    }
+  if (all.empty()) return;
+  const Vec3 f = cam.forward();
+  fill(buf, all, cam.target);
+  for (const auto& [first, mesh] : walls) rimAlpha(buf, *mesh, first, f);
+  const std::size_t n = all.triangleCount();
+  std::vector<double> depth(n);
+  for (std::size_t t = 0; t < n; ++t)
+    depth[t] = (all.positions[all.triangles[3 * t]] + all.positions[all.triangles[3 * t + 1]] +
+                all.positions[all.triangles[3 * t + 2]] - 3.0 * cam.eye)
+                   .dot(f);
+  std::vector<std::size_t> order(n);
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return depth[a] > depth[b]; });
+  std::vector<GLuint> idx;
+  idx.reserve(3 * n);
+  for (std::size_t t : order)
+    for (int k = 0; k < 3; ++k) idx.push_back(all.triangles[3 * t + static_cast<std::size_t>(k)]);
+  glEnable(GL_BLEND);
+  glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
+  glDepthMask(GL_FALSE);
+  const GLfloat low_spec[] = {0.15f, 0.15f, 0.15f, 1.0f};
+  glMaterialfv(GL_FRONT_AND_BACK, GL_SPECULAR, low_spec);
+  draw(buf, idx, true);
+  glDepthMask(GL_TRUE);
+  glDisable(GL_BLEND);
+}
+
 }  // namespace
 
 Rgba idColor(Layer layer) {
@@ -276,34 +323,7 @@ Image Renderer::render(const FrameGeometry& frame, const Camera& cam, const View
     }
     glEnableClientState(GL_NORMAL_ARRAY);
     glEnable(GL_LIGHTING);
-    // Transparent surfaces last, triangles sorted far to near, without writing depth.
-    Mesh all;
-    for (const Part& p : frame.parts)
-      if (p.transparent) all.append(p.mesh);
-    if (!all.empty()) {
-      fill(buf, all, cam.target);
-      const std::size_t n = all.triangleCount();
-      std::vector<double> depth(n);
-      for (std::size_t t = 0; t < n; ++t)
-        depth[t] = (all.positions[all.triangles[3 * t]] + all.positions[all.triangles[3 * t + 1]] +
-                    all.positions[all.triangles[3 * t + 2]] - 3.0 * cam.eye)
-                       .dot(f);
-      std::vector<std::size_t> order(n);
-      std::iota(order.begin(), order.end(), std::size_t{0});
-      std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return depth[a] > depth[b]; });
-      std::vector<GLuint> idx;
-      idx.reserve(3 * n);
-      for (std::size_t t : order)
-        for (int k = 0; k < 3; ++k) idx.push_back(all.triangles[3 * t + static_cast<std::size_t>(k)]);
-      glEnable(GL_BLEND);
-      glBlendFunc(GL_SRC_ALPHA, GL_ONE_MINUS_SRC_ALPHA);
-      glDepthMask(GL_FALSE);
-      const GLfloat low_spec[] = {0.15f, 0.15f, 0.15f, 1.0f};
-      glMaterialfv(GL_FRONT_AND_BACK, GL_SPECULAR, low_spec);
-      draw(buf, idx, true);
-      glDepthMask(GL_TRUE);
-      glDisable(GL_BLEND);
-    }
+    drawTransparent(frame, cam, buf);
   }
   glFinish();
 

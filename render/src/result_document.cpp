@@ -7,6 +7,8 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "contactrod/meshes/triangle_mesh.hpp"
+
 namespace contactrod::render {
 namespace {
 
@@ -96,6 +98,50 @@ SectionGeometry parseSection(const Node& n) {
   return sec;
 }
 
+/// The mesh file of a mesh wall: the absolute path of the run when that file exists (the result may be read from
+/// another directory), else `file` as written (relative to the working directory, like in a scene).
+std::string meshPath(const Node& n, std::string& tried) {
+  const std::string given = n.at("file").text();
+  if (const auto resolved = n.optional("resolved"))
+    if (const auto absolute = resolved->optional("file")) {
+      tried = absolute->text();
+      std::error_code ec;
+      if (std::filesystem::is_regular_file(tried, ec)) return tried;
+    }
+  return given;
+}
+
+/// Reads the triangles of a `type: mesh` wall the way the scene's wall was built (importMesh with its scale, then
+/// its offset), so that the picture shows the surface the solver saw.
+std::shared_ptr<const WallMesh> loadWallMesh(const Node& n) {
+  const double scale = n.at("scale").number();
+  if (!(scale > 0.0)) n.at("scale").fail("must be > 0");
+  const Vec3 offset = n.has("offset") ? Vec3(n.at("offset").vector<3>()) : Vec3::Zero();
+  std::string tried;
+  const std::string path = meshPath(n, tried);
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    n.at("file").fail("the mesh file " + path + " does not exist" + (tried.empty() || tried == path ? "" : " (nor " + tried + ")"));
+  RepairedMesh repaired;
+  try {
+    repaired = importMesh(path, ImportOptions{scale});
+  } catch (const MeshError& e) {
+    n.at("file").fail(std::string("the mesh cannot be used: ") + e.what());
+  }
+  // With `caps: walls` the caps closing the open ends push too: draw them as well.
+  const bool caps = n.has("caps") && n.at("caps").text() == "walls";
+  const TriangleMesh& surface = caps ? repaired.closed : repaired.wall;
+  auto mesh = std::make_shared<WallMesh>();
+  mesh->path = path;
+  mesh->vertices.reserve(surface.vertices.size());
+  for (const Eigen::Vector3d& v : surface.vertices) mesh->vertices.push_back(v + offset);
+  mesh->triangles.reserve(surface.triangles.size());
+  for (const std::array<int, 3>& t : surface.triangles)
+    mesh->triangles.push_back({static_cast<std::uint32_t>(t[0]), static_cast<std::uint32_t>(t[1]),
+                               static_cast<std::uint32_t>(t[2])});
+  return mesh;
+}
+
 WallEntry parseWall(const Node& n) {
   WallEntry w;
   ConstraintDescription& d = w.description;
@@ -123,6 +169,10 @@ WallEntry parseWall(const Node& n) {
       d.vectors[key] = v.vector<3>();
     }
     // other values (objects, booleans) belong to kinds this build does not know; they are kept out
+  }
+  if (d.kind == "mesh") {  // drawn from its triangles, whether or not this program registered the mesh kind
+    w.mesh = loadWallMesh(n);
+    return w;
   }
   const std::vector<std::string>& known = constraintKinds();
   const bool builtin = std::find(known.begin(), known.end(), d.kind) != known.end();

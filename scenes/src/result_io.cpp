@@ -152,6 +152,14 @@ json environmentJson(const std::vector<ConstraintDescription>& walls) {
     for (const auto& [k, v] : w.vectors) j[k] = vec(v);
     for (const auto& [k, m] : w.matrices) j[k] = {vec(m.row(0).transpose()), vec(m.row(1).transpose()), vec(m.row(2).transpose())};
     for (const auto& [k, v] : w.options) j[k] = v;
+    // A mesh file is named relative to the working directory of this run; its absolute path lets a reader in
+    // another directory (contactrod render) find it. An object, so that readers turning the wall's string keys
+    // back into scene options pass it over.
+    if (const auto f = w.options.find("file"); w.kind == "mesh" && f != w.options.end()) {
+      std::error_code ec;  // no working directory: leave it out, `file` still names the mesh
+      const std::filesystem::path absolute = std::filesystem::absolute(f->second, ec);
+      if (!ec) j["resolved"] = {{"file", absolute.lexically_normal().string()}};
+    }
     a.push_back(j);
   }
   return a;

@@ -3,6 +3,8 @@
 // the centreline frames, the tip and the contact forces. Read and checked in full before anything is drawn.
 #include <Eigen/Core>
 #include <array>
+#include <cstdint>
+#include <memory>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -51,10 +53,19 @@ struct StepFrames {
   std::vector<ContactForce> contacts;
 };
 
+/// The triangles of a `type: mesh` wall as the solver saw them: imported and repaired like the scene loader does
+/// (contactrod::importMesh), scaled to metres and offset, world frame, faces pointing out of the lumen.
+struct WallMesh {
+  std::string path;  ///< the file it was read from
+  std::vector<Vec3> vertices;
+  std::vector<std::array<std::uint32_t, 3>> triangles;
+};
+
 /// A wall of the top-level environment: its description as in the scene, and whether it can be drawn.
 struct WallEntry {
   ConstraintDescription description;
   bool drawable = true;  ///< false for a kind this build cannot construct (drawn as nothing, with a note)
+  std::shared_ptr<const WallMesh> mesh;  ///< set for `type: mesh` (shared: documents are copied cheaply)
 };
 
 struct ResultDocument {
@@ -80,7 +91,10 @@ class ResultFormatError : public std::runtime_error {
   std::string field_;
 };
 
-/// Parses and checks a result document. `file` names it in errors. Throws ResultFormatError.
+/// Parses and checks a result document. `file` names it in errors. The mesh file of a `type: mesh` wall is read
+/// too: from its `resolved.file` (absolute) when that exists, else from `file` (relative to the working
+/// directory); a missing or unusable mesh is a ResultFormatError on `environment[i].file`. Throws
+/// ResultFormatError.
 ResultDocument parseResultDocument(const std::string& text, const std::string& file);
 /// Reads and parses a result file. Throws ResultFormatError (also when the file cannot be read).
 ResultDocument readResultDocument(const std::string& path);

@@ -134,6 +134,10 @@ struct Box {
 /// along the longest side), its normals pointing into the free side.
 Mesh wallSurface(const WallConstraint& wall, const Box& box, int cells, const Rgba& color);
 
+/// The triangles of a vessel wall mesh inside `box`, those crossing its faces cut exactly along them (so the
+/// wall ends in clean straight edges), with smooth (area-weighted) normals pointing out of the lumen.
+Mesh wallMeshSurface(const WallMesh& wall, const Box& box, const Rgba& color);
+
 /// Options that change what is drawn (not how).
 struct ContentOptions {
   double force_scale = 0.0;  ///< m per N for the arrows; 0 = automatic (largest force = 35 % of the robot length)
@@ -150,7 +154,7 @@ class SequenceGeometry {
   FrameGeometry frame(std::size_t i) const;
   /// Box around every robot shape, contact arrow and point marker of the sequence (what the camera frames).
   const Box& focusBox() const { return focus_; }
-  /// The box the wall patches are cut to.
+  /// The box the wall patches and vessel wall meshes are cut to.
   const Box& wallBox() const { return wall_box_; }
   double forceScale() const { return force_scale_; }
   /// Base frame of the first step (its z axis is "up" in the auto camera).
