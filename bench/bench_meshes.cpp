@@ -49,15 +49,19 @@ void BM_ImportRepairExtract100k(benchmark::State& state) {
 }
 BENCHMARK(BM_ImportRepairExtract100k)->Unit(benchmark::kMillisecond)->Iterations(3);
 
-const MeshWallConstraint& carotid() {
-  static const MeshWallConstraint wall("carotid", importMesh(CONTACTROD_SOURCE_DIR "/meshes/data/carotid_bifurcation_sphinxsys.stl",
-                                                             ImportOptions{1e-3}));
-  return wall;
+/// The real carotid; smoothed (the default) or with the exact faceted distance.
+const MeshWallConstraint& carotid(bool smooth = true) {
+  static const RepairedMesh mesh =
+      importMesh(CONTACTROD_SOURCE_DIR "/meshes/data/carotid_bifurcation_sphinxsys.stl", ImportOptions{1e-3});
+  static const MeshWallConstraint smoothed("carotid", mesh);
+  static const MeshWallConstraint faceted("carotid", mesh, WallSide::Inside, std::nullopt, false, MeshSmoothing{false});
+  return smooth ? smoothed : faceted;
 }
 
 void BM_MeshGapQuery(benchmark::State& state) {
-  // Points in the lumen of the real carotid (15k triangles), near the centreline of the common carotid.
-  const MeshWallConstraint& wall = carotid();
+  // Points in the lumen of the real carotid (15k triangles), near the centreline of the common carotid;
+  // argument 1: smoothed gap (default), 0: exact faceted distance.
+  const MeshWallConstraint& wall = carotid(state.range(0) != 0);
   std::mt19937 rng(1);
   std::uniform_real_distribution<double> u(-1e-3, 1e-3), z(-25e-3, -15e-3);
   std::vector<Eigen::Vector3d> points;
@@ -69,11 +73,11 @@ void BM_MeshGapQuery(benchmark::State& state) {
   }
   state.counters["triangles"] = static_cast<double>(wall.triangleCount());
 }
-BENCHMARK(BM_MeshGapQuery)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_MeshGapQuery)->Arg(1)->Arg(0)->Unit(benchmark::kMicrosecond);
 
 void BM_MeshGapQueryAlongAPath(benchmark::State& state) {
   // What the contact solver asks: nodes 0.27 mm apart along the common carotid, each asked again and again.
-  const MeshWallConstraint& wall = carotid();
+  const MeshWallConstraint& wall = carotid(state.range(0) != 0);
   std::vector<Eigen::Vector3d> points;
   for (int i = 0; i < 97; ++i) points.emplace_back(0.5e-3, 0.5e-3, -28e-3 + 0.27e-3 * i);
   std::size_t i = 0;
@@ -82,7 +86,7 @@ void BM_MeshGapQueryAlongAPath(benchmark::State& state) {
     benchmark::DoNotOptimize(q);
   }
 }
-BENCHMARK(BM_MeshGapQueryAlongAPath)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_MeshGapQueryAlongAPath)->Arg(1)->Arg(0)->Unit(benchmark::kMicrosecond);
 
 void BM_CandidateRegionsVsnc(benchmark::State& state) {
   // The contact-free vsnc shape at 2 N inside vessel B (flat wall at x = 2 mm, round wall of 4 mm).

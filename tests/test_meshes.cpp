@@ -222,7 +222,9 @@ TEST(MeshWall, GapAgreesWithTheAnalyticCylinderWithinTheTessellationError) {
   const double R = 2e-3;
   const int sides = 64;
   const RepairedMesh mesh = repairMesh(toMetres(tessellatedCylinder(2.0, 20.0, sides, 0.5)), "cylinder");
-  const MeshWallConstraint wall("vessel", mesh);
+  // The exact distance to the facets (no smoothing; the smoothed gap is tested below).
+  const MeshWallConstraint wall("vessel", mesh, WallSide::Inside, std::nullopt, false, MeshSmoothing{false});
+  EXPECT_TRUE(wall.isExactDistance());
   const CylinderConstraint exact("exact", Vector3d::Zero(), Vector3d::UnitZ(), R, RobotSide::Inside);
   // The facets lie inside the circle by at most R (1 - cos(pi / sides)).
   const double tessellation = R * (1.0 - std::cos(M_PI / sides));
@@ -260,11 +262,84 @@ TEST(MeshWall, GapAgreesWithTheAnalyticCylinderWithinTheTessellationError) {
   EXPECT_GT(q.distance, 0.0);
   EXPECT_LT(q.normal.x(), -0.99);
   // Outside an obstacle of the same shape the signs flip.
-  const MeshWallConstraint obstacle("pillar", mesh, WallSide::Outside);
+  const MeshWallConstraint obstacle("pillar", mesh, WallSide::Outside, std::nullopt, false, MeshSmoothing{false});
   EXPECT_NEAR(obstacle.distance(Vector3d(1.5e-3, 0, 10e-3)), -q.distance, 1e-15);
   EXPECT_EQ(wall.kind(), "mesh");
   const auto copy = wall.clone();
   EXPECT_EQ(copy->distance(Vector3d(0, 1e-3, 5e-3)), wall.distance(Vector3d(0, 1e-3, 5e-3)));
+}
+
+namespace {
+/// Largest change of the normal (rad) and of the gap (m) between neighbouring points of an arc at radius `rho`
+/// about the z axis (height z) over the angles [0, span], in `steps` steps.
+std::pair<double, double> largestStepChange(const WallConstraint& wall, double rho, double z, double span, int steps) {
+  double turn = 0.0, jump = 0.0;
+  SurfaceQuery before = wall.query(Vector3d(rho, 0, z));
+  for (int i = 1; i <= steps; ++i) {
+    const double t = span * i / steps;
+    const SurfaceQuery q = wall.query(Vector3d(rho * std::cos(t), rho * std::sin(t), z));
+    turn = std::max(turn, std::acos(std::clamp(q.normal.normalized().dot(before.normal.normalized()), -1.0, 1.0)));
+    jump = std::max(jump, std::abs(q.distance - before.distance));
+    before = q;
+  }
+  return {turn, jump};
+}
+}  // namespace
+
+TEST(MeshWall, SmoothedGapAndNormalAreContinuousAcrossFacetEdges) {
+  const double R = 2e-3, rod = 0.9e-3;
+  const int sides = 64;
+  const double dihedral = 2 * M_PI / sides, tessellation = R * (1.0 - std::cos(M_PI / sides));
+  const RepairedMesh mesh = repairMesh(toMetres(tessellatedCylinder(2.0, 20.0, sides, 0.5)), "cylinder");
+  const MeshWallConstraint smooth("vessel", mesh);  // smooth_normals is the default
+  const MeshWallConstraint faceted("vessel", mesh, WallSide::Inside, std::nullopt, false, MeshSmoothing{false});
+  EXPECT_FALSE(smooth.isExactDistance());
+  // The automatic smoothing length: an eighth of the chord error of the facets.
+  EXPECT_NEAR(smooth.smoothingLength(), 0.125 * tessellation, 0.01 * tessellation);
+
+  // Where a robot centreline touches (rod radius from the wall), walking across two facet edges: the faceted
+  // normal jumps by the dihedral angle, the smoothed one turns in steps far below it; both gaps are continuous.
+  const double span = 2 * dihedral;
+  const int steps = 4000;
+  const auto [faceted_turn, faceted_jump] = largestStepChange(faceted, R - rod, 10e-3, span, steps);
+  const auto [smooth_turn, smooth_jump] = largestStepChange(smooth, R - rod, 10e-3, span, steps);
+  const double step_length = (R - rod) * span / steps;
+  EXPECT_GT(faceted_turn, 0.9 * dihedral);
+  EXPECT_LT(smooth_turn, 0.02 * dihedral);
+  EXPECT_LT(faceted_jump, 1.0001 * step_length);
+  EXPECT_LT(smooth_jump, 1.0001 * step_length);
+  std::printf("largest normal turn per %.2g m step at the contact offset: faceted %.3g rad, smoothed %.3g rad "
+              "(dihedral %.3g rad, tau %.3g m)\n", step_length, faceted_turn, smooth_turn, dihedral, smooth.smoothingLength());
+
+  // Within R/2 of the wall (where the nearest wall is unique) the smoothed gap agrees with the analytic cylinder
+  // within the tessellation error, and the normal is its exact gradient, across the facet edges too.
+  const CylinderConstraint exact("exact", Vector3d::Zero(), Vector3d::UnitZ(), R, RobotSide::Inside);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> radial(0.5 * R, 1.3 * R), angle(0.0, 2 * M_PI), axial(4e-3, 16e-3);
+  double worst = 0.0;
+  for (int i = 0; i < 2000; ++i) {
+    const double rho = radial(rng), t = angle(rng);
+    const Vector3d p(rho * std::cos(t), rho * std::sin(t), axial(rng));
+    const SurfaceQuery q = smooth.query(p);
+    worst = std::max(worst, std::abs(q.distance - exact.distance(p)));
+    ASSERT_LE(std::abs(q.distance - exact.distance(p)), tessellation + 1e-12) << "at " << p.transpose();
+    EXPECT_EQ(q.distance > 0, faceted.distance(p) > 0) << "at " << p.transpose();
+    Vector3d fd;
+    for (int k = 0; k < 3; ++k) {
+      Vector3d a = p, b = p;
+      a[k] += 1e-9;
+      b[k] -= 1e-9;
+      fd[k] = (smooth.distance(a) - smooth.distance(b)) / 2e-9;
+    }
+    if (std::abs(q.distance) > 1e-7) {
+      EXPECT_LT((fd - q.normal).norm(), 1e-5) << "at " << p.transpose();
+    }
+  }
+  std::printf("smoothed gap vs. the analytic cylinder: largest difference %.3g m (tessellation error %.3g m)\n", worst,
+              tessellation);
+  // The robot inside: the normal points toward the axis; the clone keeps the smoothing.
+  EXPECT_LT(smooth.query(Vector3d(1.5e-3, 0, 10e-3)).normal.x(), -0.99);
+  EXPECT_EQ(smooth.clone()->distance(Vector3d(0, 1.1e-3, 5e-3)), smooth.distance(Vector3d(0, 1.1e-3, 5e-3)));
 }
 
 TEST(MeshWall, OpenEndsDecideTheSideButDoNotPush) {
@@ -723,8 +798,9 @@ TEST(MeshScenes, NavigationInsideTheRealCarotidConvergesWithoutPenetration) {
     ASSERT_EQ(sol.contacts.size(), 1u);
     EXPECT_GE(sol.contacts[0].min_gap, -1e-6);  // MODEL.md §6: penetration below 1 um
     // Every node of the robot stays in the lumen (checked on the solution's own nodes, not only the candidates).
-    for (const RodNode& n : sol.nodes) EXPECT_GT(walls[0]->distance(n.position), robot.outerRadiusAt(n.s) - 1e-6);
+    for (const RodNode& n : sol.nodes)
+      EXPECT_GT(walls[0]->distance(n.position), robot.outerRadiusAt(n.s) - 1e-6) << "T " << lc.tensions.front() << " s " << n.s << " at " << n.position.transpose();
     last = sol.contacts[0].magnitude;
   }
-  EXPECT_GT(last, 0.3);  // the bent tip presses on the wall (0.58 N at 3.2 N)
+  EXPECT_GT(last, 0.8);  // the bent tip presses on the wall (0.86 N at 4.4 N; the faceted wall stalls at 3.5 N)
 }

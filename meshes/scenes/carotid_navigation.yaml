@@ -3,9 +3,10 @@
 # `contactrod constraints` fits there: r = 3.05 mm), 2.85 mm above the inlet cap, and its cable is ramped; the
 # bending tip meets the wall of the carotid. The wall is the raw mesh (type mesh, mm); the file's flat caps are
 # walls of the mesh too. World frame = the mesh frame in metres.
-# Measured (contactrod simulate): no contact up to 1.3 N; from 1.6 N the tip presses on the wall, 0.58 N at 3.2 N.
-# Above about 3.5 N the contact solve stalls (the tip slides over the facets of the rough wall), hence the ramp
-# ends at 3.2 N.
+# Measured (contactrod simulate): no contact up to 1.3 N; from 1.6 N the tip presses on the wall: 0.039, 0.100,
+# 0.163, 0.232, 0.329, 0.450, 0.583, 0.679, 0.739, 0.798 and 0.860 N at 4.4 N, every node in the lumen (smallest
+# gap to the facets >= -1e-12 m). The wall's gap is smoothed across the facet edges (smooth_normals, the default;
+# docs/meshes.md); with smooth_normals: false the contact solve stalls from 3.5 N on (line search failed).
 name: carotid-navigation
 description: the vsnc robot in the common carotid of a real carotid bifurcation (raw mesh), cable ramped
 robot:
@@ -48,4 +49,4 @@ base:
 environment:
   - {id: carotid, type: mesh, file: ../data/carotid_bifurcation_sphinxsys.stl, scale: 1.0e-3}
 steps:
-  ramp: {from: 0.5, to: 3.2, count: 10, cable: 0}
+  ramp: {from: 0.5, to: 4.4, count: 14, cable: 0}

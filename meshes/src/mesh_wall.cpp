@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <map>
 #include <mutex>
+#include <numeric>
 #include <set>
 #include <sstream>
 
@@ -137,6 +138,80 @@ Nearest nearestFeature(const MeshWallConstraint::Data& d, int f, const Eigen::Ve
   return n;
 }
 
+/// The wall faces around each vertex, in CSR form (Data::faces_around_start, faces_around).
+void buildFacesAround(MeshWallConstraint::Data& d, std::size_t wall_faces) {
+  const std::size_t nv = d.closed.vertices.size();
+  d.faces_around_start.assign(nv + 1, 0);
+  for (std::size_t f = 0; f < wall_faces; ++f)
+    for (int v : d.closed.triangles[f]) ++d.faces_around_start[static_cast<std::size_t>(v) + 1];
+  for (std::size_t v = 0; v < nv; ++v) d.faces_around_start[v + 1] += d.faces_around_start[v];
+  d.faces_around.resize(static_cast<std::size_t>(d.faces_around_start[nv]));
+  std::vector<int> fill(d.faces_around_start.begin(), d.faces_around_start.end() - 1);
+  for (std::size_t f = 0; f < wall_faces; ++f)
+    for (int v : d.closed.triangles[f]) d.faces_around[static_cast<std::size_t>(fill[static_cast<std::size_t>(v)]++)] = static_cast<int>(f);
+}
+
+/// An eighth of the median sagitta w phi / 8 over the wall edges that are curved (dihedral phi above 1e-6 rad) but not
+/// sharp (below 45 deg), w the mean height of their two faces over the edge: the chord error of a tessellated
+/// smooth wall. 0 for a wall without curved edges.
+double automaticSmoothing(const MeshWallConstraint::Data& d) {
+  std::unordered_map<std::uint64_t, std::pair<int, int>> edge_faces;
+  for (std::size_t f = 0; f < d.wall_count; ++f)
+    for (int k = 0; k < 3; ++k) {
+      const auto& t = d.closed.triangles[f];
+      auto& e = edge_faces.try_emplace(MeshWallConstraint::Data::edgeKey(t[static_cast<std::size_t>(k)], t[static_cast<std::size_t>((k + 1) % 3)]), -1, -1).first->second;
+      (e.first < 0 ? e.first : e.second) = static_cast<int>(f);
+    }
+  std::vector<double> sagitta;
+  for (const auto& [key, faces] : edge_faces) {
+    if (faces.second < 0) continue;
+    const double phi = std::acos(std::clamp(d.face_normal[static_cast<std::size_t>(faces.first)].dot(
+                                                d.face_normal[static_cast<std::size_t>(faces.second)]), -1.0, 1.0));
+    if (!(phi > 1e-6 && phi < M_PI / 4)) continue;
+    const double length = (d.closed.vertices[key >> 32] - d.closed.vertices[key & 0xFFFFFFFFu]).norm();
+    const auto area_of = [&](int f) {
+      const auto& t = d.closed.triangles[static_cast<std::size_t>(f)];
+      const auto& v = d.closed.vertices;
+      return 0.5 * (v[t[1]] - v[t[0]]).cross(v[t[2]] - v[t[0]]).norm();
+    };
+    const double area = area_of(faces.first) + area_of(faces.second);
+    sagitta.push_back((area / length) * phi / 8.0);  // mean face height over the edge = (2 A0 + 2 A1) / (2 l)
+  }
+  if (sagitta.empty()) return 0.0;
+  std::nth_element(sagitta.begin(), sagitta.begin() + static_cast<long>(sagitta.size() / 2), sagitta.end());
+  return 0.125 * sagitta[sagitta.size() / 2];
+}
+
+/// Groups of adjacent coplanar wall faces (normals within 1e-12 in cosine, each far vertex within 1e-12 of the
+/// diagonal of the other's plane), labelled by their smallest face.
+void buildFacePlanes(MeshWallConstraint::Data& d, std::size_t wall_faces) {
+  std::vector<int> parent(wall_faces);
+  std::iota(parent.begin(), parent.end(), 0);
+  const auto root = [&](int x) {
+    while (parent[static_cast<std::size_t>(x)] != x) x = parent[static_cast<std::size_t>(x)] = parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(x)])];
+    return x;
+  };
+  std::unordered_map<std::uint64_t, int> first_face;
+  for (std::size_t f = 0; f < wall_faces; ++f)
+    for (int k = 0; k < 3; ++k) {
+      const auto& t = d.closed.triangles[f];
+      const auto [it, inserted] = first_face.try_emplace(
+          MeshWallConstraint::Data::edgeKey(t[static_cast<std::size_t>(k)], t[static_cast<std::size_t>((k + 1) % 3)]), static_cast<int>(f));
+      if (inserted) continue;
+      const int g = it->second;
+      const Eigen::Vector3d& n = d.face_normal[f];
+      const auto& tg = d.closed.triangles[static_cast<std::size_t>(g)];
+      bool coplanar = n.dot(d.face_normal[static_cast<std::size_t>(g)]) > 1.0 - 1e-12;
+      for (int v : tg) coplanar = coplanar && std::abs(n.dot(d.closed.vertices[v] - d.closed.vertices[t[0]])) <= 1e-12 * d.diagonal;
+      if (coplanar) {
+        const int a = root(static_cast<int>(f)), b = root(g);
+        parent[static_cast<std::size_t>(std::max(a, b))] = std::min(a, b);
+      }
+    }
+  d.face_plane.resize(wall_faces);
+  for (std::size_t f = 0; f < wall_faces; ++f) d.face_plane[f] = root(static_cast<int>(f));
+}
+
 std::shared_ptr<const MeshWallConstraint::Data> buildData(const RepairedMesh& mesh, WallSide side, bool caps_are_walls) {
   if (mesh.closed.triangles.empty() || mesh.wall.triangles.empty())
     throw std::invalid_argument("mesh wall: the mesh is empty (use repairMesh or importMesh)");
@@ -183,21 +258,29 @@ std::shared_ptr<const MeshWallConstraint::Data> buildData(const RepairedMesh& me
   wall_only.vertices = d->closed.vertices;
   wall_only.triangles.assign(d->closed.triangles.begin(), d->closed.triangles.begin() + static_cast<long>(wall_faces));
   d->fcl = buildFclIndex(wall_only);
+  buildFacesAround(*d, wall_faces);
+  buildFacePlanes(*d, wall_faces);
+  d->default_smoothing = automaticSmoothing(*d);
   return d;
 }
 
 }  // namespace
 
 MeshWallConstraint::MeshWallConstraint(std::string id, const RepairedMesh& mesh, WallSide side,
-                                       std::optional<ArcLengthRegion> region, bool caps_are_walls)
-    : MeshWallConstraint(std::move(id), buildData(mesh, side, caps_are_walls), region) {}
+                                       std::optional<ArcLengthRegion> region, bool caps_are_walls,
+                                       MeshSmoothing smoothing)
+    : MeshWallConstraint(std::move(id), buildData(mesh, side, caps_are_walls), region, smoothing) {}
 
 MeshWallConstraint::MeshWallConstraint(std::string id, std::shared_ptr<const Data> data,
-                                       std::optional<ArcLengthRegion> region)
-    : WallConstraint(std::move(id), region, "mesh"), data_(std::move(data)) {}
+                                       std::optional<ArcLengthRegion> region, MeshSmoothing smoothing)
+    : WallConstraint(std::move(id), region, "mesh"), data_(std::move(data)) {
+  if (!(std::isfinite(smoothing.length) && smoothing.length >= 0.0))
+    reject("mesh", "smoothing", "must be a finite length >= 0 (0: automatic)");
+  if (smoothing.enabled) smoothing_ = smoothing.length > 0.0 ? smoothing.length : data_->default_smoothing;
+}
 
 std::unique_ptr<WallConstraint> MeshWallConstraint::clone() const {
-  return std::unique_ptr<WallConstraint>(new MeshWallConstraint(id(), data_, region()));
+  return std::unique_ptr<WallConstraint>(new MeshWallConstraint(id(), data_, region(), MeshSmoothing{smoothing_ > 0.0, smoothing_}));
 }
 
 WallSide MeshWallConstraint::side() const { return data_->side; }
@@ -206,9 +289,66 @@ std::size_t MeshWallConstraint::triangleCount() const {
 }
 const MeshReport& MeshWallConstraint::report() const { return data_->report; }
 
+namespace {
+
+/// Soft minimum S = -tau ln sum_f exp(-d_f/tau) of the distances d_f from p to the wall faces around the vertices
+/// of face `nearest` (distance `d_min`), and its exact gradient sum_f w_f (p - c_f)/d_f with the softmax weights
+/// w_f. Faces beyond that ring are ignored: on a smooth wall they are many tau further, and their weight
+/// exp(-(d_f - d_min)/tau) is negligible.
+struct SoftMinimum {
+  double value = 0.0;
+  Eigen::Vector3d gradient = Eigen::Vector3d::Zero();
+};
+SoftMinimum softMinimum(const MeshWallConstraint::Data& d, int nearest, const Eigen::Vector3d& p, double d_min,
+                        double tau) {
+  // Distances to the faces of the ring, one per coplanar group (the nearest face of the group: the distance to
+  // the flat piece of wall the group forms).
+  struct Piece {
+    int face = -1, plane = -1;
+    double distance = 0.0;
+    Eigen::Vector3d offset;  ///< p - its closest point
+  };
+  constexpr int kMaxPieces = 64;
+  Piece pieces[kMaxPieces];
+  int n = 0;
+  for (int v : d.closed.triangles[static_cast<std::size_t>(nearest)]) {
+    for (int i = d.faces_around_start[static_cast<std::size_t>(v)]; i < d.faces_around_start[static_cast<std::size_t>(v) + 1]; ++i) {
+      const int f = d.faces_around[static_cast<std::size_t>(i)];
+      const int plane = d.face_plane[static_cast<std::size_t>(f)];
+      Piece* same = std::find_if(pieces, pieces + n, [&](const Piece& x) { return x.plane == plane; });
+      if (same != pieces + n && same->face == f) continue;  // a face of two ring vertices
+      const auto& t = d.closed.triangles[static_cast<std::size_t>(f)];
+      int feature = 6;
+      const Eigen::Vector3d offset =
+          p - closestOnTriangle(p, d.closed.vertices[t[0]], d.closed.vertices[t[1]], d.closed.vertices[t[2]], feature);
+      const double distance = offset.norm();
+      if (same == pieces + n) {
+        if (n == kMaxPieces) continue;
+        ++n;
+      } else if (distance >= same->distance) {
+        continue;
+      }
+      *same = {f, plane, distance, offset};
+    }
+  }
+  // Log-sum-exp, written relative to d_min (no overflow); the value and gradient do not depend on which piece is
+  // the nearest, so they stay continuous where the nearest triangle changes.
+  double weights = 0.0;
+  Eigen::Vector3d direction = Eigen::Vector3d::Zero();
+  for (int k = 0; k < n; ++k) {
+    const double w = std::exp(-(pieces[k].distance - d_min) / tau);
+    weights += w;
+    direction += (w / pieces[k].distance) * pieces[k].offset;
+  }
+  return {d_min - tau * std::log(weights), direction / weights};
+}
+
+}  // namespace
+
 SurfaceQuery MeshWallConstraint::query(const Eigen::Vector3d& p) const {
   const Data& d = *data_;
-  const Nearest wall = nearestFeature(d, d.walls->nearestFace(p), p);
+  const int nearest = d.walls->nearestFace(p);
+  const Nearest wall = nearestFeature(d, nearest, p);
   // Which side of the closed surface p is on: the pseudo-normal of the nearest feature of the closed surface.
   // Near an open end whose cap is not a wall, the nearest wall feature is on the rim; ask the closed surface.
   double side_test = (p - wall.point).dot(wall.pseudo_normal);
@@ -223,8 +363,18 @@ SurfaceQuery MeshWallConstraint::query(const Eigen::Vector3d& p) const {
   SurfaceQuery q;
   q.closest = wall.point;
   q.distance = free ? dist : -dist;
-  if (dist > 1e-12 * d.diagonal) {
-    q.normal = (free ? 1.0 : -1.0) * u / dist;
+  const double sign = free ? 1.0 : -1.0;
+  if (dist > 1e-12 * d.diagonal && smoothing_ > 0.0) {
+    // gap = d - chi(d) (d - S): the soft minimum S away from the wall, the exact distance d on it (see
+    // MeshSmoothing); chi is the C1 smoothstep of d / (8 tau).
+    const SoftMinimum soft = softMinimum(d, nearest, p, dist, smoothing_);
+    const double band = 8.0 * smoothing_, t = std::min(dist / band, 1.0);
+    const double chi = t * t * (3.0 - 2.0 * t), dchi = t < 1.0 ? 6.0 * t * (1.0 - t) / band : 0.0;
+    const double excess = dist - soft.value;
+    q.distance = sign * (dist - chi * excess);
+    q.normal = sign * ((1.0 - chi - dchi * excess) * u / dist + chi * soft.gradient);
+  } else if (dist > 1e-12 * d.diagonal) {
+    q.normal = sign * u / dist;
   } else {
     const double into_free = d.side == WallSide::Inside ? -1.0 : 1.0;
     q.normal = into_free * wall.pseudo_normal.normalized();
@@ -261,12 +411,13 @@ std::unique_ptr<WallConstraint> makeMeshConstraint(const ConstraintDescription& 
   };
   if (id.empty()) throw std::invalid_argument("constraint of kind 'mesh' needs a non-empty id");
   for (const auto& e : desc.scalars)
-    if (e.first != "scale") fail(e.first, "(scalar) is not used by this kind");
+    if (e.first != "scale" && e.first != "smoothing") fail(e.first, "(scalar) is not used by this kind");
   for (const auto& e : desc.vectors)
     if (e.first != "offset") fail(e.first, "(vector) is not used by this kind");
   for (const auto& e : desc.matrices) fail(e.first, "(matrix) is not used by this kind");
   for (const auto& e : desc.options)
-    if (e.first != "file" && e.first != "side" && e.first != "caps") fail(e.first, "(option) is not used by this kind");
+    if (e.first != "file" && e.first != "side" && e.first != "caps" && e.first != "smooth_normals")
+      fail(e.first, "(option) is not used by this kind");
   const auto file_it = desc.options.find("file");
   if (file_it == desc.options.end()) fail("file", "is required (an option: the mesh file)");
   const auto scale_it = desc.scalars.find("scale");
@@ -286,6 +437,16 @@ std::unique_ptr<WallConstraint> makeMeshConstraint(const ConstraintDescription& 
   if (const auto it = desc.options.find("caps"); it != desc.options.end()) {
     if (it->second == "walls") caps_are_walls = true;
     else if (it->second != "open") fail("caps", "must be 'open' or 'walls' (got '" + it->second + "')");
+  }
+  MeshSmoothing smoothing;
+  if (const auto it = desc.options.find("smooth_normals"); it != desc.options.end()) {
+    if (it->second == "false") smoothing.enabled = false;
+    else if (it->second != "true") fail("smooth_normals", "must be true or false (got '" + it->second + "')");
+  }
+  if (const auto it = desc.scalars.find("smoothing"); it != desc.scalars.end()) {
+    if (!(std::isfinite(it->second) && it->second > 0.0)) fail("smoothing", "must be a finite length > 0 (m)");
+    if (!smoothing.enabled) fail("smoothing", "is given but smooth_normals is false");
+    smoothing.length = it->second;
   }
   const std::string& path = file_it->second;
   std::error_code ec;
@@ -316,7 +477,7 @@ std::unique_ptr<WallConstraint> makeMeshConstraint(const ConstraintDescription& 
     cache().push_back({key.str(), data});
     if (cache().size() > 8) cache().erase(cache().begin());
   }
-  return std::unique_ptr<WallConstraint>(new MeshWallConstraint(id, data, desc.region));
+  return std::unique_ptr<WallConstraint>(new MeshWallConstraint(id, data, desc.region, smoothing));
 }
 
 void registerMeshConstraintKind() {

@@ -35,6 +35,14 @@ struct MeshWallConstraint::Data {
   std::shared_ptr<const AabbIndex> walls;      ///< AABB tree of the wall triangles (with caps if caps_are_walls)
   std::shared_ptr<const AabbIndex> surface;    ///< AABB tree of the whole closed surface (side near open ends)
   std::shared_ptr<const FclIndex> fcl;         ///< FCL BVH of the wall triangles
+  /// The wall faces around each vertex (CSR: faces_around[faces_around_start[v] .. faces_around_start[v + 1]]),
+  /// the neighbours whose distances the smoothed gap blends.
+  std::vector<int> faces_around_start, faces_around;
+  /// Coplanar group of each wall face (adjacent faces in one plane share it): the soft minimum counts a tessellated
+  /// flat wall once, however many of its triangles are near.
+  std::vector<int> face_plane;
+  /// Automatic smoothing length: an eighth of the median sagitta of the curved wall edges (see mesh_wall.hpp).
+  double default_smoothing = 0.0;
 
   static std::uint64_t edgeKey(int a, int b) {
     const auto lo = static_cast<std::uint64_t>(a < b ? a : b), hi = static_cast<std::uint64_t>(a < b ? b : a);
