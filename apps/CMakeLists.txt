@@ -1,5 +1,7 @@
 # The command-line tool: wires scenes, model and solver together; no physics here.
-add_executable(contactrod contactrod.cpp simulate_command.cpp constraints_command.cpp)
+add_executable(contactrod contactrod.cpp scene_setup.cpp simulate_command.cpp constraints_command.cpp)
+# `contactrod estimate` (MODEL.md §8).
+target_sources(contactrod PRIVATE estimate_command.cpp synth_command.cpp)
 target_link_libraries(contactrod PRIVATE contactrod_scenes contactrod_meshes CLI11::CLI11 contactrod_warnings)
 # `contactrod compare` (accuracy metrics between two result files).
 target_sources(contactrod PRIVATE compare_command.cpp)

@@ -30,6 +30,8 @@ int renderResultFile(const std::string& result_json, const std::string& out_dir,
 
 // Registration functions, one per subcommand file; main() calls them in --help order.
 Command addSimulateCommand(CLI::App& app);
+Command addEstimateCommand(CLI::App& app);
+Command addSynthCommand(CLI::App& app);
 Command addCompareCommand(CLI::App& app);
 Command addConstraintsCommand(CLI::App& app);
 

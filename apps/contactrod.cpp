@@ -40,6 +40,8 @@ int main(int argc, char** argv) {
 
   const std::vector<Command> commands = {
       addSimulateCommand(app),
+      addEstimateCommand(app),
+      addSynthCommand(app),
       addRenderCommand(app),
       addCompareCommand(app),
       addConstraintsCommand(app),

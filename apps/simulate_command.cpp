@@ -7,6 +7,7 @@
 #include <optional>
 
 #include "cli_common.hpp"
+#include "scene_setup.hpp"
 #include "contactrod/scenes/result_io.hpp"
 #include "contactrod/scenes/scene.hpp"
 #include "contactrod/solver/navigation_solver.hpp"
@@ -49,42 +50,18 @@ void printProgress(std::size_t i, std::size_t n, const StepResult& st) {
 }
 
 int runSimulate(const SimulateArgs& args) {
-  Scene scene;
-  try {
-    scene = loadScene(args.scene);
-  } catch (const SceneError& e) {
-    std::fprintf(stderr, "contactrod: %s\n", e.what());
-    return kExitBadInput;
-  }
-  std::optional<Robot> robot;
-  try {
-    robot = Robot::build(scene.robot);
-  } catch (const std::invalid_argument& e) {
-    std::fprintf(stderr, "contactrod: %s: robot: %s\n", args.scene.c_str(), e.what());
-    return kExitBadInput;
-  }
-  ForwardOptions options;
-  options.max_step = args.max_step > 0.0 ? args.max_step : scene.solver.max_step;
-  if (options.max_step > 0.0 && options.max_step < robot->length() * 1e-6) {
-    std::fprintf(stderr, "contactrod: max_step %g m is below L/1e6 for a %g m robot\n", options.max_step,
-                 robot->length());
-    return kExitBadInput;
-  }
-  options.tolerance = scene.solver.tolerance;
-  // The scene loader has validated every wall already.
-  const std::vector<std::unique_ptr<WallConstraint>> walls = makeConstraints(scene.environment);
-  std::vector<const WallConstraint*> wall_list;
-  for (const auto& w : walls) wall_list.push_back(w.get());
-  ContactOptions contact;
-  contact.spacing = scene.solver.contact_spacing;
-  NavigationSolver solver(*robot, options, wall_list, contact);  // warm-starts each step from the last
+  SceneSetup setup;
+  if (const int status = setUpScene(args.scene, args.max_step, setup); status != kExitOk) return status;
+  const Scene& scene = setup.scene;
+  const Robot& robot = *setup.robot;
+  NavigationSolver solver(robot, setup.options, setup.wall_list, setup.contact);  // warm-starts each step
 
   const std::vector<LoadCase> cases = loadCases(scene);
   const bool progress = !args.quiet && ::isatty(STDERR_FILENO);
   std::vector<StepResult> results;
   std::size_t failed = 0;
   for (std::size_t i = 0; i < cases.size(); ++i) {
-    StepResult st{scene.steps[i].label, cases[i], solver.step(cases[i])};
+    StepResult st{scene.steps[i].label, cases[i], solver.step(cases[i]), nullptr};
     if (st.solution.status == SolveStatus::InvalidInput) {
       std::fprintf(stderr, "contactrod: %s: steps[%zu]: %s\n", args.scene.c_str(), i, st.solution.message.c_str());
       return kExitBadInput;
@@ -95,7 +72,7 @@ int runSimulate(const SimulateArgs& args) {
   }
   RunInfo info{"simulate", args.scene, !args.no_timing};
   try {
-    writeResultFiles(args.out, info, scene, *robot, results);
+    writeResultFiles(args.out, info, scene, robot, results);
   } catch (const ResultWriteError& e) {
     std::fprintf(stderr, "contactrod: %s\n", e.what());
     return kExitInternal;

@@ -37,4 +37,28 @@ std::vector<LoadCase> loadCases(const Scene& scene) {
   return cases;
 }
 
+std::vector<StepMeasurement> loadMeasurements(const Scene& scene) {
+  const std::string& file = scene.source_path;
+  if (!scene.estimation)
+    throw SceneError(file, 0, 0, "estimation", "missing: an estimate needs the scene's estimation block");
+  const std::vector<LoadCase> cases = loadCases(scene);
+  std::vector<StepMeasurement> out;
+  for (std::size_t i = 0; i < scene.steps.size(); ++i) {
+    const StepDescription& st = scene.steps[i];
+    const std::string field = "steps[" + std::to_string(i) + "]";
+    if (!st.tip) throw SceneError(file, st.line, st.column, field + ".tip", "missing: the measured tip position of this step");
+    StepMeasurement m;
+    m.loads = cases[i];
+    m.tip = *st.tip;
+    const std::optional<double> sigma = st.tip_sigma ? st.tip_sigma : scene.estimation->tip_sigma;
+    if (!sigma)
+      throw SceneError(file, st.line, st.column, field + ".tip_sigma",
+                       "missing: give tip_sigma in the step or in the estimation block");
+    m.tip_sigma = *sigma;
+    m.tension_sigma = st.tension_sigma.value_or(std::vector<double>(st.tensions.size(), scene.estimation->tension_sigma));
+    out.push_back(m);
+  }
+  return out;
+}
+
 }  // namespace contactrod

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -109,6 +110,7 @@ Eigen::Vector3d pointAt(const Centreline& c, double s) {
 struct ContactReading {
   double magnitude = 0.0;
   std::optional<double> location;
+  std::optional<std::pair<double, double>> interval;  ///< a free load's candidate interval (estimates)
 };
 
 std::map<std::string, ContactReading> readContacts(const Reader& r, const json& step, const std::string& where) {
@@ -122,9 +124,38 @@ std::map<std::string, ContactReading> readContacts(const Reader& r, const json& 
     ContactReading c;
     c.magnitude = r.number(list[i], "magnitude", at);
     if (list[i].contains("location") && !list[i]["location"].is_null()) c.location = r.number(list[i], "location", at);
+    if (list[i].value("kind", std::string()) == "free_load") {
+      const json& iv = r.array(list[i], "interval", at);
+      if (iv.size() != 2 || !iv[0].is_number() || !iv[1].is_number()) r.fail(at + "interval", "expected [s_min, s_max]");
+      c.interval = std::make_pair(iv[0].get<double>(), iv[1].get<double>());
+    }
     out[id.get<std::string>()] = c;
   }
   return out;
+}
+
+/// The truth of an estimate's free loads: the true point loads (input.point_loads of the truth step), each
+/// given to the free load whose candidate interval holds it (the nearest estimate when several do), under
+/// the free load's id, so that they are compared like walls.
+void addTrueLoads(const Reader& r, const json& step, const std::string& where,
+                  const std::map<std::string, ContactReading>& estimate, std::map<std::string, ContactReading>& truth) {
+  if (!step.contains("input") || !step["input"].contains("point_loads")) return;
+  const json& loads = r.array(step["input"], "point_loads", where + "input.");
+  for (std::size_t k = 0; k < loads.size(); ++k) {
+    const std::string at = where + "input.point_loads[" + std::to_string(k) + "].";
+    const double s = r.number(loads[k], "s", at);
+    const json& f = r.array(loads[k], "force", at);
+    double f2 = 0.0;
+    for (const json& x : f) f2 += x.is_number() ? x.get<double>() * x.get<double>() : 0.0;
+    std::string best;
+    double best_ds = std::numeric_limits<double>::infinity();
+    for (const auto& [id, c] : estimate) {
+      if (!c.interval || s < c.interval->first - 1e-12 || s > c.interval->second + 1e-12 || truth.count(id)) continue;
+      const double ds = c.location ? std::abs(*c.location - s) : 0.5 * (c.interval->second - c.interval->first);
+      if (ds < best_ds) best_ds = ds, best = id;
+    }
+    if (!best.empty()) truth[best] = ContactReading{std::sqrt(f2), s, std::nullopt};
+  }
 }
 
 }  // namespace
@@ -161,7 +192,9 @@ Comparison compareResultFiles(const std::string& estimate_path, const std::strin
       sc.shape_error_max = std::max(sc.shape_error_max, e);
     }
     sc.shape_error_mean = sum / static_cast<double>(ce.s.size());
-    const auto ec = readContacts(est, es[i], where), tc = readContacts(tru, ts[i], where);
+    const auto ec = readContacts(est, es[i], where);
+    auto tc = readContacts(tru, ts[i], where);
+    addTrueLoads(tru, ts[i], where, ec, tc);
     std::map<std::string, int> ids;
     for (const auto& [id, c] : ec) ids[id] |= c.magnitude > 0.0 ? 1 : 0;
     for (const auto& [id, c] : tc) ids[id] |= c.magnitude > 0.0 ? 2 : 0;

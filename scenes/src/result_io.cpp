@@ -50,7 +50,56 @@ json cableJson(const std::vector<GuideState>& guides) {
   return c;
 }
 
-json stepJson(std::size_t index, const StepResult& st, const Robot& robot, bool timing) {
+json optionalNumber(const std::optional<double>& v) { return v ? json(*v) : json(nullptr); }
+
+/// What an estimate adds to a step: its status, the estimated quantities with their sigmas, the
+/// observability and the tip residual (MODEL.md §8).
+json estimateJson(const StepEstimate& e, bool timing) {
+  json q = json::array();
+  for (const EstimatedQuantity& x : e.quantities)
+    q.push_back({{"name", x.name},
+                 {"value", x.value},
+                 {"sigma", optionalNumber(x.sigma)},
+                 {"prior", optionalNumber(x.prior)},
+                 {"prior_sigma", optionalNumber(x.prior_sigma)}});
+  const Observability& o = e.observability;
+  return {{"status", toString(e.status)},
+          {"message", e.message},
+          {"iterations", e.iterations},
+          {"forward_solves", e.forward_solves},
+          {"time_s", timing ? e.time_s : 0.0},
+          {"cost", e.cost},
+          {"quantities", q},
+          {"observability",
+           {{"parameters", o.parameters},
+            {"rank", o.rank},
+            {"tip_rank", o.tip_rank},
+            {"condition", std::isfinite(o.condition) ? json(o.condition) : json(nullptr)}}},
+          {"measured_tip", vec(e.measured_tip)},
+          {"tip_sigma", e.tip_sigma},
+          {"tip_residual", vec(e.tip_residual)},
+          {"tip_residual_norm", e.tip_residual.norm()}};
+}
+
+/// A free load of an estimate as a contacts[] entry (kind free_load), so that readers draw and compare it
+/// like a wall's resultant; `interval` is its candidate interval.
+json freeLoadJson(const FreeLoadEstimate& f, const FreeLoad& d) {
+  const bool loaded = f.magnitude > 0.0;
+  return {{"constraint", f.id},
+          {"kind", "free_load"},
+          {"force", vec(f.force)},
+          {"magnitude", f.magnitude},
+          {"location", loaded ? json(f.location) : json(nullptr)},
+          {"extent", loaded ? json::array({f.location, f.location}) : json(nullptr)},
+          {"interval", {d.s_min, d.s_max}},
+          {"min_gap", nullptr},
+          {"active_nodes", loaded ? 1 : 0},
+          {"magnitude_std", optionalNumber(f.magnitude_sigma)},
+          {"location_std", loaded ? optionalNumber(f.location_sigma) : json(nullptr)}};
+}
+
+json stepJson(std::size_t index, const StepResult& st, const Robot& robot, bool timing,
+              const std::vector<FreeLoad>& free_loads) {
   const Solution& sol = st.solution;
   json j;
   j["index"] = index;
@@ -67,6 +116,10 @@ json stepJson(std::size_t index, const StepResult& st, const Robot& robot, bool 
                 {"tip_force", vec(st.loads.tip_force)},
                 {"tip_moment", vec(st.loads.tip_moment)},
                 {"point_loads", pointLoadsJson(st.loads.point_loads)}};
+  if (st.estimate) {
+    j["estimate"] = estimateJson(*st.estimate, timing);
+    j["measured_tip"] = vec(st.estimate->measured_tip);
+  }
   if (!sol.converged()) return j;  // a failed solve reports its status, never numbers that look valid
   j["residual"] = sol.residual;
   const RodNode& tip = sol.tip();
@@ -104,14 +157,26 @@ json stepJson(std::size_t index, const StepResult& st, const Robot& robot, bool 
   }
   j["strain"] = {{"peak", peak}, {"portions", portions}};
   json contacts = json::array();
-  for (const WallContact& c : sol.contacts)
-    contacts.push_back({{"constraint", c.id},
-                        {"force", vec(c.force)},
-                        {"magnitude", c.magnitude},
-                        {"location", c.active_nodes ? json(c.location) : json(nullptr)},
-                        {"extent", c.active_nodes ? json::array({c.extent_min, c.extent_max}) : json(nullptr)},
-                        {"min_gap", std::isfinite(c.min_gap) ? json(c.min_gap) : json(nullptr)},
-                        {"active_nodes", c.active_nodes}});
+  for (std::size_t w = 0; w < sol.contacts.size(); ++w) {
+    const WallContact& c = sol.contacts[w];
+    json entry = {{"constraint", c.id},
+                  {"force", vec(c.force)},
+                  {"magnitude", c.magnitude},
+                  {"location", c.active_nodes ? json(c.location) : json(nullptr)},
+                  {"extent", c.active_nodes ? json::array({c.extent_min, c.extent_max}) : json(nullptr)},
+                  {"min_gap", std::isfinite(c.min_gap) ? json(c.min_gap) : json(nullptr)},
+                  {"active_nodes", c.active_nodes}};
+    if (st.estimate && w < st.estimate->contact_uncertainty.size()) {
+      const ContactUncertainty& u = st.estimate->contact_uncertainty[w];
+      entry["magnitude_std"] = optionalNumber(u.magnitude_sigma);
+      entry["location_std"] = optionalNumber(u.location_sigma);
+    }
+    contacts.push_back(entry);
+  }
+  if (st.estimate)
+    for (const FreeLoadEstimate& f : st.estimate->free_loads)
+      for (const FreeLoad& d : free_loads)
+        if (d.id == f.id) contacts.push_back(freeLoadJson(f, d));
   j["contacts"] = contacts;
   return j;
 }
@@ -250,10 +315,11 @@ std::string resultJson(const RunInfo& info, const Scene& scene, const Robot& rob
                   {"reference_bending_stiffness", robot.referenceBendingStiffness()},
                   {"geometry", geometryJson(robot)}};
   doc["environment"] = environmentJson(scene.environment);
+  const std::vector<FreeLoad> free_loads = scene.estimation ? scene.estimation->setup.free_loads : std::vector<FreeLoad>{};
   std::size_t converged = 0;
   json arr = json::array();
   for (std::size_t i = 0; i < steps.size(); ++i) {
-    arr.push_back(stepJson(i, steps[i], robot, info.include_timing));
+    arr.push_back(stepJson(i, steps[i], robot, info.include_timing, free_loads));
     converged += steps[i].solution.converged() ? 1 : 0;
   }
   doc["summary"] = {{"steps", steps.size()}, {"converged", converged}, {"failed", steps.size() - converged}};

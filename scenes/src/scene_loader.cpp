@@ -54,6 +54,8 @@ class Field {
       : file_(&file), node_(std::move(node)), path_(std::move(path)) {}
 
   std::string displayPath() const { return path_.empty() ? "(document)" : path_; }
+  int line() const { return node_.Mark().is_null() ? 0 : node_.Mark().line + 1; }
+  int column() const { return node_.Mark().is_null() ? 0 : node_.Mark().column + 1; }
   const std::string& fileName() const { return *file_; }
 
   [[noreturn]] void fail(const std::string& message) const { failAt(node_.Mark(), displayPath(), message); }
@@ -519,10 +521,21 @@ std::vector<double> parseTensions(const Field& f, std::size_t cables) {
   return tensions;
 }
 
+/// Tension sigmas: one number for every cable, or one per cable (N, >= 0; 0 = known exactly).
+std::vector<double> parseSigmas(const Field& f, std::size_t cables) {
+  if (f.isScalar()) return std::vector<double>(cables, f.nonNegative());
+  std::vector<double> out;
+  for (const Field& v : f.items(cables)) out.push_back(v.nonNegative());
+  return out;
+}
+
 StepDescription parseStep(const Field& f, const RobotDescription& robot, std::size_t index) {
-  f.checkKeys({"label", "tension", "insertion", "rotation", "tip_force", "tip_moment", "point_loads", "branch"},
+  f.checkKeys({"label", "tension", "insertion", "rotation", "tip_force", "tip_moment", "point_loads", "branch", "tip",
+               "tip_sigma", "tension_sigma"},
               "a step");
   StepDescription step;
+  step.line = f.line();
+  step.column = f.column();
   step.label = "step " + std::to_string(index + 1);
   if (auto v = f.optional("label")) step.label = v->text();
   const std::size_t cables = robot.cables.size();
@@ -539,6 +552,9 @@ StepDescription parseStep(const Field& f, const RobotDescription& robot, std::si
   if (auto v = f.optional("branch")) {
     step.branch = v->choice<Branch>({{"loading", Branch::Loading}, {"unloading", Branch::Unloading}});
   }
+  if (auto v = f.optional("tip")) step.tip = v->vector<3>();
+  if (auto v = f.optional("tip_sigma")) step.tip_sigma = v->positive();
+  if (auto v = f.optional("tension_sigma")) step.tension_sigma = parseSigmas(*v, cables);
   return step;
 }
 
@@ -592,9 +608,83 @@ std::vector<StepDescription> parseSteps(const Field& f, const RobotDescription& 
   return steps;
 }
 
+// ---- estimation ------------------------------------------------------------------------------------
+
+/// A prior {prior, sigma, min, max}, or `fixed` (not estimated). `fallback` is the default mean.
+std::optional<Prior> parsePrior(const Field& f, double fallback, double lower, double upper) {
+  if (f.isScalar() && f.scalarText() == "fixed") return std::nullopt;
+  f.checkKeys({"prior", "sigma", "min", "max"}, "a prior (or the word fixed)");
+  Prior p{fallback, f.required("sigma").positive(), lower, upper};
+  if (auto v = f.optional("prior")) p.mean = v->number();
+  if (auto v = f.optional("min")) p.lower = v->number();
+  if (auto v = f.optional("max")) p.upper = v->number();
+  if (!(p.lower < p.upper)) f.fail("min must be below max");
+  if (p.mean < p.lower || p.mean > p.upper) f.fail("the prior mean " + formatNumber(p.mean) + " lies outside [min, max]");
+  return p;
+}
+
+FreeLoad parseFreeLoad(const Field& f, double length, std::size_t steps) {
+  f.checkKeys({"id", "interval", "s", "direction", "magnitude_sigma", "steps"}, "a free load");
+  FreeLoad load;
+  load.id = f.required("id").text();
+  if (auto v = f.optional("s")) {
+    if (f.optional("interval")) v->fail("give either s (a known location) or interval, not both");
+    load.s_min = load.s_max = parseArcLength(*v, length);
+  } else {
+    const Field interval = f.required("interval");
+    const std::vector<Field> ends = interval.items(2);
+    load.s_min = parseArcLength(ends[0], length);
+    load.s_max = parseArcLength(ends[1], length);
+    if (!(load.s_min < load.s_max)) interval.fail("expected [s_min, s_max] with s_min < s_max");
+  }
+  if (auto v = f.optional("direction")) {
+    const Vec3 d = v->vector<3>();
+    if (!(d.norm() > 0.0)) v->fail("the direction must not be zero");
+    load.direction = d.normalized();
+  }
+  if (auto v = f.optional("magnitude_sigma")) load.magnitude_sigma = v->positive();
+  if (auto v = f.optional("steps")) {
+    for (const Field& item : v->items()) {
+      const int k = item.integer();
+      if (k < 0 || static_cast<std::size_t>(k) >= steps)
+        item.fail("must be a step index in [0, " + std::to_string(steps) + ")");
+      load.steps.push_back(k);
+    }
+  }
+  return load;
+}
+
+EstimationDescription parseEstimation(const Field& f, const RobotDescription& robot, std::size_t steps) {
+  f.checkKeys({"tip_sigma", "tension_sigma", "friction", "stiffness_scale", "free_loads", "carry_posterior",
+               "max_iterations"},
+              "the estimation block");
+  EstimationDescription e;
+  if (auto v = f.optional("tip_sigma")) e.tip_sigma = v->positive();
+  if (auto v = f.optional("tension_sigma")) e.tension_sigma = v->nonNegative();
+  e.setup.tension_uncertain = e.tension_sigma > 0.0;
+  // Defaults (MODEL.md §8): the friction coefficient around the cables' own, a stiffness scale around 1.
+  const double mu = robot.cables.empty() ? 0.0 : robot.cables.front().friction;
+  e.setup.friction = Prior{mu, 0.1, 0.0, 0.9};
+  e.setup.stiffness_scale = Prior{1.0, 0.1, 0.2, 5.0};
+  if (robot.cables.empty()) e.setup.friction.reset();
+  if (auto v = f.optional("friction")) e.setup.friction = parsePrior(*v, mu, 0.0, 0.9);
+  if (auto v = f.optional("stiffness_scale")) e.setup.stiffness_scale = parsePrior(*v, 1.0, 0.2, 5.0);
+  if (e.setup.friction && e.setup.friction->lower < 0.0) f.fail("friction: min must be >= 0");
+  if (e.setup.stiffness_scale && !(e.setup.stiffness_scale->lower > 0.0)) f.fail("stiffness_scale: min must be > 0");
+  if (auto v = f.optional("free_loads"))
+    for (const Field& item : v->items()) e.setup.free_loads.push_back(parseFreeLoad(item, totalLength(robot), steps));
+  if (auto v = f.optional("carry_posterior")) e.setup.carry_posterior = v->boolean();
+  if (auto v = f.optional("max_iterations")) {
+    e.setup.max_iterations = v->integer();
+    if (e.setup.max_iterations < 1 || e.setup.max_iterations > 1000) v->fail("must be in [1, 1000]");
+  }
+  return e;
+}
+
 Scene parseDocument(const Field& root, const std::string& name) {
   if (!root.isMap()) root.fail("a scene file must be a map with keys name, robot, steps, ...");
-  root.checkKeys({"name", "description", "robot", "base", "loads", "environment", "solver", "steps"}, "the scene");
+  root.checkKeys({"name", "description", "robot", "base", "loads", "environment", "solver", "estimation", "steps"},
+                 "the scene");
   Scene scene;
   scene.source_path = name;
   scene.name = root.required("name").text();
@@ -605,6 +695,7 @@ Scene parseDocument(const Field& root, const std::string& name) {
   if (auto e = root.optional("environment")) scene.environment = parseEnvironment(*e, totalLength(scene.robot));
   if (auto s = root.optional("solver")) scene.solver = parseSolver(*s);
   scene.steps = parseSteps(root.required("steps"), scene.robot);
+  if (auto e = root.optional("estimation")) scene.estimation = parseEstimation(*e, scene.robot, scene.steps.size());
   return scene;
 }
 

@@ -1,12 +1,14 @@
 #pragma once
 // Result files of a run (docs/result-format.md): OUTDIR/result.json and OUTDIR/shape.csv, SI units,
 // written atomically (temporary files renamed into place) so that a failure never leaves half a result.
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 #include "contactrod/model/robot.hpp"
 #include "contactrod/scenes/scene.hpp"
+#include "contactrod/solver/estimation.hpp"
 #include "contactrod/solver/solution.hpp"
 
 namespace contactrod {
@@ -16,6 +18,9 @@ struct StepResult {
   std::string label;
   LoadCase loads;
   Solution solution;
+  /// An estimate's own report (contactrod estimate): written as the step's `estimate`, `measured_tip`, the
+  /// contacts' sigmas and the free loads (docs/result-format.md).
+  std::shared_ptr<const StepEstimate> estimate;
 };
 
 struct RunInfo {

@@ -7,6 +7,7 @@
 
 #include "contactrod/geometry/constraints.hpp"
 #include "contactrod/model/robot_description.hpp"
+#include "contactrod/solver/estimation.hpp"
 #include "contactrod/solver/load_case.hpp"
 
 namespace contactrod {
@@ -20,6 +21,19 @@ struct StepDescription {
   std::optional<Vec3> tip_force, tip_moment;
   std::optional<std::vector<PointLoad>> point_loads;
   std::optional<Branch> branch;  ///< empty: loading when the first cable's tension rises, unloading when it falls
+  // Measurements of an estimation scene (docs/scene-format.md, `estimation`):
+  std::optional<Vec3> tip;                           ///< measured tip position, world, m
+  std::optional<double> tip_sigma;                   ///< m; empty: estimation.tip_sigma
+  std::optional<std::vector<double>> tension_sigma;  ///< N per cable; empty: estimation.tension_sigma
+  int line = 0, column = 0;                          ///< where the step is in the file (for errors)
+};
+
+/// The `estimation` block: what `contactrod estimate` treats as uncertain, and the measurement sigmas
+/// the steps default to.
+struct EstimationDescription {
+  EstimationSetup setup;
+  std::optional<double> tip_sigma;  ///< m
+  double tension_sigma = 0.05;      ///< N, every cable
 };
 
 /// Numerical settings a scene may set (all optional).
@@ -41,6 +55,7 @@ struct Scene {
   std::vector<ConstraintDescription> environment;  ///< wall constraints (validated while loading)
   std::vector<StepDescription> steps;
   SolverSettings solver;
+  std::optional<EstimationDescription> estimation;
 };
 
 /// A scene file that cannot be used. what() reads "FILE:LINE:COLUMN: FIELD: MESSAGE".
@@ -67,5 +82,10 @@ Scene parseScene(const std::string& yaml_text, const std::string& name);
 /// or the defaults, and the branch (explicit, or from the change of the first cable's tension: rising or
 /// equal = loading, falling = unloading; the first step is loading).
 std::vector<LoadCase> loadCases(const Scene& scene);
+
+/// The measurements of every step of an estimation scene: the load cases of loadCases() with the
+/// measured tip and the sigmas. Throws SceneError naming the step when the scene has no `estimation`
+/// block or a step has no `tip`, or no tip sigma is given.
+std::vector<StepMeasurement> loadMeasurements(const Scene& scene);
 
 }  // namespace contactrod

@@ -1,0 +1,129 @@
+// `contactrod estimate`: the shape and the contact forces of every step from its measured tip position
+// (MODEL.md §8), with 1-sigma uncertainties and an honest status per step.
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <memory>
+
+#include "cli_common.hpp"
+#include "contactrod/scenes/result_io.hpp"
+#include "contactrod/solver/estimator.hpp"
+#include "scene_setup.hpp"
+
+namespace contactrod::cli {
+namespace {
+
+struct EstimateArgs {
+  std::string scene;
+  std::string out;
+  double max_step = 0.0;
+  bool quiet = false;
+  bool no_timing = false;
+  bool render = false;
+};
+
+std::string withSigma(double value, const std::optional<double>& sigma, double unit, const char* format) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, format, value * unit);
+  std::string s = buf;
+  if (sigma) {
+    std::snprintf(buf, sizeof buf, format, *sigma * unit);
+    s += std::string("+-") + buf;
+  }
+  return s;
+}
+
+void printProgress(std::size_t i, std::size_t n, const std::string& label, const StepEstimate& e) {
+  std::string forces;
+  for (std::size_t w = 0; w < e.solution.contacts.size(); ++w) {
+    const WallContact& c = e.solution.contacts[w];
+    if (c.magnitude <= 0.0) continue;
+    const std::optional<double> sd = w < e.contact_uncertainty.size() ? e.contact_uncertainty[w].magnitude_sigma
+                                                                      : std::nullopt;
+    forces += "  " + c.id + " " + withSigma(c.magnitude, sd, 1e3, "%.0f") + " mN";
+  }
+  for (const FreeLoadEstimate& f : e.free_loads)
+    forces += "  " + f.id + " " + withSigma(f.magnitude, f.magnitude_sigma, 1e3, "%.0f") + " mN at " +
+              withSigma(f.location, f.location_sigma, 1e3, "%.2f") + " mm";
+  std::fprintf(stderr, "[%3zu/%zu] %-12s %-13s %2d it %8.2f ms  tip residual %.3f mm (%.1f sigma)%s\n", i + 1, n,
+               label.c_str(), toString(e.status), e.iterations, e.time_s * 1e3, e.tip_residual.norm() * 1e3,
+               e.tip_residual.norm() / e.tip_sigma, forces.c_str());
+  if (e.status != EstimateStatus::Converged && !e.message.empty()) std::fprintf(stderr, "          %s\n", e.message.c_str());
+}
+
+int runEstimate(const EstimateArgs& args) {
+  SceneSetup setup;
+  if (const int status = setUpScene(args.scene, args.max_step, setup); status != kExitOk) return status;
+  std::vector<StepMeasurement> measurements;
+  try {
+    measurements = loadMeasurements(setup.scene);
+  } catch (const SceneError& e) {
+    std::fprintf(stderr, "contactrod: %s\n", e.what());
+    return kExitBadInput;
+  }
+  const Scene& scene = setup.scene;
+  Estimator estimator(*setup.robot, setup.options, setup.wall_list, setup.contact, scene.estimation->setup);
+  const bool progress = !args.quiet && ::isatty(STDERR_FILENO);
+  std::vector<StepResult> results;
+  std::size_t failed = 0, doubtful = 0;
+  for (std::size_t i = 0; i < measurements.size(); ++i) {
+    auto est = std::make_shared<StepEstimate>(estimator.step(measurements[i], static_cast<int>(i)));
+    if (est->solution.status == SolveStatus::InvalidInput) {
+      std::fprintf(stderr, "contactrod: %s: steps[%zu]: %s\n", args.scene.c_str(), i, est->solution.message.c_str());
+      return kExitBadInput;
+    }
+    if (est->status == EstimateStatus::Failed || est->status == EstimateStatus::NotConverged) ++failed;
+    if (est->status == EstimateStatus::IllPosed || est->status == EstimateStatus::Inconsistent) ++doubtful;
+    if (progress) printProgress(i, measurements.size(), scene.steps[i].label, *est);
+    StepResult st{scene.steps[i].label, est->loads, est->solution, est};
+    results.push_back(std::move(st));
+  }
+  RunInfo info{"estimate", args.scene, !args.no_timing};
+  try {
+    writeResultFiles(args.out, info, scene, *setup.robot, results);
+  } catch (const ResultWriteError& e) {
+    std::fprintf(stderr, "contactrod: %s\n", e.what());
+    return kExitInternal;
+  }
+  if (!args.quiet)
+    std::fprintf(stderr,
+                 "contactrod: %zu of %zu steps estimated (%zu ill-posed or inconsistent, %zu failed); wrote "
+                 "%s/result.json and %s/shape.csv\n",
+                 measurements.size() - failed, measurements.size(), doubtful, failed, args.out.c_str(),
+                 args.out.c_str());
+  if (args.render) {
+    const int status = renderResultFile(args.out + "/result.json", args.out + "/render", args.quiet);
+    if (status != kExitOk) return status;
+  }
+  return failed ? kExitSolveFailed : kExitOk;
+}
+
+}  // namespace
+
+Command addEstimateCommand(CLI::App& app) {
+  auto args = std::make_shared<EstimateArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "estimate",
+      "Estimate the shape and the contact forces of every step from its measured tip position\n"
+      "(MODEL.md §8): a weighted least-squares fit of the uncertain quantities of the scene's\n"
+      "`estimation` block (by default the friction coefficient, a stiffness scale and the cable\n"
+      "tension, plus any free point loads) to the tip, with the contact equilibrium solved exactly\n"
+      "for every trial. Each step reports its estimate with 1-sigma, the tip residual, the\n"
+      "observability and a status: converged, ill_posed (the measurements and priors cannot\n"
+      "determine some quantity), inconsistent (the tip is out of the model's reach), not_converged\n"
+      "or failed. Writes OUTDIR/result.json and OUTDIR/shape.csv (docs/result-format.md).\n"
+      "Exit status 3 when a step failed or did not converge; ill-posed and inconsistent steps are\n"
+      "results (exit 0) and are counted in the summary line.");
+  cmd->add_option("scene", args->scene, "Estimation scene (YAML) with measured tips, e.g. one written by synth")
+      ->required();
+  cmd->add_option("-o,--out", args->out, "Output folder (created if missing)")->required();
+  cmd->add_option("--max-step", args->max_step, "Integration step of the softest portion, m (as simulate)")
+      ->check(finitePositive());
+  cmd->add_flag("-q,--quiet", args->quiet, "No progress lines and no summary");
+  cmd->add_flag("--no-timing", args->no_timing, "Write solve times as 0 (byte-identical reruns)");
+  cmd->add_flag("--render", args->render, "Also render every step into OUTDIR/render/ (as contactrod render)");
+  return {cmd, [args] { return runEstimate(*args); }};
+}
+
+}  // namespace contactrod::cli

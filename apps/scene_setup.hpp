@@ -1,0 +1,29 @@
+// What every solving subcommand does first: read the scene, build the robot and its walls, and take the
+// numerical settings from the scene (or the command line). Errors are printed as FILE:LINE:COL: FIELD:
+// MESSAGE and returned as an exit code.
+#pragma once
+
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "contactrod/scenes/scene.hpp"
+#include "contactrod/solver/navigation_solver.hpp"
+
+namespace contactrod::cli {
+
+struct SceneSetup {
+  Scene scene;
+  std::optional<Robot> robot;
+  std::vector<std::unique_ptr<WallConstraint>> walls;
+  std::vector<const WallConstraint*> wall_list;
+  ForwardOptions options;
+  ContactOptions contact;
+};
+
+/// Loads `path` into `out`; `max_step` > 0 overrides the scene's solver.max_step. Returns kExitOk or the
+/// exit code of the error it printed.
+int setUpScene(const std::string& path, double max_step, SceneSetup& out);
+
+}  // namespace contactrod::cli

@@ -1,0 +1,132 @@
+// `contactrod synth`: ground truth for estimation studies - the forward model of a scene with true values
+// of its uncertain quantities, and the matching estimation scene with noisy tips (MODEL.md §8).
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+
+#include "cli_common.hpp"
+#include "contactrod/scenes/result_io.hpp"
+#include "contactrod/scenes/synthetic.hpp"
+#include "scene_setup.hpp"
+
+namespace contactrod::cli {
+namespace {
+
+struct SynthArgs {
+  std::string scene;
+  std::string out;
+  std::vector<std::string> truths;
+  std::string estimation;
+  double tip_noise = 0.0;
+  std::uint64_t seed = 1;
+  bool keep_point_loads = false;
+  double max_step = 0.0;
+  bool quiet = false;
+};
+
+/// PARAM=VALUE with PARAM friction or stiffness_scale.
+bool parseTruth(const std::string& text, SyntheticTruth& truth) {
+  const std::size_t eq = text.find('=');
+  if (eq == std::string::npos) return false;
+  const std::string name = text.substr(0, eq), value = text.substr(eq + 1);
+  char* end = nullptr;
+  const double v = std::strtod(value.c_str(), &end);
+  if (value.empty() || *end != '\0' || !std::isfinite(v)) return false;
+  if (name == "friction" && v >= 0.0) truth.friction = v;
+  else if (name == "stiffness_scale" && v > 0.0) truth.stiffness_scale = v;
+  else return false;
+  return true;
+}
+
+int runSynth(const SynthArgs& args) {
+  SyntheticTruth truth;
+  truth.tip_noise = args.tip_noise;
+  truth.seed = args.seed;
+  truth.keep_point_loads = args.keep_point_loads;
+  for (const std::string& t : args.truths)
+    if (!parseTruth(t, truth)) {
+      std::fprintf(stderr,
+                   "contactrod: --true %s: expected friction=VALUE (>= 0) or stiffness_scale=VALUE (> 0)\n",
+                   t.c_str());
+      return kExitBadInput;
+    }
+  SceneSetup setup;
+  if (const int status = setUpScene(args.scene, args.max_step, setup); status != kExitOk) return status;
+  if (!args.estimation.empty()) {
+    try {
+      setup.scene = loadSceneWithEstimation(args.scene, args.estimation);
+    } catch (const SceneError& e) {
+      std::fprintf(stderr, "contactrod: %s\n", e.what());
+      return kExitBadInput;
+    }
+  }
+  const Scene& scene = setup.scene;
+  NavigationSolver solver(*setup.robot, setup.options, setup.wall_list, setup.contact);
+  std::vector<StepResult> results;
+  std::vector<Vec3> tips;
+  const std::vector<LoadCase> cases = trueLoadCases(scene, truth);
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    StepResult st{scene.steps[i].label, cases[i], solver.step(cases[i]), nullptr};
+    if (!st.solution.converged()) {
+      // A truth with a failed step is no truth: nothing is written.
+      std::fprintf(stderr, "contactrod: %s: steps[%zu]: the true model does not converge: %s: %s\n",
+                   args.scene.c_str(), i, toString(st.solution.status), st.solution.message.c_str());
+      return st.solution.status == SolveStatus::InvalidInput ? kExitBadInput : kExitSolveFailed;
+    }
+    tips.push_back(st.solution.tip().position);
+    results.push_back(std::move(st));
+  }
+  const std::vector<Vec3> measured = noisyTips(tips, args.tip_noise, args.seed);
+  try {
+    const std::string yaml = estimationSceneYaml(scene, measured, truth, args.estimation);
+    RunInfo info{"synth", args.scene, false};
+    writeResultFiles(args.out + "/truth", info, scene, *setup.robot, results);
+    writeFileAtomically(args.out + "/estimate.yaml", yaml);
+  } catch (const SceneError& e) {
+    std::fprintf(stderr, "contactrod: %s\n", e.what());
+    return kExitBadInput;
+  } catch (const ResultWriteError& e) {
+    std::fprintf(stderr, "contactrod: %s\n", e.what());
+    return kExitInternal;
+  }
+  if (!args.quiet)
+    std::fprintf(stderr, "contactrod: %zu true steps; wrote %s/truth/result.json and %s/estimate.yaml\n",
+                 results.size(), args.out.c_str(), args.out.c_str());
+  return kExitOk;
+}
+
+}  // namespace
+
+Command addSynthCommand(CLI::App& app) {
+  auto args = std::make_shared<SynthArgs>();
+  CLI::App* cmd = app.add_subcommand(
+      "synth",
+      "Write a synthetic ground truth for an estimation study: the forward model of every step of\n"
+      "SCENE with the true values given by --true (OUTDIR/truth/result.json, as simulate writes it),\n"
+      "and the matching estimation scene OUTDIR/estimate.yaml whose steps carry the true tip plus\n"
+      "Gaussian noise of --tip-noise per axis. The estimation block (priors, free loads) is the\n"
+      "one of --estimation, else the scene's, else the defaults. When it declares free loads, the steps' point loads are left out of\n"
+      "estimate.yaml (the free loads stand for them) unless --keep-point-loads.\n"
+      "Then: contactrod estimate OUTDIR/estimate.yaml -o EST; contactrod compare EST/result.json\n"
+      "OUTDIR/truth/result.json.");
+  cmd->add_option("scene", args->scene, "Scene file (YAML), e.g. scenes/case1_point_plane.yaml")->required();
+  cmd->add_option("-o,--out", args->out, "Output folder (created if missing)")->required();
+  cmd->add_option("--true", args->truths,
+                  "A true value, PARAM=VALUE with PARAM friction (the friction coefficient of every\n"
+                  "cable) or stiffness_scale (every stiffness scaled by VALUE); repeatable");
+  cmd->add_option("--estimation", args->estimation,
+                  "A YAML file holding an estimation block (docs/scene-format.md) to use instead of the\n"
+                  "scene's own");
+  cmd->add_option("--tip-noise", args->tip_noise, "Sigma of the tip noise per axis, m (default 0: exact tips)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--seed", args->seed, "Seed of the noise (default 1); the same seed gives the same tips");
+  cmd->add_flag("--keep-point-loads", args->keep_point_loads,
+                "Keep the steps' point loads in estimate.yaml as known loads");
+  cmd->add_option("--max-step", args->max_step, "Integration step of the softest portion, m (as simulate)")
+      ->check(finitePositive());
+  cmd->add_flag("-q,--quiet", args->quiet, "No summary line");
+  return {cmd, [args] { return runSynth(*args); }};
+}
+
+}  // namespace contactrod::cli

@@ -1,0 +1,43 @@
+#pragma once
+// Synthetic truth for estimation studies (`contactrod synth`, MODEL.md §8): the forward model of a scene
+// with "true" values of its uncertain quantities, and the matching estimation scene whose steps carry the
+// true tips plus Gaussian noise.
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "contactrod/scenes/scene.hpp"
+
+namespace contactrod {
+
+struct SyntheticTruth {
+  std::optional<double> friction;         ///< true friction coefficient of every cable (empty: the scene's)
+  std::optional<double> stiffness_scale;  ///< true stiffness scale (empty: 1)
+  double tip_noise = 0.0;                 ///< sigma of the Gaussian tip noise per axis, m
+  std::uint64_t seed = 1;
+  /// Keep the steps' point loads in the estimation scene as known loads. By default they are dropped when
+  /// the estimation block declares free loads: those stand for them.
+  bool keep_point_loads = false;
+};
+
+/// The scene file `scene_path` with its `estimation` block replaced by the map in `block_path` (a YAML file
+/// holding just that block), validated as one scene. Throws SceneError naming the file it concerns.
+Scene loadSceneWithEstimation(const std::string& scene_path, const std::string& block_path);
+
+/// The scene's load cases with the true quantities applied.
+std::vector<LoadCase> trueLoadCases(const Scene& scene, const SyntheticTruth& truth);
+
+/// truth[i] + n_i, n_i ~ N(0, sigma^2 I), from a 64-bit Mersenne Twister seeded with `seed` (the same
+/// seed gives the same tips).
+std::vector<Vec3> noisyTips(const std::vector<Vec3>& truth, double sigma, std::uint64_t seed);
+
+/// The estimation scene (YAML text): the scene file `scene.source_path` with explicit steps that carry the
+/// measured tips and tip_sigma = the noise sigma (or, without noise, the estimation block's or 0.1 mm), an
+/// estimation block (the scene's, or the defaults), mesh files as absolute paths, and a header comment that
+/// records the truth. Throws SceneError when the scene file cannot be read again.
+/// `block_path`, when not empty, supplies the estimation block as in loadSceneWithEstimation().
+std::string estimationSceneYaml(const Scene& scene, const std::vector<Vec3>& measured_tips, const SyntheticTruth& truth,
+                                const std::string& block_path = "");
+
+}  // namespace contactrod
