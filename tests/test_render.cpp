@@ -72,16 +72,21 @@ std::size_t countLayer(const Image& image, Layer layer) {
   return n;
 }
 
-/// Edits a result document and returns the parse error text (empty when it parses).
-std::string errorAfter(const std::function<void(json&)>& edit) {
-  json j = json::parse(wallText());
-  edit(j);
+/// The parse error text of a result document (empty when it parses).
+std::string errorOf(const json& j, const std::string& file) {
   try {
-    parseResultDocument(j.dump(), "bad.json");
+    parseResultDocument(j.dump(), file);
   } catch (const ResultFormatError& e) {
     return e.what();
   }
   return "";
+}
+
+/// Edits the vsnc_wall result document and returns the parse error text.
+std::string errorAfter(const std::function<void(json&)>& edit) {
+  json j = json::parse(wallText());
+  edit(j);
+  return errorOf(j, "bad.json");
 }
 
 }  // namespace
@@ -385,15 +390,6 @@ Rendered colourStep(const ResultDocument& doc, std::size_t step) {
   return renderStep(doc, step, view);
 }
 
-std::string parseError(const json& j) {
-  try {
-    parseResultDocument(j.dump(), "mesh.json");
-  } catch (const ResultFormatError& e) {
-    return e.what();
-  }
-  return "";
-}
-
 }  // namespace
 
 TEST(RenderMeshWall, TheMeshIsReadFromResolvedFileOrFile) {
@@ -418,18 +414,18 @@ TEST(RenderMeshWall, TheMeshIsReadFromResolvedFileOrFile) {
 }
 
 TEST(RenderMeshWall, MissingOrBrokenMeshesNameTheField) {
-  EXPECT_NE(parseError(tubeResult("gone/tube.stl", "/nonexistent/tube.stl"))
+  EXPECT_NE(errorOf(tubeResult("gone/tube.stl", "/nonexistent/tube.stl"), "mesh.json")
                 .find("mesh.json: environment[0].file: the mesh file gone/tube.stl does not exist (nor /nonexistent/tube.stl)"),
             std::string::npos)
-      << parseError(tubeResult("gone/tube.stl", "/nonexistent/tube.stl"));
+      << errorOf(tubeResult("gone/tube.stl", "/nonexistent/tube.stl"), "mesh.json");
   const std::filesystem::path garbage = meshFolder() / "garbage.stl";
   std::ofstream(garbage) << "solid nothing\nthis is not a facet\n";
-  EXPECT_NE(parseError(tubeResult(garbage.string(), "")).find("mesh.json: environment[0].file: the mesh cannot be used: "),
+  EXPECT_NE(errorOf(tubeResult(garbage.string(), ""), "mesh.json").find("mesh.json: environment[0].file: the mesh cannot be used: "),
             std::string::npos)
-      << parseError(tubeResult(garbage.string(), ""));
+      << errorOf(tubeResult(garbage.string(), ""), "mesh.json");
   json no_scale = tubeResult(tubeStl(), "");
   no_scale["environment"][0].erase("scale");
-  EXPECT_NE(parseError(no_scale).find("mesh.json: environment[0].scale: missing"), std::string::npos) << parseError(no_scale);
+  EXPECT_NE(errorOf(no_scale, "mesh.json").find("mesh.json: environment[0].scale: missing"), std::string::npos) << errorOf(no_scale, "mesh.json");
 }
 
 TEST(RenderMeshWall, TheWallIsCutToTheWallBox) {

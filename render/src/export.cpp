@@ -1,13 +1,10 @@
 #include "contactrod/render/export.hpp"
 
-#include <unistd.h>
-
 #include <assimp/Exporter.hpp>
 #include <assimp/material.h>
 #include <assimp/scene.h>
 #include <cstdio>
-#include <cstring>
-#include <filesystem>
+#include <cstdint>
 #include <memory>
 
 #include "contactrod/render/image.hpp"
@@ -91,21 +88,15 @@ std::unique_ptr<aiScene> makeScene(std::vector<aiMesh*> meshes, std::vector<aiMa
   return scene;
 }
 
+/// Exports to memory and writes through writeFileAtomic, like every other file of a render run (one place that
+/// knows about temporary names and renaming).
 void write(const aiScene& scene, const char* format, const std::string& path) {
-  const std::string tmp = path + ".tmp" + std::to_string(::getpid());
   Assimp::Exporter exporter;
-  if (exporter.Export(&scene, format, tmp) != aiReturn_SUCCESS) {
-    std::error_code ignored;
-    std::filesystem::remove(tmp, ignored);
-    throw RenderError("cannot export " + path + ": " + exporter.GetErrorString());
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::error_code ignored;
-    std::filesystem::remove(tmp, ignored);
-    throw RenderError("cannot move " + tmp + " to " + path + ": " + ec.message());
-  }
+  const aiExportDataBlob* blob = exporter.ExportToBlob(&scene, format);
+  if (!blob) throw RenderError("cannot export " + path + ": " + exporter.GetErrorString());
+  if (blob->next) throw RenderError("cannot export " + path + ": the " + format + " writer made more than one file");
+  const auto* data = static_cast<const std::uint8_t*>(blob->data);
+  writeFileAtomic(path, std::vector<std::uint8_t>(data, data + blob->size));
 }
 
 }  // namespace

@@ -1,13 +1,11 @@
 #include <png.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <filesystem>
-#include <fstream>
 
 #include "contactrod/render/image.hpp"
+#include "contactrod/scenes/result_io.hpp"
 
 namespace contactrod::render {
 namespace {
@@ -187,25 +185,11 @@ std::vector<std::uint8_t> encodePng(const Image& image) {
 }
 
 void writeFileAtomic(const std::string& path, const std::vector<std::uint8_t>& bytes) {
-  const std::string tmp = path + ".tmp" + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw RenderError("cannot write " + tmp);
-    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
-    out.flush();
-    if (!out) {
-      out.close();
-      std::error_code ignored;
-      std::filesystem::remove(tmp, ignored);
-      throw RenderError("cannot write " + tmp + " (disk full?)");
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::error_code ignored;
-    std::filesystem::remove(tmp, ignored);
-    throw RenderError("cannot move " + tmp + " to " + path + ": " + ec.message());
+  // The project's one atomic writer (result files use it too); its failure is an I/O error of the render.
+  try {
+    writeFileAtomically(path, std::string(bytes.begin(), bytes.end()));
+  } catch (const ResultWriteError& e) {
+    throw RenderError(e.what());
   }
 }
 
