@@ -21,6 +21,7 @@ struct EstimateArgs {
   bool quiet = false;
   bool no_timing = false;
   bool render = false;
+  bool joint = false;
 };
 
 std::string withSigma(double value, const std::optional<double>& sigma, double unit, const char* format) {
@@ -63,19 +64,31 @@ int runEstimate(const EstimateArgs& args) {
     return kExitBadInput;
   }
   const Scene& scene = setup.scene;
-  Estimator estimator(*setup.robot, setup.options, setup.wall_list, setup.contact, scene.estimation->setup);
+  EstimationSetup estimation = scene.estimation->setup;
+  if (args.joint) estimation.joint = true;
+  Estimator estimator(*setup.robot, setup.options, setup.wall_list, setup.contact, estimation);
   const bool progress = !args.quiet && ::isatty(STDERR_FILENO);
+  std::vector<StepEstimate> estimates;
+  if (estimation.joint) {
+    if (progress) std::fprintf(stderr, "contactrod: %zu steps, sequential pass then the joint estimate\n", measurements.size());
+    estimates = estimator.sequence(measurements);
+  } else {
+    for (std::size_t i = 0; i < measurements.size(); ++i) {
+      estimates.push_back(estimator.step(measurements[i], static_cast<int>(i)));
+      if (progress) printProgress(i, measurements.size(), scene.steps[i].label, estimates.back());
+    }
+  }
   std::vector<StepResult> results;
   std::size_t failed = 0, doubtful = 0;
-  for (std::size_t i = 0; i < measurements.size(); ++i) {
-    auto est = std::make_shared<StepEstimate>(estimator.step(measurements[i], static_cast<int>(i)));
+  for (std::size_t i = 0; i < estimates.size(); ++i) {
+    auto est = std::make_shared<StepEstimate>(std::move(estimates[i]));
     if (est->solution.status == SolveStatus::InvalidInput) {
       std::fprintf(stderr, "contactrod: %s: steps[%zu]: %s\n", args.scene.c_str(), i, est->solution.message.c_str());
       return kExitBadInput;
     }
     if (est->status == EstimateStatus::Failed || est->status == EstimateStatus::NotConverged) ++failed;
     if (est->status == EstimateStatus::IllPosed || est->status == EstimateStatus::Inconsistent) ++doubtful;
-    if (progress) printProgress(i, measurements.size(), scene.steps[i].label, *est);
+    if (progress && estimation.joint) printProgress(i, estimates.size(), scene.steps[i].label, *est);
     StepResult st{scene.steps[i].label, est->loads, est->solution, est};
     results.push_back(std::move(st));
   }
@@ -120,6 +133,9 @@ Command addEstimateCommand(CLI::App& app) {
   cmd->add_option("-o,--out", args->out, "Output folder (created if missing)")->required();
   cmd->add_option("--max-step", args->max_step, "Integration step of the softest portion, m (as simulate)")
       ->check(finitePositive());
+  cmd->add_flag("--joint", args->joint,
+                "Estimate the sequence constants (friction, stiffness scale) from all steps together after\n"
+                "the sequential pass (as estimation.joint: true); the steps are then reported at the end");
   cmd->add_flag("-q,--quiet", args->quiet, "No progress lines and no summary");
   cmd->add_flag("--no-timing", args->no_timing, "Write solve times as 0 (byte-identical reruns)");
   cmd->add_flag("--render", args->render, "Also render every step into OUTDIR/render/ (as contactrod render)");

@@ -9,6 +9,7 @@
 #include <cmath>
 
 #include "contactrod/solver/tip_measurement.hpp"
+#include "estimator_detail.hpp"
 
 namespace contactrod {
 
@@ -24,75 +25,8 @@ const char* toString(EstimateStatus status) {
 }
 
 namespace {
-
 using Kind = UncertainParameters::Kind;
-
-/// The priors of theta as one ceres::NormalPrior, r = A (theta - b) with A = diag(1 / sigma) on the rows of
-/// the quantities that have one.
-ceres::CostFunction* priorCost(const UncertainParameters& params) {
-  const int P = params.size();
-  std::vector<int> rows;
-  for (int k = 0; k < P; ++k)
-    if (params.entries()[k].prior && params.entries()[k].prior->sigma > 0.0) rows.push_back(k);
-  if (rows.empty()) return nullptr;
-  ceres::Matrix A = ceres::Matrix::Zero(static_cast<int>(rows.size()), P);
-  ceres::Vector b = ceres::Vector::Zero(P);
-  for (int r = 0; r < static_cast<int>(rows.size()); ++r) {
-    const Prior& prior = *params.entries()[rows[r]].prior;
-    A(r, rows[r]) = 1.0 / prior.sigma;
-    b[rows[r]] = prior.mean;
-  }
-  for (int k = 0; k < P; ++k)
-    if (params.entries()[k].prior) b[k] = params.entries()[k].prior->mean;
-  return new ceres::NormalPrior(A, b);
-}
-
-/// Coordinates the data cannot see whatever the measurement: the location of a free load that the estimate
-/// has set to zero (a zero force has no place). They are held fixed for the covariance and reported without
-/// a sigma.
-std::vector<int> undeterminedCoordinates(const UncertainParameters& params, const std::vector<double>& theta) {
-  std::vector<int> out;
-  for (int j = 0; j < static_cast<int>(params.freeLoads().size()); ++j) {
-    double magnitude = 0.0;
-    for (int k = 0; k < params.size(); ++k) {
-      const auto& e = params.entries()[k];
-      if (e.index != j) continue;
-      if (e.kind == Kind::LoadMagnitude) magnitude = std::abs(theta[k]);
-      if (e.kind == Kind::LoadForce) magnitude = std::hypot(magnitude, theta[k]);
-    }
-    const int loc = params.find(Kind::LoadLocation, j);
-    if (loc >= 0 && magnitude < 1e-6) out.push_back(loc);
-  }
-  return out;
-}
-
-/// Rank and condition of the whitened Jacobian (rows: tip, then priors) of the determined coordinates, with
-/// unit-norm columns so that the answer does not depend on units.
-Observability observe(const Eigen::MatrixXd& J, const std::vector<int>& kept) {
-  Observability o;
-  o.parameters = static_cast<int>(kept.size());
-  if (kept.empty()) return o;
-  Eigen::MatrixXd A(J.rows(), static_cast<Eigen::Index>(kept.size()));
-  for (std::size_t c = 0; c < kept.size(); ++c) {
-    A.col(c) = J.col(kept[c]);
-    const double n = A.col(c).norm();
-    if (n > 0.0) A.col(c) /= n;
-  }
-  auto rankOf = [](const Eigen::MatrixXd& M, double* condition) {
-    const Eigen::JacobiSVD<Eigen::MatrixXd> svd(M);
-    const Eigen::VectorXd sv = svd.singularValues();
-    int r = 0;
-    for (int i = 0; i < sv.size(); ++i) r += sv[i] > 1e-8 * sv[0] ? 1 : 0;
-    if (condition)
-      *condition = (r < M.cols() || sv.size() < M.cols()) ? std::numeric_limits<double>::infinity()
-                                                          : sv[0] / sv[sv.size() - 1];
-    return r;
-  };
-  o.rank = rankOf(A, &o.condition);
-  o.tip_rank = rankOf(A.topRows(3), nullptr);
-  return o;
-}
-
+using namespace estimation_detail;
 }  // namespace
 
 Estimator::Estimator(const Robot& robot, ForwardOptions options, std::vector<const WallConstraint*> walls,
@@ -102,6 +36,8 @@ Estimator::Estimator(const Robot& robot, ForwardOptions options, std::vector<con
       initial_(robot, options, walls, contact),
       setup_(std::move(setup)),
       contact_(contact),
+      options_(options),
+      walls_(walls),
       friction_(setup_.friction),
       stiffness_(setup_.stiffness_scale) {}
 
@@ -147,16 +83,7 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
       if (e.lower > -1e299) problem->SetParameterLowerBound(theta.data(), k, e.lower);
       if (e.upper < 1e299) problem->SetParameterUpperBound(theta.data(), k, e.upper);
     }
-    ceres::Solver::Options options;
-    options.minimizer_type = ceres::TRUST_REGION;
-    options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-    options.linear_solver_type = ceres::DENSE_QR;
-    options.max_num_iterations = setup_.max_iterations;
-    options.function_tolerance = 1e-12;
-    options.gradient_tolerance = 1e-14;
-    options.parameter_tolerance = 1e-12;
-    options.num_threads = 1;
-    options.logging_type = ceres::SILENT;
+    const ceres::Solver::Options options = solverOptions(setup_.max_iterations);
     ceres::Solve(options, problem.get(), &summary);
     out.iterations += static_cast<int>(summary.iterations.size()) - 1;
     out.forward_solves += tip->forwardSolves();
@@ -186,13 +113,7 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   std::vector<int> kept;
   for (int k = 0; k < P; ++k)
     if (std::find(fixed.begin(), fixed.end(), k) == fixed.end()) kept.push_back(k);
-  double cost = 0.0;
-  ceres::CRSMatrix crs;
-  problem->Evaluate(ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, &crs);
-  out.cost = cost;
-  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
-  for (int r = 0; r < crs.num_rows; ++r)
-    for (int i = crs.rows[r]; i < crs.rows[r + 1]; ++i) J(r, crs.cols[i]) = crs.values[i];
+  const Eigen::MatrixXd J = denseJacobian(*problem, &out.cost);
   out.observability = observe(J, kept);
   const bool ill_posed = out.observability.rank < out.observability.parameters;
 
@@ -213,6 +134,31 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
       have_cov = cov.allFinite();
     }
   }
+  report(out, params, theta, cov, have_cov, fixed, initial_.contactSet(), initial_.warmStart(), ill_posed,
+         summary.termination_type == ceres::CONVERGENCE ? std::string() : summary.message);
+  // The posterior of the sequence constants becomes the next step's prior.
+  if (out.status == EstimateStatus::Converged && setup_.carry_posterior) {
+    for (const EstimatedQuantity& q : out.quantities) {
+      if (!q.sigma || !(*q.sigma > 0.0)) continue;
+      if (q.name == "friction" && friction_) friction_ = Prior{q.value, *q.sigma, friction_->lower, friction_->upper};
+      if (q.name == "stiffness_scale" && stiffness_)
+        stiffness_ = Prior{q.value, *q.sigma, stiffness_->lower, stiffness_->upper};
+    }
+  }
+  if (out.status != EstimateStatus::NotConverged) last_ = out.quantities;
+  out.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+
+// What a step reports at its estimate theta with covariance `cov` (MODEL.md §8): the estimated quantities,
+// the free loads and the contacts with their 1-sigma (linear propagation through the exact sensitivities of
+// the contact forces), and the status.
+void Estimator::report(StepEstimate& out, const UncertainParameters& params, const std::vector<double>& theta,
+                       const Eigen::MatrixXd& cov, bool have_cov, const std::vector<int>& fixed,
+                       const ContactSet& set, const WarmStart& warm, bool ill_posed,
+                       const std::string& not_converged) const {
+  const int P = params.size();
   auto sigmaOf = [&](const Eigen::RowVectorXd& g) -> std::optional<double> {
     if (!have_cov) return std::nullopt;
     return std::sqrt(std::max(0.0, (g * cov * g.transpose())(0, 0)));
@@ -253,13 +199,12 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
     out.free_loads.push_back(f);
   }
   // Contacts: the covariance through the exact sensitivities d lambda / d theta.
-  out.contact_uncertainty.assign(final_solution.contacts.size(), {});
-  const ContactSet& set = initial_.contactSet();
-  const Sensitivity sens =
-      P > 0 ? solver_.sensitivity(out.loads, initial_.warmStart(), &set, params.seeds(), P) : Sensitivity{};
+  out.contact_uncertainty.assign(out.solution.contacts.size(), {});
+    const Sensitivity sens =
+      P > 0 ? solver_.sensitivity(out.loads, warm, &set, params.seeds(), P) : Sensitivity{};
   if (have_cov && sens.ok) {
-    for (std::size_t w = 0; w < final_solution.contacts.size(); ++w) {
-      const WallContact& c = final_solution.contacts[w];
+    for (std::size_t w = 0; w < out.solution.contacts.size(); ++w) {
+      const WallContact& c = out.solution.contacts[w];
       ContactUncertainty& u = out.contact_uncertainty[w];
       if (c.active_nodes == 0 || c.magnitude <= 0.0) {
         u.magnitude_sigma = 0.0;  // no contact; a one-sided quantity at its bound
@@ -271,13 +216,13 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
       double prev_s = -1.0;
       for (std::size_t i = 0; i < set.nodes().size(); ++i) {
         const ContactNode& node = set.nodes()[i];
-        if (node.wall != static_cast<int>(w) || i >= final_solution.contact_force.size()) continue;
+        if (node.wall != static_cast<int>(w) || i >= out.solution.contact_force.size()) continue;
         if (prev_s >= 0.0) spacing = std::min(spacing, node.s - prev_s);
         prev_s = node.s;
-        const double lambda = final_solution.contact_force[i];
+        const double lambda = out.solution.contact_force[i];
         if (!(lambda > 0.0)) continue;
         Vec3 p = Vec3::Zero();
-        for (const RodNode& rn : final_solution.nodes)
+        for (const RodNode& rn : out.solution.nodes)
           if (std::abs(rn.s - node.s) < 1e-12) p = rn.position;
         const Vec3 n = set.walls()[node.wall]->query(p).normal;
         g_mag += dir.dot(n) * sens.contact_force.row(static_cast<Eigen::Index>(i));
@@ -293,15 +238,15 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   }
 
   // Status.
-  const double residual_sigmas = out.tip_residual.norm() / m.tip_sigma;
+  const double residual_sigmas = out.tip_residual.norm() / out.tip_sigma;
   if (ill_posed) {  // first: an ill-posed problem need not converge, and that is not the news
     out.status = EstimateStatus::IllPosed;
     out.message = "the tip and the priors determine only " + std::to_string(out.observability.rank) + " of " +
                   std::to_string(out.observability.parameters) +
                   " estimated quantities: add a prior or a measurement";
-  } else if (summary.termination_type != ceres::CONVERGENCE) {
+  } else if (!not_converged.empty()) {
     out.status = EstimateStatus::NotConverged;
-    out.message = summary.message;
+    out.message = not_converged;
   } else if (residual_sigmas > setup_.inconsistent_sigmas) {
     out.status = EstimateStatus::Inconsistent;
     char buf[160];
@@ -311,18 +256,6 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   } else {
     out.status = EstimateStatus::Converged;
   }
-  // The posterior of the sequence constants becomes the next step's prior.
-  if (out.status == EstimateStatus::Converged && setup_.carry_posterior) {
-    for (const EstimatedQuantity& q : out.quantities) {
-      if (!q.sigma || !(*q.sigma > 0.0)) continue;
-      if (q.name == "friction" && friction_) friction_ = Prior{q.value, *q.sigma, friction_->lower, friction_->upper};
-      if (q.name == "stiffness_scale" && stiffness_)
-        stiffness_ = Prior{q.value, *q.sigma, stiffness_->lower, stiffness_->upper};
-    }
-  }
-  if (out.status != EstimateStatus::NotConverged) last_ = out.quantities;
-  out.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return out;
 }
 
 }  // namespace contactrod

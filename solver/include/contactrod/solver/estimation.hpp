@@ -39,6 +39,8 @@ struct EstimationSetup {
   bool tension_uncertain = true;         ///< proximal tensions within the step's tension_sigma
   std::vector<FreeLoad> free_loads;
   bool carry_posterior = true;
+  /// Estimate the sequence constants from all steps together after the sequential pass (Estimator::sequence).
+  bool joint = false;
   int max_iterations = 50;               ///< trust-region iterations per step
   double inconsistent_sigmas = 5.0;      ///< a tip residual beyond this many sigma: the model cannot reach it
 };

@@ -13,6 +13,7 @@
 
 #include "contactrod/solver/estimation.hpp"
 #include "contactrod/solver/navigation_solver.hpp"
+#include "contactrod/solver/uncertain_parameters.hpp"
 
 namespace contactrod {
 
@@ -24,12 +25,25 @@ class Estimator {
   /// Estimate step `index` of the sequence from its measurements, warm-started from the step before.
   StepEstimate step(const StepMeasurement& measurement, int index);
 
+  /// Estimate a whole sequence. Sequential (the default): step() after step(), each using what the steps
+  /// before it measured. With EstimationSetup::joint, the sequence constants (friction, stiffness scale)
+  /// are then estimated once from every step together (a sparse problem: the constants and the per-step
+  /// quantities), starting from the sequential estimates.
+  std::vector<StepEstimate> sequence(const std::vector<StepMeasurement>& measurements);
+
  private:
+  void report(StepEstimate& out, const UncertainParameters& params, const std::vector<double>& theta,
+              const Eigen::MatrixXd& cov, bool have_cov, const std::vector<int>& fixed, const ContactSet& set,
+              const WarmStart& warm, bool ill_posed, const std::string& not_converged) const;
+  std::vector<StepEstimate> joint(const std::vector<StepMeasurement>& measurements, std::vector<StepEstimate> seq);
+
   const Robot& robot_;
   ForwardSolver solver_;
   NavigationSolver initial_;  ///< the model at the initial guess: contact set and warm start (the paper's procedure)
   EstimationSetup setup_;
   ContactOptions contact_;
+  ForwardOptions options_;
+  std::vector<const WallConstraint*> walls_;
   std::optional<Prior> friction_, stiffness_;  ///< priors of the next step (posterior carried)
   std::vector<EstimatedQuantity> last_;        ///< the estimate of the step before (initial guess)
 };

@@ -1,0 +1,109 @@
+#pragma once
+// Pieces the single-step and the whole-sequence estimates share (estimator.cpp, estimator_sequence.cpp).
+#include <ceres/ceres.h>
+#include <ceres/normal_prior.h>
+
+#include <Eigen/SVD>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "contactrod/solver/estimator.hpp"
+#include "contactrod/solver/uncertain_parameters.hpp"
+
+namespace contactrod::estimation_detail {
+
+
+/// The priors of theta as one ceres::NormalPrior, r = A (theta - b) with A = diag(1 / sigma) on the rows of
+/// the quantities that have one.
+inline ceres::CostFunction* priorCost(const UncertainParameters& params) {
+  const int P = params.size();
+  std::vector<int> rows;
+  for (int k = 0; k < P; ++k)
+    if (params.entries()[k].prior && params.entries()[k].prior->sigma > 0.0) rows.push_back(k);
+  if (rows.empty()) return nullptr;
+  ceres::Matrix A = ceres::Matrix::Zero(static_cast<int>(rows.size()), P);
+  ceres::Vector b = ceres::Vector::Zero(P);
+  for (int r = 0; r < static_cast<int>(rows.size()); ++r) {
+    const Prior& prior = *params.entries()[rows[r]].prior;
+    A(r, rows[r]) = 1.0 / prior.sigma;
+    b[rows[r]] = prior.mean;
+  }
+  for (int k = 0; k < P; ++k)
+    if (params.entries()[k].prior) b[k] = params.entries()[k].prior->mean;
+  return new ceres::NormalPrior(A, b);
+}
+
+/// Coordinates the data cannot see whatever the measurement: the location of a free load that the estimate
+/// has set to zero (a zero force has no place). They are held fixed for the covariance and reported without
+/// a sigma.
+inline std::vector<int> undeterminedCoordinates(const UncertainParameters& params, const std::vector<double>& theta) {
+  std::vector<int> out;
+  for (int j = 0; j < static_cast<int>(params.freeLoads().size()); ++j) {
+    double magnitude = 0.0;
+    for (int k = 0; k < params.size(); ++k) {
+      const auto& e = params.entries()[k];
+      if (e.index != j) continue;
+      if (e.kind == UncertainParameters::Kind::LoadMagnitude) magnitude = std::abs(theta[k]);
+      if (e.kind == UncertainParameters::Kind::LoadForce) magnitude = std::hypot(magnitude, theta[k]);
+    }
+    const int loc = params.find(UncertainParameters::Kind::LoadLocation, j);
+    if (loc >= 0 && magnitude < 1e-6) out.push_back(loc);
+  }
+  return out;
+}
+
+/// Rank and condition of the whitened Jacobian (rows: tip, then priors) of the determined coordinates, with
+/// unit-norm columns so that the answer does not depend on units.
+inline Observability observe(const Eigen::MatrixXd& J, const std::vector<int>& kept) {
+  Observability o;
+  o.parameters = static_cast<int>(kept.size());
+  if (kept.empty()) return o;
+  Eigen::MatrixXd A(J.rows(), static_cast<Eigen::Index>(kept.size()));
+  for (std::size_t c = 0; c < kept.size(); ++c) {
+    A.col(c) = J.col(kept[c]);
+    const double n = A.col(c).norm();
+    if (n > 0.0) A.col(c) /= n;
+  }
+  auto rankOf = [](const Eigen::MatrixXd& M, double* condition) {
+    const Eigen::JacobiSVD<Eigen::MatrixXd> svd(M);
+    const Eigen::VectorXd sv = svd.singularValues();
+    int r = 0;
+    for (int i = 0; i < sv.size(); ++i) r += sv[i] > 1e-8 * sv[0] ? 1 : 0;
+    if (condition)
+      *condition = (r < M.cols() || sv.size() < M.cols()) ? std::numeric_limits<double>::infinity()
+                                                          : sv[0] / sv[sv.size() - 1];
+    return r;
+  };
+  o.rank = rankOf(A, &o.condition);
+  o.tip_rank = rankOf(A.topRows(3), nullptr);
+  return o;
+}
+
+
+/// Levenberg-Marquardt with bounds, dense (a few to a few tens of quantities), one thread.
+inline ceres::Solver::Options solverOptions(int max_iterations) {
+  ceres::Solver::Options options;
+  options.minimizer_type = ceres::TRUST_REGION;
+  options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  options.linear_solver_type = ceres::DENSE_QR;
+  options.max_num_iterations = max_iterations;
+  options.function_tolerance = 1e-12;
+  options.gradient_tolerance = 1e-14;
+  options.parameter_tolerance = 1e-12;
+  options.num_threads = 1;
+  options.logging_type = ceres::SILENT;
+  return options;
+}
+
+/// The problem's whitened Jacobian, dense, at its current parameters.
+inline Eigen::MatrixXd denseJacobian(ceres::Problem& problem, double* cost, const ceres::Problem::EvaluateOptions& eo = {}) {
+  ceres::CRSMatrix crs;
+  problem.Evaluate(eo, cost, nullptr, nullptr, &crs);
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(crs.num_rows, crs.num_cols);
+  for (int r = 0; r < crs.num_rows; ++r)
+    for (int i = crs.rows[r]; i < crs.rows[r + 1]; ++i) J(r, crs.cols[i]) = crs.values[i];
+  return J;
+}
+
+}  // namespace contactrod::estimation_detail

@@ -1,0 +1,249 @@
+// The whole-sequence estimate (Estimator::sequence): the sequence constants (friction, stiffness scale)
+// are one parameter block shared by every step's tip residual, each step keeps its own block (tension,
+// free loads). The normal equations are sparse (an arrow: the constants couple to every step, the steps
+// not to each other); at the sizes of a navigation run Ceres' dense QR is the fastest way through them.
+#include <chrono>
+
+#include "contactrod/solver/estimator.hpp"
+#include "contactrod/solver/tip_measurement.hpp"
+#include "estimator_detail.hpp"
+
+namespace contactrod {
+namespace {
+
+using namespace estimation_detail;
+using Kind = UncertainParameters::Kind;
+
+
+/// Where each entry of a step's theta lives: in the shared block (the constants) or in the step's own.
+struct Layout {
+  std::vector<int> shared_of, local_of;  ///< per entry: index in its block, -1 in the other
+  int locals = 0;
+  Layout(const UncertainParameters& params, const std::vector<Kind>& shared_kinds) {
+    for (const auto& e : params.entries()) {
+      const auto it = std::find(shared_kinds.begin(), shared_kinds.end(), e.kind);
+      shared_of.push_back(it == shared_kinds.end() ? -1 : static_cast<int>(it - shared_kinds.begin()));
+      local_of.push_back(it == shared_kinds.end() ? locals++ : -1);
+    }
+  }
+  void assemble(const double* shared, const double* local, std::vector<double>& theta) const {
+    theta.resize(shared_of.size());
+    for (std::size_t k = 0; k < theta.size(); ++k) theta[k] = shared_of[k] >= 0 ? shared[shared_of[k]] : local[local_of[k]];
+  }
+};
+
+/// One step's tip residual as a function of (shared constants, the step's own quantities).
+class SequenceTipCost : public ceres::CostFunction {
+ public:
+  SequenceTipCost(std::unique_ptr<TipMeasurementCost> tip, Layout layout, int shared)
+      : tip_(std::move(tip)), layout_(std::move(layout)), shared_(shared) {
+    set_num_residuals(3);
+    if (shared_ > 0) mutable_parameter_block_sizes()->push_back(shared_);
+    if (layout_.locals > 0) mutable_parameter_block_sizes()->push_back(layout_.locals);
+  }
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    const double* shared = shared_ > 0 ? parameters[0] : nullptr;
+    const double* local = layout_.locals > 0 ? parameters[shared_ > 0 ? 1 : 0] : nullptr;
+    layout_.assemble(shared, local, theta_);
+    const int P = static_cast<int>(theta_.size());
+    std::vector<double> full(3 * static_cast<std::size_t>(P));
+    double* full_jacobians[] = {full.data()};
+    const double* blocks[] = {theta_.data()};
+    if (!tip_->Evaluate(blocks, residuals, jacobians ? full_jacobians : nullptr)) return false;
+    if (!jacobians) return true;
+    double* js = shared_ > 0 ? jacobians[0] : nullptr;
+    double* jl = layout_.locals > 0 ? jacobians[shared_ > 0 ? 1 : 0] : nullptr;
+    if (js) std::fill(js, js + 3 * shared_, 0.0);
+    if (jl) std::fill(jl, jl + 3 * layout_.locals, 0.0);
+    for (int i = 0; i < 3; ++i)
+      for (int k = 0; k < P; ++k) {
+        const double d = full[static_cast<std::size_t>(i * P + k)];
+        if (layout_.shared_of[k] >= 0 && js) js[i * shared_ + layout_.shared_of[k]] = d;
+        if (layout_.local_of[k] >= 0 && jl) jl[i * layout_.locals + layout_.local_of[k]] = d;
+      }
+    return true;
+  }
+  const TipMeasurementCost& tip() const { return *tip_; }
+
+ private:
+  std::unique_ptr<TipMeasurementCost> tip_;
+  Layout layout_;
+  int shared_;
+  mutable std::vector<double> theta_;
+};
+
+/// Rows of a NormalPrior for the entries of one block (the entries whose prior has a sigma).
+ceres::CostFunction* blockPrior(const UncertainParameters& params, const std::vector<int>& block_of, int size) {
+  std::vector<int> rows;
+  for (int k = 0; k < params.size(); ++k)
+    if (block_of[k] >= 0 && params.entries()[k].prior && params.entries()[k].prior->sigma > 0.0) rows.push_back(k);
+  if (rows.empty() || size == 0) return nullptr;
+  ceres::Matrix A = ceres::Matrix::Zero(static_cast<int>(rows.size()), size);
+  ceres::Vector b = ceres::Vector::Zero(size);
+  for (int r = 0; r < static_cast<int>(rows.size()); ++r) {
+    const Prior& prior = *params.entries()[rows[r]].prior;
+    A(r, block_of[rows[r]]) = 1.0 / prior.sigma;
+    b[block_of[rows[r]]] = prior.mean;
+  }
+  return new ceres::NormalPrior(A, b);
+}
+
+}  // namespace
+
+std::vector<StepEstimate> Estimator::sequence(const std::vector<StepMeasurement>& measurements) {
+  std::vector<StepEstimate> seq;
+  for (std::size_t i = 0; i < measurements.size(); ++i) seq.push_back(step(measurements[i], static_cast<int>(i)));
+  if (!setup_.joint) return seq;
+  return joint(measurements, std::move(seq));
+}
+
+std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& ms, std::vector<StepEstimate> seq) {
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<Kind> shared_kinds;
+  if (setup_.friction) shared_kinds.push_back(Kind::Friction);
+  if (setup_.stiffness_scale) shared_kinds.push_back(Kind::StiffnessScale);
+  const int S = static_cast<int>(shared_kinds.size());
+  const int n = static_cast<int>(ms.size());
+  // Each step's quantities with the setup's own priors (not the carried posteriors: every step counts once).
+  std::vector<std::unique_ptr<UncertainParameters>> params;
+  std::vector<Layout> layouts;
+  std::vector<std::vector<double>> local(n);
+  std::vector<double> shared(S);
+  for (int s = 0; s < S; ++s) shared[s] = (shared_kinds[s] == Kind::Friction ? setup_.friction : setup_.stiffness_scale)->mean;
+  std::vector<ContactSet> sets(n);
+  NavigationSolver path(robot_, options_, walls_, contact_);  // the candidate nodes of each step at its estimate
+  std::vector<WarmStart> warms(n);
+  std::vector<bool> used(n, false);
+  for (int i = 0; i < n; ++i) {
+    params.push_back(std::make_unique<UncertainParameters>(setup_, setup_.friction, setup_.stiffness_scale, ms[i], i));
+    layouts.emplace_back(*params[i], shared_kinds);
+    std::vector<double> theta = params[i]->initial();
+    for (int k = 0; k < params[i]->size(); ++k)
+      for (const EstimatedQuantity& q : seq[i].quantities)
+        if (q.name == params[i]->entries()[k].name) theta[k] = q.value;
+    local[i].resize(layouts[i].locals);
+    for (int k = 0; k < params[i]->size(); ++k) {
+      if (layouts[i].local_of[k] >= 0) local[i][layouts[i].local_of[k]] = theta[k];
+      if (layouts[i].shared_of[k] >= 0 && seq[i].status == EstimateStatus::Converged) shared[layouts[i].shared_of[k]] = theta[k];
+    }
+    const Solution sol = path.step(params[i]->apply(theta.data()));
+    used[i] = sol.converged() && seq[i].status != EstimateStatus::Failed;
+    sets[i] = path.contactSet();
+    warms[i] = path.warmStart();
+  }
+  ceres::Problem problem;
+  const ForwardSolver& solver = solver_;
+  for (int i = 0; i < n; ++i) {
+    if (!used[i]) continue;
+    auto tip = std::make_unique<TipMeasurementCost>(solver, &sets[i], *params[i], ms[i].tip, ms[i].tip_sigma, warms[i]);
+    std::vector<double*> blocks;
+    if (S > 0) blocks.push_back(shared.data());
+    if (layouts[i].locals > 0) blocks.push_back(local[i].data());
+    problem.AddResidualBlock(new SequenceTipCost(std::move(tip), layouts[i], S), nullptr, blocks);
+    if (ceres::CostFunction* prior = blockPrior(*params[i], layouts[i].local_of, layouts[i].locals))
+      problem.AddResidualBlock(prior, nullptr, local[i].data());
+    for (int k = 0; k < params[i]->size(); ++k) {
+      const auto& e = params[i]->entries()[k];
+      const int j = layouts[i].local_of[k];
+      if (j < 0) continue;
+      if (e.lower > -1e299) problem.SetParameterLowerBound(local[i].data(), j, e.lower);
+      if (e.upper < 1e299) problem.SetParameterUpperBound(local[i].data(), j, e.upper);
+    }
+  }
+  const int first = static_cast<int>(std::find(used.begin(), used.end(), true) - used.begin());
+  if (S > 0 && first < n) {
+    if (ceres::CostFunction* prior = blockPrior(*params[first], layouts[first].shared_of, S))
+      problem.AddResidualBlock(prior, nullptr, shared.data());
+    for (int k = 0; k < params[first]->size(); ++k) {
+      const int j = layouts[first].shared_of[k];
+      if (j < 0) continue;
+      const auto& e = params[first]->entries()[k];
+      problem.SetParameterLowerBound(shared.data(), j, e.lower);
+      problem.SetParameterUpperBound(shared.data(), j, e.upper);
+    }
+  }
+  if (first >= n) return seq;
+  ceres::Solver::Summary summary;
+  ceres::Solve(solverOptions(setup_.max_iterations), &problem, &summary);
+  const std::string not_converged = summary.termination_type == ceres::CONVERGENCE ? std::string() : summary.message;
+
+  // Covariance of all blocks at once (the constants correlate every step).
+  std::vector<std::vector<int>> fixed(n);
+  std::vector<double> theta;
+  for (int i = 0; i < n; ++i) {
+    if (!used[i]) continue;
+    layouts[i].assemble(shared.data(), local[i].data(), theta);
+    for (int k : undeterminedCoordinates(*params[i], theta)) fixed[i].push_back(layouts[i].local_of[k]);
+    if (!fixed[i].empty() && layouts[i].locals > 0)
+      problem.SetManifold(local[i].data(), new ceres::SubsetManifold(layouts[i].locals, fixed[i]));
+  }
+  double cost = 0.0;
+  const Eigen::MatrixXd J = denseJacobian(problem, &cost);  // tangent-space columns
+  std::vector<int> all(J.cols());
+  for (int c = 0; c < J.cols(); ++c) all[c] = c;
+  const Observability overall = observe(J, all);
+  ceres::Covariance::Options copt;
+  copt.algorithm_type = ceres::DENSE_SVD;
+  copt.num_threads = 1;
+  ceres::Covariance covariance(copt);
+  std::vector<std::pair<const double*, const double*>> pairs;
+  if (S > 0) pairs.push_back({shared.data(), shared.data()});
+  for (int i = 0; i < n; ++i)
+    if (used[i] && layouts[i].locals > 0) {
+      pairs.push_back({local[i].data(), local[i].data()});
+      if (S > 0) pairs.push_back({shared.data(), local[i].data()});
+    }
+  const bool have_cov = overall.rank == overall.parameters && covariance.Compute(pairs, &problem);
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  RowMajor css = RowMajor::Zero(S, S);
+  if (have_cov && S > 0) covariance.GetCovarianceBlock(shared.data(), shared.data(), css.data());
+
+  // Each step reported at the joint estimate, with its own covariance block.
+  NavigationSolver final_path(robot_, options_, walls_, contact_);
+  for (int i = 0; i < n; ++i) {
+    if (!used[i]) continue;
+    const UncertainParameters& p = *params[i];
+    const Layout& lay = layouts[i];
+    layouts[i].assemble(shared.data(), local[i].data(), theta);
+    StepEstimate out;
+    out.measured_tip = ms[i].tip;
+    out.tip_sigma = ms[i].tip_sigma;
+    out.iterations = static_cast<int>(summary.iterations.size()) - 1;
+    out.loads = p.apply(theta.data());
+    out.solution = final_path.step(out.loads);
+    if (!out.solution.converged()) {
+      out.status = EstimateStatus::Failed;
+      out.message = "the model fails at the joint estimate: " + out.solution.message;
+      seq[i] = out;
+      continue;
+    }
+    out.tip_residual = out.solution.tip().position - ms[i].tip;
+    const int L = lay.locals, P = p.size();
+    RowMajor cll = RowMajor::Zero(L, L), csl = RowMajor::Zero(S, L);
+    if (have_cov && L > 0) {
+      covariance.GetCovarianceBlock(local[i].data(), local[i].data(), cll.data());
+      if (S > 0) covariance.GetCovarianceBlock(shared.data(), local[i].data(), csl.data());
+    }
+    Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(P, P);
+    for (int a = 0; a < P; ++a)
+      for (int b = 0; b < P; ++b) {
+        const int sa = lay.shared_of[a], sb = lay.shared_of[b], la = lay.local_of[a], lb = lay.local_of[b];
+        if (sa >= 0 && sb >= 0) cov(a, b) = css(sa, sb);
+        if (la >= 0 && lb >= 0) cov(a, b) = cll(la, lb);
+        if (sa >= 0 && lb >= 0) cov(a, b) = csl(sa, lb);
+        if (la >= 0 && sb >= 0) cov(a, b) = csl(sb, la);
+      }
+    std::vector<int> fixed_entries;
+    for (int k = 0; k < P; ++k)
+      if (lay.local_of[k] >= 0 && std::count(fixed[i].begin(), fixed[i].end(), lay.local_of[k])) fixed_entries.push_back(k);
+    out.observability = overall;
+    report(out, p, theta, cov, have_cov, fixed_entries, final_path.contactSet(), final_path.warmStart(),
+           overall.rank < overall.parameters, not_converged);
+    out.forward_solves = seq[i].forward_solves;
+    out.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / n;
+    seq[i] = std::move(out);
+  }
+  return seq;
+}
+
+}  // namespace contactrod
