@@ -17,3 +17,9 @@ target_compile_definitions(vsnc_driver PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_
 add_executable(bench_meshes bench_meshes.cpp)
 target_link_libraries(bench_meshes PRIVATE contactrod_meshes contactrod_scenes benchmark::benchmark contactrod_warnings)
 target_compile_definitions(bench_meshes PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Accuracy of the estimate on synthetic truth (issue 4 item 5, docs/estimation.md):
+#   build/bench/accuracy_benchmark [--seeds 20] [--sequential] [-o out/accuracy] [case1 case2 exp1]
+add_executable(accuracy_benchmark accuracy_benchmark.cpp)
+target_link_libraries(accuracy_benchmark PRIVATE contactrod_scenes nlohmann_json::nlohmann_json contactrod_warnings)
+target_compile_definitions(accuracy_benchmark PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

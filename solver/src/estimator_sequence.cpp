@@ -177,11 +177,33 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
     if (!fixed[i].empty() && layouts[i].locals > 0)
       problem.SetManifold(local[i].data(), new ceres::SubsetManifold(layouts[i].locals, fixed[i]));
   }
+  // Observability per step: the columns of the constants and of the step's own quantities (tangent space,
+  // blocks in a fixed order), all rows. A step whose own quantities the data cannot determine is ill-posed;
+  // it is held fixed for the covariance so that the other steps still get theirs.
+  ceres::Problem::EvaluateOptions eo;
+  std::vector<int> offset(n, -1), width(n, 0);
+  int columns = 0;
+  if (S > 0) eo.parameter_blocks.push_back(shared.data()), columns = S;
+  for (int i = 0; i < n; ++i)
+    if (used[i] && layouts[i].locals > 0) {
+      eo.parameter_blocks.push_back(local[i].data());
+      offset[i] = columns;
+      width[i] = layouts[i].locals - static_cast<int>(fixed[i].size());
+      columns += width[i];
+    }
   double cost = 0.0;
-  const Eigen::MatrixXd J = denseJacobian(problem, &cost);  // tangent-space columns
-  std::vector<int> all(J.cols());
-  for (int c = 0; c < J.cols(); ++c) all[c] = c;
-  const Observability overall = observe(J, all);
+  const Eigen::MatrixXd J = denseJacobian(problem, &cost, eo);
+  std::vector<Observability> seen(n);
+  std::vector<bool> ill(n, false);
+  for (int i = 0; i < n; ++i) {
+    if (!used[i]) continue;
+    std::vector<int> cols;
+    for (int c = 0; c < S; ++c) cols.push_back(c);
+    for (int c = 0; c < width[i]; ++c) cols.push_back(offset[i] + c);
+    seen[i] = observe(J, cols);
+    ill[i] = seen[i].rank < seen[i].parameters;
+    if (ill[i] && layouts[i].locals > 0) problem.SetParameterBlockConstant(local[i].data());
+  }
   ceres::Covariance::Options copt;
   copt.algorithm_type = ceres::DENSE_SVD;
   copt.num_threads = 1;
@@ -189,11 +211,11 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
   std::vector<std::pair<const double*, const double*>> pairs;
   if (S > 0) pairs.push_back({shared.data(), shared.data()});
   for (int i = 0; i < n; ++i)
-    if (used[i] && layouts[i].locals > 0) {
+    if (used[i] && !ill[i] && layouts[i].locals > 0) {
       pairs.push_back({local[i].data(), local[i].data()});
       if (S > 0) pairs.push_back({shared.data(), local[i].data()});
     }
-  const bool have_cov = overall.rank == overall.parameters && covariance.Compute(pairs, &problem);
+  const bool have_cov = covariance.Compute(pairs, &problem);
   using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   RowMajor css = RowMajor::Zero(S, S);
   if (have_cov && S > 0) covariance.GetCovarianceBlock(shared.data(), shared.data(), css.data());
@@ -220,7 +242,7 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
     out.tip_residual = out.solution.tip().position - ms[i].tip;
     const int L = lay.locals, P = p.size();
     RowMajor cll = RowMajor::Zero(L, L), csl = RowMajor::Zero(S, L);
-    if (have_cov && L > 0) {
+    if (have_cov && !ill[i] && L > 0) {
       covariance.GetCovarianceBlock(local[i].data(), local[i].data(), cll.data());
       if (S > 0) covariance.GetCovarianceBlock(shared.data(), local[i].data(), csl.data());
     }
@@ -236,9 +258,9 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
     std::vector<int> fixed_entries;
     for (int k = 0; k < P; ++k)
       if (lay.local_of[k] >= 0 && std::count(fixed[i].begin(), fixed[i].end(), lay.local_of[k])) fixed_entries.push_back(k);
-    out.observability = overall;
-    report(out, p, theta, cov, have_cov, fixed_entries, final_path.contactSet(), final_path.warmStart(),
-           overall.rank < overall.parameters, not_converged);
+    out.observability = seen[i];
+    report(out, p, theta, cov, have_cov && !ill[i], fixed_entries, final_path.contactSet(), final_path.warmStart(),
+           ill[i], not_converged);
     out.forward_solves = seq[i].forward_solves;
     out.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / n;
     seq[i] = std::move(out);
