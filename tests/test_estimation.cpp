@@ -215,3 +215,47 @@ TEST(EstimationResiduals, TipResidualDerivativesMatchFiniteDifferences) {
 
 }  // namespace
 }  // namespace contactrod
+
+namespace contactrod {
+namespace {
+
+// The joint estimate recovers the sequence constants from exact tips of a free-space ramp: friction and
+// stiffness scale are shared by every step, the tensions measured at their true values and trusted (tension
+// and stiffness scale are one direction for the shape, so the tension's sigma sets how well the stiffness
+// scale can be known: with 0.05 N its prior would pull it 1.3e-3 towards 1).
+TEST(EstimationSequence, JointEstimateRecoversTheSequenceConstants) {
+  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  const ForwardSolver truth_solver(robot);
+  std::vector<StepMeasurement> ms;
+  for (double T : {1.5, 2.2, 2.9}) {
+    LoadCase lc;
+    lc.tensions = {T};
+    lc.friction = 0.05;
+    lc.stiffness_scale = 0.9;
+    const Solution sol = truth_solver.solve(lc);
+    ASSERT_TRUE(sol.converged());
+    StepMeasurement m;
+    m.loads.tensions = {T};
+    m.tension_sigma = {1e-4};
+    m.tip = sol.tip().position;
+    m.tip_sigma = 1e-9;
+    ms.push_back(m);
+  }
+  EstimationSetup setup;
+  setup.friction = Prior{0.15, 0.1, 0.0, 0.9};
+  setup.stiffness_scale = Prior{1.0, 0.1, 0.2, 5.0};
+  setup.joint = true;
+  Estimator estimator(robot, {}, {}, {}, setup);
+  const std::vector<StepEstimate> est = estimator.sequence(ms);
+  ASSERT_EQ(est.size(), 3u);
+  for (const StepEstimate& e : est) {
+    ASSERT_EQ(e.status, EstimateStatus::Converged) << e.message;
+    EXPECT_NEAR(*e.loads.friction, 0.05, 1e-4);
+    EXPECT_NEAR(e.loads.stiffness_scale, 0.9, 1e-5);
+    EXPECT_LT(e.tip_residual.norm(), 1e-10);
+  }
+}
+
+}  // namespace
+}  // namespace contactrod
