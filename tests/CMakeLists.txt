@@ -56,3 +56,7 @@ target_compile_definitions(test_sensitivity PRIVATE CONTACTROD_SOURCE_DIR="${PRO
 # Estimation from the tip position (MODEL.md §8).
 contactrod_test(test_estimation contactrod_scenes)
 target_compile_definitions(test_estimation PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+contactrod_test(test_cli_estimate nlohmann_json::nlohmann_json)
+add_dependencies(test_cli_estimate contactrod)
+target_compile_definitions(test_cli_estimate PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  CONTACTROD_CLI="$<TARGET_FILE:contactrod>")

@@ -1,0 +1,96 @@
+// End-to-end tests of `contactrod synth` and `contactrod estimate` (MODEL.md §8, docs/estimation.md).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "cli_support.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using namespace contactrod::test;
+
+const std::string kScene = CONTACTROD_SOURCE_DIR "/scenes/vsnc.yaml";
+
+class CliEstimate : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir = fs::temp_directory_path() /
+          ("contactrod_cli_estimate_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir);
+    fs::create_directories(dir);
+  }
+  void TearDown() override { fs::remove_all(dir); }
+  CliRun run(const std::vector<std::string>& args) const { return runProgram(CONTACTROD_CLI, args, dir); }
+  fs::path write(const std::string& name, const std::string& text) const {
+    std::ofstream(dir / name) << text;
+    return dir / name;
+  }
+  fs::path dir;
+};
+
+TEST_F(CliEstimate, SynthThenEstimateRecoversTheTruthAndReportsSigmas) {
+  const CliRun s = run({"synth", kScene, "--true", "stiffness_scale=0.95", "--tip-noise", "1e-5", "--seed", "7", "-o",
+                        (dir / "syn").string()});
+  ASSERT_EQ(s.code, 0) << s.err;
+  ASSERT_TRUE(fs::exists(dir / "syn/truth/result.json"));
+  ASSERT_TRUE(fs::exists(dir / "syn/estimate.yaml"));
+  const CliRun e = run({"estimate", (dir / "syn/estimate.yaml").string(), "-o", (dir / "est").string(), "-q"});
+  ASSERT_EQ(e.code, 0) << e.err;
+  const json doc = json::parse(readFile(dir / "est/result.json"));
+  EXPECT_EQ(doc["command"], "estimate");
+  for (const json& step : doc["steps"]) {
+    const json& est = step["estimate"];
+    EXPECT_EQ(est["status"], "converged") << est["message"];
+    ASSERT_TRUE(step.contains("measured_tip"));
+    EXPECT_LT(est["tip_residual_norm"].get<double>(), 5 * 1e-5 * std::sqrt(3.0));
+    for (const json& q : est["quantities"]) EXPECT_TRUE(q["sigma"].is_number()) << q["name"];
+    EXPECT_EQ(est["observability"]["rank"], est["observability"]["parameters"]);
+  }
+  const CliRun c = run({"compare", (dir / "est/result.json").string(), (dir / "syn/truth/result.json").string()});
+  ASSERT_EQ(c.code, 0) << c.err;
+  EXPECT_NE(c.out.find("overall"), std::string::npos);
+}
+
+TEST_F(CliEstimate, SynthIsDeterministicForTheSameSeed) {
+  for (const char* out : {"a", "b"})
+    ASSERT_EQ(run({"synth", kScene, "--tip-noise", "1e-4", "--seed", "3", "-o", (dir / out).string(), "-q"}).code, 0);
+  EXPECT_EQ(readFile(dir / "a/estimate.yaml"), readFile(dir / "b/estimate.yaml"));
+  ASSERT_EQ(run({"synth", kScene, "--tip-noise", "1e-4", "--seed", "4", "-o", (dir / "c").string(), "-q"}).code, 0);
+  EXPECT_NE(readFile(dir / "a/estimate.yaml"), readFile(dir / "c/estimate.yaml"));
+}
+
+TEST_F(CliEstimate, ASceneWithoutMeasuredTipsIsAClearError) {
+  const CliRun e = run({"estimate", kScene, "-o", (dir / "est").string()});
+  EXPECT_EQ(e.code, 2);
+  EXPECT_NE(e.err.find("estimation"), std::string::npos) << e.err;
+  EXPECT_FALSE(fs::exists(dir / "est/result.json"));
+}
+
+TEST_F(CliEstimate, AStepWithoutTipNamesTheStep) {
+  ASSERT_EQ(run({"synth", kScene, "-o", (dir / "syn").string(), "-q"}).code, 0);
+  std::string text = readFile(dir / "syn/estimate.yaml");
+  const std::size_t at = text.rfind("tip: [");
+  ASSERT_NE(at, std::string::npos);
+  text.erase(at, text.find('\n', at) - at);  // the last step loses its tip
+  const fs::path broken = write("broken.yaml", text);
+  const CliRun e = run({"estimate", broken.string(), "-o", (dir / "est").string()});
+  EXPECT_EQ(e.code, 2);
+  EXPECT_NE(e.err.find(".tip: missing"), std::string::npos) << e.err;
+  EXPECT_NE(e.err.find("broken.yaml:"), std::string::npos) << e.err;
+}
+
+TEST_F(CliEstimate, BadTruthAndBadEstimationBlocksAreRejected) {
+  EXPECT_EQ(run({"synth", kScene, "--true", "colour=3", "-o", (dir / "x").string()}).code, 2);
+  EXPECT_EQ(run({"synth", kScene, "--true", "friction=-1", "-o", (dir / "x").string()}).code, 2);
+  const fs::path block = write("block.yaml", "tip_sigma: 1e-4\nfriction: {prior: 0.1, sigma: -1}\n");
+  const CliRun r = run({"synth", kScene, "--estimation", block.string(), "-o", (dir / "x").string()});
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("estimation.friction.sigma"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "x/estimate.yaml"));
+}
+
+}  // namespace
