@@ -23,3 +23,8 @@ target_compile_definitions(bench_meshes PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT
 add_executable(accuracy_benchmark accuracy_benchmark.cpp)
 target_link_libraries(accuracy_benchmark PRIVATE contactrod_scenes nlohmann_json::nlohmann_json contactrod_warnings)
 target_compile_definitions(accuracy_benchmark PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# One estimation step with two contacts, warm and cold (issue 4 item 6): build/bench/bench_estimate
+add_executable(bench_estimate bench_estimate.cpp)
+target_link_libraries(bench_estimate PRIVATE contactrod_scenes benchmark::benchmark contactrod_warnings)
+target_compile_definitions(bench_estimate PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
