@@ -92,23 +92,12 @@ int runEstimate(const EstimateArgs& args) {
     StepResult st{scene.steps[i].label, est->loads, est->solution, est};
     results.push_back(std::move(st));
   }
-  RunInfo info{"estimate", args.scene, !args.no_timing};
-  try {
-    writeResultFiles(args.out, info, scene, *setup.robot, results);
-  } catch (const ResultWriteError& e) {
-    std::fprintf(stderr, "contactrod: %s\n", e.what());
-    return kExitInternal;
-  }
-  if (!args.quiet)
-    std::fprintf(stderr,
-                 "contactrod: %zu of %zu steps estimated (%zu ill-posed or inconsistent, %zu failed); wrote "
-                 "%s/result.json and %s/shape.csv\n",
-                 measurements.size() - failed, measurements.size(), doubtful, failed, args.out.c_str(),
-                 args.out.c_str());
-  if (args.render) {
-    const int status = renderResultFile(args.out + "/result.json", args.out + "/render", args.quiet);
-    if (status != kExitOk) return status;
-  }
+  const std::string summary = std::to_string(estimates.size() - failed) + " of " + std::to_string(estimates.size()) +
+                              " steps estimated (" + std::to_string(doubtful) + " ill-posed or inconsistent, " +
+                              std::to_string(failed) + " failed)";
+  const int written = writeRun(args.out, {"estimate", args.scene, !args.no_timing}, setup, results, summary, args.quiet,
+                               args.render);
+  if (written != kExitOk) return written;
   return failed ? kExitSolveFailed : kExitOk;
 }
 

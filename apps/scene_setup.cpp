@@ -34,4 +34,19 @@ int setUpScene(const std::string& path, double max_step, SceneSetup& out) {
   return kExitOk;
 }
 
+int writeRun(const std::string& out, const RunInfo& info, const SceneSetup& setup, const std::vector<StepResult>& steps,
+             const std::string& summary, bool quiet, bool render) {
+  try {
+    writeResultFiles(out, info, setup.scene, *setup.robot, steps);
+  } catch (const ResultWriteError& e) {
+    std::fprintf(stderr, "contactrod: %s\n", e.what());
+    return kExitInternal;
+  }
+  if (!quiet)
+    std::fprintf(stderr, "contactrod: %s; wrote %s/result.json and %s/shape.csv\n", summary.c_str(), out.c_str(),
+                 out.c_str());
+  // Images, plots and export of the files just written (docs/rendering.md).
+  return render ? renderResultFile(out + "/result.json", out + "/render", quiet) : kExitOk;
+}
+
 }  // namespace contactrod::cli

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "contactrod/scenes/result_io.hpp"
 #include "contactrod/scenes/scene.hpp"
 #include "contactrod/solver/navigation_solver.hpp"
 
@@ -25,5 +26,10 @@ struct SceneSetup {
 /// Loads `path` into `out`; `max_step` > 0 overrides the scene's solver.max_step. Returns kExitOk or the
 /// exit code of the error it printed.
 int setUpScene(const std::string& path, double max_step, SceneSetup& out);
+
+/// Writes OUTDIR/result.json and OUTDIR/shape.csv, prints `summary` (unless quiet) and, with `render`, renders
+/// them into OUTDIR/render. Returns kExitOk or the exit code of the error it printed.
+int writeRun(const std::string& out, const RunInfo& info, const SceneSetup& setup, const std::vector<StepResult>& steps,
+             const std::string& summary, bool quiet, bool render);
 
 }  // namespace contactrod::cli

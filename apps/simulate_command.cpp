@@ -70,20 +70,11 @@ int runSimulate(const SimulateArgs& args) {
     if (progress) printProgress(i, cases.size(), st);
     results.push_back(std::move(st));
   }
-  RunInfo info{"simulate", args.scene, !args.no_timing};
-  try {
-    writeResultFiles(args.out, info, scene, robot, results);
-  } catch (const ResultWriteError& e) {
-    std::fprintf(stderr, "contactrod: %s\n", e.what());
-    return kExitInternal;
-  }
-  if (!args.quiet)
-    std::fprintf(stderr, "contactrod: %zu of %zu steps converged; wrote %s/result.json and %s/shape.csv\n",
-                 cases.size() - failed, cases.size(), args.out.c_str(), args.out.c_str());
-  if (args.render) {  // images, plots and export of the files just written (docs/rendering.md)
-    const int status = renderResultFile(args.out + "/result.json", args.out + "/render", args.quiet);
-    if (status != kExitOk) return status;
-  }
+  const std::string summary = std::to_string(cases.size() - failed) + " of " + std::to_string(cases.size()) +
+                              " steps converged";
+  const int written = writeRun(args.out, {"simulate", args.scene, !args.no_timing}, setup, results, summary, args.quiet,
+                               args.render);
+  if (written != kExitOk) return written;
   return failed ? kExitSolveFailed : kExitOk;
 }
 
