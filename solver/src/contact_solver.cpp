@@ -49,24 +49,30 @@ ForwardSolver::Attempt ForwardSolver::newtonContact(const LoadCase& lc, const Sh
   return newtonContactWith<4>(lc, grid, contacts, st, record, gaps);
 }
 
-// Differentiated passes, six columns per pass (Jets with six slots beside the cable-piece slots): a
-// column of z seeds its unknown, a parameter column the model quantity (ParameterSeeds, slot remapped).
+// Differentiated passes, kJacobianChunk columns per pass (Jets with that many slots beside the cable-piece
+// slots): a column of z seeds its unknown, a parameter column the model quantity (ParameterSeeds, slot
+// remapped). Eight, not six: the usual contact Jacobian holds the six base unknowns and one or two loaded
+// or closed nodes, which then takes one pass instead of two; a pass with eight slots costs about 1.2 of
+// one with six (docs/model.md §8).
+constexpr int kJacobianChunk = 8;
+
 template <int NC>
 bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, const ContactSet& contacts,
                                   const CableDirections& dirs, const Eigen::VectorXd& z,
                                   const std::vector<int>& columns, const ParameterSeeds* seeds,
                                   Eigen::MatrixXd& rows, Attempt& a) const {
-  using J = ceres::Jet<double, 6 + 2 * NC>;
+  constexpr int K = kJacobianChunk;
+  using J = ceres::Jet<double, K + 2 * NC>;
   const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
   const int mc = static_cast<int>(columns.size());
   const double L = robot_.length();
   rows.resize(m + 3, mc);
   std::vector<int> slot(m, -1);
   ParameterSeeds chunk;
-  for (int c0 = 0; c0 < mc; c0 += 6) {
+  for (int c0 = 0; c0 < mc; c0 += K) {
     std::fill(slot.begin(), slot.end(), -1);
     std::vector<int> parameter_slot;  // theta index -> slot in this pass
-    for (int k = 0; k < 6 && c0 + k < mc; ++k) {
+    for (int k = 0; k < K && c0 + k < mc; ++k) {
       const int col = columns[c0 + k];
       if (col < m) {
         slot[col] = k;
@@ -88,7 +94,7 @@ bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, 
       M0[i] = seed(3 + i, moment_scale_);
     }
     for (int i = 0; i < n; ++i) forces[i] = seed(6 + i, force_scale_);
-    const PassOutput pass = shootWithContacts<6, 6 + 2 * NC>(robot_, grid, lc, dirs, contacts, forces, gj, E0, M0, EL,
+    const PassOutput pass = shootWithContacts<K, K + 2 * NC>(robot_, grid, lc, dirs, contacts, forces, gj, E0, M0, EL,
                                                              ML, nullptr, options_.piece_tolerance,
                                                              seeds ? &chunk : nullptr, &PL);
     if (!pass.ok) {
@@ -96,7 +102,7 @@ bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, 
       a.message = pass.message;
       return false;
     }
-    for (int k = 0; k < 6 && c0 + k < mc; ++k) {
+    for (int k = 0; k < K && c0 + k < mc; ++k) {
       for (int i = 0; i < 3; ++i) {
         rows(i, c0 + k) = EL[i].v[k] / force_scale_;
         rows(3 + i, c0 + k) = ML[i].v[k] / moment_scale_;

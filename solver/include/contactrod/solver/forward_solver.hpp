@@ -73,7 +73,7 @@ class ForwardSolver {
   }
 
   /// Derivatives of the solution `solved` (the warm start a converged solve of `loads` left) with respect
-  /// to `parameters` quantities seeded by `seeds` (slot k = theta_k). Costs (6 + loaded nodes + P) / 6
+  /// to `parameters` quantities seeded by `seeds` (slot k = theta_k). Costs (6 + loaded nodes + P) / 8
   /// differentiated passes.
   Sensitivity sensitivity(const LoadCase& loads, const WarmStart& solved, const ContactSet* contacts,
                           const ParameterSeeds& seeds, int parameters) const;

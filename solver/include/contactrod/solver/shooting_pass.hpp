@@ -102,7 +102,8 @@ class ShootingPass {
       record_->peak_strain.assign(robot_.portions().size(), 0.0);
     }
     // Every cable enters at guide 0 along the base axis with its proximal tension.
-    std::vector<Opening> opens;
+    std::vector<Opening>& opens = opens_;
+    opens.clear();
     for (std::size_t c = 0; c < nc; ++c) {
       J tension(lc_.tensions[c]);
       if (seeds_ && c < seeds_->tension.size()) seed(tension, seeds_->tension[c], 1.0);
@@ -112,7 +113,7 @@ class ShootingPass {
     while (ok()) {
       while (ok() && !opens.empty()) openAll(st, opens, cursor);
       if (!ok() || cursor >= grid_.intervals.size()) break;
-      opens = integrateInterval(st, cursor++, nullptr);
+      integrateInterval(st, cursor++, nullptr, opens);
     }
     if (record_ && ok()) {
       flushNodes(pending_nodes_);
@@ -200,7 +201,8 @@ class ShootingPass {
 
   /// Open the pieces or spans that start at a guide. Pieces are solved together as one local problem.
   void openAll(RodState<J>& st, std::vector<Opening>& opens, std::size_t& cursor) {
-    std::vector<Opening> pieces;
+    std::vector<Opening>& pieces = pieces_;
+    pieces.clear();
     for (Opening& o : opens) {
       if (robot_.cables()[o.cable].opens_continuous[o.guide]) {
         openSpan(st, o);
@@ -214,7 +216,7 @@ class ShootingPass {
       fail(SolveStatus::InvalidInput, "too many cable pieces open at one guide");
       return;
     }
-    opens = solvePieces(st, pieces, cursor);
+    solvePieces(st, pieces, cursor, opens);
   }
 
   void openSpan(RodState<J>& st, const Opening& o) {
@@ -241,11 +243,16 @@ class ShootingPass {
 
   /// The local problem of the pieces that start at one guide (MODEL.md §5): Newton on their body-frame
   /// directions until each chord matches, then the implicit-function correction of the whole state.
-  std::vector<Opening> solvePieces(RodState<J>& st, const std::vector<Opening>& pieces, std::size_t& cursor) {
+  /// `next` receives the guides reached where the pieces close (the next local problem); it must not
+  /// alias `pieces`. All scratch storage is reused from pass members: nothing is allocated per piece.
+  void solvePieces(RodState<J>& st, const std::vector<Opening>& pieces, std::size_t& cursor,
+                   std::vector<Opening>& next) {
     const int m = static_cast<int>(pieces.size());
-    const RodState<J> start = st;
+    RodState<J>& start = unit_start_;
+    start = st;  // copy-assignment reuses the capacity of the vectors held
     const std::size_t start_cursor = cursor;
-    std::vector<Vec3T<J>> dir_body(m);
+    std::vector<Vec3T<J>>& dir_body = dir_body_;
+    dir_body.resize(m);
     // Predictor along a sequence: neighbouring pieces of one cable in portions of the same kind change
     // their direction (relative to the warm-start guess) by nearly the same amount, so the initial guess
     // is the warm-start direction plus the change the previous such piece needed in this pass. It only
@@ -254,8 +261,10 @@ class ShootingPass {
     // "Same kind" means the same portion kind and the same bending stiffness (e.g. the cuts of one section).
     const Portion& start_portion =
         robot_.portions()[grid_.intervals[std::min(cursor, grid_.intervals.size() - 1)].portion];
-    std::vector<Vec3> warm_dir(m);
-    std::vector<std::size_t> change(m);  // indices: pieceChange may grow the table
+    std::vector<Vec3>& warm_dir = warm_dir_;
+    std::vector<std::size_t>& change = change_;  // indices: pieceChange may grow the table
+    warm_dir.resize(m);
+    change.resize(m);
     for (int j = 0; j < m; ++j) {
       warm_dir[j] = out_.directions[pieces[j].cable][pieces[j].guide].normalized();
       change[j] = pieceChange(pieces[j].cable, start_portion);
@@ -263,12 +272,13 @@ class ShootingPass {
       const Vec3 guess = pc.valid ? Vec3((warm_dir[j] + pc.change).normalized()) : warm_dir[j];
       dir_body[j] = guess.template cast<J>();
     }
-    std::vector<Opening> next;
+    next.clear();
     if (record_) flushNodes(pending_nodes_);  // what was recorded before this piece is final
     commitGuides();
     in_unit_ = true;
     // Backtracking: the last direction that reduced the mismatch and its Newton step.
-    std::vector<Vec3T<J>> best_dir = dir_body;
+    std::vector<Vec3T<J>>& best_dir = best_dir_;
+    best_dir = dir_body;
     double best_g = std::numeric_limits<double>::infinity();
     LocalVector best_shift;
     GainMatrix best_gain;
@@ -280,8 +290,10 @@ class ShootingPass {
       pending_nodes_.clear();
       unit_gaps_.clear();
       // Seed the local unknowns: d_j(alpha) = normalize(d_j + alpha_1 e1 + alpha_2 e2).
-      std::vector<std::pair<Vec3, Vec3>> basis(m);
-      std::vector<Vec3T<J>> d(m);
+      std::vector<std::pair<Vec3, Vec3>>& basis = basis_;
+      std::vector<Vec3T<J>>& d = d_;
+      basis.resize(m);
+      d.resize(m);
       for (int j = 0; j < m; ++j) {
         Vec3 dv;
         for (int i = 0; i < 3; ++i) dv[i] = dir_body[j][i].a;
@@ -289,16 +301,21 @@ class ShootingPass {
         J a1(0.0, B + 2 * j), a2(0.0, B + 2 * j + 1);
         const Vec3T<J> w = dir_body[j] + a1 * basis[j].first.cast<J>() + a2 * basis[j].second.cast<J>();
         d[j] = w / w.norm();
-        if (!openPiece(st, pieces[j], mulMat(st.R, d[j]))) return {};
+        if (!openPiece(st, pieces[j], mulMat(st.R, d[j]))) {
+          next.clear();
+          return;
+        }
       }
       // Integrate until every piece of this guide has closed.
-      std::vector<Closing> closed;
+      std::vector<Closing>& closed = closed_;
+      closed.clear();
       while (ok() && static_cast<int>(closed.size()) < m) {
         if (cursor >= grid_.intervals.size()) {
           fail(SolveStatus::InvalidInput, "a cable piece runs past the tip");
-          return {};
+          return;
         }
-        std::vector<Opening> reached = integrateInterval(st, cursor++, &closed);
+        std::vector<Opening>& reached = reached_;
+        integrateInterval(st, cursor++, &closed, reached);
         next.clear();
         for (const Opening& o : reached) {
           if (robot_.cables()[o.cable].opens_continuous[o.guide]) {
@@ -310,10 +327,14 @@ class ShootingPass {
         if (!next.empty() && static_cast<int>(closed.size()) < m) {
           fail(SolveStatus::InvalidInput, "cables routed through discrete guides must share the guide positions (cable " +
                                               std::to_string(next.front().cable) + ")");
-          return {};
+          next.clear();  // a failed unit leaves nothing to open
+          return;
         }
       }
-      if (!ok()) return {};
+      if (!ok()) {
+        next.clear();
+        return;
+      }
       // Residual g = chord - d(alpha) in the tangent plane of d(0), its local Jacobian and y-derivatives.
       // It also vanishes for a chord opposite to d: such an inverted piece (an overshooting iterate) is
       // treated like a failed step.
@@ -340,7 +361,8 @@ class ShootingPass {
       const GainMatrix gain = lu.solve(Gy);
       if (!shift.allFinite() || !gain.allFinite()) {
         fail(SolveStatus::Diverged, "singular local cable-piece problem");
-        return {};
+        next.clear();
+        return;
       }
       const double gnorm = inverted ? std::numeric_limits<double>::infinity() : g.lpNorm<Eigen::Infinity>();
       // Accept once the remaining step is small enough that its first-order correction is exact to
@@ -366,11 +388,12 @@ class ShootingPass {
         in_unit_ = false;
         commitGuides();
         if (record_) flushNodes(pending_nodes_);
-        return next;
+        return;
       }
       if (std::isinf(gnorm) && std::isinf(best_g)) {
         fail(SolveStatus::Diverged, "a cable piece folded back on itself (the bend exceeds what the notch allows)");
-        return {};
+        next.clear();
+        return;
       }
       if (gnorm < best_g) {
         best_g = gnorm;
@@ -381,7 +404,9 @@ class ShootingPass {
       } else {
         damping *= 0.5;  // the full step overshot: retry a shorter step from the best point
       }
-      const std::vector<std::pair<Vec3, Vec3>> best_basis = basesOf(best_dir);
+      std::vector<std::pair<Vec3, Vec3>>& best_basis = best_basis_;
+      best_basis.resize(m);
+      for (int j = 0; j < m; ++j) best_basis[j] = tangentBasis(values(best_dir[j]));
       // Newton step on the directions, carrying the y-derivatives of the step (implicit function).
       for (int j = 0; j < m; ++j) {
         Vec3T<J> w = best_dir[j];
@@ -399,14 +424,9 @@ class ShootingPass {
       }
     }
     fail(SolveStatus::NotConverged, "a cable piece direction did not converge");
-    return {};
+    next.clear();
   }
 
-  static std::vector<std::pair<Vec3, Vec3>> basesOf(const std::vector<Vec3T<J>>& dirs) {
-    std::vector<std::pair<Vec3, Vec3>> b;
-    for (const Vec3T<J>& d : dirs) b.push_back(tangentBasis(Vec3(d[0].a, d[1].a, d[2].a)));
-    return b;
-  }
   static int pieceIndex(const std::vector<Opening>& pieces, int cable) {
     for (int j = 0; j < static_cast<int>(pieces.size()); ++j)
       if (pieces[j].cable == cable) return j;
@@ -431,9 +451,11 @@ class ShootingPass {
     return true;
   }
 
-  /// Integrate one grid interval and process the events at its end. Returns the guides reached there
-  /// (to be opened by the caller); pieces that close there are appended to `closed`.
-  std::vector<Opening> integrateInterval(RodState<J>& st, std::size_t index, std::vector<Closing>* closed) {
+  /// Integrate one grid interval and process the events at its end. `opens` receives the guides reached
+  /// there (to be opened by the caller); pieces that close there are appended to `closed`.
+  void integrateInterval(RodState<J>& st, std::size_t index, std::vector<Closing>* closed,
+                         std::vector<Opening>& opens) {
+    opens.clear();
     const ShootingGrid::Interval& iv = grid_.intervals[index];
     current_portion_ = iv.portion;
     const Portion& por = robot_.portions()[iv.portion];
@@ -443,14 +465,13 @@ class ShootingPass {
       recordNode(st, iv.s0 + k * h, iv.portion, stage_[0]);
       step(st, por, h);
     }
-    if (!ok()) return {};
+    if (!ok()) return;
     for (std::size_t c = 0; c < st.runs.size(); ++c)
       if (st.runs[c].active && st.runs[c].continuous) st.runs[c].tension = st.span_tension[c];
     if (record_) {  // the node at the end of the interval, still on this portion
       evaluatePoint(robot_, por, lc_, model_, st.p, st.R, st.E, st.M, st.runs, st.span_tension, stage_[0]);
       recordNode(st, iv.s1, iv.portion, stage_[0]);
     }
-    std::vector<Opening> opens;
     for (const ShootingGrid::Event& ev : iv.events_at_end) {
       if (ev.type == ShootingGrid::Event::Type::Contact) {
         applyContact(st, ev.index);
@@ -471,7 +492,6 @@ class ShootingPass {
         opens.push_back({c, ev.index, t_in, tension_in});
       }
     }
-    return opens;
   }
 
   /// A candidate contact node (MODEL.md §6): the wall pushes with lambda along its normal through p(s)
@@ -681,6 +701,15 @@ class ShootingPass {
   std::vector<J> scratch_tension_;
   std::vector<CableRun<J>> scratch_runs_;
   std::vector<PendingNode> pending_nodes_;
+  // Scratch storage of openAll/solvePieces/execute, reused by every piece (a unit never nests: pieces
+  // that open where a unit ends are returned to the caller, not solved inside it).
+  std::vector<Opening> opens_, pieces_, reached_;
+  std::vector<Closing> closed_;
+  RodState<J> unit_start_;
+  std::vector<Vec3T<J>> dir_body_, best_dir_, d_;
+  std::vector<Vec3> warm_dir_;
+  std::vector<std::size_t> change_;
+  std::vector<std::pair<Vec3, Vec3>> basis_, best_basis_;
   std::vector<std::pair<int, PendingGuide>> pending_guides_;
   /// Per cable and kind of portion (kind and bending stiffness) the piece starts in: how much the last
   /// accepted such piece moved from its warm-start direction (the predictor of solvePieces).
