@@ -55,6 +55,20 @@ TEST_F(CliEstimate, SynthThenEstimateRecoversTheTruthAndReportsSigmas) {
   EXPECT_NE(c.out.find("overall"), std::string::npos);
 }
 
+// estimate --render draws every step (with the measured tip; the force plot with its 1-sigma band needs
+// contacts, tests/test_render.cpp).
+TEST_F(CliEstimate, EstimateRenderWritesOneImagePerStep) {
+  ASSERT_EQ(run({"synth", kScene, "--tip-noise", "1e-5", "-o", (dir / "syn").string(), "-q"}).code, 0);
+  const CliRun e = run({"estimate", (dir / "syn/estimate.yaml").string(), "-o", (dir / "est").string(), "-q",
+                        "--render"});
+  ASSERT_EQ(e.code, 0) << e.err;
+  const std::set<std::string> files = entries(dir / "est/render");
+  const json doc = json::parse(readFile(dir / "est/result.json"));
+  int pngs = 0;
+  for (const std::string& f : files) pngs += f.rfind("step_", 0) == 0 && f.size() > 4 && f.substr(f.size() - 4) == ".png";
+  EXPECT_EQ(pngs, static_cast<int>(doc["steps"].size()));
+}
+
 TEST_F(CliEstimate, SynthIsDeterministicForTheSameSeed) {
   for (const char* out : {"a", "b"})
     ASSERT_EQ(run({"synth", kScene, "--tip-noise", "1e-4", "--seed", "3", "-o", (dir / out).string(), "-q"}).code, 0);
