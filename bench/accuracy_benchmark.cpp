@@ -4,7 +4,7 @@
 // estimation block from bench/accuracy/) and compared with the truth as `contactrod compare` does. Prints
 // the mean metrics per scene over the seeds and writes them to OUTDIR/accuracy.json.
 //
-//   build/bench/accuracy_benchmark [--seeds 20] [--sequential] [-o out/accuracy] [SCENE ...]
+//   build/bench/accuracy_benchmark [--seeds 20] [--first-seed 1] [--sequential] [-o out/accuracy] [SCENE ...]
 //
 // SCENE is case1, case2 or exp1 (default: all three). Every run's files stay in OUTDIR/SCENE/seedK/.
 #include <cstdio>
@@ -40,7 +40,7 @@ std::vector<const WallConstraint*> pointers(const std::vector<std::unique_ptr<Wa
 }
 
 /// One scene over all seeds.
-Tally runCase(const Case& c, int seeds, bool joint, const std::string& out_dir) {
+Tally runCase(const Case& c, int first_seed, int seeds, bool joint, const std::string& out_dir) {
   Tally t;
   SyntheticTruth truth;
   truth.friction = 0.05;
@@ -61,7 +61,7 @@ Tally runCase(const Case& c, int seeds, bool joint, const std::string& out_dir) 
     truth_steps.push_back({scene.steps[i].label, cases[i], truth_solver.step(cases[i]), nullptr});
     tips.push_back(truth_steps.back().solution.tip().position);
   }
-  for (int seed = 1; seed <= seeds; ++seed) {
+  for (int seed = first_seed; seed < first_seed + seeds; ++seed) {
     truth.seed = static_cast<std::uint64_t>(seed);
     const std::string dir = out_dir + "/" + c.name + "/seed" + std::to_string(seed);
     writeResultFiles(dir + "/truth", {"synth", c.scene, false}, scene, robot, truth_steps);
@@ -96,22 +96,24 @@ Tally runCase(const Case& c, int seeds, bool joint, const std::string& out_dir) 
 }  // namespace
 
 int main(int argc, char** argv) {
-  int seeds = 20;
+  int seeds = 20, first_seed = 1;
   bool joint = true;
   std::string out = "out/accuracy";
   std::vector<std::string> names;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--seeds" && i + 1 < argc) seeds = std::atoi(argv[++i]);
+    else if (a == "--first-seed" && i + 1 < argc) first_seed = std::atoi(argv[++i]);
     else if (a == "--sequential") joint = false;
     else if ((a == "-o" || a == "--out") && i + 1 < argc) out = argv[++i];
     else if (a == "case1" || a == "case2" || a == "exp1") names.push_back(a);
     else {
-      std::fprintf(stderr, "usage: accuracy_benchmark [--seeds N] [--sequential] [-o DIR] [case1|case2|exp1 ...]\n");
+      std::fprintf(stderr,
+                   "usage: accuracy_benchmark [--seeds N] [--first-seed K] [--sequential] [-o DIR] [case1|case2|exp1 ...]\n");
       return 2;
     }
   }
-  if (seeds < 1) return 2;
+  if (seeds < 1 || first_seed < 1) return 2;
   if (names.empty()) names = {"case1", "case2", "exp1"};
   const std::string src = CONTACTROD_SOURCE_DIR;
   const std::vector<Case> all = {{"case1", src + "/scenes/case1_point_plane.yaml", src + "/bench/accuracy/case1.estimation.yaml"},
@@ -120,6 +122,7 @@ int main(int argc, char** argv) {
   nlohmann::json doc = {{"format", "contactrod-accuracy"},
                         {"truth", {{"friction", 0.05}, {"stiffness_scale", 0.9}, {"tip_noise", 1e-4}}},
                         {"seeds", seeds},
+                        {"first_seed", first_seed},
                         {"joint", joint},
                         {"scenes", nlohmann::json::array()}};
   std::printf("%-6s %5s %6s %9s %10s %14s %14s %16s %12s\n", "scene", "seeds", "steps", "converged", "ill-posed",
@@ -127,7 +130,7 @@ int main(int argc, char** argv) {
   try {
     for (const Case& c : all) {
       if (std::find(names.begin(), names.end(), c.name) == names.end()) continue;
-      const Tally t = runCase(c, seeds, joint, out);
+      const Tally t = runCase(c, first_seed, seeds, joint, out);
       const double shape = t.shape / t.runs, force = t.with_force ? t.force / t.with_force : 0.0,
                    location = t.with_location ? t.location / t.with_location : 0.0;
       std::printf("%-6s %5d %6d %9d %10d %14.4f %14.2f %16.4f %12.3f\n", c.name.c_str(), t.runs, t.steps, t.converged,
