@@ -74,17 +74,8 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   // At most two rounds: a second one when the candidate nodes at the estimate differ from those at the start.
   for (int round = 0; round < 2; ++round) {
     contacts = initial_.contactSet();
-    problem = std::make_unique<ceres::Problem>();
-    tip = new TipMeasurementCost(solver_, &contacts, params, m.tip, m.tip_sigma, initial_.warmStart());
-    problem->AddResidualBlock(tip, nullptr, theta.data());
-    if (ceres::CostFunction* prior = priorCost(params)) problem->AddResidualBlock(prior, nullptr, theta.data());
-    for (int k = 0; k < P; ++k) {
-      const auto& e = params.entries()[k];
-      if (e.lower > -1e299) problem->SetParameterLowerBound(theta.data(), k, e.lower);
-      if (e.upper < 1e299) problem->SetParameterUpperBound(theta.data(), k, e.upper);
-    }
-    const ceres::Solver::Options options = solverOptions(setup_.max_iterations);
-    ceres::Solve(options, problem.get(), &summary);
+    problem = stepProblem(params, m, contacts, theta, &tip);
+    ceres::Solve(solverOptions(setup_.max_iterations), problem.get(), &summary);
     out.iterations += static_cast<int>(summary.iterations.size()) - 1;
     out.forward_solves += tip->forwardSolves();
     // The reported model at the estimate, with the candidate nodes it selects itself.
@@ -101,10 +92,7 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   // The covariance problem uses the final candidate nodes.
   if (!initial_.contactSet().sameNodes(contacts)) {
     contacts = initial_.contactSet();
-    problem = std::make_unique<ceres::Problem>();
-    tip = new TipMeasurementCost(solver_, &contacts, params, m.tip, m.tip_sigma, initial_.warmStart());
-    problem->AddResidualBlock(tip, nullptr, theta.data());
-    if (ceres::CostFunction* prior = priorCost(params)) problem->AddResidualBlock(prior, nullptr, theta.data());
+    problem = stepProblem(params, m, contacts, theta, &tip);
   }
   out.tip_residual = final_solution.tip().position - m.tip;
 
@@ -119,37 +107,42 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
 
   // Covariance of theta (Gauss-Newton, ceres::Covariance), undetermined coordinates held fixed.
   Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(P, P);
-  bool have_cov = false;
-  if (!ill_posed && P > 0) {
-    if (!fixed.empty()) problem->SetManifold(theta.data(), new ceres::SubsetManifold(P, fixed));
-    ceres::Covariance::Options copt;
-    copt.algorithm_type = ceres::DENSE_SVD;
-    copt.num_threads = 1;
-    ceres::Covariance covariance(copt);
-    std::vector<std::pair<const double*, const double*>> blocks = {{theta.data(), theta.data()}};
-    if (covariance.Compute(blocks, problem.get())) {
-      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> c(P, P);
-      covariance.GetCovarianceBlock(theta.data(), theta.data(), c.data());
-      cov = c;
-      have_cov = cov.allFinite();
-    }
-  }
+  const bool have_cov = !ill_posed && P > 0 && covarianceOf(*problem, theta, fixed, cov);
   report(out, params, theta, cov, have_cov, fixed, initial_.contactSet(), initial_.warmStart(), ill_posed,
          summary.termination_type == ceres::CONVERGENCE ? std::string() : summary.message);
-  // The posterior of the sequence constants becomes the next step's prior.
-  if (out.status == EstimateStatus::Converged && setup_.carry_posterior) {
-    for (const EstimatedQuantity& q : out.quantities) {
-      if (!q.sigma || !(*q.sigma > 0.0)) continue;
-      if (q.name == "friction" && friction_) friction_ = Prior{q.value, *q.sigma, friction_->lower, friction_->upper};
-      if (q.name == "stiffness_scale" && stiffness_)
-        stiffness_ = Prior{q.value, *q.sigma, stiffness_->lower, stiffness_->upper};
-    }
-  }
+  if (out.status == EstimateStatus::Converged && setup_.carry_posterior) carryPosterior(out);
   if (out.status != EstimateStatus::NotConverged) last_ = out.quantities;
   out.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;
 }
 
+
+// One step's problem: the tip residual on the candidate nodes `contacts` (warm-started from the model at
+// the initial guess), the priors, and the bounds.
+std::unique_ptr<ceres::Problem> Estimator::stepProblem(const UncertainParameters& params, const StepMeasurement& m,
+                                                       const ContactSet& contacts, std::vector<double>& theta,
+                                                       TipMeasurementCost** tip) const {
+  auto problem = std::make_unique<ceres::Problem>();
+  *tip = new TipMeasurementCost(solver_, &contacts, params, m.tip, m.tip_sigma, initial_.warmStart());
+  problem->AddResidualBlock(*tip, nullptr, theta.data());
+  if (ceres::CostFunction* prior = priorCost(params)) problem->AddResidualBlock(prior, nullptr, theta.data());
+  for (int k = 0; k < params.size(); ++k) {
+    const auto& e = params.entries()[k];
+    if (e.lower > -1e299) problem->SetParameterLowerBound(theta.data(), k, e.lower);
+    if (e.upper < 1e299) problem->SetParameterUpperBound(theta.data(), k, e.upper);
+  }
+  return problem;
+}
+
+// The posterior of the sequence constants becomes the next step's prior (a recursive estimate).
+void Estimator::carryPosterior(const StepEstimate& out) {
+  for (const EstimatedQuantity& q : out.quantities) {
+    if (!q.sigma || !(*q.sigma > 0.0)) continue;
+    if (q.name == "friction" && friction_) friction_ = Prior{q.value, *q.sigma, friction_->lower, friction_->upper};
+    if (q.name == "stiffness_scale" && stiffness_)
+      stiffness_ = Prior{q.value, *q.sigma, stiffness_->lower, stiffness_->upper};
+  }
+}
 
 // What a step reports at its estimate theta with covariance `cov` (MODEL.md §8): the estimated quantities,
 // the free loads and the contacts with their 1-sigma (linear propagation through the exact sensitivities of

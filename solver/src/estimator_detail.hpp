@@ -106,4 +106,22 @@ inline Eigen::MatrixXd denseJacobian(ceres::Problem& problem, double* cost, cons
   return J;
 }
 
+/// The Gauss-Newton covariance of the single block `theta` (ceres::Covariance, dense SVD) with the
+/// coordinates `fixed` held by a subset manifold; false when it cannot be computed.
+inline bool covarianceOf(ceres::Problem& problem, std::vector<double>& theta, const std::vector<int>& fixed,
+                         Eigen::MatrixXd& cov) {
+  const int P = static_cast<int>(theta.size());
+  if (!fixed.empty()) problem.SetManifold(theta.data(), new ceres::SubsetManifold(P, fixed));
+  ceres::Covariance::Options options;
+  options.algorithm_type = ceres::DENSE_SVD;
+  options.num_threads = 1;
+  ceres::Covariance covariance(options);
+  const std::vector<std::pair<const double*, const double*>> blocks = {{theta.data(), theta.data()}};
+  if (!covariance.Compute(blocks, &problem)) return false;
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> c(P, P);
+  covariance.GetCovarianceBlock(theta.data(), theta.data(), c.data());
+  cov = c;
+  return cov.allFinite();
+}
+
 }  // namespace contactrod::estimation_detail

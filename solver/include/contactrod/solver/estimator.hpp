@@ -15,7 +15,13 @@
 #include "contactrod/solver/navigation_solver.hpp"
 #include "contactrod/solver/uncertain_parameters.hpp"
 
+namespace ceres {
+class Problem;
+}
+
 namespace contactrod {
+
+class TipMeasurementCost;
 
 class Estimator {
  public:
@@ -32,6 +38,10 @@ class Estimator {
   std::vector<StepEstimate> sequence(const std::vector<StepMeasurement>& measurements);
 
  private:
+  std::unique_ptr<ceres::Problem> stepProblem(const UncertainParameters& params, const StepMeasurement& m,
+                                              const ContactSet& contacts, std::vector<double>& theta,
+                                              TipMeasurementCost** tip) const;
+  void carryPosterior(const StepEstimate& out);
   void report(StepEstimate& out, const UncertainParameters& params, const std::vector<double>& theta,
               const Eigen::MatrixXd& cov, bool have_cov, const std::vector<int>& fixed, const ContactSet& set,
               const WarmStart& warm, bool ill_posed, const std::string& not_converged) const;
