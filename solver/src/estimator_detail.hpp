@@ -14,24 +14,29 @@
 namespace contactrod::estimation_detail {
 
 
-/// The priors of theta as one ceres::NormalPrior, r = A (theta - b) with A = diag(1 / sigma) on the rows of
-/// the quantities that have one.
-inline ceres::CostFunction* priorCost(const UncertainParameters& params) {
-  const int P = params.size();
+/// The priors of the entries that live in one parameter block, as one ceres::NormalPrior r = A (x - b),
+/// A = diag(1 / sigma) on the rows of the entries that have a prior with a sigma. block_of[k] is entry k's
+/// index in the block (-1: not in it); null when no entry of the block has a prior.
+inline ceres::CostFunction* blockPrior(const UncertainParameters& params, const std::vector<int>& block_of, int size) {
   std::vector<int> rows;
-  for (int k = 0; k < P; ++k)
-    if (params.entries()[k].prior && params.entries()[k].prior->sigma > 0.0) rows.push_back(k);
-  if (rows.empty()) return nullptr;
-  ceres::Matrix A = ceres::Matrix::Zero(static_cast<int>(rows.size()), P);
-  ceres::Vector b = ceres::Vector::Zero(P);
+  for (int k = 0; k < params.size(); ++k)
+    if (block_of[k] >= 0 && params.entries()[k].prior && params.entries()[k].prior->sigma > 0.0) rows.push_back(k);
+  if (rows.empty() || size == 0) return nullptr;
+  ceres::Matrix A = ceres::Matrix::Zero(static_cast<int>(rows.size()), size);
+  ceres::Vector b = ceres::Vector::Zero(size);
   for (int r = 0; r < static_cast<int>(rows.size()); ++r) {
     const Prior& prior = *params.entries()[rows[r]].prior;
-    A(r, rows[r]) = 1.0 / prior.sigma;
-    b[rows[r]] = prior.mean;
+    A(r, block_of[rows[r]]) = 1.0 / prior.sigma;
+    b[block_of[rows[r]]] = prior.mean;
   }
-  for (int k = 0; k < P; ++k)
-    if (params.entries()[k].prior) b[k] = params.entries()[k].prior->mean;
   return new ceres::NormalPrior(A, b);
+}
+
+/// The priors of a step whose whole theta is one block.
+inline ceres::CostFunction* priorCost(const UncertainParameters& params) {
+  std::vector<int> identity(params.size());
+  for (int k = 0; k < params.size(); ++k) identity[k] = k;
+  return blockPrior(params, identity, params.size());
 }
 
 /// Coordinates the data cannot see whatever the measurement: the location of a free load that the estimate

@@ -72,21 +72,6 @@ class SequenceTipCost : public ceres::CostFunction {
   mutable std::vector<double> theta_;
 };
 
-/// Rows of a NormalPrior for the entries of one block (the entries whose prior has a sigma).
-ceres::CostFunction* blockPrior(const UncertainParameters& params, const std::vector<int>& block_of, int size) {
-  std::vector<int> rows;
-  for (int k = 0; k < params.size(); ++k)
-    if (block_of[k] >= 0 && params.entries()[k].prior && params.entries()[k].prior->sigma > 0.0) rows.push_back(k);
-  if (rows.empty() || size == 0) return nullptr;
-  ceres::Matrix A = ceres::Matrix::Zero(static_cast<int>(rows.size()), size);
-  ceres::Vector b = ceres::Vector::Zero(size);
-  for (int r = 0; r < static_cast<int>(rows.size()); ++r) {
-    const Prior& prior = *params.entries()[rows[r]].prior;
-    A(r, block_of[rows[r]]) = 1.0 / prior.sigma;
-    b[block_of[rows[r]]] = prior.mean;
-  }
-  return new ceres::NormalPrior(A, b);
-}
 
 }  // namespace
 
