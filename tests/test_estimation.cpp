@@ -151,9 +151,12 @@ TEST_F(ExpOne, AnUnreachableTipIsReportedNotCrashed) {
   EstimationSetup setup;
   setup.free_loads = {load("weight", 21.72e-3, 26.08e-3, 0.5)};
   const StepEstimate est = estimate(setup, trueTip() + Vec3(0.0, 0.0, 8e-3), 1e-4);  // 8 mm beyond the tip
+  // An 8 mm axial stretch no load can give. The fit crawls towards the closest reachable tip (here it
+  // stops at its iteration limit) and reports the residual in sigma either way, never a converged status.
   EXPECT_TRUE(est.status == EstimateStatus::Inconsistent || est.status == EstimateStatus::NotConverged)
       << toString(est.status) << ": " << est.message;
-  EXPECT_FALSE(est.message.empty());
+  EXPECT_GT(est.tip_residual.norm(), 5.0 * 1e-4);
+  EXPECT_NE(est.message.find("sigma"), std::string::npos) << est.message;
 }
 
 // The tip residual's Jacobian (implicit-function theorem through the contact equilibrium) against finite

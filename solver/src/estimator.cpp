@@ -239,7 +239,10 @@ void Estimator::report(StepEstimate& out, const UncertainParameters& params, con
                   " estimated quantities: add a prior or a measurement";
   } else if (!not_converged.empty()) {
     out.status = EstimateStatus::NotConverged;
-    out.message = not_converged;
+    char buf[96];
+    std::snprintf(buf, sizeof buf, " (tip residual %.3g mm = %.1f sigma)", out.tip_residual.norm() * 1e3,
+                  residual_sigmas);
+    out.message = not_converged + buf;
   } else if (residual_sigmas > setup_.inconsistent_sigmas) {
     out.status = EstimateStatus::Inconsistent;
     char buf[160];
