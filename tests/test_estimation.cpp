@@ -18,16 +18,26 @@ struct Walls {
   }
 };
 
-// The wall scene at 3.6 N: the tip presses on the flat wall (one contact).
+/// The wall scene at 3.6 N, where the tip presses on the flat wall (one contact), and its truth for a
+/// given stiffness scale.
+struct WallScene {
+  Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
+  Robot robot = Robot::build(scene.robot);
+  Walls walls{scene};
+  Solution truth(double stiffness_scale) const {
+    LoadCase lc;
+    lc.tensions = {3.6};
+    lc.stiffness_scale = stiffness_scale;
+    NavigationSolver solver(robot, {}, walls.list);
+    return solver.step(lc);
+  }
+};
+
 TEST(Estimation, NoiseFreeRecoveryOfOneContactForce) {
-  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
-  const Robot robot = Robot::build(scene.robot);
-  const Walls walls(scene);
-  LoadCase truth_loads;
-  truth_loads.tensions = {3.6};
-  truth_loads.stiffness_scale = 0.93;
-  NavigationSolver truth_solver(robot, {}, walls.list);
-  const Solution truth = truth_solver.step(truth_loads);
+  const WallScene ws;
+  const Robot& robot = ws.robot;
+  const Walls& walls = ws.walls;
+  const Solution truth = ws.truth(0.93);
   ASSERT_TRUE(truth.converged()) << truth.message;
   ASSERT_GT(truth.contacts[1].magnitude, 0.05);
 
@@ -53,13 +63,10 @@ TEST(Estimation, NoiseFreeRecoveryOfOneContactForce) {
 // with it and leaves the strains, hence the shape, unchanged: from the tip alone the two are one direction.
 // The observability says so (tip rank 1 of 2) and the priors decide between them.
 TEST(Estimation, TensionAndStiffnessScaleLookTheSameToTheTip) {
-  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
-  const Robot robot = Robot::build(scene.robot);
-  const Walls walls(scene);
-  LoadCase truth_loads;
-  truth_loads.tensions = {3.6};
-  NavigationSolver truth_solver(robot, {}, walls.list);
-  const Solution truth = truth_solver.step(truth_loads);
+  const WallScene ws;
+  const Robot& robot = ws.robot;
+  const Walls& walls = ws.walls;
+  const Solution truth = ws.truth(1.0);
   ASSERT_TRUE(truth.converged()) << truth.message;
   EstimationSetup setup;
   setup.stiffness_scale = Prior{1.1, 0.1, 0.2, 5.0};
