@@ -20,14 +20,21 @@ namespace {
 /// The loads of a step as one vector in scaled units (forces / F_s, lengths / L, moments / M_s), for the
 /// predictor's step ratio; empty when two steps cannot be compared (other cables or point loads).
 Eigen::VectorXd loadVector(const LoadCase& lc, double L, double F_s, double M_s) {
-  Eigen::VectorXd v(static_cast<Eigen::Index>(lc.tensions.size() + 13 + 3 * lc.point_loads.size()));
+  Eigen::VectorXd v(static_cast<Eigen::Index>(lc.tensions.size() + 15 + 4 * lc.point_loads.size()));
   Eigen::Index k = 0;
+  // The model quantities an estimate varies (MODEL.md §8: friction, stiffness scale, a free load's s) move
+  // the equilibrium as much as the loads do: a step that changes them is no step along a straight path.
+  v[k++] = lc.friction.value_or(-1.0);
+  v[k++] = lc.stiffness_scale;
   for (double t : lc.tensions) v[k++] = t / F_s;
   v.segment<3>(k) = lc.base_position / L, k += 3;
   v.segment<4>(k) = lc.base_orientation, k += 4;
   v.segment<3>(k) = lc.tip_force / F_s, k += 3;
   v.segment<3>(k) = lc.tip_moment / M_s, k += 3;
-  for (const PointLoad& p : lc.point_loads) v.segment<3>(k) = p.force / F_s, k += 3;
+  for (const PointLoad& p : lc.point_loads) {
+    v.segment<3>(k) = p.force / F_s, k += 3;
+    v[k++] = p.s / L;
+  }
   return v;
 }
 
