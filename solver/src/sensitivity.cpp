@@ -59,7 +59,10 @@ Sensitivity ForwardSolver::sensitivityWith(const LoadCase& lc, const WarmStart& 
   out.tip_position = rows.bottomRows(3).rightCols(parameters) + rows.bottomRows(3).leftCols(k) * X;
   out.contact_force = Eigen::MatrixXd::Zero(n, parameters);
   for (int r = 6; r < k; ++r) out.contact_force.row(columns[r] - 6) = force_scale_ * X.row(r);
-  out.ok = out.tip_position.allFinite() && out.contact_force.allFinite();
+  out.base.resize(6, parameters);
+  out.base.topRows(3) = force_scale_ * X.topRows(3);
+  out.base.bottomRows(3) = moment_scale_ * X.middleRows(3, 3);
+  out.ok = out.tip_position.allFinite() && out.contact_force.allFinite() && out.base.allFinite();
   if (!out.ok) out.message = "non-finite derivatives";
   return out;
 }

@@ -16,6 +16,7 @@ const Solution* TipMeasurementCost::equilibrium(const double* theta) const {
   const int P = parameters_.size();
   if (cached_ && std::equal(theta_.begin(), theta_.end(), theta)) return &solution_;
   WarmStart trial = warm_;  // from the last converged state: the next theta is near it
+  predict(theta, trial);
   Solution sol = solver_.solve(parameters_.apply(theta), trial, contacts_);
   ++solves_;
   if (!sol.converged()) return nullptr;
@@ -26,9 +27,32 @@ const Solution* TipMeasurementCost::equilibrium(const double* theta) const {
   return &solution_;
 }
 
+// First-order predictor of the equilibrium at theta from the derivatives at the last equilibrium (the
+// implicit-function theorem again): the base unknowns and the loaded nodes' forces move by their
+// sensitivities times the change of theta, so that the contact solve starts within O(|dtheta|^2).
+void TipMeasurementCost::predict(const double* theta, WarmStart& trial) const {
+  if (!sensitivity_cached_ || !cached_ || sensitivity_theta_ != theta_) return;
+  const int P = parameters_.size();
+  Eigen::VectorXd d(P);
+  for (int k = 0; k < P; ++k) d[k] = theta[k] - theta_[k];
+  const Eigen::VectorXd base = sensitivity_.base * d;
+  trial.E0 += base.head<3>();
+  trial.M0 += base.tail<3>();
+  const Eigen::VectorXd dlambda = sensitivity_.contact_force * d;
+  for (std::size_t i = 0; i < trial.contact_forces.size() && i < static_cast<std::size_t>(dlambda.size()); ++i)
+    if (trial.contact_forces[i] > 0.0) trial.contact_forces[i] = std::max(0.0, trial.contact_forces[i] + dlambda[i]);
+}
+
 Sensitivity TipMeasurementCost::sensitivity(const double* theta) const {
   if (!equilibrium(theta)) return {};
-  return solver_.sensitivity(parameters_.apply(theta), warm_, contacts_, parameters_.seeds(), parameters_.size());
+  // Ceres asks for the Jacobian at the same theta more than once (and so do the covariance and the
+  // observability): the derivatives of one equilibrium are computed once.
+  if (sensitivity_cached_ && std::equal(sensitivity_theta_.begin(), sensitivity_theta_.end(), theta))
+    return sensitivity_;
+  sensitivity_ = solver_.sensitivity(parameters_.apply(theta), warm_, contacts_, parameters_.seeds(), parameters_.size());
+  sensitivity_cached_ = sensitivity_.ok;
+  sensitivity_theta_.assign(theta, theta + parameters_.size());
+  return sensitivity_;
 }
 
 bool TipMeasurementCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {

@@ -54,6 +54,7 @@ struct Sensitivity {
   std::string message;
   Eigen::MatrixXd tip_position;   ///< 3 x P: d p(L) / d theta_k
   Eigen::MatrixXd contact_force;  ///< nodes x P: d lambda_i / d theta_k, N per unit of theta_k
+  Eigen::MatrixXd base;           ///< 6 x P: d(E0, M0) / d theta_k (N, N m), the base unknowns of the solve
 };
 
 class ForwardSolver {
