@@ -34,13 +34,16 @@ ParameterSeeds seedsFor(bool with_load) {
 struct Probe {
   Vec3 tip;
   std::vector<double> forces;
+  Eigen::Matrix<double, 6, 1> base;  ///< (E0, M0) of the converged solve
 };
 
 Probe solveAt(const ForwardSolver& solver, const LoadCase& lc, const WarmStart& from, const ContactSet* contacts) {
   WarmStart warm = from;
   const Solution sol = solver.solve(lc, warm, contacts);
   EXPECT_TRUE(sol.converged()) << sol.message;
-  return {sol.tip().position, sol.contact_force};
+  Eigen::Matrix<double, 6, 1> base;
+  base << warm.E0, warm.M0;
+  return {sol.tip().position, sol.contact_force, base};
 }
 
 void expectMatchesFiniteDifferences(const Robot& robot, const LoadCase& base, const Eigen::VectorXd& theta,
@@ -66,6 +69,14 @@ void expectMatchesFiniteDifferences(const Robot& robot, const LoadCase& base, co
     const Vec3 ad = sens.tip_position.col(k);
     EXPECT_LT((fd - ad).norm(), 1e-5 * fd.norm() + 1e-12) << "parameter " << k << ": fd " << fd.transpose()
                                                            << " ift " << ad.transpose();
+    // The base unknowns' derivatives (the predictor of an estimate's trial solves), force and moment parts
+    // each relative to their own size.
+    const Eigen::Matrix<double, 6, 1> fdb = (a.base - b.base) / (2.0 * steps[k]);
+    for (int part = 0; part < 2; ++part) {
+      const Vec3 f = fdb.segment<3>(3 * part), d = sens.base.col(k).segment<3>(3 * part);
+      EXPECT_LT((f - d).norm(), 1e-5 * f.norm() + 1e-9 * (part == 0 ? 1.0 : robot.length()))
+          << "parameter " << k << (part == 0 ? " dE0: fd " : " dM0: fd ") << f.transpose() << " ift " << d.transpose();
+    }
     for (std::size_t i = 0; i < a.forces.size(); ++i) {
       const double fdf = (a.forces[i] - b.forces[i]) / (2.0 * steps[k]);
       EXPECT_NEAR(sens.contact_force(static_cast<Eigen::Index>(i), k), fdf, 1e-5 * std::abs(fdf) + 1e-7)
