@@ -49,67 +49,89 @@ ForwardSolver::Attempt ForwardSolver::newtonContact(const LoadCase& lc, const Sh
   return newtonContactWith<4>(lc, grid, contacts, st, record, gaps);
 }
 
-// Differentiated passes, kJacobianChunk columns per pass (Jets with that many slots beside the cable-piece
-// slots): a column of z seeds its unknown, a parameter column the model quantity (ParameterSeeds, slot
-// remapped). Eight, not six: the usual contact Jacobian holds the six base unknowns and one or two loaded
-// or closed nodes, which then takes one pass instead of two; a pass with eight slots costs about 1.2 of
-// one with six (docs/model.md §8).
+// Differentiated passes of kJacobianChunk columns (Jets with that many slots beside the cable-piece slots):
+// a column of z seeds its unknown, a parameter column the model quantity (ParameterSeeds, slot remapped).
+// Eight, not six: the usual contact Jacobian holds the six base unknowns and one or two loaded or closed
+// nodes, which then takes one pass instead of two; a pass with eight slots costs about 1.2 of one with six
+// (docs/model.md §8). For a single-cable robot, 9 to 16 columns (an estimate's sensitivity: base, loaded
+// nodes and the uncertain quantities; a contact spread over several nodes) take one pass of sixteen, which
+// costs less than two of eight.
 constexpr int kJacobianChunk = 8;
+constexpr int kWideJacobianChunk = 16;
 
 template <int NC>
 bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, const ContactSet& contacts,
                                   const CableDirections& dirs, const Eigen::VectorXd& z,
                                   const std::vector<int>& columns, const ParameterSeeds* seeds,
                                   Eigen::MatrixXd& rows, Attempt& a) const {
-  constexpr int K = kJacobianChunk;
+  const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
+  const int mc = static_cast<int>(columns.size());
+  rows.resize(m + 3, mc);
+  for (int c0 = 0; c0 < mc;) {
+    const int left = mc - c0;
+    if constexpr (NC == 1) {
+      if (left > kJacobianChunk) {
+        if (!differentiateChunk<NC, kWideJacobianChunk>(lc, grid, contacts, dirs, z, columns, c0, seeds, rows, a))
+          return false;
+        c0 += kWideJacobianChunk;
+        continue;
+      }
+    }
+    if (!differentiateChunk<NC, kJacobianChunk>(lc, grid, contacts, dirs, z, columns, c0, seeds, rows, a)) return false;
+    c0 += kJacobianChunk;
+  }
+  return true;
+}
+
+template <int NC, int K>
+bool ForwardSolver::differentiateChunk(const LoadCase& lc, const ShootingGrid& grid, const ContactSet& contacts,
+                                       const CableDirections& dirs, const Eigen::VectorXd& z,
+                                       const std::vector<int>& columns, int c0, const ParameterSeeds* seeds,
+                                       Eigen::MatrixXd& rows, Attempt& a) const {
   using J = ceres::Jet<double, K + 2 * NC>;
   const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
   const int mc = static_cast<int>(columns.size());
   const double L = robot_.length();
-  rows.resize(m + 3, mc);
   std::vector<int> slot(m, -1);
+  std::vector<int> parameter_slot;  // theta index -> slot in this pass
+  for (int k = 0; k < K && c0 + k < mc; ++k) {
+    const int col = columns[c0 + k];
+    if (col < m) {
+      slot[col] = k;
+    } else {
+      parameter_slot.resize(std::max<std::size_t>(parameter_slot.size(), col - m + 1), -1);
+      parameter_slot[col - m] = k;
+    }
+  }
   ParameterSeeds chunk;
-  for (int c0 = 0; c0 < mc; c0 += K) {
-    std::fill(slot.begin(), slot.end(), -1);
-    std::vector<int> parameter_slot;  // theta index -> slot in this pass
-    for (int k = 0; k < K && c0 + k < mc; ++k) {
-      const int col = columns[c0 + k];
-      if (col < m) {
-        slot[col] = k;
-      } else {
-        parameter_slot.resize(std::max<std::size_t>(parameter_slot.size(), col - m + 1), -1);
-        parameter_slot[col - m] = k;
-      }
-    }
-    if (seeds) chunk = remapSeeds(*seeds, parameter_slot);
-    auto seed = [&](int index, double scale) {
-      J x(z[index] * scale);
-      if (slot[index] >= 0) x.v[slot[index]] = scale;
-      return x;
-    };
-    Vec3T<J> E0, M0, EL, ML, PL;
-    std::vector<J> forces(n), gj;
+  if (seeds) chunk = remapSeeds(*seeds, parameter_slot);
+  auto seed = [&](int index, double scale) {
+    J x(z[index] * scale);
+    if (slot[index] >= 0) x.v[slot[index]] = scale;
+    return x;
+  };
+  Vec3T<J> E0, M0, EL, ML, PL;
+  std::vector<J> forces(n), gj;
+  for (int i = 0; i < 3; ++i) {
+    E0[i] = seed(i, force_scale_);
+    M0[i] = seed(3 + i, moment_scale_);
+  }
+  for (int i = 0; i < n; ++i) forces[i] = seed(6 + i, force_scale_);
+  const PassOutput pass = shootWithContacts<K, K + 2 * NC>(robot_, grid, lc, dirs, contacts, forces, gj, E0, M0, EL, ML,
+                                                           nullptr, options_.piece_tolerance, seeds ? &chunk : nullptr,
+                                                           &PL);
+  if (!pass.ok) {
+    a.status = pass.failure;
+    a.message = pass.message;
+    return false;
+  }
+  for (int k = 0; k < K && c0 + k < mc; ++k) {
     for (int i = 0; i < 3; ++i) {
-      E0[i] = seed(i, force_scale_);
-      M0[i] = seed(3 + i, moment_scale_);
+      rows(i, c0 + k) = EL[i].v[k] / force_scale_;
+      rows(3 + i, c0 + k) = ML[i].v[k] / moment_scale_;
+      rows(m + i, c0 + k) = PL[i].v[k];
     }
-    for (int i = 0; i < n; ++i) forces[i] = seed(6 + i, force_scale_);
-    const PassOutput pass = shootWithContacts<K, K + 2 * NC>(robot_, grid, lc, dirs, contacts, forces, gj, E0, M0, EL,
-                                                             ML, nullptr, options_.piece_tolerance,
-                                                             seeds ? &chunk : nullptr, &PL);
-    if (!pass.ok) {
-      a.status = pass.failure;
-      a.message = pass.message;
-      return false;
-    }
-    for (int k = 0; k < K && c0 + k < mc; ++k) {
-      for (int i = 0; i < 3; ++i) {
-        rows(i, c0 + k) = EL[i].v[k] / force_scale_;
-        rows(3 + i, c0 + k) = ML[i].v[k] / moment_scale_;
-        rows(m + i, c0 + k) = PL[i].v[k];
-      }
-      for (int i = 0; i < n; ++i) rows(6 + i, c0 + k) = gj[i].v[k] / L;
-    }
+    for (int i = 0; i < n; ++i) rows(6 + i, c0 + k) = gj[i].v[k] / L;
   }
   return true;
 }

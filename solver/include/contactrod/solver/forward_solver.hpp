@@ -107,6 +107,12 @@ class ForwardSolver {
   bool differentiate(const LoadCase& loads, const ShootingGrid& grid, const ContactSet& contacts,
                      const CableDirections& directions, const Eigen::VectorXd& z, const std::vector<int>& columns,
                      const ParameterSeeds* seeds, Eigen::MatrixXd& rows, Attempt& attempt) const;
+  /// One differentiated pass for columns[c0 .. c0 + K) (fewer at the end).
+  template <int NC, int K>
+  bool differentiateChunk(const LoadCase& loads, const ShootingGrid& grid, const ContactSet& contacts,
+                          const CableDirections& directions, const Eigen::VectorXd& z,
+                          const std::vector<int>& columns, int c0, const ParameterSeeds* seeds,
+                          Eigen::MatrixXd& rows, Attempt& attempt) const;
   template <int NC>
   Sensitivity sensitivityWith(const LoadCase& loads, const WarmStart& solved, const ContactSet& contacts,
                               const ParameterSeeds& seeds, int parameters) const;
