@@ -2,6 +2,7 @@
 // analytic references, candidate regions from the capsule chain against brute force, constraint extraction on
 // synthetic meshes with known parameters, and `type: mesh` in scenes.
 #include <gtest/gtest.h>
+#include <malloc.h>
 #include <unistd.h>
 
 #include <Eigen/Geometry>
@@ -9,6 +10,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
+#include <memory>
 #include <random>
 #include <string>
 #include <vector>
@@ -70,6 +73,17 @@ TriangleMesh toMetres(TriangleMesh m) {
   m.scale(1e-3);
   return m;
 }
+
+/// While alive, glibc fills every block that malloc hands out with the byte 0x7F (mallopt M_PERTURB; blocks from
+/// the small per-thread caches excepted), so that memory read before it is written reads 1.4e306 instead of
+/// zeros or whatever an earlier test left there: a deterministic stand-in for stale heap contents.
+class StaleHeapContents {
+ public:
+  StaleHeapContents() { mallopt(M_PERTURB, 0x80); }  // allocated blocks get the complement, 0x7F
+  ~StaleHeapContents() { mallopt(M_PERTURB, 0); }
+  StaleHeapContents(const StaleHeapContents&) = delete;
+  StaleHeapContents& operator=(const StaleHeapContents&) = delete;
+};
 
 const FittedConstraint* findKind(const std::vector<FittedConstraint>& all, const std::string& kind, std::size_t n = 0) {
   for (const auto& f : all)
@@ -340,6 +354,35 @@ TEST(MeshWall, SmoothedGapAndNormalAreContinuousAcrossFacetEdges) {
   // The robot inside: the normal points toward the axis; the clone keeps the smoothing.
   EXPECT_LT(smooth.query(Vector3d(1.5e-3, 0, 10e-3)).normal.x(), -0.99);
   EXPECT_EQ(smooth.clone()->distance(Vector3d(0, 1.1e-3, 5e-3)), smooth.distance(Vector3d(0, 1.1e-3, 5e-3)));
+}
+
+TEST(MeshWall, EdgePseudoNormalsDoNotDependOnWhatTheHeapHeld) {
+  // Regression: the per-edge pseudo-normals were summed into unordered_map::operator[], whose new Eigen::Vector3d
+  // is not zeroed; each edge normal started from whatever the reused heap block held, so the side of a point
+  // nearest to an edge (and the sign of its gap) depended on what ran before in the process. Just outside each
+  // edge midpoint of a box (robot inside), along the mean of the two face normals, the nearest feature is that
+  // edge and the gap is exactly minus the offset.
+  const RepairedMesh mesh = repairMesh(toMetres(box(Vector3d(0, 0, 0), Vector3d(4, 6, 8), 1.0)), "box");
+  const auto wall = [&] {
+    const StaleHeapContents stale;
+    return std::make_unique<MeshWallConstraint>("box", mesh);
+  }();
+  ASSERT_EQ(wall->smoothingLength(), 0.0);  // no curved edges: the exact distance
+  std::map<std::pair<int, int>, Vector3d> normal_sum;
+  for (std::size_t f = 0; f < mesh.closed.triangles.size(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int a = mesh.closed.triangles[f][k], b = mesh.closed.triangles[f][(k + 1) % 3];
+      normal_sum.try_emplace({std::min(a, b), std::max(a, b)}, Vector3d::Zero()).first->second += mesh.closed.faceNormal(f);
+    }
+  const double offset = 1e-4;
+  int wrong = 0;
+  for (const auto& [edge, n] : normal_sum) {
+    const Vector3d mid = 0.5 * (mesh.closed.vertices[edge.first] + mesh.closed.vertices[edge.second]);
+    const double d = wall->distance(mid + offset * n.normalized());
+    if (!(std::abs(d + offset) < 1e-12)) ++wrong;
+  }
+  EXPECT_GT(normal_sum.size(), 600u);
+  EXPECT_EQ(wrong, 0) << "points just outside the box, nearest to an edge, not past the wall by the offset";
 }
 
 TEST(MeshWall, OpenEndsDecideTheSideButDoNotPush) {
@@ -784,13 +827,14 @@ TEST(MeshScenes, Case2OnTheMeshAgreesWithTheQuadricAndPlane) {
                 std::string(CONTACTROD_SOURCE_DIR) + "/meshes/scenes/case2_mesh.yaml", 1e-4, 1e-2);
 }
 
-TEST(MeshScenes, NavigationInsideTheRealCarotidConvergesWithoutPenetration) {
-  const Scene scene = loadScene(std::string(CONTACTROD_SOURCE_DIR) + "/meshes/scenes/carotid_navigation.yaml");
+namespace {
+/// meshes/scenes/carotid_navigation.yaml step by step on `wall` (the scene's carotid): every step converges with
+/// one contact, no node leaves the lumen, and the bent tip ends pressing on the wall.
+void navigateInsideTheCarotid(const Scene& scene, const WallConstraint& wall) {
   const Robot robot = Robot::build(scene.robot);
-  const auto walls = makeConstraints(scene.environment);
   ForwardOptions options;
   options.tolerance = scene.solver.tolerance;
-  NavigationSolver solver(robot, options, {walls[0].get()});
+  NavigationSolver solver(robot, options, {&wall});
   double last = 0.0;
   for (const LoadCase& lc : loadCases(scene)) {
     const Solution sol = solver.step(lc);
@@ -799,8 +843,35 @@ TEST(MeshScenes, NavigationInsideTheRealCarotidConvergesWithoutPenetration) {
     EXPECT_GE(sol.contacts[0].min_gap, -1e-6);  // MODEL.md §6: penetration below 1 um
     // Every node of the robot stays in the lumen (checked on the solution's own nodes, not only the candidates).
     for (const RodNode& n : sol.nodes)
-      EXPECT_GT(walls[0]->distance(n.position), robot.outerRadiusAt(n.s) - 1e-6) << "T " << lc.tensions.front() << " s " << n.s << " at " << n.position.transpose();
+      EXPECT_GT(wall.distance(n.position), robot.outerRadiusAt(n.s) - 1e-6) << "T " << lc.tensions.front() << " s " << n.s << " at " << n.position.transpose();
     last = sol.contacts[0].magnitude;
   }
   EXPECT_GT(last, 0.8);  // the bent tip presses on the wall (0.86 N at 4.4 N; the faceted wall stalls at 3.5 N)
+}
+const std::string kCarotidScene = std::string(CONTACTROD_SOURCE_DIR) + "/meshes/scenes/carotid_navigation.yaml";
+}  // namespace
+
+TEST(MeshScenes, NavigationInsideTheRealCarotidConvergesWithoutPenetration) {
+  const Scene scene = loadScene(kCarotidScene);
+  const auto walls = makeConstraints(scene.environment);
+  navigateInsideTheCarotid(scene, *walls[0]);
+}
+
+TEST(MeshScenes, NavigationInsideTheCarotidAfterOtherScenesInOneProcess) {
+  // Regression: the navigation used to converge with nodes 2.9 mm past the wall (at 1.1 N or 2.9 N, depending
+  // on the build) when the case scenes had run before it in the same process; ctest runs each test alone, so only
+  // a direct run of the binary showed it. The carotid's edge pseudo-normals were built on uninitialised heap
+  // memory, i.e. on what the earlier scenes had freed. Here the case-1 scene on its mesh runs first, then the
+  // carotid wall is built as the scene builds it (but not from the mesh cache, which an earlier test may have
+  // filled) on deliberately stale heap contents, so that the test does not depend on what happens to be left there.
+  const Scene scene = loadScene(kCarotidScene);
+  ASSERT_EQ(scene.environment.size(), 1u);
+  const RepairedMesh carotid = importMesh(kData + "carotid_bifurcation_sphinxsys.stl", ImportOptions{1e-3});
+  compareScenes(std::string(CONTACTROD_SOURCE_DIR) + "/scenes/case1_point_plane.yaml",
+                std::string(CONTACTROD_SOURCE_DIR) + "/meshes/scenes/case1_mesh.yaml", 1e-5, 1e-3);
+  const auto wall = [&] {
+    const StaleHeapContents stale;
+    return std::make_unique<MeshWallConstraint>("carotid", carotid);  // the scene's wall: inside, caps open, smoothed
+  }();
+  navigateInsideTheCarotid(scene, *wall);
 }

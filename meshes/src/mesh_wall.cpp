@@ -236,7 +236,12 @@ std::shared_ptr<const MeshWallConstraint::Data> buildData(const RepairedMesh& me
       const double cosine = e1.dot(e2) / std::max(e1.norm() * e2.norm(), 1e-300);
       d->vertex_normal[static_cast<std::size_t>(t[static_cast<std::size_t>(k)])] +=
           std::acos(std::clamp(cosine, -1.0, 1.0)) * n;
-      d->edge_normal[MeshWallConstraint::Data::edgeKey(t[static_cast<std::size_t>(k)], t[static_cast<std::size_t>((k + 1) % 3)])] += n;
+      // try_emplace with an explicit zero: operator[] would value-initialise an Eigen::Vector3d, which leaves it
+      // uninitialised, and every edge normal would start from whatever the freed heap block held.
+      d->edge_normal
+          .try_emplace(MeshWallConstraint::Data::edgeKey(t[static_cast<std::size_t>(k)], t[static_cast<std::size_t>((k + 1) % 3)]),
+                       Eigen::Vector3d::Zero())
+          .first->second += n;
     }
   }
   // Rim: vertices of wall edges used by one wall triangle only (the open ends the caps close).
