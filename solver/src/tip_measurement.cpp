@@ -31,7 +31,7 @@ const Solution* TipMeasurementCost::equilibrium(const double* theta) const {
 // implicit-function theorem again): the base unknowns and the loaded nodes' forces move by their
 // sensitivities times the change of theta, so that the contact solve starts within O(|dtheta|^2).
 void TipMeasurementCost::predict(const double* theta, WarmStart& trial) const {
-  if (!sensitivity_cached_ || !cached_ || sensitivity_theta_ != theta_) return;
+  if (!sensitivity_.ok || !cached_ || sensitivity_theta_ != theta_) return;
   const int P = parameters_.size();
   Eigen::VectorXd d(P);
   for (int k = 0; k < P; ++k) d[k] = theta[k] - theta_[k];
@@ -47,10 +47,9 @@ Sensitivity TipMeasurementCost::sensitivity(const double* theta) const {
   if (!equilibrium(theta)) return {};
   // Ceres asks for the Jacobian at the same theta more than once (and so do the covariance and the
   // observability): the derivatives of one equilibrium are computed once.
-  if (sensitivity_cached_ && std::equal(sensitivity_theta_.begin(), sensitivity_theta_.end(), theta))
+  if (sensitivity_.ok && std::equal(sensitivity_theta_.begin(), sensitivity_theta_.end(), theta))
     return sensitivity_;
   sensitivity_ = solver_.sensitivity(parameters_.apply(theta), warm_, contacts_, parameters_.seeds(), parameters_.size());
-  sensitivity_cached_ = sensitivity_.ok;
   sensitivity_theta_.assign(theta, theta + parameters_.size());
   return sensitivity_;
 }

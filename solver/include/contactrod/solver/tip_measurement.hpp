@@ -38,10 +38,10 @@ class TipMeasurementCost : public ceres::CostFunction {
   mutable Solution solution_;
   mutable WarmStart warm_;
   mutable bool cached_ = false;
-  // The derivatives at sensitivity_theta_, for repeated requests and the predictor of the next solve.
+  // The derivatives at sensitivity_theta_ (valid when sensitivity_.ok), for repeated requests and the
+  // predictor of the next solve.
   mutable std::vector<double> sensitivity_theta_;
   mutable Sensitivity sensitivity_;
-  mutable bool sensitivity_cached_ = false;
   void predict(const double* theta, WarmStart& trial) const;
   mutable int solves_ = 0;
 };
