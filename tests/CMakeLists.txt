@@ -8,6 +8,7 @@ endfunction()
 contactrod_test(test_cross_section contactrod_model)
 contactrod_test(test_material contactrod_model)
 contactrod_test(test_free_space contactrod_solver)
+contactrod_test(test_linear_complementarity contactrod_solver)
 contactrod_test(test_scene contactrod_scenes)
 # Tests read scene files from the source tree.
 set(CONTACTROD_SOURCE_DIR ${PROJECT_SOURCE_DIR})

@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "contactrod/solver/forward_solver.hpp"
+#include "contactrod/solver/linear_complementarity.hpp"
 
 namespace contactrod {
 namespace {
@@ -205,6 +206,28 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     return R;
   };
 
+  // The Josephy-Newton step over the held columns (the six base unknowns first, then nodes): false when the
+  // pivoting gives up.
+  Eigen::VectorXd step_lcp;
+  auto josephyStep = [&](const Eigen::VectorXd& zz, const Eigen::VectorXd& FF, const ContactJacobian& J,
+                         Eigen::VectorXd& step) {
+    const int k = static_cast<int>(J.columns.size());
+    if (k <= 6 || J.columns[5] != 5) return false;
+    Eigen::MatrixXd M(k, k);
+    Eigen::VectorXd q(k), lambda(k - 6);
+    for (int r = 0; r < k; ++r) {
+      const int row = r < 6 ? r : J.columns[r];
+      M.row(r) = J.G.row(row);
+      q[r] = FF[row];
+      if (r >= 6) lambda[r - 6] = zz[row];
+    }
+    const MixedComplementarityStep lcp = solveMixedComplementarity(M, q, lambda, 6);
+    if (!lcp.solved) return false;
+    step = Eigen::VectorXd::Zero(m);
+    for (int c = 0; c < k; ++c) step[J.columns[c]] = lcp.x[c];
+    return true;
+  };
+
   Eigen::VectorXd F;
   if (!evaluate(z, F, gaps, dirs, record)) return a;
   Eigen::VectorXd R = residual(z, F);
@@ -263,10 +286,8 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     Eigen::VectorXd Ft, Rt, trial;
     std::vector<double> gt;
     CableDirections dt;
-    auto search = [&](const Eigen::VectorXd& dz, int tries) {
-      if (!dz.allFinite()) return false;
-      Eigen::VectorXd step = Eigen::VectorXd::Zero(m);
-      for (int c = 0; c < k; ++c) step[active[c]] = dz[c];
+    auto searchAlong = [&](const Eigen::VectorXd& step, int tries) {
+      if (!step.allFinite()) return false;
       double alpha = 1.0;
       for (int ls = 0; ls < tries; ++ls, alpha *= 0.5) {
         trial = z + alpha * step;
@@ -278,9 +299,21 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
       }
       return false;
     };
+    auto search = [&](const Eigen::VectorXd& dz, int tries) {
+      Eigen::VectorXd step = Eigen::VectorXd::Zero(m);
+      for (int c = 0; c < k; ++c) step[active[c]] = dz[c];
+      return searchAlong(step, tries);
+    };
+    // First the Josephy-Newton step: the same linearisation with the complementarity of every held node
+    // solved exactly (linear_complementarity.hpp). Where a contact moves to a neighbouring node, it opens the
+    // loaded node (lambda = 0 exactly) and loads its neighbour in one step; the Fischer-Burmeister
+    // linearisation instead pins the gap of the node that should open at 0 and, with backtracking, lets its
+    // force decay geometrically (about 25 iterations of a navigation step, docs/estimation.md). Only the
+    // full step is tried: a damped one would lose that exactness.
+    bool accepted = josephyStep(z, F, jac, step_lcp) && searchAlong(step_lcp, 1);
     // The Newton direction is a descent direction of the merit. With a reused Jacobian only the full step
     // is tried: if it fails, the Jacobian is differentiated anew at the same iterate.
-    bool accepted = search(A.fullPivLu().solve(b), fresh ? 20 : 1);
+    if (!accepted) accepted = search(A.fullPivLu().solve(b), fresh ? 20 : 1);
     if (!accepted && !fresh) {
       jac.clear();
       --it;
