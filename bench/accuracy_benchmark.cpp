@@ -31,6 +31,8 @@ struct Tally {
   int runs = 0, steps = 0, converged = 0, ill_posed = 0, other = 0;
   double shape = 0.0, force = 0.0, location = 0.0, time = 0.0;
   int with_force = 0, with_location = 0;
+  double force_sigma = 0.0;  ///< sum of the estimate's own 1-sigma of each loaded contact or free load, N
+  int with_sigma = 0;
 };
 
 std::vector<const WallConstraint*> pointers(const std::vector<std::unique_ptr<WallConstraint>>& walls) {
@@ -76,7 +78,16 @@ Tally runCase(const Case& c, int first_seed, int seeds, bool joint, const std::s
       auto e = std::make_shared<StepEstimate>(std::move(estimates[i]));
       t.time += e->time_s;
       ++t.steps;
-      if (e->status == EstimateStatus::Converged) ++t.converged;
+      if (e->status == EstimateStatus::Converged) {
+        ++t.converged;
+        // What the estimate says of its own force error: set beside the measured error, it tells whether the
+        // error is the estimator's or the information's (a tip alone cannot pin a force better than this).
+        for (std::size_t w = 0; w < e->contact_uncertainty.size(); ++w)
+          if (e->contact_uncertainty[w].magnitude_sigma && e->solution.contacts[w].magnitude > 0.0)
+            t.force_sigma += *e->contact_uncertainty[w].magnitude_sigma, ++t.with_sigma;
+        for (const FreeLoadEstimate& f : e->free_loads)
+          if (f.magnitude_sigma && f.magnitude > 0.0) t.force_sigma += *f.magnitude_sigma, ++t.with_sigma;
+      }
       else if (e->status == EstimateStatus::IllPosed) ++t.ill_posed;
       else ++t.other;
       steps.push_back({est_scene.steps[i].label, e->loads, e->solution, e});
@@ -125,16 +136,18 @@ int main(int argc, char** argv) {
                         {"first_seed", first_seed},
                         {"joint", joint},
                         {"scenes", nlohmann::json::array()}};
-  std::printf("%-6s %5s %6s %9s %10s %14s %14s %16s %12s\n", "scene", "seeds", "steps", "converged", "ill-posed",
-              "shape mean mm", "force mean mN", "location mean mm", "time/step s");
+  std::printf("%-6s %5s %6s %9s %10s %14s %14s %14s %16s %12s\n", "scene", "seeds", "steps", "converged", "ill-posed",
+              "shape mean mm", "force mean mN", "force sigma mN", "location mean mm", "time/step s");
   try {
     for (const Case& c : all) {
       if (std::find(names.begin(), names.end(), c.name) == names.end()) continue;
       const Tally t = runCase(c, first_seed, seeds, joint, out);
       const double shape = t.shape / t.runs, force = t.with_force ? t.force / t.with_force : 0.0,
-                   location = t.with_location ? t.location / t.with_location : 0.0;
-      std::printf("%-6s %5d %6d %9d %10d %14.4f %14.2f %16.4f %12.3f\n", c.name.c_str(), t.runs, t.steps, t.converged,
-                  t.ill_posed, shape * 1e3, force * 1e3, location * 1e3, t.time / t.steps);
+                   location = t.with_location ? t.location / t.with_location : 0.0,
+                   force_sigma = t.with_sigma ? t.force_sigma / t.with_sigma : 0.0;
+      std::printf("%-6s %5d %6d %9d %10d %14.4f %14.2f %14.2f %16.4f %12.3f\n", c.name.c_str(), t.runs, t.steps,
+                  t.converged, t.ill_posed, shape * 1e3, force * 1e3, force_sigma * 1e3, location * 1e3,
+                  t.time / t.steps);
       doc["scenes"].push_back({{"scene", c.name},
                                {"runs", t.runs},
                                {"steps", t.steps},
@@ -144,6 +157,7 @@ int main(int argc, char** argv) {
                                {"shape_error_mean", shape},
                                {"force_error_mean", force},
                                {"location_error_mean", location},
+                               {"force_sigma_mean", force_sigma},
                                {"time_per_step_s", t.time / t.steps}});
     }
     writeFileAtomically(out + "/accuracy.json", doc.dump(2) + "\n");
