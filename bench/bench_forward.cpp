@@ -140,6 +140,34 @@ void BM_VsncWallContact(benchmark::State& state, bool warm_start) {
 BENCHMARK_CAPTURE(BM_VsncWallContact, cold, false)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_VsncWallContact, warm, true)->Unit(benchmark::kMillisecond);
 
+/// Issue 3's case: two active constraints. Case 1's fifth step (scenes/case1_point_plane.yaml), where the
+/// corner and the wall both push (about 133 and 161 mN), warm-started from the fourth step's solution or cold
+/// (contact-free shape first, the paper's procedure).
+void BM_CaseOneTwoContacts(benchmark::State& state, bool warm_start) {
+  static const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/case1_point_plane.yaml");
+  static const Robot robot = Robot::build(scene.robot);
+  static const std::vector<std::unique_ptr<WallConstraint>> walls = makeConstraints(scene.environment);
+  std::vector<const WallConstraint*> list;
+  for (const auto& w : walls) list.push_back(w.get());
+  const std::vector<LoadCase> cases = loadCases(scene);
+  const ForwardSolver solver(robot);
+  const ContactSet contacts(robot, list, scene.solver.contact_spacing);
+  WarmStart previous;
+  for (int i = 0; i < 4; ++i) solver.solve(cases[static_cast<std::size_t>(i)], previous, &contacts);
+  int active = 0;
+  for (auto _ : state) {
+    WarmStart warm = warm_start ? previous : WarmStart{};
+    Solution sol = solver.solve(cases[4], warm, &contacts);
+    if (!sol.converged()) state.SkipWithError("did not converge");
+    active = 0;
+    for (const WallContact& c : sol.contacts) active += c.magnitude > 0.0;
+    benchmark::DoNotOptimize(sol);
+  }
+  state.counters["active_constraints"] = active;
+}
+BENCHMARK_CAPTURE(BM_CaseOneTwoContacts, cold, false)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_CaseOneTwoContacts, warm, true)->Unit(benchmark::kMillisecond);
+
 // One navigation step as simulate runs it (contact-free shape, candidate nodes, predictor, contact solve),
 // the last of the vsnc_wall ramp after the others.
 void BM_VsncWallNavigationStep(benchmark::State& state) {

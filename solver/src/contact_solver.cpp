@@ -2,7 +2,6 @@
 // complementarity of every candidate node, with the shooting pass of shooting.hpp as its function.
 #include <Eigen/LU>
 #include <algorithm>
-#include <array>
 #include <cmath>
 
 #include "contactrod/solver/forward_solver.hpp"
@@ -233,7 +232,6 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
   if (!evaluate(z, F, gaps, dirs, record)) return a;
   Eigen::VectorXd R = residual(z, F);
   bool fresh = false;  // jac was differentiated at the present z
-  std::array<double, 4> recent_merits{};  // merits of the last accepted iterates (non-monotone reference)
   std::vector<int> active, position(m, -1);
   for (int it = 0; it <= options_.max_iterations; ++it) {
     a.iterations = it;
@@ -288,7 +286,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     Eigen::VectorXd Ft, Rt, trial;
     std::vector<double> gt;
     CableDirections dt;
-    auto searchAlong = [&](const Eigen::VectorXd& step, int tries, double reference) {
+    auto searchAlong = [&](const Eigen::VectorXd& step, int tries) {
       if (!step.allFinite()) return false;
       double alpha = 1.0;
       for (int ls = 0; ls < tries; ++ls, alpha *= 0.5) {
@@ -297,26 +295,22 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
         if (!evaluate(trial, Ft, gt, dt, record)) continue;
         Rt = residual(trial, Ft);
 
-        if (0.5 * Rt.squaredNorm() <= (1.0 - 1e-4 * alpha) * reference) return true;
+        if (0.5 * Rt.squaredNorm() <= (1.0 - 1e-4 * alpha) * merit) return true;
       }
       return false;
     };
     auto search = [&](const Eigen::VectorXd& dz, int tries) {
       Eigen::VectorXd step = Eigen::VectorXd::Zero(m);
       for (int c = 0; c < k; ++c) step[active[c]] = dz[c];
-      return searchAlong(step, tries, merit);
+      return searchAlong(step, tries);
     };
     // First the Josephy-Newton step: the same linearisation with the complementarity of every held node
     // solved exactly (linear_complementarity.hpp). Where a contact moves to a neighbouring node, it opens the
     // loaded node (lambda = 0 exactly) and loads its neighbour in one step; the Fischer-Burmeister
     // linearisation instead pins the gap of the node that should open at 0 and, with backtracking, lets its
     // force decay geometrically (about 25 iterations of a navigation step, docs/estimation.md). Only the
-    // full step is tried: a damped one would lose that exactness. It is accepted non-monotonically, against
-    // the largest merit of the last five iterates (Grippo, Lampariello & Lucidi 1986): from a contact-free
-    // start deep inside a wall the full step may first raise the merit, and the monotone test then fell back
-    // to short Fischer-Burmeister steps (vsnc_wall cold: 275 -> 134 M instructions, vsnc_driver 10 1).
-    const double recent_max = *std::max_element(recent_merits.begin(), recent_merits.end());
-    bool accepted = josephyStep(z, F, jac, step_lcp) && searchAlong(step_lcp, 1, std::max(merit, recent_max));
+    // full step is tried: a damped one would lose that exactness.
+    bool accepted = josephyStep(z, F, jac, step_lcp) && searchAlong(step_lcp, 1);
     // The Newton direction is a descent direction of the merit. With a reused Jacobian only the full step
     // is tried: if it fails, the Jacobian is differentiated anew at the same iterate.
     if (!accepted) accepted = search(A.fullPivLu().solve(b), fresh ? 20 : 1);
@@ -351,8 +345,6 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     if (dz2 > 0.0) jac.G.noalias() += ((Ft - F) - jac.G * dzc) * (dzc.transpose() / dz2);
     // A reused Jacobian that no longer contracts well is refreshed at the next iterate.
     const bool slow = Rt.lpNorm<Eigen::Infinity>() > 0.5 * a.residual;
-    std::rotate(recent_merits.begin(), recent_merits.begin() + 1, recent_merits.end());
-    recent_merits.back() = merit;
     z = trial;
     F = Ft;
     R = Rt;
