@@ -2,6 +2,7 @@
 // `vsnc_driver N [COLD] [SCENE]` solves the scene's last step (default scenes/vsnc.yaml) N times, warm-started
 // from the previous step's solution (COLD = 1: from nothing), with the scene's environment as contacts when
 // it has one, and prints the tip position of the last solve to 17 digits and its Newton iterations.
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -12,7 +13,7 @@
 using namespace contactrod;
 
 int main(int argc, char** argv) {
-  const int n = argc > 1 ? std::atoi(argv[1]) : 20;
+  const int n = std::max(1, argc > 1 ? std::atoi(argv[1]) : 20);
   const bool cold = argc > 2 && std::atoi(argv[2]) != 0;
   const std::string path = argc > 3 ? argv[3] : CONTACTROD_SOURCE_DIR "/scenes/vsnc.yaml";
   const Scene scene = loadScene(path);
