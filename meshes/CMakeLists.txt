@@ -1,7 +1,8 @@
 # contactrod::meshes - vessel wall meshes: import (assimp, a VTP reader on tinyxml2 + zlib), repair and capping
-# (CGAL PMP), the mesh wall constraint (CGAL AABB tree), candidate contact regions (FCL), constraint extraction
-# (CGAL Efficient RANSAC; quadrics by Taubin + a Sampson refinement in Ceres, quadric_fit.cpp only) and phantoms. CGAL is compiled in three translation units only (mesh_repair, mesh_wall,
-# ransac: about a minute each on 2 cores); its headers never reach a public header.
+# (CGAL PMP), the mesh wall constraint (a point search over FCL's BVH), candidate contact regions (FCL), constraint
+# extraction (CGAL Efficient RANSAC; quadrics by Taubin + a Sampson refinement in Ceres, quadric_fit.cpp only) and
+# phantoms. CGAL is compiled in two translation units only (mesh_repair, ransac: about a minute each on 2 cores), FCL
+# in one (capsule_chain); their headers never reach a public header.
 # None of the CGAL parts used here needs CGAL_Eigen3_support (no jet fitting, region growing or skeletons).
 find_package(CGAL REQUIRED)
 find_package(octomap REQUIRED)  # fcl's interface links octomap

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -383,6 +384,116 @@ TEST(MeshWall, EdgePseudoNormalsDoNotDependOnWhatTheHeapHeld) {
   }
   EXPECT_GT(normal_sum.size(), 600u);
   EXPECT_EQ(wrong, 0) << "points just outside the box, nearest to an edge, not past the wall by the offset";
+}
+
+namespace {
+
+/// Distance from p to triangle (a, b, c), written independently of the library's (Ericson's) formula: the
+/// projection onto the plane when it falls inside, else the nearest of the three edges.
+double bruteTriangleDistance(const Vector3d& p, const Vector3d& a, const Vector3d& b, const Vector3d& c) {
+  const auto segment = [&](const Vector3d& u, const Vector3d& v) {
+    const double t = std::clamp((p - u).dot(v - u) / (v - u).squaredNorm(), 0.0, 1.0);
+    return (p - (u + t * (v - u))).norm();
+  };
+  const Vector3d n = (b - a).cross(c - a);
+  const Vector3d q = p - n * (n.dot(p - a) / n.squaredNorm());
+  if (n.dot((b - a).cross(q - a)) >= 0 && n.dot((c - b).cross(q - b)) >= 0 && n.dot((a - c).cross(q - c)) >= 0)
+    return std::abs(n.dot(p - a)) / n.norm();
+  return std::min({segment(a, b), segment(b, c), segment(c, a)});
+}
+
+/// Points in and around the real carotid (m): in the lumen around the axis of the common carotid, on and near the
+/// wall on both sides (at vertices, edge midpoints and centroids), and anywhere in a box around the vessel.
+std::vector<Vector3d> carotidProbePoints(const RepairedMesh& mesh) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::vector<Vector3d> points;
+  const Vector3d base(1.766034e-3, 5.909120e-3, -29e-3);  // the fitted axis (bench/bench_meshes.cpp)
+  const Vector3d axis = Eigen::Quaterniond(0.997902982, 0.050316390, 0.040717316, 0.0).normalized() * Vector3d::UnitZ();
+  const Vector3d e1 = axis.unitOrthogonal(), e2 = axis.cross(e1);
+  for (int i = 0; i < 300; ++i) {
+    const double r = 2e-3 * std::sqrt(unit(rng)), t = 2 * M_PI * unit(rng);
+    points.push_back(base + 25e-3 * unit(rng) * axis + r * (std::cos(t) * e1 + std::sin(t) * e2));
+  }
+  const auto& v = mesh.closed.vertices;
+  for (int i = 0; i < 300; ++i) {
+    const auto& t = mesh.wall.triangles[static_cast<std::size_t>(unit(rng) * static_cast<double>(mesh.wall.triangles.size()))];
+    const Vector3d n = mesh.wall.faceNormal(&t - mesh.wall.triangles.data());
+    const Vector3d at = i % 3 == 0   ? v[t[0]]
+                        : i % 3 == 1 ? Vector3d(0.5 * (v[t[0]] + v[t[1]]))
+                                     : Vector3d((v[t[0]] + v[t[1]] + v[t[2]]) / 3.0);
+    points.push_back(at + (i % 4 == 0 ? 0.0 : 0.3e-3 * (2 * unit(rng) - 1)) * n);
+  }
+  const auto [lo, hi] = mesh.closed.bounds();
+  for (int i = 0; i < 200; ++i) {
+    const Vector3d u(unit(rng), unit(rng), unit(rng));
+    points.push_back(lo - 2e-3 * Vector3d::Ones() + u.cwiseProduct(hi - lo + 4e-3 * Vector3d::Ones()));
+  }
+  return points;
+}
+
+}  // namespace
+
+TEST(MeshWall, GapIsTheDistanceToTheNearestTriangleOfTheRealCarotid) {
+  // The faceted gap against the smallest distance over all 15,068 triangles (brute force), on points in the
+  // lumen, near and on the wall, and around the vessel: the same to rounding, and positive in the lumen.
+  const RepairedMesh mesh = importMesh(kData + "carotid_bifurcation_sphinxsys.stl", ImportOptions{1e-3});
+  const MeshWallConstraint wall("carotid", mesh, WallSide::Inside, std::nullopt, false, MeshSmoothing{false});
+  const std::vector<Vector3d> points = carotidProbePoints(mesh);
+  double worst = 0.0;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const Vector3d& p = points[i];
+    double brute = INFINITY;
+    for (const auto& t : mesh.wall.triangles)
+      brute = std::min(brute, bruteTriangleDistance(p, mesh.wall.vertices[t[0]], mesh.wall.vertices[t[1]], mesh.wall.vertices[t[2]]));
+    const double gap = wall.distance(p);
+    worst = std::max(worst, std::abs(std::abs(gap) - brute));
+    EXPECT_NEAR(std::abs(gap), brute, 1e-15) << "at " << p.transpose();
+    if (i < 300) {
+      EXPECT_GT(gap, 0.0) << "a lumen point at " << p.transpose();
+    }
+  }
+  std::printf("%zu points: largest difference from the brute-force distance %.3g m\n", points.size(), worst);
+}
+
+TEST(MeshWall, GapDoesNotDependOnTheOrderOfQueries) {
+  // Regression: the nearest-triangle search was seeded with the thread's previous answer when the previous point
+  // was near. Where several triangles are equally near (the nearest feature a vertex or an edge), the seed decided
+  // which one the gap used, and with it which triangles the smoothed gap blends: the gap changed with what had been
+  // asked just before (before the fix 362 of the smoothed answers here changed, by up to about 1e-7 m). Near
+  // the vertices of the real carotid, on both sides of the wall, each point is asked after a far-away point and
+  // again just after a point nudged toward each of the triangles around its vertex: the answers must be identical.
+  const RepairedMesh mesh = importMesh(kData + "carotid_bifurcation_sphinxsys.stl", ImportOptions{1e-3});
+  const auto& v = mesh.wall.vertices;
+  const auto& triangles = mesh.wall.triangles;
+  std::vector<std::vector<std::size_t>> around(v.size());
+  for (std::size_t f = 0; f < triangles.size(); ++f)
+    for (int k : triangles[f]) around[static_cast<std::size_t>(k)].push_back(f);
+  const Vector3d far_away(0.05, 0.05, 0.05);
+  const double tau = MeshWallConstraint("carotid", mesh).smoothingLength();
+  ASSERT_GT(tau, 0.0);
+  for (const bool smooth : {true, false}) {
+    const MeshWallConstraint wall("carotid", mesh, WallSide::Inside, std::nullopt, false, MeshSmoothing{smooth});
+    int asked = 0, changed = 0;
+    for (const double offset : {-20 * tau, -2 * tau, 0.5 * tau, 2 * tau, 20 * tau, 200 * tau, 2000 * tau}) {
+      for (std::size_t i = 0; i < v.size(); i += 5) {
+        Vector3d n = Vector3d::Zero();
+        for (std::size_t f : around[i]) n += mesh.wall.faceNormal(f);
+        const Vector3d p = v[i] + offset * n.normalized();  // offset < 0: in the lumen
+        (void)wall.query(far_away);
+        const SurfaceQuery fresh = wall.query(p);
+        for (std::size_t f : around[i]) {
+          const Vector3d centroid = (v[triangles[f][0]] + v[triangles[f][1]] + v[triangles[f][2]]) / 3.0;
+          (void)wall.query(p + 0.3 * std::abs(offset) * (centroid - v[i]).normalized());
+          const SurfaceQuery after = wall.query(p);
+          ++asked;
+          if (after.distance != fresh.distance || after.normal != fresh.normal) ++changed;
+        }
+      }
+    }
+    EXPECT_GT(asked, 40000);
+    EXPECT_EQ(changed, 0) << (smooth ? "smoothed" : "faceted") << ": answers that changed with the query before them";
+  }
 }
 
 TEST(MeshWall, OpenEndsDecideTheSideButDoNotPush) {

@@ -1,5 +1,5 @@
-// Candidate contact regions: a capsule chain along the robot shape against the FCL BVH of the wall. The only
-// translation unit that includes FCL.
+// Candidate contact regions: a capsule chain along the robot shape against the FCL BVH of the wall; and the point
+// tree of the gap query, copied from that BVH. The only translation unit that includes FCL.
 #include <fcl/fcl.h>
 
 #include <Eigen/Geometry>
@@ -34,6 +34,27 @@ std::shared_ptr<const FclIndex> buildFclIndex(const TriangleMesh& mesh) {
 
 namespace {
 
+/// Makes the radius of node i (and of those below it) cover every corner of its triangles, as computed by
+/// rectangleDistance, plus `margin`; appends its faces to `faces`. FCL fits the radius already; this check makes the
+/// bound a true lower bound of the computed distances whatever the rounding in FCL's fit and in ours.
+/// Also records the depth of the tree.
+void coverCorners(PointTree& tree, int i, int depth, double margin, std::vector<int>& faces) {
+  tree.depth = std::max(tree.depth, depth);
+  const std::size_t first = faces.size();
+  const int child = tree.nodes[static_cast<std::size_t>(i)].child;
+  if (child < 0) {
+    faces.push_back(-child - 1);
+  } else {
+    coverCorners(tree, child, depth + 1, margin, faces);
+    coverCorners(tree, child + 1, depth + 1, margin, faces);
+  }
+  PointTree::Node& n = tree.nodes[static_cast<std::size_t>(i)];
+  double r = n.radius;
+  for (std::size_t k = first; k < faces.size(); ++k)
+    for (const Eigen::Vector3d& v : tree.corners[static_cast<std::size_t>(faces[k])]) r = std::max(r, n.rectangleDistance(v));
+  n.radius = r + margin;
+}
+
 /// A capsule of `radius` whose core is the segment [a, b] (FCL capsules lie along their local z axis).
 fcl::CollisionObjectd capsule(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double radius) {
   const Eigen::Vector3d axis = b - a;
@@ -47,6 +68,30 @@ fcl::CollisionObjectd capsule(const Eigen::Vector3d& a, const Eigen::Vector3d& b
 }
 
 }  // namespace
+
+std::shared_ptr<const PointTree> buildPointTree(const FclIndex& index, const TriangleMesh& mesh) {
+  auto tree = std::make_shared<PointTree>();
+  const fcl::BVHModel<fcl::OBBRSSd>& model = *index.model;
+  tree->nodes.resize(static_cast<std::size_t>(model.getNumBVs()));
+  for (int i = 0; i < model.getNumBVs(); ++i) {
+    const fcl::BVNode<fcl::OBBRSSd>& b = model.getBV(i);
+    const fcl::RSSd& rss = b.bv.rss;  // the distance half of OBBRSS (the OBB is for overlap tests)
+    PointTree::Node& n = tree->nodes[static_cast<std::size_t>(i)];
+    for (int r = 0; r < 3; ++r)
+      for (int c = 0; c < 3; ++c) n.axes[3 * r + c] = rss.axis(c, r);  // FCL's axes are the columns
+    for (int k = 0; k < 3; ++k) n.origin[k] = rss.To[k];
+    n.length[0] = rss.l[0];
+    n.length[1] = rss.l[1];
+    n.radius = rss.r;
+    n.child = b.first_child;  // FCL: children at first_child and first_child + 1, or -(face + 1) at a leaf
+  }
+  tree->corners.reserve(mesh.triangles.size());
+  for (const auto& t : mesh.triangles) tree->corners.push_back({mesh.vertices[t[0]], mesh.vertices[t[1]], mesh.vertices[t[2]]});
+  std::vector<int> faces;
+  faces.reserve(mesh.triangles.size());
+  coverCorners(*tree, 0, 1, 1e-12 * mesh.diagonal(), faces);
+  return tree;
+}
 
 bool fclCapsuleHits(const FclIndex& index, const Eigen::Vector3d& a, const Eigen::Vector3d& b, double radius) {
   const fcl::CollisionObjectd cap = capsule(a, b, radius);

@@ -1,13 +1,7 @@
-// The mesh wall constraint: signed distance from a CGAL AABB tree plus angle-weighted pseudo-normals. One of the
-// few translation units that include CGAL.
-#include <CGAL/AABB_traits.h>
-#include <CGAL/AABB_tree.h>
-#include <CGAL/AABB_triangle_primitive.h>
-#include <CGAL/Simple_cartesian.h>
-
+// The mesh wall constraint: signed distance from the nearest wall triangle (a point search over FCL's hierarchy,
+// PointTree in mesh_wall_data.hpp) plus angle-weighted pseudo-normals.
 #include <Eigen/Geometry>
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -20,98 +14,62 @@
 
 namespace contactrod {
 
-namespace {
-// Plain double arithmetic: distance queries are constructions anyway, and the filtered predicates of Epick
-// (rounding-mode switches) made the tree traversal about twice as slow.
-using K = CGAL::Simple_cartesian<double>;
-using Triangles = std::vector<K::Triangle_3>;
-using Primitive = CGAL::AABB_triangle_primitive<K, Triangles::const_iterator>;
-using Tree = CGAL::AABB_tree<CGAL::AABB_traits<K, Primitive>>;
-}  // namespace
-
-struct AabbIndex {
-  Triangles triangles;
-  std::vector<int> face;  ///< index of each tree triangle in Data::closed
-  Tree tree;
-
-  AabbIndex(const TriangleMesh& mesh, std::size_t count) {
-    triangles.reserve(count);
-    for (std::size_t t = 0; t < count; ++t) {
-      const auto& f = mesh.triangles[t];
-      const auto& a = mesh.vertices[f[0]];
-      const auto& b = mesh.vertices[f[1]];
-      const auto& c = mesh.vertices[f[2]];
-      triangles.emplace_back(K::Point_3(a.x(), a.y(), a.z()), K::Point_3(b.x(), b.y(), b.z()),
-                             K::Point_3(c.x(), c.y(), c.z()));
-      face.push_back(static_cast<int>(t));
+int PointTree::nearestFace(const Eigen::Vector3d& p) const {
+  // Depth first, the nearer child first, pruning a node whose bound exceeds the best distance found. Squared
+  // distances between triangles (exact ties compare equal), a node pruned only when strictly further: every face
+  // at the smallest distance is reached, and the lowest index among them wins whatever the order of the search.
+  struct Pending {
+    int node;
+    double bound;
+  };
+  Pending local[128];
+  std::vector<Pending> deep;  // only for a tree deeper than 128 levels (the stack holds one entry per level)
+  Pending* stack = local;
+  if (depth > 128) {
+    deep.resize(static_cast<std::size_t>(depth));
+    stack = deep.data();
+  }
+  int top = 0;
+  int face = -1;
+  double best_sq = INFINITY, best = INFINITY;
+  int node = 0;
+  for (;;) {
+    const Node& n = nodes[static_cast<std::size_t>(node)];
+    if (n.child < 0) {
+      const int f = -n.child - 1;
+      const auto& t = corners[static_cast<std::size_t>(f)];
+      int feature = 6;
+      const double d_sq = (p - closestOnTriangle(p, t[0], t[1], t[2], feature)).squaredNorm();
+      if (d_sq < best_sq || (d_sq == best_sq && f < face)) {
+        best_sq = d_sq;
+        best = std::sqrt(d_sq);
+        face = f;
+      }
+    } else {
+      const Node& a = nodes[static_cast<std::size_t>(n.child)];
+      const Node& b = nodes[static_cast<std::size_t>(n.child) + 1];
+      const double da = a.rectangleDistance(p) - a.radius, db = b.rectangleDistance(p) - b.radius;
+      const bool a_first = da <= db;
+      const double near = a_first ? da : db, far = a_first ? db : da;
+      if (far <= best) stack[top++] = {a_first ? n.child + 1 : n.child, far};
+      if (near <= best) {
+        node = a_first ? n.child : n.child + 1;
+        continue;
+      }
     }
-    tree.insert(triangles.cbegin(), triangles.cend());
-    tree.build();
-    tree.accelerate_distance_queries();
-    (void)tree.closest_point(K::Point_3(0, 0, 0));  // builds the search structure now, not in a const query
+    // Next: the most recently deferred node that can still hold a face as near as the best.
+    for (;;) {
+      if (top == 0) return face;
+      const Pending next = stack[--top];
+      if (next.bound <= best) {
+        node = next.node;
+        break;
+      }
+    }
   }
-  AabbIndex(const AabbIndex&) = delete;
-  AabbIndex& operator=(const AabbIndex&) = delete;
-
-  /// The face nearest to p. Successive queries of one thread usually come from nearby points (the nodes of a
-  /// robot along a Newton solve): the previous answer, when it is closer than the distance it found, seeds the
-  /// tree search in place of the kd-tree hint. The result is exact either way.
-  int nearestFace(const Eigen::Vector3d& p) const {
-    struct Hint {
-      std::uint64_t owner = 0;
-      K::Point_3 query;
-      Tree::Point_and_primitive_id hit;
-    };
-    thread_local Hint last;
-    const K::Point_3 q(p.x(), p.y(), p.z());
-    Tree::Point_and_primitive_id hit;
-    if (last.owner == serial && CGAL::squared_distance(q, last.query) < CGAL::squared_distance(last.query, last.hit.first))
-      hit = tree.closest_point_and_primitive(q, last.hit);
-    else
-      hit = tree.closest_point_and_primitive(q);
-    last.owner = serial;
-    last.query = q;
-    last.hit = hit;
-    return face[static_cast<std::size_t>(hit.second - triangles.cbegin())];
-  }
-
-  const std::uint64_t serial = nextSerial();  ///< unique per index, so that a stale hint is never used
-
- private:
-  static std::uint64_t nextSerial() {
-    static std::atomic<std::uint64_t> counter{0};
-    return ++counter;
-  }
-};
+}
 
 namespace {
-
-/// Closest point of triangle (a, b, c) to p (Ericson, Real-Time Collision Detection, 5.1.5) and the feature it
-/// lies on: 0-2 a vertex, 3 edge ab, 4 edge bc, 5 edge ca, 6 the interior.
-Eigen::Vector3d closestOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
-                                  const Eigen::Vector3d& c, int& feature) {
-  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
-  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
-  if (d1 <= 0.0 && d2 <= 0.0) { feature = 0; return a; }
-  const Eigen::Vector3d bp = p - b;
-  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
-  if (d3 >= 0.0 && d4 <= d3) { feature = 1; return b; }
-  const double vc = d1 * d4 - d3 * d2;
-  if (vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0) { feature = 3; return a + (d1 / (d1 - d3)) * ab; }
-  const Eigen::Vector3d cp = p - c;
-  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
-  if (d6 >= 0.0 && d5 <= d6) { feature = 2; return c; }
-  const double vb = d5 * d2 - d1 * d6;
-  if (vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0) { feature = 5; return a + (d2 / (d2 - d6)) * ac; }
-  const double va = d3 * d6 - d5 * d4;
-  if (va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0) {
-    feature = 4;
-    return b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b);
-  }
-  const double denom = 1.0 / (va + vb + vc);
-  feature = 6;
-  return a + ab * (vb * denom) + ac * (vc * denom);
-}
 
 struct Nearest {
   Eigen::Vector3d point;
@@ -257,12 +215,13 @@ std::shared_ptr<const MeshWallConstraint::Data> buildData(const RepairedMesh& me
       d->rim_vertex[static_cast<std::size_t>(e.first & 0xFFFFFFFFu)] = 1;
     }
   const std::size_t wall_faces = caps_are_walls ? nf : d->wall_count;
-  d->walls = std::make_shared<const AabbIndex>(d->closed, wall_faces);
-  d->surface = wall_faces == nf ? d->walls : std::make_shared<const AabbIndex>(d->closed, nf);
   TriangleMesh wall_only;
   wall_only.vertices = d->closed.vertices;
   wall_only.triangles.assign(d->closed.triangles.begin(), d->closed.triangles.begin() + static_cast<long>(wall_faces));
   d->fcl = buildFclIndex(wall_only);
+  d->walls = buildPointTree(*d->fcl, wall_only);
+  // The closed surface's own tree only when the caps are not walls (its BVH is dropped once copied).
+  d->surface = wall_faces == nf ? d->walls : buildPointTree(*buildFclIndex(d->closed), d->closed);
   buildFacesAround(*d, wall_faces);
   buildFacePlanes(*d, wall_faces);
   d->default_smoothing = automaticSmoothing(*d);

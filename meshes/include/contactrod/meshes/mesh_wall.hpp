@@ -1,10 +1,10 @@
 #pragma once
 // The vessel wall as a triangle mesh: a WallConstraint of kind "mesh" (MODEL.md §6). The signed distance is the
-// Euclidean distance to the nearest wall triangle (CGAL AABB tree), positive on the free side; the side is taken
-// from the angle-weighted pseudo-normal of the nearest feature (face, edge or vertex) of the closed (capped)
-// surface, which is exact for a closed, consistently oriented manifold (Baerentzen and Aanaes 2005). Candidate
-// contact regions come from an FCL BVH against a capsule chain along the shape. CGAL and FCL stay in
-// meshes/src/mesh_wall.cpp and meshes/src/capsule_chain.cpp.
+// Euclidean distance to the nearest wall triangle (a point search over the bounding-volume hierarchy FCL builds),
+// positive on the free side; the side is taken from the angle-weighted pseudo-normal of the nearest feature (face,
+// edge or vertex) of the closed (capped) surface, which is exact for a closed, consistently oriented manifold
+// (Baerentzen and Aanaes 2005). Candidate contact regions come from that FCL BVH against a capsule chain along the
+// shape. FCL stays in meshes/src/capsule_chain.cpp.
 #include <memory>
 #include <optional>
 #include <string>
