@@ -162,6 +162,33 @@ TEST(MeshImport, RealMeshesFromTheirProvenanceNotes) {
   EXPECT_NEAR(inlet, 1.56e-3, 0.05e-3);
 }
 
+/// The triangles that cap the open ends of `file` (mm), as imported.
+std::vector<std::array<int, 3>> capsOf(const std::string& file) {
+  const RepairedMesh m = importMesh(kData + file, ImportOptions{1e-3});
+  return {m.closed.triangles.begin() + static_cast<long>(m.wall.triangles.size()), m.closed.triangles.end()};
+}
+
+TEST(MeshImport, CapsDoNotDependOnTheHeapLayout) {
+  // Regression: CGAL's triangulate_hole (defaults) searched the triangles of a 3D Delaunay triangulation of the
+  // boundary loop, trying the candidates of each edge in an order that follows the heap addresses of its cells
+  // (CGAL lists an edge or facet through the cell of lowest address), and it keeps the first of equally good
+  // candidates. On a near-planar end of the Aneurisk vessel two diagonals of a quad weigh exactly the same, so the
+  // cap depended on what the process had allocated and freed before. Here the caps are computed with the heap
+  // left in different states (blocks of varied sizes allocated, two in three freed, the rest held).
+  for (const std::string file : {"ica_aneurysm_aneurisk_c0015_vampy.vtp", "carotid_like_bifurcation_gmsh.stl"}) {
+    const auto reference = capsOf(file);
+    ASSERT_FALSE(reference.empty()) << file;
+    for (const auto& [seed, largest] : std::vector<std::pair<int, int>>{{1, 200}, {2, 200}, {3, 600}, {4, 60}}) {
+      std::mt19937 rng(static_cast<unsigned>(seed));
+      std::vector<std::unique_ptr<char[]>> held, blocks;
+      for (int i = 0; i < 50000; ++i) blocks.emplace_back(new char[8 + rng() % static_cast<unsigned>(largest)]);
+      for (std::size_t i = 0; i < blocks.size(); i += 3) held.push_back(std::move(blocks[i]));
+      blocks.clear();
+      EXPECT_EQ(capsOf(file), reference) << file << ", heap state " << seed;
+    }
+  }
+}
+
 TEST(MeshImport, EveryBrokenInputGivesAClearError) {
   TempDir dir;
   expectMeshError([&] { readMeshFile(dir.file("missing.stl")); }, "no such file");

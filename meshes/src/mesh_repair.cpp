@@ -115,9 +115,18 @@ RepairedMesh repairMesh(const TriangleMesh& input, const std::string& name, doub
   }
   out.wall = toTriangleMesh(mesh);
   Mesh closed = mesh;
+  // The caps must not depend on the process's allocation history. CGAL's default search (the triangles of a 3D
+  // Delaunay triangulation of the loop) tries the candidates of each edge in the order of the heap addresses of the
+  // Delaunay cells (CGAL reports an edge through its cell of lowest address) and keeps the first of equally good
+  // ones: on a near-planar end, where diagonals weigh exactly the same, the cap changed with what had been
+  // allocated before. A loop within CGAL's planarity threshold (a quarter of its bounding-box height from its
+  // least-squares plane) is instead triangulated by a constrained Delaunay triangulation in that plane, whose
+  // flips are ordered by coordinates; any other loop by the cubic search over all triangles, in index order.
+  const auto deterministic =
+      CGAL::parameters::use_2d_constrained_delaunay_triangulation(true).use_delaunay_triangulation(false);
   for (const auto h0 : cycles) {
     std::vector<Mesh::Face_index> patch;
-    PMP::triangulate_hole(closed, h0, std::back_inserter(patch));
+    PMP::triangulate_hole(closed, h0, std::back_inserter(patch), deterministic);
     if (patch.empty()) throw MeshError(name, "an open end (boundary loop) could not be capped");
   }
   if (!CGAL::is_closed(closed)) throw MeshError(name, "the surface could not be closed by capping its open ends");
