@@ -49,11 +49,15 @@ int PointTree::nearestFace(const Eigen::Vector3d& p) const {
       const Node& a = nodes[static_cast<std::size_t>(n.child)];
       const Node& b = nodes[static_cast<std::size_t>(n.child) + 1];
       const double da = a.rectangleDistance(p) - a.radius, db = b.rectangleDistance(p) - b.radius;
-      const bool a_first = da <= db;
-      const double near = a_first ? da : db, far = a_first ? db : da;
-      if (far <= best) stack[top++] = {a_first ? n.child + 1 : n.child, far};
-      if (near <= best) {
+      const bool open_a = da <= best, open_b = db <= best;
+      if (open_a && open_b) {  // the nearer first, the other deferred
+        const bool a_first = da <= db;
+        stack[top++] = {a_first ? n.child + 1 : n.child, a_first ? db : da};
         node = a_first ? n.child : n.child + 1;
+        continue;
+      }
+      if (open_a || open_b) {
+        node = open_a ? n.child : n.child + 1;
         continue;
       }
     }
