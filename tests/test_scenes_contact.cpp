@@ -410,6 +410,19 @@ TEST(CaseScenes, Case1PointFirstThenPointAndPlaneAsThePointForceFalls) {
   EXPECT_NEAR(bendDegrees(run, 6), 150.0, 5.0);
 }
 
+TEST(CaseScenes, Case1ContactsMoveBetweenNeighbouringNodesInFewIterations) {
+  // In case 1's tension steps the corner contact moves from one candidate node to its neighbour (0.08 mm).
+  // The Josephy-Newton step of the contact solve (model.md §6) opens the loaded node and loads the next in
+  // one iteration; the Fischer-Burmeister step alone took 16, 25 and 36 iterations in the first three steps
+  // (the force of the node that should open decays geometrically). Iterations are deterministic.
+  const SceneRun run = runScene("case1_point_plane.yaml");
+  ASSERT_EQ(run.steps.size(), 7u);
+  for (std::size_t k = 0; k < run.steps.size(); ++k) {
+    EXPECT_TRUE(run.steps[k].converged()) << "step " << k + 1;
+    EXPECT_LE(run.steps[k].iterations, 12) << "step " << k + 1;
+  }
+}
+
 TEST(CaseScenes, Case2CurvedSurfaceThenCurvedSurfaceAndPlane) {
   const SceneRun run = runScene("case2_curved_plane.yaml");
   ASSERT_EQ(run.steps.size(), 7u);
