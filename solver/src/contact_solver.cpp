@@ -1,5 +1,6 @@
 // The contact solve (MODEL.md §6): semismooth Newton on the tip balance and the Fischer-Burmeister
-// complementarity of every candidate node, with the shooting pass of shooting.hpp as its function.
+// complementarity of every candidate node, with the shooting pass of shooting.hpp as its function; each
+// iteration first tries a Josephy-Newton step (the linearisation with exact complementarity, docs/model.md §6).
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
