@@ -10,7 +10,7 @@ using QuatT = Eigen::Matrix<T, 4, 1>;  // (w, x, y, z)
 using Quat = QuatT<double>;
 
 template <typename T>
-QuatT<T> quatMultiply(const QuatT<T>& a, const QuatT<T>& b) {
+EIGEN_ALWAYS_INLINE QuatT<T> quatMultiply(const QuatT<T>& a, const QuatT<T>& b) {
   QuatT<T> r;
   r[0] = a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3];
   r[1] = a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2];
@@ -55,7 +55,7 @@ QuatT<T> quatExp(const Vec3T<T>& omega) {
 
 /// Rotation matrix R(q) of a unit quaternion.
 template <typename T>
-Mat3T<T> quatToRotation(const QuatT<T>& q) {
+EIGEN_ALWAYS_INLINE Mat3T<T> quatToRotation(const QuatT<T>& q) {
   const T w = q[0], x = q[1], y = q[2], z = q[3];
   Mat3T<T> R;
   R << T(1) - T(2) * (y * y + z * z), T(2) * (x * y - w * z), T(2) * (x * z + w * y),  //

@@ -31,20 +31,22 @@ bool isExactZero(const ceres::Jet<T, N>& x) {
 
 /// Hand-written 3-vector and 3x3 products for the hot loops of the shooting pass. With Jet scalars,
 /// Eigen's cross products and matrix-vector products are out-of-line calls that build temporaries; these
-/// inline forms do the same operations (Eigen's order of summation, so results are bit-identical).
+/// inline forms do the same operations (Eigen's order of summation, so results are bit-identical). They are
+/// forced inline (with quatMultiply and quatToRotation): GCC kept them as calls for Jet scalars. Inlined, a
+/// free-space vsnc solve takes 6 % fewer instructions (callgrind, 1.22 M -> 1.15 M); its time is within noise.
 template <typename T>
-inline Vec3T<T> cross3(const Vec3T<T>& a, const Vec3T<T>& b) {
+EIGEN_ALWAYS_INLINE Vec3T<T> cross3(const Vec3T<T>& a, const Vec3T<T>& b) {
   return Vec3T<T>(a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]);
 }
 /// R x
 template <typename T>
-inline Vec3T<T> mulMat(const Mat3T<T>& R, const Vec3T<T>& x) {
+EIGEN_ALWAYS_INLINE Vec3T<T> mulMat(const Mat3T<T>& R, const Vec3T<T>& x) {
   return Vec3T<T>(R(0, 0) * x[0] + R(0, 1) * x[1] + R(0, 2) * x[2], R(1, 0) * x[0] + R(1, 1) * x[1] + R(1, 2) * x[2],
                   R(2, 0) * x[0] + R(2, 1) * x[1] + R(2, 2) * x[2]);
 }
 /// R^T x
 template <typename T>
-inline Vec3T<T> mulMatT(const Mat3T<T>& R, const Vec3T<T>& x) {
+EIGEN_ALWAYS_INLINE Vec3T<T> mulMatT(const Mat3T<T>& R, const Vec3T<T>& x) {
   return Vec3T<T>(R(0, 0) * x[0] + R(1, 0) * x[1] + R(2, 0) * x[2], R(0, 1) * x[0] + R(1, 1) * x[1] + R(2, 1) * x[2],
                   R(0, 2) * x[0] + R(1, 2) * x[1] + R(2, 2) * x[2]);
 }
