@@ -2,7 +2,6 @@
 // every active set, on problems with a unique solution (symmetric positive definite M).
 #include <gtest/gtest.h>
 
-#include <Eigen/Cholesky>
 #include <Eigen/LU>
 #include <random>
 

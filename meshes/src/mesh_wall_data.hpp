@@ -76,7 +76,6 @@ struct PointTree {
   std::vector<std::array<Eigen::Vector3d, 3>> corners;  ///< triangle vertices by face index
   int depth = 0;                                       ///< levels of the tree (the root alone: 1)
 
-  bool empty() const { return corners.empty(); }
   /// The face f minimising (distance from p to triangle f, f): on an exact tie of distances the lowest index. A
   /// function of p alone (no hint, no state), so that answers do not depend on what was asked before or by whom.
   int nearestFace(const Eigen::Vector3d& p) const;
