@@ -1,7 +1,7 @@
 // Deterministic driver for instruction-count profiling (valgrind --tool=callgrind) and result checks:
-// `vsnc_driver N [COLD] [SCENE]` solves the scene's last step (default scenes/vsnc.yaml) N times, warm-started
+// `vsnc_driver N [COLD] [SCENE] [MAX_STEP]` solves the scene's last step (default scenes/vsnc.yaml) N times, warm-started
 // from the previous step's solution (COLD = 1: from nothing), with the scene's environment as contacts when
-// it has one, and prints the tip position of the last solve to 17 digits and its Newton iterations.
+// it has one (MAX_STEP in m: the integration step, default the scene's or L/48), and prints the tip position of the last solve to 17 digits and its Newton iterations.
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -24,7 +24,9 @@ int main(int argc, char** argv) {
   for (const auto& w : walls) list.push_back(w.get());
   const ContactSet contacts(robot, list, scene.solver.contact_spacing);
   const ContactSet* with = list.empty() ? nullptr : &contacts;
-  const ForwardSolver solver(robot);
+  ForwardOptions options;
+  options.max_step = argc > 4 ? std::atof(argv[4]) : scene.solver.max_step;
+  const ForwardSolver solver(robot, options);
   WarmStart previous;
   solver.solve(cases[cases.size() - 2], previous, with);
   Solution sol;

@@ -469,3 +469,110 @@ TEST(CaseScenes, Exp1HangingPointLoadsConvergeAndBalance) {
     }
   }
 }
+
+// ---------------------------------------------------------------------------------------------------------
+// The contact grid (docs/model.md §6, "dense gaps"): only loaded candidate nodes are breakpoints of the
+// integration; the gaps of the open ones come from the dense output of their RK4 step.
+// ---------------------------------------------------------------------------------------------------------
+namespace {
+
+struct WallScene {
+  Scene scene;
+  std::unique_ptr<Robot> robot;
+  std::vector<std::unique_ptr<WallConstraint>> walls;
+  std::vector<LoadCase> loads;
+  std::unique_ptr<ContactSet> contacts;
+};
+
+WallScene loadWallScene(const std::string& file) {
+  WallScene w;
+  w.scene = loadScene(std::string(CONTACTROD_SOURCE_DIR "/scenes/") + file);
+  w.robot = std::make_unique<Robot>(Robot::build(w.scene.robot));
+  w.walls = makeConstraints(w.scene.environment);
+  std::vector<const WallConstraint*> list;
+  for (const auto& wall : w.walls) list.push_back(wall.get());
+  w.contacts = std::make_unique<ContactSet>(*w.robot, list, w.scene.solver.contact_spacing);
+  w.loads = loadCases(w.scene);
+  return w;
+}
+
+/// The last step of a scene, warm-started from the step before it (as `simulate` reaches it).
+Solution solveLastStep(const WallScene& w, double max_step) {
+  ForwardOptions options;
+  options.max_step = max_step;
+  const ForwardSolver solver(*w.robot, options);
+  WarmStart warm;
+  solver.solve(w.loads[w.loads.size() - 2], warm, w.contacts.get());
+  return solver.solve(w.loads.back(), warm, w.contacts.get());
+}
+
+}  // namespace
+
+TEST(ContactGrid, OpenNodeGapsFromTheDenseOutputMatchGapsAtBreakpoints) {
+  // vsnc_wall's 100 candidate nodes on the free shape at 4.4 N, without force: once all of them as
+  // breakpoints, once none, on the default grid. What differs is the error of the third-order dense output
+  // (measured: 2.6e-8 m here, 4.5e-9 m at L/400, 1.8e-10 m at L/800), far below the 1 um that MODEL.md §6
+  // allows for penetration. A wrong position within the step would be off by up to a step's length.
+  const WallScene w = loadWallScene("vsnc_wall.yaml");
+  const LoadCase& lc = w.loads.back();
+  ForwardOptions options;
+  options.max_step = w.robot->length() / 48.0;
+  const ForwardSolver solver(*w.robot, options);
+  WarmStart free;
+  ASSERT_TRUE(solver.solve(lc, free).converged());
+  const int n = static_cast<int>(w.contacts->nodes().size());
+  ASSERT_GT(n, 50);
+  using V = ceres::Jet<double, 2>;
+  auto gapsOn = [&](const ShootingGrid& grid) {
+    std::vector<V> forces(n, V(0.0)), gaps;
+    Vec3T<V> E0 = free.E0.cast<V>(), M0 = free.M0.cast<V>(), EL, ML;
+    const PassOutput pass = shootWithContacts<0, 2>(*w.robot, grid, lc, free.directions, *w.contacts, forces, gaps,
+                                                   E0, M0, EL, ML, nullptr, options.piece_tolerance);
+    EXPECT_TRUE(pass.ok) << pass.message;
+    std::vector<double> g;
+    for (const V& x : gaps) g.push_back(x.a);
+    return g;
+  };
+  const std::vector<char> none(n, 0);
+  const ShootingGrid all = ShootingGrid::build(*w.robot, lc, options.max_step, w.contacts.get());
+  const ShootingGrid dense = ShootingGrid::build(*w.robot, lc, options.max_step, w.contacts.get(), &none);
+  std::size_t inner = 0, events = 0;
+  for (const ShootingGrid::Interval& iv : dense.intervals) {
+    inner += iv.inner_nodes.size();
+    for (const ShootingGrid::Event& e : iv.events_at_end) events += e.type == ShootingGrid::Event::Type::Contact;
+  }
+  EXPECT_EQ(inner, static_cast<std::size_t>(n));
+  EXPECT_EQ(events, 0u);
+  EXPECT_LT(dense.intervals.size(), all.intervals.size());
+  const std::vector<double> g_all = gapsOn(all), g_dense = gapsOn(dense);
+  double worst = 0.0, spread = 0.0;
+  for (int i = 0; i < n; ++i) {
+    worst = std::max(worst, std::abs(g_all[i] - g_dense[i]));
+    spread = std::max(spread, std::abs(g_all[i] - g_all[0]));
+  }
+  std::printf("  dense-output gaps: largest difference %.2e m over gaps spanning %.2e m\n", worst, spread);
+  EXPECT_GT(spread, 1e-3);  // the nodes are really at different places
+  EXPECT_LT(worst, 1e-7);
+}
+
+TEST(ContactGrid, ContactScenesOnTheDefaultGridAreCloseToAFineGrid) {
+  // The default grid against one 32 times finer (in every portion's step), at the last step of the two
+  // contact scenes of the reference robot: tip within 0.1 um, wall forces within 1e-4 relative. Without
+  // the finer steps of the cut portions under contact (shooting.cpp) the vsnc_wall tip is 5.5 um off.
+  for (const std::string file : {"vsnc_wall.yaml", "case1_point_plane.yaml"}) {
+    const WallScene w = loadWallScene(file);
+    const double L = w.robot->length();
+    const Solution coarse = solveLastStep(w, 0.0), fine = solveLastStep(w, L / 48.0 / 32.0);
+    ASSERT_TRUE(coarse.converged() && fine.converged()) << file;
+    const double tip = (coarse.tip().position - fine.tip().position).norm();
+    std::printf("  %s: tip %.2e m from the fine grid", file.c_str(), tip);
+    EXPECT_LT(tip, 1e-7) << file;
+    ASSERT_EQ(coarse.contacts.size(), fine.contacts.size());
+    for (std::size_t c = 0; c < coarse.contacts.size(); ++c) {
+      const double f = fine.contacts[c].magnitude, d = std::abs(coarse.contacts[c].magnitude - f);
+      std::printf(", %s %.4f N (%.1e)", coarse.contacts[c].id.c_str(), coarse.contacts[c].magnitude, d);
+      EXPECT_LE(d, 1e-4 * std::max(f, 1e-3)) << file << " " << coarse.contacts[c].id;
+    }
+    std::printf("\n");
+  }
+}

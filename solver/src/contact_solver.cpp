@@ -40,15 +40,32 @@ ParameterSeeds remapSeeds(const ParameterSeeds& seeds, const std::vector<int>& p
   return out;
 }
 
+/// Keep the base columns and those of breakpoint nodes (the others cannot be seeded on the grid).
+void keepColumns(ContactJacobian& jac, const std::vector<char>& breakpoint) {
+  std::vector<int> columns;
+  std::vector<Eigen::Index> keep;
+  for (std::size_t k = 0; k < jac.columns.size(); ++k) {
+    const int c = jac.columns[k];
+    if (c < 6 || breakpoint[c - 6]) {
+      columns.push_back(c);
+      keep.push_back(static_cast<Eigen::Index>(k));
+    }
+  }
+  if (keep.size() == jac.columns.size()) return;
+  Eigen::MatrixXd G(jac.G.rows(), static_cast<Eigen::Index>(keep.size()));
+  for (std::size_t k = 0; k < keep.size(); ++k) G.col(static_cast<Eigen::Index>(k)) = jac.G.col(keep[k]);
+  jac.columns = std::move(columns);
+  jac.G = std::move(G);
+}
+
 }  // namespace
 
-ForwardSolver::Attempt ForwardSolver::newtonContact(const LoadCase& lc, const ShootingGrid& grid,
-                                                    const ContactSet& contacts, WarmStart& st, PassRecord* record,
-                                                    std::vector<double>& gaps) const {
+ForwardSolver::Attempt ForwardSolver::newtonContact(const LoadCase& lc, const ContactSet& contacts, WarmStart& st,
+                                                    PassRecord* record, std::vector<double>& gaps) const {
   const int n = jetCables();
-  if (n <= 1) return newtonContactWith<1>(lc, grid, contacts, st, record, gaps);
-  if (n == 2) return newtonContactWith<2>(lc, grid, contacts, st, record, gaps);
-  return newtonContactWith<4>(lc, grid, contacts, st, record, gaps);
+  if (n <= 1) return newtonContactWith<1>(lc, contacts, st, record, gaps);
+  if (n == 2) return newtonContactWith<2>(lc, contacts, st, record, gaps);
+  return newtonContactWith<4>(lc, contacts, st, record, gaps);
 }
 
 // Differentiated passes of kJacobianChunk columns (Jets with that many slots beside the cable-piece slots):
@@ -59,6 +76,13 @@ ForwardSolver::Attempt ForwardSolver::newtonContact(const LoadCase& lc, const Sh
 // nodes and the uncertain quantities; a contact spread over several nodes) take one pass of sixteen, which
 // costs less than two of eight.
 constexpr int kJacobianChunk = 8;
+
+// The contact Newton iteration's constants (newtonContactWith, docs/model.md §6), measured on the case 1
+// and vsnc_wall scenes: the merit increase allowed to one Josephy step per solve (a factor 2 on |R|), the
+// residual below which opened nodes leave the grid, and below which F is evaluated anew when they do.
+constexpr double kRelaxedMerit = 4.0;
+constexpr double kPruneBelow = 1e-3;
+constexpr double kReevaluateBelow = 1e-6;
 constexpr int kWideJacobianChunk = 16;
 
 template <int NC>
@@ -152,16 +176,22 @@ bool ForwardSolver::contactJacobian(const LoadCase& lc, const ShootingGrid& grid
 // Unknowns z = (E0/F_s, M0/M_s, lambda/F_s); residuals R = (F_tip, phi(lambda_i/F_s, g_i/L)) with the
 // smooth part F = (scaled tip balance, g/L).
 //
-// Semismooth Newton. Two facts keep it cheap:
+// Semismooth Newton. Three facts keep it cheap:
 // - A node without force and with an open gap has phi = 0 and the Jacobian row e_i, so its Newton step is
 //   exactly 0: the linear system only has the base unknowns and the loaded or closed nodes (a handful).
 // - dF/dz changes little from one iteration, or one step of a sequence, to the next: it is reused and
 //   corrected by Broyden's rank-one update (good Broyden on the reduced columns), and differentiated anew
 //   (Jet passes) only when a node without a column closes, or when the reused one stops contracting.
+// - Only the nodes that may carry a force (loaded, or holding a Jacobian column) are breakpoints of the
+//   integration grid; the gaps of the others come from the dense output of their integration step
+//   (ShootingGrid::InnerNode), so a pass costs about as much as a contact-free one however many candidate
+//   nodes there are. F(z) depends on the grid, which therefore only changes where the Jacobian is
+//   differentiated anew, and once at convergence: the solution is the one on the grid whose contact
+//   breakpoints are exactly its loaded nodes (the grid ForwardSolver::sensitivity differentiates).
 template <int NC>
-ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, const ShootingGrid& grid,
-                                                        const ContactSet& contacts, WarmStart& st,
-                                                        PassRecord* record, std::vector<double>& gaps) const {
+ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, const ContactSet& contacts,
+                                                        WarmStart& st, PassRecord* record,
+                                                        std::vector<double>& gaps) const {
   using V = ceres::Jet<double, 2 * NC>;
   const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
   const double L = robot_.length();
@@ -173,6 +203,14 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
   CableDirections dirs = st.directions;
   ContactJacobian& jac = st.contact_jacobian;
   if (jac.G.rows() != m) jac.clear();
+  // The candidate nodes that are breakpoints: the loaded ones and those with a Jacobian column.
+  std::vector<char> breakpoint(n, 0);
+  for (int i = 0; i < n; ++i) breakpoint[i] = z[6 + i] != 0.0;
+  for (int c : jac.columns)
+    if (c >= 6) breakpoint[c - 6] = 1;
+  ShootingGrid grid = ShootingGrid::build(robot_, lc, options_.max_step, &contacts, &breakpoint);
+  bool polished = false;  // the grid was reduced to the loaded nodes once
+  int relaxed_left = 1;   // Josephy steps that may raise the merit (below)
 
   // Value pass: the smooth part F and the gaps at z; false when the pass itself fails.
   auto evaluate = [&](const Eigen::VectorXd& zz, Eigen::VectorXd& F, std::vector<double>& g, CableDirections& d,
@@ -237,6 +275,23 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
   for (int it = 0; it <= options_.max_iterations; ++it) {
     a.iterations = it;
     a.residual = R.lpNorm<Eigen::Infinity>();
+    if (a.residual < options_.tolerance && !polished) {
+      // The solution is defined on the grid of its loaded nodes: drop the other breakpoints (and their
+      // columns) and go on from there; the change of F is of the order of the discretisation error.
+      polished = true;
+      std::vector<char> loaded(n, 0);
+      for (int i = 0; i < n; ++i) loaded[i] = z[6 + i] != 0.0;
+      if (loaded != breakpoint) {
+        breakpoint = loaded;
+        keepColumns(jac, breakpoint);
+        grid = ShootingGrid::build(robot_, lc, options_.max_step, &contacts, &breakpoint);
+        if (!evaluate(z, F, gaps, dirs, record)) return a;
+        R = residual(z, F);
+        fresh = false;
+        --it;
+        continue;
+      }
+    }
     if (a.residual < options_.tolerance) {
       a.converged = true;
       a.status = SolveStatus::Converged;
@@ -260,6 +315,21 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
       for (int c : jac.columns) cols.push_back(c);
       std::sort(cols.begin(), cols.end());
       cols.erase(std::unique(cols.begin(), cols.end()), cols.end());
+      // A column's node must be a breakpoint (a force acts there): refine the grid first, and look at the
+      // iterate again with F on the new grid.
+      bool refined = false;
+      for (int c : cols)
+        if (c >= 6 && !breakpoint[c - 6]) {
+          breakpoint[c - 6] = 1;
+          refined = true;
+        }
+      if (refined) {
+        grid = ShootingGrid::build(robot_, lc, options_.max_step, &contacts, &breakpoint);
+        if (!evaluate(z, F, gaps, dirs, record)) return a;
+        R = residual(z, F);
+        --it;
+        continue;
+      }
       jac.columns = cols;
       if (!contactJacobian<NC>(lc, grid, contacts, dirs, z, jac, a)) return a;
       fresh = true;
@@ -287,7 +357,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     Eigen::VectorXd Ft, Rt, trial;
     std::vector<double> gt;
     CableDirections dt;
-    auto searchAlong = [&](const Eigen::VectorXd& step, int tries) {
+    auto searchAlong = [&](const Eigen::VectorXd& step, int tries, double allowance = 1.0) {
       if (!step.allFinite()) return false;
       double alpha = 1.0;
       for (int ls = 0; ls < tries; ++ls, alpha *= 0.5) {
@@ -295,8 +365,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
         dt = dirs;
         if (!evaluate(trial, Ft, gt, dt, record)) continue;
         Rt = residual(trial, Ft);
-
-        if (0.5 * Rt.squaredNorm() <= (1.0 - 1e-4 * alpha) * merit) return true;
+        if (0.5 * Rt.squaredNorm() <= (1.0 - 1e-4 * alpha) * merit * allowance) return true;
       }
       return false;
     };
@@ -310,8 +379,15 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     // loaded node (lambda = 0 exactly) and loads its neighbour in one step; the Fischer-Burmeister
     // linearisation instead pins the gap of the node that should open at 0 and, with backtracking, lets its
     // force decay geometrically (about 25 iterations of a navigation step, docs/estimation.md). Only the
-    // full step is tried: a damped one would lose that exactness.
-    bool accepted = josephyStep(z, F, jac, step_lcp) && searchAlong(step_lcp, 1);
+    // full step is tried: a damped one would lose that exactness. Once per solve, with an exact Jacobian, the
+    // step may raise the merit up to kRelaxedMerit times: a contact that appears with a large force (case
+    // 1's fourth step: the tip meets the wall) is reached by one such step, which the monotone test refused
+    // for nine damped Fischer-Burmeister iterations (docs/model.md §6). Once only, so that the trial solves
+    // of an estimation cannot wander.
+    const bool relaxed = relaxed_left > 0 && fresh;
+    bool accepted =
+        josephyStep(z, F, jac, step_lcp) && searchAlong(step_lcp, 1, relaxed ? kRelaxedMerit : 1.0);
+    if (accepted && 0.5 * Rt.squaredNorm() > merit) --relaxed_left;
     // The Newton direction is a descent direction of the merit. With a reused Jacobian only the full step
     // is tried: if it fails, the Jacobian is differentiated anew at the same iterate.
     if (!accepted) accepted = search(A.fullPivLu().solve(b), fresh ? 20 : 1);
@@ -360,6 +436,27 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     dirs = dt;
     fresh = false;
     if (slow) jac.clear();
+    // Near the solution, a breakpoint node that the step has opened leaves the grid (with its column), so
+    // that the iteration ends on the grid of its loaded nodes. Farther out nodes open and close as the
+    // contact moves, and keep their columns as before. F is evaluated anew on the new grid only close to
+    // convergence; farther out the change (of the order of the discretisation error) does not matter to
+    // the next step's line search.
+    if (R.lpNorm<Eigen::Infinity>() < kPruneBelow) {
+      bool pruned = false;
+      for (int i = 0; i < n; ++i)
+        if (breakpoint[i] && z[6 + i] == 0.0 && F[6 + i] > 0.0) {
+          breakpoint[i] = 0;
+          pruned = true;
+        }
+      if (pruned) {
+        keepColumns(jac, breakpoint);
+        grid = ShootingGrid::build(robot_, lc, options_.max_step, &contacts, &breakpoint);
+        if (R.lpNorm<Eigen::Infinity>() < kReevaluateBelow) {
+          if (!evaluate(z, F, gaps, dirs, record)) return a;
+          R = residual(z, F);
+        }
+      }
+    }
   }
   a.status = SolveStatus::NotConverged;
   a.message = "no convergence of the contact solve in " + std::to_string(options_.max_iterations) + " iterations";

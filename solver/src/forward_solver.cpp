@@ -252,12 +252,11 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm, const Contact
   }
   std::vector<double> gaps;
   if (with_contacts) {
-    const ShootingGrid grid = ShootingGrid::build(robot_, lc, options_.max_step, contacts);
     if (st.contact_forces.size() != n_nodes) {
       st.contact_forces.assign(n_nodes, 0.0);
       st.contact_jacobian.clear();
     }
-    Attempt att = newtonContact(lc, grid, *contacts, st, &rec, gaps);
+    Attempt att = newtonContact(lc, *contacts, st, &rec, gaps);
     sol.iterations += att.iterations;
     if (!att.converged && att.status != SolveStatus::InvalidInput && att.status != SolveStatus::FrictionLock) {
       // Too far from the solution (a deep penetration of the contact-free shape, or a warm start from far
@@ -266,7 +265,7 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm, const Contact
       st.contact_forces.assign(n_nodes, 0.0);
       st.contact_jacobian.clear();
       att = continueLoads(lc, st, sol, [&](const LoadCase& scaled, WarmStart& trial) {
-        return newtonContact(scaled, grid, *contacts, trial, &rec, gaps);
+        return newtonContact(scaled, *contacts, trial, &rec, gaps);
       });
     }
     if (!att.converged) return failWith(att);

@@ -18,7 +18,7 @@ const char* toString(SolveStatus status) {
 }
 
 ShootingGrid ShootingGrid::build(const Robot& robot, const LoadCase& loads, double max_step,
-                                 const ContactSet* contacts) {
+                                 const ContactSet* contacts, const std::vector<char>* breakpoints) {
   constexpr double kTol = 1e-12;
   const double L = robot.length();
   std::vector<double> breaks = {0.0, L};
@@ -28,8 +28,10 @@ ShootingGrid ShootingGrid::build(const Robot& robot, const LoadCase& loads, doub
     breaks.push_back(c.anchor_s);
   }
   for (const PointLoad& pl : loads.point_loads) breaks.push_back(pl.s);
-  if (contacts)
-    for (const ContactNode& n : contacts->nodes()) breaks.push_back(n.s);
+  const int n_nodes = contacts ? static_cast<int>(contacts->nodes().size()) : 0;
+  auto isBreak = [&](int j) { return !breakpoints || (j < static_cast<int>(breakpoints->size()) && (*breakpoints)[j]); };
+  for (int j = 0; j < n_nodes; ++j)
+    if (isBreak(j)) breaks.push_back(contacts->nodes()[j].s);
   std::sort(breaks.begin(), breaks.end());
   std::vector<double> unique;
   for (double b : breaks)
@@ -40,8 +42,18 @@ ShootingGrid ShootingGrid::build(const Robot& robot, const LoadCase& loads, doub
   // takes max_step; no portion takes more than L/8.
   double ei_min = std::numeric_limits<double>::infinity();
   for (const Portion& p : robot.portions()) ei_min = std::min(ei_min, p.law.bending_stiffness.head<2>().minCoeff());
+  // Against walls, the cut portions of notched sections take at least kContactCutSteps steps: a contact force
+  // makes the moment, and so the curvature, vary along the portion, and the superelastic law with notch
+  // closure is only C1 there, so RK4 is about second order. (Without a wall, a cable-only load keeps the
+  // curvature nearly constant over a portion, which RKMK4 follows almost exactly.) On the contact scenes of
+  // the reference robot this keeps the tip within 0.05 um of a 32x finer grid (one step per cut portion:
+  // 5.5 um; docs/model.md §7). The rule depends on the portion, not on the breakpoints, so that a node that
+  // loads changes the grid no more than a split of the step it falls in.
+  constexpr int kContactCutSteps = 3;
   auto stepOf = [&](const Portion& p) {
-    return std::min(L / 8.0, max_step * p.law.bending_stiffness.head<2>().minCoeff() / ei_min);
+    const double h = std::min(L / 8.0, max_step * p.law.bending_stiffness.head<2>().minCoeff() / ei_min);
+    if (contacts && p.kind == Portion::Kind::NotchCut) return std::min(h, p.length / kContactCutSteps);
+    return h;
   };
   ShootingGrid grid;
   for (std::size_t i = 0; i + 1 < unique.size(); ++i) {
@@ -61,10 +73,25 @@ ShootingGrid ShootingGrid::build(const Robot& robot, const LoadCase& loads, doub
     for (int j = 0; j < static_cast<int>(loads.point_loads.size()); ++j)
       if (std::abs(loads.point_loads[j].s - iv.s1) < kTol)
         iv.events_at_end.push_back({Event::Type::PointLoad, -1, j});
-    if (contacts)
-      for (int j = 0; j < static_cast<int>(contacts->nodes().size()); ++j)
-        if (std::abs(contacts->nodes()[j].s - iv.s1) < kTol) iv.events_at_end.push_back({Event::Type::Contact, -1, j});
     grid.intervals.push_back(std::move(iv));
+  }
+  // Nodes in increasing s (ContactSet keeps each wall's nodes in order; walls may interleave): one sweep.
+  std::vector<int> order(n_nodes);
+  for (int j = 0; j < n_nodes; ++j) order[j] = j;
+  std::stable_sort(order.begin(), order.end(),
+                   [&](int a, int b) { return contacts->nodes()[a].s < contacts->nodes()[b].s; });
+  std::size_t i = 0;
+  for (int j : order) {
+    const double s = std::min(contacts->nodes()[j].s, L);
+    while (i + 1 < grid.intervals.size() && grid.intervals[i].s1 < s - kTol) ++i;
+    Interval& iv = grid.intervals[i];
+    if (isBreak(j)) {
+      iv.events_at_end.push_back({Event::Type::Contact, -1, j});
+      continue;
+    }
+    const double h = (iv.s1 - iv.s0) / iv.substeps, x = (s - iv.s0) / h;
+    const int k = std::clamp(static_cast<int>(std::floor(x)), 0, iv.substeps - 1);
+    iv.inner_nodes.push_back({j, k, std::clamp(x - k, 0.0, 1.0)});
   }
   return grid;
 }

@@ -99,8 +99,9 @@ class ForwardSolver {
                                                       const WarmStart& state,
                                                       const Eigen::Matrix<double, 6, 1>& y) const;
   int jetCables() const;
-  Attempt newtonContact(const LoadCase& loads, const ShootingGrid& grid, const ContactSet& contacts, WarmStart& state,
-                        PassRecord* record, std::vector<double>& gaps) const;
+  /// The contact solve on its own grids (contact_solver.cpp).
+  Attempt newtonContact(const LoadCase& loads, const ContactSet& contacts, WarmStart& state, PassRecord* record,
+                        std::vector<double>& gaps) const;
   /// Rows (scaled tip balance 6, gap_i / L per candidate node, tip position 3 in m) differentiated with
   /// respect to `columns`: indices < 6 + nodes are the scaled unknowns z, the others theta_(index - 6 - nodes).
   template <int NC>
@@ -121,8 +122,8 @@ class ForwardSolver {
                        const CableDirections& directions, const Eigen::VectorXd& z, ContactJacobian& jac,
                        Attempt& attempt) const;
   template <int NC>
-  Attempt newtonContactWith(const LoadCase& loads, const ShootingGrid& grid, const ContactSet& contacts,
-                            WarmStart& state, PassRecord* record, std::vector<double>& gaps) const;
+  Attempt newtonContactWith(const LoadCase& loads, const ContactSet& contacts, WarmStart& state,
+                            PassRecord* record, std::vector<double>& gaps) const;
   void fillContacts(const ContactSet& contacts, const WarmStart& state, const std::vector<double>& gaps,
                     Solution& sol) const;
   WarmStart straightStart(const LoadCase& loads) const;

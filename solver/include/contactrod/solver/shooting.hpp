@@ -39,18 +39,28 @@ struct ShootingGrid {
     int cable = -1;  ///< Guide/Anchor
     int index = -1;  ///< guide index in the cable route, point-load index or contact-node index
   };
+  /// A candidate contact node that is not a breakpoint: its gap is read off the dense output of the
+  /// integration step it falls in, at s = s0 + (substep + theta) h. It carries no force.
+  struct InnerNode {
+    int node = -1;
+    int substep = 0;
+    double theta = 1.0;  ///< in [0, 1]
+  };
   struct Interval {
     double s0 = 0.0, s1 = 0.0;
     int portion = 0;
     int substeps = 1;
     std::vector<Event> events_at_end;
+    std::vector<InnerNode> inner_nodes;  ///< by increasing s
   };
   std::vector<Interval> intervals;
 
   /// max_step is the integration step of the softest portion (m); stiffer portions take longer steps in
-  /// proportion to their bending stiffness, at most L/8.
+  /// proportion to their bending stiffness, at most L/8. A candidate node of `contacts` is a breakpoint
+  /// (a Contact event, where a force may act) when `breakpoints` is null or flags it; the others are
+  /// InnerNodes, so that open candidates do not refine the grid (docs/model.md §6, "dense gaps").
   static ShootingGrid build(const Robot& robot, const LoadCase& loads, double max_step,
-                            const ContactSet* contacts = nullptr);
+                            const ContactSet* contacts = nullptr, const std::vector<char>* breakpoints = nullptr);
 };
 
 /// Warm-start guesses of the cable piece directions: dirs[cable][guide] is the direction of the piece that

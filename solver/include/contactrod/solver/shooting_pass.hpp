@@ -464,6 +464,8 @@ class ShootingPass {
       evaluatePoint(robot_, por, lc_, model_, st.p, st.R, st.E, st.M, st.runs, st.span_tension, stage_[0]);
       recordNode(st, iv.s0 + k * h, iv.portion, stage_[0]);
       step(st, por, h);
+      for (const ShootingGrid::InnerNode& in : iv.inner_nodes)
+        if (in.substep == k && ok()) innerGap(in, h);
     }
     if (!ok()) return;
     for (std::size_t c = 0; c < st.runs.size(); ++c)
@@ -501,11 +503,9 @@ class ShootingPass {
     const ContactNode& node = contacts_->nodes()[index];
     const WallConstraint& wall = *contacts_->walls()[node.wall];
     const Vec3 p = values(st.p);
-    const SurfaceQuery q = wall.query(p);
     Vec3T<J> dp = st.p;
     for (int i = 0; i < 3; ++i) dp[i].a = 0.0;
-    (*gaps_)[index] = J(q.distance - node.rod_radius) + q.normal.cast<J>().dot(dp);
-    if (in_unit_) unit_gaps_.push_back(index);
+    const SurfaceQuery q = recordGap(index, st.p);
     const J& lambda = (*contact_forces_)[index];
     if (lambda.a == 0.0) {  // an unloaded node: lambda dn = 0, only d(lambda) n remains
       st.E -= lambda * q.normal.cast<J>();
@@ -519,6 +519,38 @@ class ShootingPass {
       dn.col(k) = (wall.query(p + h * Vec3::Unit(k)).normal - wall.query(p - h * Vec3::Unit(k)).normal) / (2.0 * h);
     const Vec3T<J> normal = q.normal.cast<J>() + dn.cast<J>() * dp;
     st.E -= lambda * normal;
+  }
+
+  /// The gap g = d(p) - r_rod of candidate node `index` at the point p of the rod (with p's derivatives:
+  /// the wall's normal is the gradient of its signed distance), stored for the caller.
+  SurfaceQuery recordGap(int index, const Vec3T<J>& p) {
+    const ContactNode& node = contacts_->nodes()[index];
+    const SurfaceQuery q = contacts_->walls()[node.wall]->query(values(p));
+    J gap(q.distance - node.rod_radius);
+    for (int i = 0; i < 3; ++i) {
+      J dpi = p[i];
+      dpi.a = 0.0;
+      gap += q.normal[i] * dpi;
+    }
+    (*gaps_)[index] = gap;
+    if (in_unit_) unit_gaps_.push_back(index);
+    return q;
+  }
+
+  /// An open candidate node inside an integration step: its position from the continuous extension of
+  /// the RK4 step just taken (third order, no extra evaluation; Hairer, Norsett & Wanner, Solving ODEs I,
+  /// §II.6): p(s0 + theta h) = p0 + h (b1 k1 + b2 (k2 + k3) + b4 k4), which is the step's own update at
+  /// theta = 1. Such a node carries no force: a force needs a breakpoint (ShootingGrid::build).
+  void innerGap(const ShootingGrid::InnerNode& in, double h) {
+    const J& lambda = (*contact_forces_)[in.node];
+    if (lambda.a != 0.0 || !lambda.v.isZero())
+      return fail(SolveStatus::InvalidInput, "a force at a candidate node that is not a breakpoint of the grid");
+    const double t = in.theta, t2 = t * t, t3 = t2 * t;
+    const double b1 = t - 1.5 * t2 + t3 * (2.0 / 3.0), b2 = t2 - t3 * (2.0 / 3.0), b4 = t3 * (2.0 / 3.0) - 0.5 * t2;
+    Vec3T<J> p = step_p0_;
+    for (int i = 0; i < 3; ++i)
+      p[i] += (h * b1) * step_dp_[0][i] + (h * b2) * (step_dp_[1][i] + step_dp_[2][i]) + (h * b4) * step_dp_[3][i];
+    recordGap(in.node, p);
   }
 
   /// End the current piece or span of cable c at the present point: its incoming direction and tension.
@@ -549,7 +581,9 @@ class ShootingPass {
   /// One RKMK4 step of length h (see shooting.hpp).
   void step(RodState<J>& st, const Portion& por, double h) {
     const std::size_t nc = st.runs.size();
-    Vec3T<J> dp[4], dM[4], kk[4];
+    Vec3T<J>* dp = step_dp_;  // kept with the start point for the dense output of innerGap
+    step_p0_ = st.p;
+    Vec3T<J> dM[4], kk[4];
     std::vector<J>* dT = scratch_dT_;
     dp[0] = mulMat(st.R, stage_[0].v);
     dM[0] = -cross3(dp[0], st.E);
@@ -696,6 +730,7 @@ class ShootingPass {
   std::vector<int> unit_gaps_;  ///< gaps recorded inside the piece being solved
   StageOut<J> stage_[4];
   StageOut<J> probe_;
+  Vec3T<J> step_p0_, step_dp_[4];  ///< start point and stage slopes p' of the last RK4 step
   // Scratch storage reused by every step (no allocation in the integration loop).
   std::vector<J> scratch_dT_[4];
   std::vector<J> scratch_tension_;
