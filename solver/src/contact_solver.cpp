@@ -76,6 +76,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContact(const LoadCase& lc, const Co
 // nodes and the uncertain quantities; a contact spread over several nodes) take one pass of sixteen, which
 // costs less than two of eight.
 constexpr int kJacobianChunk = 8;
+constexpr int kWideJacobianChunk = 16;
 
 // The contact Newton iteration's constants (newtonContactWith, docs/model.md §6), measured on the case 1
 // and vsnc_wall scenes: the merit increase allowed to one Josephy step per solve (a factor 2 on |R|), the
@@ -83,7 +84,6 @@ constexpr int kJacobianChunk = 8;
 constexpr double kRelaxedMerit = 4.0;
 constexpr double kPruneBelow = 1e-3;
 constexpr double kReevaluateBelow = 1e-6;
-constexpr int kWideJacobianChunk = 16;
 
 template <int NC>
 bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, const ContactSet& contacts,
@@ -185,9 +185,9 @@ bool ForwardSolver::contactJacobian(const LoadCase& lc, const ShootingGrid& grid
 // - Only the nodes that may carry a force (loaded, or holding a Jacobian column) are breakpoints of the
 //   integration grid; the gaps of the others come from the dense output of their integration step
 //   (ShootingGrid::InnerNode), so a pass costs about as much as a contact-free one however many candidate
-//   nodes there are. F(z) depends on the grid, which therefore only changes where the Jacobian is
-//   differentiated anew, and once at convergence: the solution is the one on the grid whose contact
-//   breakpoints are exactly its loaded nodes (the grid ForwardSolver::sensitivity differentiates).
+//   nodes there are. F(z) depends on the grid, which therefore changes only where a node gets a column,
+//   where a node opens near the solution, and once at convergence: the solution is the one on the grid
+//   whose contact breakpoints are its loaded nodes (the grid ForwardSolver::sensitivity differentiates).
 template <int NC>
 ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, const ContactSet& contacts,
                                                         WarmStart& st, PassRecord* record,
