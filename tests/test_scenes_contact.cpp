@@ -258,11 +258,27 @@ TEST(LargeDeflectionContact, CornerBetweenCandidateNodesConvergesToTheElasticaAs
 // ---------------------------------------------------------------------------------------------------------
 namespace {
 
-struct SceneRun {
+/// A scene file with its robot, walls and load cases.
+struct LoadedScene {
   Scene scene;
   std::unique_ptr<Robot> robot;
   std::vector<std::unique_ptr<WallConstraint>> walls;
   std::vector<LoadCase> loads;
+  std::vector<const WallConstraint*> wallList() const {
+    std::vector<const WallConstraint*> list;
+    for (const auto& w : walls) list.push_back(w.get());
+    return list;
+  }
+};
+
+void loadInto(LoadedScene& into, const std::string& file) {
+  into.scene = loadScene(std::string(CONTACTROD_SOURCE_DIR "/scenes/") + file);
+  into.robot = std::make_unique<Robot>(Robot::build(into.scene.robot));
+  into.walls = makeConstraints(into.scene.environment);
+  into.loads = loadCases(into.scene);
+}
+
+struct SceneRun : LoadedScene {
   std::vector<Solution> steps;
   double force_scale = 0.0;
   std::vector<std::string> failures;  ///< per-step violations of the checks every scene must pass
@@ -275,20 +291,15 @@ struct SceneRun {
 /// and point loads, every wall's node forces) to 1e-9 of the largest term.
 SceneRun runScene(const std::string& file) {
   SceneRun run;
-  run.scene = loadScene(std::string(CONTACTROD_SOURCE_DIR "/scenes/") + file);
-  run.robot = std::make_unique<Robot>(Robot::build(run.scene.robot));
+  loadInto(run, file);
   const double L = run.robot->length();
   ForwardOptions options;
   options.max_step = run.scene.solver.max_step;
   options.tolerance = run.scene.solver.tolerance;
-  run.walls = makeConstraints(run.scene.environment);
-  std::vector<const WallConstraint*> wall_list;
-  for (const auto& w : run.walls) wall_list.push_back(w.get());
   ContactOptions contact;
   contact.spacing = run.scene.solver.contact_spacing;
-  NavigationSolver nav(*run.robot, options, wall_list, contact);
+  NavigationSolver nav(*run.robot, options, run.wallList(), contact);
   run.force_scale = ForwardSolver(*run.robot, options).forceScale();
-  run.loads = loadCases(run.scene);
   for (std::size_t k = 0; k < run.loads.size(); ++k) {
     const LoadCase& lc = run.loads[k];
     run.steps.push_back(nav.step(lc));
@@ -476,23 +487,15 @@ TEST(CaseScenes, Exp1HangingPointLoadsConvergeAndBalance) {
 // ---------------------------------------------------------------------------------------------------------
 namespace {
 
-struct WallScene {
-  Scene scene;
-  std::unique_ptr<Robot> robot;
-  std::vector<std::unique_ptr<WallConstraint>> walls;
-  std::vector<LoadCase> loads;
+/// A scene with its walls' candidate nodes on their given regions.
+struct WallScene : LoadedScene {
   std::unique_ptr<ContactSet> contacts;
 };
 
 WallScene loadWallScene(const std::string& file) {
   WallScene w;
-  w.scene = loadScene(std::string(CONTACTROD_SOURCE_DIR "/scenes/") + file);
-  w.robot = std::make_unique<Robot>(Robot::build(w.scene.robot));
-  w.walls = makeConstraints(w.scene.environment);
-  std::vector<const WallConstraint*> list;
-  for (const auto& wall : w.walls) list.push_back(wall.get());
-  w.contacts = std::make_unique<ContactSet>(*w.robot, list, w.scene.solver.contact_spacing);
-  w.loads = loadCases(w.scene);
+  loadInto(w, file);
+  w.contacts = std::make_unique<ContactSet>(*w.robot, w.wallList(), w.scene.solver.contact_spacing);
   return w;
 }
 
