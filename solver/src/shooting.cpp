@@ -47,8 +47,8 @@ ShootingGrid ShootingGrid::build(const Robot& robot, const LoadCase& loads, doub
   // closure is only C1 there, so RK4 is about second order. (Without a wall, a cable-only load keeps the
   // curvature nearly constant over a portion, which RKMK4 follows almost exactly.) On the contact scenes of
   // the reference robot this keeps the tip within 0.05 um of a 32x finer grid (one step per cut portion:
-  // 5.5 um; docs/model.md §7). The rule depends on the portion, not on the breakpoints, so that a node that
-  // loads changes the grid no more than a split of the step it falls in.
+  // 5.5 um; docs/model.md §7). The step depends on the portion, not on the breakpoints: a node that loads
+  // splits the interval it falls in, and both parts keep the portion's step.
   constexpr int kContactCutSteps = 3;
   auto stepOf = [&](const Portion& p) {
     const double h = std::min(L / 8.0, max_step * p.law.bending_stiffness.head<2>().minCoeff() / ei_min);
