@@ -1,7 +1,8 @@
 // Deterministic driver for instruction-count profiling (valgrind --tool=callgrind) and result checks:
-// `vsnc_driver N [COLD] [SCENE] [MAX_STEP]` solves the scene's last step (default scenes/vsnc.yaml) N times, warm-started
-// from the previous step's solution (COLD = 1: from nothing), with the scene's environment as contacts when
-// it has one (MAX_STEP in m: the integration step, default the scene's or L/48), and prints the tip position of the last solve to 17 digits and its Newton iterations.
+// `vsnc_driver N [COLD] [SCENE] [MAX_STEP]` solves the scene's last step (default scenes/vsnc.yaml) N times,
+// warm-started from the previous step's solution (COLD = 1: from nothing), with the scene's environment as
+// contacts when it has one (MAX_STEP in m: the integration step, default the scene's or L/48), and prints
+// the tip position of the last solve to 17 digits and its Newton iterations.
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>

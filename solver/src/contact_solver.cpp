@@ -85,6 +85,17 @@ constexpr double kRelaxedMerit = 4.0;
 constexpr double kPruneBelow = 1e-3;
 constexpr double kReevaluateBelow = 1e-6;
 
+std::vector<char> ForwardSolver::loadedNodes(const Eigen::VectorXd& z, int nodes) {
+  std::vector<char> loaded(static_cast<std::size_t>(nodes), 0);
+  for (int i = 0; i < nodes; ++i) loaded[static_cast<std::size_t>(i)] = z[6 + i] != 0.0;
+  return loaded;
+}
+
+ShootingGrid ForwardSolver::contactGrid(const LoadCase& lc, const ContactSet& contacts,
+                                        const std::vector<char>& breakpoints) const {
+  return ShootingGrid::build(robot_, lc, options_.max_step, contacts.empty() ? nullptr : &contacts, &breakpoints);
+}
+
 template <int NC>
 bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, const ContactSet& contacts,
                                   const CableDirections& dirs, const Eigen::VectorXd& z,
@@ -204,11 +215,10 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
   ContactJacobian& jac = st.contact_jacobian;
   if (jac.G.rows() != m) jac.clear();
   // The candidate nodes that are breakpoints: the loaded ones and those with a Jacobian column.
-  std::vector<char> breakpoint(n, 0);
-  for (int i = 0; i < n; ++i) breakpoint[i] = z[6 + i] != 0.0;
+  std::vector<char> breakpoint = loadedNodes(z, n);
   for (int c : jac.columns)
     if (c >= 6) breakpoint[c - 6] = 1;
-  ShootingGrid grid = ShootingGrid::build(robot_, lc, options_.max_step, &contacts, &breakpoint);
+  ShootingGrid grid = contactGrid(lc, contacts, breakpoint);
   bool polished = false;  // the grid was reduced to the loaded nodes once
   int relaxed_left = 1;   // Josephy steps that may raise the merit (below)
 
@@ -271,6 +281,14 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
   if (!evaluate(z, F, gaps, dirs, record)) return a;
   Eigen::VectorXd R = residual(z, F);
   bool fresh = false;  // jac was differentiated at the present z
+  // After the breakpoints changed: the grid anew, and (when asked) F and R at z on it.
+  auto regrid = [&](bool reevaluate) {
+    grid = contactGrid(lc, contacts, breakpoint);
+    if (!reevaluate) return true;
+    if (!evaluate(z, F, gaps, dirs, record)) return false;
+    R = residual(z, F);
+    return true;
+  };
   std::vector<int> active, position(m, -1);
   for (int it = 0; it <= options_.max_iterations; ++it) {
     a.iterations = it;
@@ -279,14 +297,11 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
       // The solution is defined on the grid of its loaded nodes: drop the other breakpoints (and their
       // columns) and go on from there; the change of F is of the order of the discretisation error.
       polished = true;
-      std::vector<char> loaded(n, 0);
-      for (int i = 0; i < n; ++i) loaded[i] = z[6 + i] != 0.0;
+      std::vector<char> loaded = loadedNodes(z, n);
       if (loaded != breakpoint) {
-        breakpoint = loaded;
+        breakpoint = std::move(loaded);
         keepColumns(jac, breakpoint);
-        grid = ShootingGrid::build(robot_, lc, options_.max_step, &contacts, &breakpoint);
-        if (!evaluate(z, F, gaps, dirs, record)) return a;
-        R = residual(z, F);
+        if (!regrid(true)) return a;
         fresh = false;
         --it;
         continue;
@@ -324,9 +339,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
           refined = true;
         }
       if (refined) {
-        grid = ShootingGrid::build(robot_, lc, options_.max_step, &contacts, &breakpoint);
-        if (!evaluate(z, F, gaps, dirs, record)) return a;
-        R = residual(z, F);
+        if (!regrid(true)) return a;
         --it;
         continue;
       }
@@ -450,11 +463,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
         }
       if (pruned) {
         keepColumns(jac, breakpoint);
-        grid = ShootingGrid::build(robot_, lc, options_.max_step, &contacts, &breakpoint);
-        if (R.lpNorm<Eigen::Infinity>() < kReevaluateBelow) {
-          if (!evaluate(z, F, gaps, dirs, record)) return a;
-          R = residual(z, F);
-        }
+        if (!regrid(R.lpNorm<Eigen::Infinity>() < kReevaluateBelow)) return a;
       }
     }
   }

@@ -38,9 +38,7 @@ Sensitivity ForwardSolver::sensitivityWith(const LoadCase& lc, const WarmStart& 
   const int k = static_cast<int>(columns.size());
   for (int p = 0; p < parameters; ++p) columns.push_back(m + p);
   // The grid of the solve's solution: its loaded nodes are the contact breakpoints (contact_solver.cpp).
-  std::vector<char> loaded(n, 0);
-  for (int i = 0; i < n; ++i) loaded[i] = z[6 + i] != 0.0;
-  const ShootingGrid grid = ShootingGrid::build(robot_, lc, options_.max_step, n > 0 ? &contacts : nullptr, &loaded);
+  const ShootingGrid grid = contactGrid(lc, contacts, loadedNodes(z, n));
   Eigen::MatrixXd rows;
   Attempt attempt;
   if (!differentiate<NC>(lc, grid, contacts, solved.directions, z, columns, &seeds, rows, attempt)) {

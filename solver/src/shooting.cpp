@@ -29,7 +29,9 @@ ShootingGrid ShootingGrid::build(const Robot& robot, const LoadCase& loads, doub
   }
   for (const PointLoad& pl : loads.point_loads) breaks.push_back(pl.s);
   const int n_nodes = contacts ? static_cast<int>(contacts->nodes().size()) : 0;
-  auto isBreak = [&](int j) { return !breakpoints || (j < static_cast<int>(breakpoints->size()) && (*breakpoints)[j]); };
+  auto isBreak = [&](int j) {
+    return !breakpoints || (j < static_cast<int>(breakpoints->size()) && (*breakpoints)[j]);
+  };
   for (int j = 0; j < n_nodes; ++j)
     if (isBreak(j)) breaks.push_back(contacts->nodes()[j].s);
   std::sort(breaks.begin(), breaks.end());

@@ -99,6 +99,12 @@ class ForwardSolver {
                                                       const WarmStart& state,
                                                       const Eigen::Matrix<double, 6, 1>& y) const;
   int jetCables() const;
+  /// Flags of the candidate nodes with a force in z = (E0/F_s, M0/M_s, lambda/F_s).
+  static std::vector<char> loadedNodes(const Eigen::VectorXd& z, int nodes);
+  /// The grid of a contact solve whose flagged nodes are breakpoints (contact_solver.cpp, "dense gaps");
+  /// without candidate nodes, the contact-free grid.
+  ShootingGrid contactGrid(const LoadCase& loads, const ContactSet& contacts,
+                           const std::vector<char>& breakpoints) const;
   /// The contact solve on its own grids (contact_solver.cpp).
   Attempt newtonContact(const LoadCase& loads, const ContactSet& contacts, WarmStart& state, PassRecord* record,
                         std::vector<double>& gaps) const;
