@@ -27,6 +27,14 @@ const char* toString(EstimateStatus status) {
 namespace {
 using Kind = UncertainParameters::Kind;
 using namespace estimation_detail;
+
+/// Two converged solutions on the same candidate nodes that load the same nodes.
+bool sameLoadedNodes(const Solution& a, const Solution& b) {
+  if (a.contact_force.size() != b.contact_force.size()) return false;
+  for (std::size_t i = 0; i < a.contact_force.size(); ++i)
+    if ((a.contact_force[i] > 0.0) != (b.contact_force[i] > 0.0)) return false;
+  return true;
+}
 }  // namespace
 
 Estimator::Estimator(const Robot& robot, ForwardOptions options, std::vector<const WallConstraint*> walls,
@@ -108,8 +116,15 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   // Covariance of theta (Gauss-Newton, ceres::Covariance), undetermined coordinates held fixed.
   Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(P, P);
   const bool have_cov = !ill_posed && P > 0 && covarianceOf(*problem, theta, fixed, cov);
+  // The contact sensitivities of the report: those the covariance was taken with, when that equilibrium
+  // loads the same candidate nodes as the reported one (the same solution on the same grid, reached from
+  // another start); else they are differentiated anew at the reported one.
+  Sensitivity known;
+  if (P > 0)
+    if (const Solution* eq = tip->equilibrium(theta.data()); eq && sameLoadedNodes(*eq, final_solution))
+      known = tip->sensitivity(theta.data());
   report(out, params, theta, cov, have_cov, fixed, initial_.contactSet(), initial_.warmStart(), ill_posed,
-         summary.termination_type == ceres::CONVERGENCE ? std::string() : summary.message);
+         converged(summary) ? std::string() : summary.message, &known);
   if (out.status == EstimateStatus::Converged && setup_.carry_posterior) carryPosterior(out);
   if (out.status != EstimateStatus::NotConverged) last_ = out.quantities;
   out.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -150,7 +165,7 @@ void Estimator::carryPosterior(const StepEstimate& out) {
 void Estimator::report(StepEstimate& out, const UncertainParameters& params, const std::vector<double>& theta,
                        const Eigen::MatrixXd& cov, bool have_cov, const std::vector<int>& fixed,
                        const ContactSet& set, const WarmStart& warm, bool ill_posed,
-                       const std::string& not_converged) const {
+                       const std::string& not_converged, const Sensitivity* known) const {
   const int P = params.size();
   auto sigmaOf = [&](const Eigen::RowVectorXd& g) -> std::optional<double> {
     if (!have_cov) return std::nullopt;
@@ -193,8 +208,9 @@ void Estimator::report(StepEstimate& out, const UncertainParameters& params, con
   }
   // Contacts: the covariance through the exact sensitivities d lambda / d theta.
   out.contact_uncertainty.assign(out.solution.contacts.size(), {});
-    const Sensitivity sens =
-      P > 0 ? solver_.sensitivity(out.loads, warm, &set, params.seeds(), P) : Sensitivity{};
+  const Sensitivity sens = known && known->ok ? *known
+                           : P > 0             ? solver_.sensitivity(out.loads, warm, &set, params.seeds(), P)
+                                               : Sensitivity{};
   if (have_cov && sens.ok) {
     for (std::size_t w = 0; w < out.solution.contacts.size(); ++w) {
       const WallContact& c = out.solution.contacts[w];

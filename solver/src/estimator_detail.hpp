@@ -86,8 +86,33 @@ inline Observability observe(const Eigen::MatrixXd& J, const std::vector<int>& k
 }
 
 
+/// Converged once a Gauss-Newton step, valid and not restricted by the trust region (whose radius is at
+/// least Ceres's initial one, so that Levenberg-Marquardt's damping is negligible), changes the cost,
+/// 1/2 chi^2 (the residuals are whitened), by less than kChiSquareChange / 2, accepted or not: the data
+/// cannot tell such estimates apart. Ceres's relative function tolerance alone lies below the rounding of
+/// the inner contact solve (1e-11 scaled): a warm step of bench_estimate went on for four more iterations
+/// of 7e-10 in theta, whose cost changes of 1e-16 were accepted or refused by chance, each costing a
+/// solve and its derivatives.
+class ChiSquareConvergence : public ceres::IterationCallback {
+ public:
+  static constexpr double kChiSquareChange = 2e-10;
+  static constexpr double kOpenTrustRegion = 1e4;
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
+    if (s.iteration > 0 && s.step_is_valid && s.trust_region_radius >= kOpenTrustRegion &&
+        std::abs(s.cost_change) < 0.5 * kChiSquareChange)
+      return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
+    return ceres::SOLVER_CONTINUE;
+  }
+};
+
+/// Ceres's own convergence tests or the one above.
+inline bool converged(const ceres::Solver::Summary& summary) {
+  return summary.termination_type == ceres::CONVERGENCE || summary.termination_type == ceres::USER_SUCCESS;
+}
+
 /// Levenberg-Marquardt with bounds, dense (a few to a few tens of quantities), one thread.
 inline ceres::Solver::Options solverOptions(int max_iterations) {
+  static ChiSquareConvergence converged;  // stateless
   ceres::Solver::Options options;
   options.minimizer_type = ceres::TRUST_REGION;
   options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
@@ -98,6 +123,7 @@ inline ceres::Solver::Options solverOptions(int max_iterations) {
   options.parameter_tolerance = 1e-12;
   options.num_threads = 1;
   options.logging_type = ceres::SILENT;
+  options.callbacks.push_back(&converged);
   return options;
 }
 

@@ -150,7 +150,7 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
   if (first >= n) return seq;
   ceres::Solver::Summary summary;
   ceres::Solve(solverOptions(setup_.max_iterations), &problem, &summary);
-  const std::string not_converged = summary.termination_type == ceres::CONVERGENCE ? std::string() : summary.message;
+  const std::string not_converged = converged(summary) ? std::string() : summary.message;
 
   // Covariance of all blocks at once (the constants correlate every step).
   std::vector<std::vector<int>> fixed(n);

@@ -7,38 +7,48 @@ namespace contactrod {
 TipMeasurementCost::TipMeasurementCost(const ForwardSolver& solver, const ContactSet* contacts,
                                        const UncertainParameters& parameters, const Vec3& measured, double sigma,
                                        const WarmStart& warm)
-    : solver_(solver), contacts_(contacts), parameters_(parameters), measured_(measured), sigma_(sigma), warm_(warm) {
+    : solver_(solver), contacts_(contacts), parameters_(parameters), measured_(measured), sigma_(sigma) {
   set_num_residuals(3);
   mutable_parameter_block_sizes()->push_back(parameters.size());
+  entries_[current_].warm = warm;
 }
 
 const Solution* TipMeasurementCost::equilibrium(const double* theta) const {
   const int P = parameters_.size();
-  if (cached_ && std::equal(theta_.begin(), theta_.end(), theta)) return &solution_;
-  WarmStart trial = warm_;  // from the last converged state: the next theta is near it
+  if (current().at(theta)) return &current().solution;
+  if (entries_[1 - current_].at(theta)) {
+    current_ = 1 - current_;
+    return &current().solution;
+  }
+  WarmStart trial = current().warm;  // from the last converged state: the next theta is near it
   predict(theta, trial);
   Solution sol = solver_.solve(parameters_.apply(theta), trial, contacts_);
   ++solves_;
   if (!sol.converged()) return nullptr;
-  theta_.assign(theta, theta + P);
-  solution_ = std::move(sol);
-  warm_ = std::move(trial);
-  cached_ = true;
-  return &solution_;
+  // The new equilibrium replaces the older entry and becomes the current one.
+  Entry& e = entries_[1 - current_];
+  e.theta.assign(theta, theta + P);
+  e.solution = std::move(sol);
+  e.warm = std::move(trial);
+  e.solved = true;
+  e.sensitivity = Sensitivity{};
+  current_ = 1 - current_;
+  return &e.solution;
 }
 
 // First-order predictor of the equilibrium at theta from the derivatives at the last equilibrium (the
 // implicit-function theorem again): the base unknowns and the loaded nodes' forces move by their
 // sensitivities times the change of theta, so that the contact solve starts within O(|dtheta|^2).
 void TipMeasurementCost::predict(const double* theta, WarmStart& trial) const {
-  if (!sensitivity_.ok || !cached_ || sensitivity_theta_ != theta_) return;
+  const Entry& last = current();
+  if (!last.solved || !last.sensitivity.ok) return;
   const int P = parameters_.size();
   Eigen::VectorXd d(P);
-  for (int k = 0; k < P; ++k) d[k] = theta[k] - theta_[k];
-  const Eigen::VectorXd base = sensitivity_.base * d;
+  for (int k = 0; k < P; ++k) d[k] = theta[k] - last.theta[k];
+  const Eigen::VectorXd base = last.sensitivity.base * d;
   trial.E0 += base.head<3>();
   trial.M0 += base.tail<3>();
-  const Eigen::VectorXd dlambda = sensitivity_.contact_force * d;
+  const Eigen::VectorXd dlambda = last.sensitivity.contact_force * d;
   for (std::size_t i = 0; i < trial.contact_forces.size() && i < static_cast<std::size_t>(dlambda.size()); ++i)
     if (trial.contact_forces[i] > 0.0) trial.contact_forces[i] = std::max(0.0, trial.contact_forces[i] + dlambda[i]);
 }
@@ -47,11 +57,10 @@ Sensitivity TipMeasurementCost::sensitivity(const double* theta) const {
   if (!equilibrium(theta)) return {};
   // Ceres asks for the Jacobian at the same theta more than once (and so do the covariance and the
   // observability): the derivatives of one equilibrium are computed once.
-  if (sensitivity_.ok && std::equal(sensitivity_theta_.begin(), sensitivity_theta_.end(), theta))
-    return sensitivity_;
-  sensitivity_ = solver_.sensitivity(parameters_.apply(theta), warm_, contacts_, parameters_.seeds(), parameters_.size());
-  sensitivity_theta_.assign(theta, theta + parameters_.size());
-  return sensitivity_;
+  Entry& e = entries_[current_];
+  if (!e.sensitivity.ok)
+    e.sensitivity = solver_.sensitivity(parameters_.apply(theta), e.warm, contacts_, parameters_.seeds(), parameters_.size());
+  return e.sensitivity;
 }
 
 bool TipMeasurementCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {

@@ -44,7 +44,8 @@ class Estimator {
   void carryPosterior(const StepEstimate& out);
   void report(StepEstimate& out, const UncertainParameters& params, const std::vector<double>& theta,
               const Eigen::MatrixXd& cov, bool have_cov, const std::vector<int>& fixed, const ContactSet& set,
-              const WarmStart& warm, bool ill_posed, const std::string& not_converged) const;
+              const WarmStart& warm, bool ill_posed, const std::string& not_converged,
+              const Sensitivity* known = nullptr) const;
   std::vector<StepEstimate> joint(const std::vector<StepMeasurement>& measurements, std::vector<StepEstimate> seq);
 
   const Robot& robot_;

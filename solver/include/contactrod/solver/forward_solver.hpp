@@ -16,7 +16,9 @@ namespace contactrod {
 struct ForwardOptions {
   double max_step = 0.0;             ///< integration step of the softest portion, m; 0 = L/48
   double tolerance = 1e-11;          ///< max-norm of the scaled tip residual
-  double piece_tolerance = 1e-6;     ///< local chord mismatch accepted with a first-order correction (leaves O(1e-12))
+  /// Local chord mismatch of a cable piece accepted with a first-order correction, which leaves
+  /// O(mismatch^2) = O(1e-10) rad in its direction (docs/model.md §5: tip changes below 1e-12 m).
+  double piece_tolerance = 1e-5;
   int max_iterations = 40;           ///< per Newton solve (per continuation stage)
   double max_scaled_step = 2.0;      ///< trust bound on a Newton step in scaled units
   int max_continuation_stages = 64;

@@ -48,6 +48,9 @@ void correctState(RodState<ceres::Jet<double, N>>& st, const LocalVector& shift,
   correctJet<B>(st.E, shift, gain);
   correctJet<B>(st.M, shift, gain);
   correctJet<B>(st.q, shift, gain);
+  // The correction is first order: it moves q off the unit sphere by O(|shift|^2). Project it back, so
+  // that orientations stay unit quaternions to rounding (the projection leaves the first-order part).
+  st.q /= st.q.norm();
   st.R = quatToRotation(st.q);
   for (auto& r : st.runs) {
     correctJet<B>(r.from, shift, gain);
@@ -159,6 +162,10 @@ class ShootingPass {
     model_.inverse_stiffness = J(1.0 / kappa);
     if (seeds_) seed(model_.inverse_stiffness, seeds_->stiffness_scale, -1.0 / (kappa * kappa));
     model_.scaled = kappa != 1.0 || (seeds_ && seeds_->stiffness_scale >= 0);
+    flush_model_.friction.clear();
+    for (const J& mu : model_.friction) flush_model_.friction.push_back(mu.a);
+    flush_model_.inverse_stiffness = model_.inverse_stiffness.a;
+    flush_model_.scaled = model_.scaled;
   }
 
   /// A point load (MODEL.md §3): n(s+) = n(s-) - F at p(s). Moving its point of application to s + ds
@@ -287,7 +294,7 @@ class ShootingPass {
       st = start;
       cursor = start_cursor;
       pending_guides_.clear();
-      pending_nodes_.clear();
+      clearPendingNodes();
       unit_gaps_.clear();
       // Seed the local unknowns: d_j(alpha) = normalize(d_j + alpha_1 e1 + alpha_2 e2).
       std::vector<std::pair<Vec3, Vec3>>& basis = basis_;
@@ -470,10 +477,7 @@ class ShootingPass {
     if (!ok()) return;
     for (std::size_t c = 0; c < st.runs.size(); ++c)
       if (st.runs[c].active && st.runs[c].continuous) st.runs[c].tension = st.span_tension[c];
-    if (record_) {  // the node at the end of the interval, still on this portion
-      evaluatePoint(robot_, por, lc_, model_, st.p, st.R, st.E, st.M, st.runs, st.span_tension, stage_[0]);
-      recordNode(st, iv.s1, iv.portion, stage_[0]);
-    }
+    recordEndNode(st, iv.s1, iv.portion);  // the node at the end of the interval, still on this portion
     for (const ShootingGrid::Event& ev : iv.events_at_end) {
       if (ev.type == ShootingGrid::Event::Type::Contact) {
         applyContact(st, ev.index);
@@ -622,12 +626,16 @@ class ShootingPass {
   int currentPortion() const { return current_portion_; }
 
   /// A node recorded inside a piece keeps its Jets until the piece is accepted, so that the piece's
-  /// final first-order correction reaches the stored values too.
+  /// final first-order correction reaches the stored values too. The wrench is kept in the body frame.
+  /// The node at the end of an interval is `deferred`: only its state is kept, and its strains and wrench
+  /// are evaluated once, in plain doubles, when it is flushed (most piece integrations are retried, and
+  /// this evaluation would otherwise be one in five of a pass, carried with all of its Jet slots).
   struct PendingNode {
     double s = 0.0;
     int portion = 0;
-    Vec3T<J> p, force, moment, v, u;
+    Vec3T<J> p, n_body, m_body, v, u;
     QuatT<J> q;
+    int deferred = -1;  ///< index into deferred_states_, or -1
   };
   struct PendingGuide {
     GuideState value;  ///< s and flags
@@ -636,8 +644,10 @@ class ShootingPass {
   };
 
   void correctNode(PendingNode& n, const LocalVector& shift, const GainMatrix& gain) {
-    for (Vec3T<J>* x : {&n.p, &n.force, &n.moment, &n.v, &n.u}) correctJet<B>(*x, shift, gain);
+    if (n.deferred >= 0) return correctState<B>(deferred_states_[n.deferred], shift, gain);
+    for (Vec3T<J>* x : {&n.p, &n.n_body, &n.m_body, &n.v, &n.u}) correctJet<B>(*x, shift, gain);
     correctJet<B>(n.q, shift, gain);
+    n.q /= n.q.norm();  // as in correctState
   }
   void correctGuide(PendingGuide& g, const LocalVector& shift, const GainMatrix& gain) {
     for (Vec3T<J>* x : {&g.point, &g.t_in, &g.t_out}) correctJet<B>(*x, shift, gain);
@@ -647,27 +657,78 @@ class ShootingPass {
 
   void recordNode(const RodState<J>& st, double s, int portion, const StageOut<J>& so) {
     if (!record_) return;
-    pending_nodes_.push_back({s, portion, st.p, Vec3T<J>(st.R * so.n_body), Vec3T<J>(st.R * so.m_body), so.v, so.u, st.q});
+    pending_nodes_.push_back({s, portion, st.p, so.n_body, so.m_body, so.v, so.u, st.q, -1});
+  }
+  /// The node at the end of an interval (evaluated when flushed, see PendingNode).
+  void recordEndNode(const RodState<J>& st, double s, int portion) {
+    if (!record_) return;
+    if (deferred_used_ == deferred_states_.size()) deferred_states_.emplace_back();
+    deferred_states_[deferred_used_] = st;  // copy-assignment reuses the capacity of the vectors held
+    PendingNode pn;
+    pn.s = s;
+    pn.portion = portion;
+    pn.deferred = static_cast<int>(deferred_used_++);
+    pending_nodes_.push_back(pn);
+  }
+  void clearPendingNodes() {
+    pending_nodes_.clear();
+    deferred_used_ = 0;
   }
 
   static Vec3 values(const Vec3T<J>& x) { return Vec3(x[0].a, x[1].a, x[2].a); }
+
+  /// Strains and wrench of a deferred node from its state, in doubles (the same law as the pass).
+  void evaluateDeferred(const PendingNode& pn, RodNode& n) {
+    const RodState<J>& st = deferred_states_[pn.deferred];
+    const Vec3 p = values(st.p);
+    Quat q;
+    for (int i = 0; i < 4; ++i) q[i] = st.q[i].a;
+    const Mat3 R = quatToRotation(q);
+    flush_runs_.resize(st.runs.size());
+    flush_span_.resize(st.runs.size());
+    for (std::size_t c = 0; c < st.runs.size(); ++c) {
+      const CableRun<J>& r = st.runs[c];
+      CableRun<double>& d = flush_runs_[c];
+      d.active = r.active;
+      d.continuous = r.continuous;
+      d.guide = r.guide;
+      d.from = values(r.from);
+      d.dir = values(r.dir);
+      d.tension = r.tension.a;
+      flush_span_[c] = st.span_tension[c].a;
+    }
+    evaluatePoint(robot_, robot_.portions()[pn.portion], lc_, flush_model_, p, R, values(st.E), values(st.M),
+                  flush_runs_, flush_span_, flush_out_);
+    n.position = p;
+    n.quaternion = q;
+    n.force = R * flush_out_.n_body;
+    n.moment = R * flush_out_.m_body;
+    n.v = flush_out_.v;
+    n.u = flush_out_.u;
+  }
 
   void flushNodes(std::vector<PendingNode>& nodes) {
     for (const PendingNode& pn : nodes) {
       RodNode n;
       n.s = pn.s;
       n.portion = pn.portion;
-      n.position = values(pn.p);
-      n.force = values(pn.force);
-      n.moment = values(pn.moment);
-      n.v = values(pn.v);
-      n.u = values(pn.u);
-      for (int i = 0; i < 4; ++i) n.quaternion[i] = pn.q[i].a;
+      if (pn.deferred >= 0) {
+        evaluateDeferred(pn, n);
+      } else {
+        for (int i = 0; i < 4; ++i) n.quaternion[i] = pn.q[i].a;
+        const Mat3 R = quatToRotation(n.quaternion);
+        n.position = values(pn.p);
+        n.force = R * values(pn.n_body);
+        n.moment = R * values(pn.m_body);
+        n.v = values(pn.v);
+        n.u = values(pn.u);
+      }
       portionStrainPeak(robot_.portions()[n.portion], n.v, n.u, record_->peak_strain[n.portion]);
       // An interval's end node and the next interval's start node coincide: keep the proximal one.
       if (record_->nodes.empty() || n.s > record_->nodes.back().s + 1e-15) record_->nodes.push_back(n);
     }
     nodes.clear();
+    deferred_used_ = 0;
   }
 
   void recordGuide(const RodState<J>& st, const Opening& o, const Vec3T<J>& t_out, const J& tension_out) {
@@ -736,6 +797,12 @@ class ShootingPass {
   std::vector<J> scratch_tension_;
   std::vector<CableRun<J>> scratch_runs_;
   std::vector<PendingNode> pending_nodes_;
+  std::vector<RodState<J>> deferred_states_;  ///< states of the deferred nodes (pool, see PendingNode)
+  std::size_t deferred_used_ = 0;
+  PassModel<double> flush_model_;  ///< the values of model_
+  std::vector<CableRun<double>> flush_runs_;
+  std::vector<double> flush_span_;
+  StageOut<double> flush_out_;
   // Scratch storage of openAll/solvePieces/execute, reused by every piece (a unit never nests: pieces
   // that open where a unit ends are returned to the caller, not solved inside it).
   std::vector<Opening> opens_, pieces_, reached_;

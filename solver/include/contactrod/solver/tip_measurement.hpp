@@ -6,6 +6,9 @@
 // derivatives of the shooting pass, no numeric differentiation.
 #include <ceres/cost_function.h>
 
+#include <algorithm>
+#include <vector>
+
 #include "contactrod/solver/forward_solver.hpp"
 #include "contactrod/solver/uncertain_parameters.hpp"
 
@@ -19,10 +22,10 @@ class TipMeasurementCost : public ceres::CostFunction {
 
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
-  /// The equilibrium at theta (solved, or the last one when theta is unchanged); null when it fails.
+  /// The equilibrium at theta (solved, or remembered when theta is one of the last two); null when it fails.
   const Solution* equilibrium(const double* theta) const;
   /// The converged state of the last equilibrium() that succeeded.
-  const WarmStart& warmStart() const { return warm_; }
+  const WarmStart& warmStart() const { return current().warm; }
   /// d lambda / d theta and d p(L) / d theta at theta.
   Sensitivity sensitivity(const double* theta) const;
   int forwardSolves() const { return solves_; }
@@ -33,15 +36,21 @@ class TipMeasurementCost : public ceres::CostFunction {
   const UncertainParameters& parameters_;
   Vec3 measured_;
   double sigma_;
-  // The cache of the last equilibrium: Ceres evaluates the Jacobian at the point whose residual it has.
-  mutable std::vector<double> theta_;
-  mutable Solution solution_;
-  mutable WarmStart warm_;
-  mutable bool cached_ = false;
-  // The derivatives at sensitivity_theta_ (valid when sensitivity_.ok), for repeated requests and the
-  // predictor of the next solve.
-  mutable std::vector<double> sensitivity_theta_;
-  mutable Sensitivity sensitivity_;
+  /// One remembered equilibrium and, once asked for, its derivatives.
+  struct Entry {
+    std::vector<double> theta;
+    Solution solution;
+    WarmStart warm;
+    bool solved = false;
+    Sensitivity sensitivity;  ///< valid when sensitivity.ok
+    bool at(const double* t) const { return solved && std::equal(theta.begin(), theta.end(), t); }
+  };
+  // The last two equilibria: Ceres evaluates the Jacobian at the point whose residual it has, and after its
+  // last step it returns the point before (whose derivatives the covariance and the observability ask for
+  // again). entries_[current_] is the last one asked for: the start and predictor of the next solve.
+  mutable Entry entries_[2];
+  mutable int current_ = 0;
+  const Entry& current() const { return entries_[current_]; }
   void predict(const double* theta, WarmStart& trial) const;
   mutable int solves_ = 0;
 };
