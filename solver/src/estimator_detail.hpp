@@ -95,7 +95,7 @@ inline Observability observe(const Eigen::MatrixXd& J, const std::vector<int>& k
 /// solve and its derivatives.
 class ChiSquareConvergence : public ceres::IterationCallback {
  public:
-  static constexpr double kChiSquareChange = 2e-10;
+  static constexpr double kChiSquareChange = 1e-8;
   static constexpr double kOpenTrustRegion = 1e4;
   ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
     if (s.iteration > 0 && s.step_is_valid && s.trust_region_radius >= kOpenTrustRegion &&
