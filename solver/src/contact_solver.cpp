@@ -100,7 +100,7 @@ template <int NC>
 bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, const ContactSet& contacts,
                                   const CableDirections& dirs, const Eigen::VectorXd& z,
                                   const std::vector<int>& columns, const ParameterSeeds* seeds,
-                                  Eigen::MatrixXd& rows, Attempt& a) const {
+                                  Eigen::MatrixXd& rows, Attempt& a, PassValues* values) const {
   const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
   const int mc = static_cast<int>(columns.size());
   rows.resize(m + 3, mc);
@@ -108,13 +108,16 @@ bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, 
     const int left = mc - c0;
     if constexpr (NC == 1) {
       if (left > kJacobianChunk) {
-        if (!differentiateChunk<NC, kWideJacobianChunk>(lc, grid, contacts, dirs, z, columns, c0, seeds, rows, a))
+        if (!differentiateChunk<NC, kWideJacobianChunk>(lc, grid, contacts, dirs, z, columns, c0, seeds, rows, a,
+                                                        c0 == 0 ? values : nullptr))
           return false;
         c0 += kWideJacobianChunk;
         continue;
       }
     }
-    if (!differentiateChunk<NC, kJacobianChunk>(lc, grid, contacts, dirs, z, columns, c0, seeds, rows, a)) return false;
+    if (!differentiateChunk<NC, kJacobianChunk>(lc, grid, contacts, dirs, z, columns, c0, seeds, rows, a,
+                                                c0 == 0 ? values : nullptr))
+      return false;
     c0 += kJacobianChunk;
   }
   return true;
@@ -124,7 +127,7 @@ template <int NC, int K>
 bool ForwardSolver::differentiateChunk(const LoadCase& lc, const ShootingGrid& grid, const ContactSet& contacts,
                                        const CableDirections& dirs, const Eigen::VectorXd& z,
                                        const std::vector<int>& columns, int c0, const ParameterSeeds* seeds,
-                                       Eigen::MatrixXd& rows, Attempt& a) const {
+                                       Eigen::MatrixXd& rows, Attempt& a, PassValues* values) const {
   using J = ceres::Jet<double, K + 2 * NC>;
   const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
   const int mc = static_cast<int>(columns.size());
@@ -170,6 +173,20 @@ bool ForwardSolver::differentiateChunk(const LoadCase& lc, const ShootingGrid& g
     }
     for (int i = 0; i < n; ++i) rows(6 + i, c0 + k) = gj[i].v[k] / L;
   }
+  if (values) {
+    values->F.resize(m);
+    values->gaps.resize(n);
+    for (int i = 0; i < 3; ++i) {
+      values->F[i] = (EL[i].a - lc.tip_force[i]) / force_scale_;
+      values->F[3 + i] = (ML[i].a - lc.tip_moment[i]) / moment_scale_;
+    }
+    for (int i = 0; i < n; ++i) {
+      values->gaps[i] = gj[i].a;
+      values->F[6 + i] = gj[i].a / L;
+    }
+    values->directions = pass.directions;
+    values->piece_residual = pass.piece_residual;
+  }
   return true;
 }
 
@@ -177,9 +194,9 @@ bool ForwardSolver::differentiateChunk(const LoadCase& lc, const ShootingGrid& g
 template <int NC>
 bool ForwardSolver::contactJacobian(const LoadCase& lc, const ShootingGrid& grid, const ContactSet& contacts,
                                     const CableDirections& dirs, const Eigen::VectorXd& z, ContactJacobian& jac,
-                                    Attempt& a) const {
+                                    Attempt& a, PassValues* values) const {
   Eigen::MatrixXd rows;
-  if (!differentiate<NC>(lc, grid, contacts, dirs, z, jac.columns, nullptr, rows, a)) return false;
+  if (!differentiate<NC>(lc, grid, contacts, dirs, z, jac.columns, nullptr, rows, a, values)) return false;
   jac.G = rows.topRows(rows.rows() - 3);
   return true;
 }
@@ -222,6 +239,8 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
   bool polished = false;  // the grid was reduced to the loaded nodes once
   int relaxed_left = 1;   // Josephy steps that may raise the merit (below)
 
+  // The record (the shape of the solution) lags behind F when F came from a differentiated pass (below).
+  bool record_behind = false;
   // Value pass: the smooth part F and the gaps at z; false when the pass itself fails.
   auto evaluate = [&](const Eigen::VectorXd& zz, Eigen::VectorXd& F, std::vector<double>& g, CableDirections& d,
                       PassRecord* rec) -> bool {
@@ -237,6 +256,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     }
     d = pass.directions;
     a.piece_residual = pass.piece_residual;
+    if (rec) record_behind = false;
     F.resize(m);
     g.resize(n);
     for (int i = 0; i < 3; ++i) {
@@ -290,9 +310,16 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     return true;
   };
   std::vector<int> active, position(m, -1);
+  bool columns_behind = false;  // F changed after the held columns were chosen (it came with them)
   for (int it = 0; it <= options_.max_iterations; ++it) {
     a.iterations = it;
     a.residual = R.lpNorm<Eigen::Infinity>();
+    if (a.residual < options_.tolerance && record_behind) {  // the solution's shape, on its grid
+      if (!evaluate(z, F, gaps, dirs, record)) return a;
+      R = residual(z, F);
+      --it;
+      continue;
+    }
     if (a.residual < options_.tolerance && !polished) {
       // The solution is defined on the grid of its loaded nodes: drop the other breakpoints (and their
       // columns) and go on from there; the change of F is of the order of the discretisation error.
@@ -324,27 +351,34 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     std::fill(position.begin(), position.end(), -1);
     for (std::size_t k = 0; k < jac.columns.size(); ++k) position[jac.columns[k]] = static_cast<int>(k);
     const bool covered = std::all_of(active.begin(), active.end(), [&](int c) { return position[c] >= 0; });
-    if (!covered && !fresh) {
+    if (!covered && (!fresh || columns_behind)) {
       // Differentiate the active columns, and keep the ones held so far (they may be needed again).
       std::vector<int> cols = active;
       for (int c : jac.columns) cols.push_back(c);
       std::sort(cols.begin(), cols.end());
       cols.erase(std::unique(cols.begin(), cols.end()), cols.end());
-      // A column's node must be a breakpoint (a force acts there): refine the grid first, and look at the
-      // iterate again with F on the new grid.
+      // A column's node must be a breakpoint (a force acts there): refine the grid first. F at z on the
+      // new grid comes with the Jacobian: a differentiated pass computes the values of a value pass too
+      // (which saves that pass), and the iterate is looked at again with it.
       bool refined = false;
       for (int c : cols)
         if (c >= 6 && !breakpoint[c - 6]) {
           breakpoint[c - 6] = 1;
           refined = true;
         }
-      if (refined) {
-        if (!regrid(true)) return a;
-        --it;
-        continue;
-      }
+      if (refined && !regrid(false)) return a;
       jac.columns = cols;
-      if (!contactJacobian<NC>(lc, grid, contacts, dirs, z, jac, a)) return a;
+      PassValues values;
+      if (!contactJacobian<NC>(lc, grid, contacts, dirs, z, jac, a, refined ? &values : nullptr)) return a;
+      if (refined) {
+        F = std::move(values.F);
+        gaps = std::move(values.gaps);
+        dirs = std::move(values.directions);
+        a.piece_residual = values.piece_residual;
+        R = residual(z, F);
+        record_behind = true;
+      }
+      columns_behind = refined;
       fresh = true;
       --it;  // the same iterate, with its Jacobian now
       continue;
@@ -448,6 +482,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     gaps = gt;
     dirs = dt;
     fresh = false;
+    columns_behind = false;
     if (slow) jac.clear();
     // Near the solution, a breakpoint node that the step has opened leaves the grid (with its column), so
     // that the iteration ends on the grid of its loaded nodes. Farther out nodes open and close as the
@@ -509,12 +544,15 @@ void ForwardSolver::fillContacts(const ContactSet& contacts, const WarmStart& st
 // The sensitivity (sensitivity.cpp) differentiates through the same passes.
 template bool ForwardSolver::differentiate<1>(const LoadCase&, const ShootingGrid&, const ContactSet&,
                                               const CableDirections&, const Eigen::VectorXd&, const std::vector<int>&,
-                                              const ParameterSeeds*, Eigen::MatrixXd&, Attempt&) const;
+                                              const ParameterSeeds*, Eigen::MatrixXd&, Attempt&,
+                                              PassValues*) const;
 template bool ForwardSolver::differentiate<2>(const LoadCase&, const ShootingGrid&, const ContactSet&,
                                               const CableDirections&, const Eigen::VectorXd&, const std::vector<int>&,
-                                              const ParameterSeeds*, Eigen::MatrixXd&, Attempt&) const;
+                                              const ParameterSeeds*, Eigen::MatrixXd&, Attempt&,
+                                              PassValues*) const;
 template bool ForwardSolver::differentiate<4>(const LoadCase&, const ShootingGrid&, const ContactSet&,
                                               const CableDirections&, const Eigen::VectorXd&, const std::vector<int>&,
-                                              const ParameterSeeds*, Eigen::MatrixXd&, Attempt&) const;
+                                              const ParameterSeeds*, Eigen::MatrixXd&, Attempt&,
+                                              PassValues*) const;
 
 }  // namespace contactrod

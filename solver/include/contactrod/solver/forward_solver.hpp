@@ -110,25 +110,33 @@ class ForwardSolver {
   /// The contact solve on its own grids (contact_solver.cpp).
   Attempt newtonContact(const LoadCase& loads, const ContactSet& contacts, WarmStart& state, PassRecord* record,
                         std::vector<double>& gaps) const;
+  /// The values a differentiated pass computes besides its derivatives: those a value pass at z gives.
+  struct PassValues {
+    Eigen::VectorXd F;  ///< (scaled tip balance, g_i / L)
+    std::vector<double> gaps;
+    CableDirections directions;
+    double piece_residual = 0.0;
+  };
   /// Rows (scaled tip balance 6, gap_i / L per candidate node, tip position 3 in m) differentiated with
   /// respect to `columns`: indices < 6 + nodes are the scaled unknowns z, the others theta_(index - 6 - nodes).
   template <int NC>
   bool differentiate(const LoadCase& loads, const ShootingGrid& grid, const ContactSet& contacts,
                      const CableDirections& directions, const Eigen::VectorXd& z, const std::vector<int>& columns,
-                     const ParameterSeeds* seeds, Eigen::MatrixXd& rows, Attempt& attempt) const;
+                     const ParameterSeeds* seeds, Eigen::MatrixXd& rows, Attempt& attempt,
+                     PassValues* values = nullptr) const;
   /// One differentiated pass for columns[c0 .. c0 + K) (fewer at the end).
   template <int NC, int K>
   bool differentiateChunk(const LoadCase& loads, const ShootingGrid& grid, const ContactSet& contacts,
                           const CableDirections& directions, const Eigen::VectorXd& z,
                           const std::vector<int>& columns, int c0, const ParameterSeeds* seeds,
-                          Eigen::MatrixXd& rows, Attempt& attempt) const;
+                          Eigen::MatrixXd& rows, Attempt& attempt, PassValues* values) const;
   template <int NC>
   Sensitivity sensitivityWith(const LoadCase& loads, const WarmStart& solved, const ContactSet& contacts,
                               const ParameterSeeds& seeds, int parameters) const;
   template <int NC>
   bool contactJacobian(const LoadCase& loads, const ShootingGrid& grid, const ContactSet& contacts,
                        const CableDirections& directions, const Eigen::VectorXd& z, ContactJacobian& jac,
-                       Attempt& attempt) const;
+                       Attempt& attempt, PassValues* values = nullptr) const;
   template <int NC>
   Attempt newtonContactWith(const LoadCase& loads, const ContactSet& contacts, WarmStart& state,
                             PassRecord* record, std::vector<double>& gaps) const;
