@@ -223,6 +223,49 @@ TEST(EstimationResiduals, TipResidualDerivativesMatchFiniteDifferences) {
   }
 }
 
+// After its last step Ceres returns the point before it and asks again for its derivatives (so do the
+// observability and the covariance): the cost remembers its last two equilibria with their derivatives,
+// and gives back the same numbers without solving again; a third theta replaces the older one.
+TEST(EstimationResiduals, TipCostRemembersItsLastTwoEquilibria) {
+  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  const Walls walls(scene);
+  EstimationSetup setup;
+  setup.friction = Prior{0.1, 0.05, 0.0, 0.9};
+  setup.stiffness_scale = Prior{1.0, 0.1};
+  StepMeasurement m;
+  m.loads.tensions = {3.6};
+  m.tension_sigma = {0.1};
+  m.tip = Vec3(4e-3, 0.0, 24e-3);
+  m.tip_sigma = 1e-4;
+  const UncertainParameters params(setup, setup.friction, setup.stiffness_scale, m, 0);
+  ASSERT_EQ(params.size(), 3);
+  std::vector<double> a = {3.6, 0.1, 1.0}, b = {3.6, 0.11, 1.0}, c = {3.6, 0.1, 1.01};
+  NavigationSolver nav(robot, {}, walls.list);
+  ASSERT_TRUE(nav.step(params.apply(a.data())).converged());
+  const ContactSet contacts = nav.contactSet();
+  const ForwardSolver solver(robot);
+  TipMeasurementCost cost(solver, &contacts, params, m.tip, m.tip_sigma, nav.warmStart());
+  auto evaluate = [&](const std::vector<double>& theta, double* r, double* jac) {
+    const double* blocks[] = {theta.data()};
+    double* jacobians[] = {jac};
+    return cost.Evaluate(blocks, r, jac ? jacobians : nullptr);
+  };
+  double r_a[3], j_a[9], r[3], j[9];
+  ASSERT_TRUE(evaluate(a, r_a, j_a));
+  ASSERT_TRUE(evaluate(b, r, nullptr));
+  EXPECT_EQ(cost.forwardSolves(), 2);
+  ASSERT_TRUE(evaluate(a, r, j));  // remembered, derivatives included
+  EXPECT_EQ(cost.forwardSolves(), 2);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(r[i], r_a[i]);
+  for (int i = 0; i < 9; ++i) EXPECT_EQ(j[i], j_a[i]);
+  ASSERT_TRUE(evaluate(c, r, nullptr));  // replaces b, the older one
+  ASSERT_TRUE(evaluate(a, r, nullptr));
+  EXPECT_EQ(cost.forwardSolves(), 3);
+  ASSERT_TRUE(evaluate(b, r, nullptr));
+  EXPECT_EQ(cost.forwardSolves(), 4);
+}
+
 }  // namespace
 }  // namespace contactrod
 
