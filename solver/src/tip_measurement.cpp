@@ -59,7 +59,8 @@ Sensitivity TipMeasurementCost::sensitivity(const double* theta) const {
   // observability): the derivatives of one equilibrium are computed once.
   Entry& e = entries_[current_];
   if (!e.sensitivity.ok)
-    e.sensitivity = solver_.sensitivity(parameters_.apply(theta), e.warm, contacts_, parameters_.seeds(), parameters_.size());
+    e.sensitivity =
+        solver_.sensitivity(parameters_.apply(theta), e.warm, contacts_, parameters_.seeds(), parameters_.size());
   return e.sensitivity;
 }
 
