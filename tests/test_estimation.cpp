@@ -166,6 +166,22 @@ TEST_F(ExpOne, AnUnreachableTipIsReportedNotCrashed) {
   EXPECT_NE(est.message.find("sigma"), std::string::npos) << est.message;
 }
 
+/// The tip-residual tests' step of vsnc_wall: priors on friction and stiffness scale, a tip near the wall.
+EstimationSetup wallStepPriors() {
+  EstimationSetup setup;
+  setup.friction = Prior{0.1, 0.05, 0.0, 0.9};
+  setup.stiffness_scale = Prior{1.0, 0.1};
+  return setup;
+}
+StepMeasurement wallStepMeasurement() {
+  StepMeasurement m;
+  m.loads.tensions = {3.6};
+  m.tension_sigma = {0.1};
+  m.tip = Vec3(4e-3, 0.0, 24e-3);
+  m.tip_sigma = 1e-4;
+  return m;
+}
+
 // The tip residual's Jacobian (implicit-function theorem through the contact equilibrium) against finite
 // differences, for every kind of uncertain quantity at once (tension, friction, stiffness scale, the three
 // components of a free force and its location); the prior residual is Ceres' NormalPrior (linear, its
@@ -174,20 +190,14 @@ TEST(EstimationResiduals, TipResidualDerivativesMatchFiniteDifferences) {
   const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
   const Robot robot = Robot::build(scene.robot);
   const Walls walls(scene);
-  EstimationSetup setup;
-  setup.friction = Prior{0.1, 0.05, 0.0, 0.9};
-  setup.stiffness_scale = Prior{1.0, 0.1};
+  EstimationSetup setup = wallStepPriors();
   FreeLoad f;
   f.id = "push";
   f.s_min = 14e-3;
   f.s_max = 20e-3;
   f.magnitude_sigma = 0.1;  // free direction: three force components
   setup.free_loads = {f};
-  StepMeasurement m;
-  m.loads.tensions = {3.6};
-  m.tension_sigma = {0.1};
-  m.tip = Vec3(4e-3, 0.0, 24e-3);
-  m.tip_sigma = 1e-4;
+  const StepMeasurement m = wallStepMeasurement();
   const UncertainParameters params(setup, setup.friction, setup.stiffness_scale, m, 0);
   ASSERT_EQ(params.size(), 7);
   std::vector<double> theta = {3.6, 0.1, 1.02, -0.03, 0.01, 0.02, 17.3e-3};
@@ -230,14 +240,8 @@ TEST(EstimationResiduals, TipCostRemembersItsLastTwoEquilibria) {
   const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
   const Robot robot = Robot::build(scene.robot);
   const Walls walls(scene);
-  EstimationSetup setup;
-  setup.friction = Prior{0.1, 0.05, 0.0, 0.9};
-  setup.stiffness_scale = Prior{1.0, 0.1};
-  StepMeasurement m;
-  m.loads.tensions = {3.6};
-  m.tension_sigma = {0.1};
-  m.tip = Vec3(4e-3, 0.0, 24e-3);
-  m.tip_sigma = 1e-4;
+  const EstimationSetup setup = wallStepPriors();
+  const StepMeasurement m = wallStepMeasurement();
   const UncertainParameters params(setup, setup.friction, setup.stiffness_scale, m, 0);
   ASSERT_EQ(params.size(), 3);
   std::vector<double> a = {3.6, 0.1, 1.0}, b = {3.6, 0.11, 1.0}, c = {3.6, 0.1, 1.01};
