@@ -129,6 +129,7 @@ struct CableRun {
 template <typename T>
 struct StageOut {
   Vec3T<T> v, u, n_body, m_body;  ///< strains and the internal wrench in the body frame
+  // Set only where a continuously routed span is active (evaluatePoint), and read only there.
   std::vector<T> dtension;                   ///< d tension / ds of continuous spans
   std::vector<Vec3T<T>> tangent_body;        ///< continuous-span cable tangents
   bool ok = true;
@@ -149,15 +150,24 @@ void evaluatePoint(const Robot& robot, const Portion& portion, const LoadCase& l
     }
   const Vec3T<T> nb0 = mulMatT(R, n), mb0 = mulMatT(R, m);
   const std::size_t nc = runs.size();
-  // Sized once, then reset in place (this runs ~330 times per pass).
+  bool any_span = false;
+  for (const CableRun<T>& r : runs) any_span = any_span || (r.active && r.continuous);
+  if (!any_span) {
+    // No continuously routed span here (e.g. inside a cable piece): the law at once. tangent_body and
+    // dtension are then not read (StageOut).
+    portion.law.strains(model.scaled ? Vec3T<T>(nb0 * model.inverse_stiffness) : nb0,
+                        model.scaled ? Vec3T<T>(mb0 * model.inverse_stiffness) : mb0, lc.branch, out.v, out.u);
+    out.n_body = nb0;
+    out.m_body = mb0;
+    return;
+  }
+  // Sized once, then reset in place.
   out.tangent_body.resize(nc);
   out.dtension.resize(nc);
   for (std::size_t c = 0; c < nc; ++c) {
     out.tangent_body[c] = Vec3T<T>(T(0), T(0), T(1));
     out.dtension[c] = T(0);
   }
-  bool any_span = false;
-  for (const CableRun<T>& r : runs) any_span = any_span || (r.active && r.continuous);
   Vec3T<T> nb = nb0, mb = mb0;
   // Local fixed point for the tangents of continuously routed cables; it contracts by about T r^2/EI.
   for (int it = 0; it < 80; ++it) {

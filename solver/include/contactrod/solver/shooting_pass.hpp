@@ -24,41 +24,54 @@ struct RodState {
 /// that the hot loop allocates nothing.
 using LocalVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 8, 1>;
 using LocalMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 8, 8>;
-using GainMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 8, 6>;
+/// d(local unknowns)/d(the B derivative slots of a pass), m x B. Its capacity is B columns: a fixed
+/// capacity of 6 (the base unknowns only) overflowed in the 8- and 16-slot passes of contact_solver.cpp.
+template <int B>
+using GainMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 8, (B > 0 ? B : 1)>;
 
-/// x <- x - (local slots of x) * (shift, gain): the implicit-function correction after a local solve.
+/// The implicit-function correction after a local solve, x <- x - (local slots of x) * (shift, gain):
 /// `shift` (m) is the Newton step of the local unknowns in values, `gain` (m x B) its derivative part.
-template <int B, int N>
-void correctJet(ceres::Jet<double, N>& x, const LocalVector& shift, const GainMatrix& gain) {
-  for (int k = 0; k < shift.size(); ++k) {
-    const double dk = x.v[B + k];
-    if (dk == 0.0) continue;
-    x.a -= dk * shift[k];
-    for (int i = 0; i < B; ++i) x.v[i] -= dk * gain(k, i);
-    x.v[B + k] = 0.0;
+/// Fixed-size and zero-padded to the K = N - B local slots of the Jet, so that correcting one Jet is a
+/// short dot product and no loop or branch (it runs on every Jet of the state, the pending nodes and
+/// guides of an accepted piece).
+template <int B, int K>
+struct LocalCorrection {
+  Eigen::Matrix<double, K, 1> shift = Eigen::Matrix<double, K, 1>::Zero();
+  Eigen::Matrix<double, K, (B > 0 ? B : 1)> gain = Eigen::Matrix<double, K, (B > 0 ? B : 1)>::Zero();
+  LocalCorrection(const LocalVector& s, const GainMatrix<B>& g) {
+    shift.head(s.size()) = s;
+    if constexpr (B > 0) gain.topRows(g.rows()) = g;
   }
+};
+
+template <int B, int N>
+void correctJet(ceres::Jet<double, N>& x, const LocalCorrection<B, N - B>& c) {
+  const auto local = x.v.template tail<N - B>();
+  x.a -= local.dot(c.shift);
+  if constexpr (B > 0) x.v.template head<B>().noalias() -= c.gain.transpose() * local;
+  x.v.template tail<N - B>().setZero();
 }
 template <int B, int N, int R, int C>
-void correctJet(Eigen::Matrix<ceres::Jet<double, N>, R, C>& x, const LocalVector& shift, const GainMatrix& gain) {
-  for (int i = 0; i < x.size(); ++i) correctJet<B>(x.data()[i], shift, gain);
+void correctJet(Eigen::Matrix<ceres::Jet<double, N>, R, C>& x, const LocalCorrection<B, N - B>& c) {
+  for (int i = 0; i < x.size(); ++i) correctJet<B>(x.data()[i], c);
 }
 template <int B, int N>
-void correctState(RodState<ceres::Jet<double, N>>& st, const LocalVector& shift, const GainMatrix& gain) {
-  correctJet<B>(st.p, shift, gain);
-  correctJet<B>(st.E, shift, gain);
-  correctJet<B>(st.M, shift, gain);
-  correctJet<B>(st.q, shift, gain);
+void correctState(RodState<ceres::Jet<double, N>>& st, const LocalCorrection<B, N - B>& c) {
+  correctJet<B>(st.p, c);
+  correctJet<B>(st.E, c);
+  correctJet<B>(st.M, c);
+  correctJet<B>(st.q, c);
   // The correction is first order: it moves q off the unit sphere by O(|shift|^2). Project it back, so
   // that orientations stay unit quaternions to rounding (the projection leaves the first-order part).
   st.q /= st.q.norm();
   st.R = quatToRotation(st.q);
   for (auto& r : st.runs) {
-    correctJet<B>(r.from, shift, gain);
-    correctJet<B>(r.dir, shift, gain);
-    correctJet<B>(r.frame, shift, gain);
-    correctJet<B>(r.tension, shift, gain);
+    correctJet<B>(r.from, c);
+    correctJet<B>(r.dir, c);
+    correctJet<B>(r.frame, c);
+    correctJet<B>(r.tension, c);
   }
-  for (auto& t : st.span_tension) correctJet<B>(t, shift, gain);
+  for (auto& t : st.span_tension) correctJet<B>(t, c);
 }
 
 /// Two unit vectors orthogonal to d and to each other: the tangent plane of the piece direction.
@@ -288,8 +301,9 @@ class ShootingPass {
     best_dir = dir_body;
     double best_g = std::numeric_limits<double>::infinity();
     LocalVector best_shift;
-    GainMatrix best_gain;
+    GainMatrix<B> best_gain;
     double damping = 1.0;
+    double stepped_from = -1.0;  // mismatch of the iterate the last full Newton step started from, or -1
     for (int iter = 0; iter < 40; ++iter) {
       st = start;
       cursor = start_cursor;
@@ -347,7 +361,7 @@ class ShootingPass {
       // treated like a failed step.
       LocalVector g(2 * m);
       LocalMatrix Jl(2 * m, 2 * m);
-      GainMatrix Gy(2 * m, B);
+      GainMatrix<B> Gy(2 * m, B);
       bool inverted = false;
       for (const Closing& c : closed) {
         const int j = pieceIndex(pieces, c.cable);
@@ -363,35 +377,37 @@ class ShootingPass {
           Gy.row(2 * j + 1) = g2.v.template head<B>().transpose();
         }
       }
-      const Eigen::PartialPivLU<LocalMatrix> lu(Jl);
-      const LocalVector shift = lu.solve(g);
-      const GainMatrix gain = lu.solve(Gy);
+      LocalVector shift;
+      GainMatrix<B> gain;
+      solveLocal(Jl, g, Gy, shift, gain);
       if (!shift.allFinite() || !gain.allFinite()) {
         fail(SolveStatus::Diverged, "singular local cable-piece problem");
         next.clear();
         return;
       }
       const double gnorm = inverted ? std::numeric_limits<double>::infinity() : g.lpNorm<Eigen::Infinity>();
+      if (stepped_from > 0.0 && std::isfinite(gnorm)) observeCurvature(change, gnorm / (stepped_from * stepped_from));
       // Accept once the remaining step is small enough that its first-order correction is exact to
-      // rounding; a recording pass asks for a converged piece so that its stored nodes are final too.
-      if (gnorm < piece_tol_) {
+      // rounding (its error, c |g|^2, below piece_tolerance^2; see acceptsMismatch).
+      if (acceptsMismatch(change, gnorm)) {
         out_.piece_residual = std::max(out_.piece_residual, gnorm);
-        correctState<B>(st, shift, gain);
+        const LocalCorrection<B, N - B> corr(shift, gain);
+        correctState<B>(st, corr);
         for (int j = 0; j < m; ++j) {
           Vec3T<J> dj = d[j];
-          correctJet<B>(dj, shift, gain);
+          correctJet<B>(dj, corr);
           for (int i = 0; i < 3; ++i) out_.directions[pieces[j].cable][pieces[j].guide][i] = dj[i].a;
           piece_change_[change[j]].change = out_.directions[pieces[j].cable][pieces[j].guide] - warm_dir[j];
           piece_change_[change[j]].valid = true;
         }
         for (Opening& o : next) {
-          correctJet<B>(o.t_in, shift, gain);
-          correctJet<B>(o.tension_in, shift, gain);
+          correctJet<B>(o.t_in, corr);
+          correctJet<B>(o.tension_in, corr);
         }
-        for (PendingNode& pn : pending_nodes_) correctNode(pn, shift, gain);
-        for (int node : unit_gaps_) correctJet<B>((*gaps_)[node], shift, gain);
+        for (PendingNode& pn : pending_nodes_) correctNode(pn, corr);
+        for (int node : unit_gaps_) correctJet<B>((*gaps_)[node], corr);
         unit_gaps_.clear();
-        for (auto& pg : pending_guides_) correctGuide(pg.second, shift, gain);
+        for (auto& pg : pending_guides_) correctGuide(pg.second, corr);
         in_unit_ = false;
         commitGuides();
         if (record_) flushNodes(pending_nodes_);
@@ -411,6 +427,7 @@ class ShootingPass {
       } else {
         damping *= 0.5;  // the full step overshot: retry a shorter step from the best point
       }
+      stepped_from = damping == 1.0 ? best_g : -1.0;
       std::vector<std::pair<Vec3, Vec3>>& best_basis = best_basis_;
       best_basis.resize(m);
       for (int j = 0; j < m; ++j) best_basis[j] = tangentBasis(values(best_dir[j]));
@@ -432,6 +449,24 @@ class ShootingPass {
     }
     fail(SolveStatus::NotConverged, "a cable piece direction did not converge");
     next.clear();
+  }
+
+  /// shift = Jl^-1 g and gain = Jl^-1 Gy. One piece (2 x 2, the common case) in closed form; a singular
+  /// Jl gives non-finite results, which the caller rejects.
+  static void solveLocal(const LocalMatrix& Jl, const LocalVector& g, const GainMatrix<B>& Gy, LocalVector& shift,
+                         GainMatrix<B>& gain) {
+    if (Jl.rows() == 2) {
+      const double det = Jl(0, 0) * Jl(1, 1) - Jl(0, 1) * Jl(1, 0);
+      Eigen::Matrix2d inv;
+      inv << Jl(1, 1), -Jl(0, 1), -Jl(1, 0), Jl(0, 0);
+      inv /= det;
+      shift = inv * g;
+      gain = inv * Gy;
+      return;
+    }
+    const Eigen::PartialPivLU<LocalMatrix> lu(Jl);
+    shift = lu.solve(g);
+    gain = lu.solve(Gy);
   }
 
   static int pieceIndex(const std::vector<Opening>& pieces, int cable) {
@@ -589,9 +624,12 @@ class ShootingPass {
     step_p0_ = st.p;
     Vec3T<J> dM[4], kk[4];
     std::vector<J>* dT = scratch_dT_;
+    // Tensions change along continuously routed spans only (inside cable pieces they are constant).
+    bool spans = false;
+    for (const CableRun<J>& r : st.runs) spans = spans || (r.active && r.continuous);
     dp[0] = mulMat(st.R, stage_[0].v);
     dM[0] = -cross3(dp[0], st.E);
-    dT[0] = stage_[0].dtension;
+    if (spans) dT[0] = stage_[0].dtension;
     kk[0] = stage_[0].u;
     const double a[3] = {0.5, 0.5, 1.0};
     for (int j = 1; j < 4; ++j) {
@@ -601,12 +639,14 @@ class ShootingPass {
       const Vec3T<J> pj = st.p + J(a[j - 1] * h) * dp[j - 1];
       const Vec3T<J> Mj = st.M + J(a[j - 1] * h) * dM[j - 1];
       std::vector<J>& tj = scratch_tension_;
-      tj = st.span_tension;
-      for (std::size_t c = 0; c < nc; ++c) tj[c] += J(a[j - 1] * h) * dT[j - 1][c];
-      evaluatePoint(robot_, por, lc_, model_, pj, Rj, st.E, Mj, st.runs, tj, stage_[j]);
+      if (spans) {
+        tj = st.span_tension;
+        for (std::size_t c = 0; c < nc; ++c) tj[c] += J(a[j - 1] * h) * dT[j - 1][c];
+      }
+      evaluatePoint(robot_, por, lc_, model_, pj, Rj, st.E, Mj, st.runs, spans ? tj : st.span_tension, stage_[j]);
       dp[j] = mulMat(Rj, stage_[j].v);
       dM[j] = -cross3(dp[j], st.E);
-      dT[j] = stage_[j].dtension;
+      if (spans) dT[j] = stage_[j].dtension;
       kk[j] = dexpInvRight(omega, stage_[j].u);
     }
     for (const auto& sj : stage_)
@@ -615,8 +655,9 @@ class ShootingPass {
     const Vec3T<J> Omega = w * (kk[0] + J(2) * kk[1] + J(2) * kk[2] + kk[3]);
     st.p += w * (dp[0] + J(2) * dp[1] + J(2) * dp[2] + dp[3]);
     st.M += w * (dM[0] + J(2) * dM[1] + J(2) * dM[2] + dM[3]);
-    for (std::size_t c = 0; c < nc; ++c)
-      st.span_tension[c] += w * (dT[0][c] + J(2) * dT[1][c] + J(2) * dT[2][c] + dT[3][c]);
+    if (spans)
+      for (std::size_t c = 0; c < nc; ++c)
+        st.span_tension[c] += w * (dT[0][c] + J(2) * dT[1][c] + J(2) * dT[2][c] + dT[3][c]);
     st.q = quatMultiply(st.q, quatExp(Omega));
     st.R = quatToRotation(st.q);
     if (!std::isfinite(st.p.squaredNorm().a) || !std::isfinite(st.M.squaredNorm().a))
@@ -643,16 +684,16 @@ class ShootingPass {
     J tension_in, tension_out;
   };
 
-  void correctNode(PendingNode& n, const LocalVector& shift, const GainMatrix& gain) {
-    if (n.deferred >= 0) return correctState<B>(deferred_states_[n.deferred], shift, gain);
-    for (Vec3T<J>* x : {&n.p, &n.n_body, &n.m_body, &n.v, &n.u}) correctJet<B>(*x, shift, gain);
-    correctJet<B>(n.q, shift, gain);
+  void correctNode(PendingNode& n, const LocalCorrection<B, N - B>& c) {
+    if (n.deferred >= 0) return correctState<B>(deferred_states_[n.deferred], c);
+    for (Vec3T<J>* x : {&n.p, &n.n_body, &n.m_body, &n.v, &n.u}) correctJet<B>(*x, c);
+    correctJet<B>(n.q, c);
     n.q /= n.q.norm();  // as in correctState
   }
-  void correctGuide(PendingGuide& g, const LocalVector& shift, const GainMatrix& gain) {
-    for (Vec3T<J>* x : {&g.point, &g.t_in, &g.t_out}) correctJet<B>(*x, shift, gain);
-    correctJet<B>(g.tension_in, shift, gain);
-    correctJet<B>(g.tension_out, shift, gain);
+  void correctGuide(PendingGuide& g, const LocalCorrection<B, N - B>& c) {
+    for (Vec3T<J>* x : {&g.point, &g.t_in, &g.t_out}) correctJet<B>(*x, c);
+    correctJet<B>(g.tension_in, c);
+    correctJet<B>(g.tension_out, c);
   }
 
   void recordNode(const RodState<J>& st, double s, int portion, const StageOut<J>& so) {
@@ -821,8 +862,30 @@ class ShootingPass {
     Vec3 stiffness = Vec3::Zero();
     Vec3 change = Vec3::Zero();
     bool valid = false;
+    double curvature = -1.0;  ///< largest g_(k+1) / g_k^2 of a full Newton step seen (acceptsMismatch), or -1
   };
   std::vector<PieceChange> piece_change_;  // a handful of entries: linear search
+
+  /// Acceptance of a local piece solution (docs/model.md §5, "piece acceptance"). Newton's method on the
+  /// piece directions converges quadratically, g_(k+1) = c g_k^2, and the first-order correction that
+  /// accepts an iterate with mismatch g leaves the same c g^2 in its direction. The iterate is accepted
+  /// when that remainder is below piece_tol^2 (1e-10 rad by default), with c the largest ratio
+  /// g_(k+1) / g_k^2 seen on pieces of the same kind in this pass, doubled for safety, and at least
+  /// kMinCurvature; before any is seen, c = 1, i.e. g < piece_tol, which is always accepted (as before
+  /// this rule). Nearly linear pieces (an uncut
+  /// spacer, a closed notch) are thus accepted after one integration at a mismatch of up to ~1e-4.
+  /// Derivative passes (B > 0) keep g < piece_tol: their slots are first order in g.
+  static constexpr double kMinCurvature = 1e-4;
+  bool acceptsMismatch(const std::vector<std::size_t>& change, double g) const {
+    if (!(g < std::numeric_limits<double>::infinity())) return false;
+    if (B > 0 || g < piece_tol_) return g < piece_tol_;
+    double c = kMinCurvature;
+    for (std::size_t k : change) c = std::max(c, piece_change_[k].curvature < 0.0 ? 1.0 : 2.0 * piece_change_[k].curvature);
+    return c * g * g < piece_tol_ * piece_tol_;
+  }
+  void observeCurvature(const std::vector<std::size_t>& change, double c) {
+    for (std::size_t k : change) piece_change_[k].curvature = std::max(piece_change_[k].curvature, c);
+  }
   std::size_t pieceChange(int cable, const Portion& por) {
     for (std::size_t i = 0; i < piece_change_.size(); ++i) {
       const PieceChange& pc = piece_change_[i];
