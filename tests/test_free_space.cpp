@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 
 #include "contactrod/solver/forward_solver.hpp"
 #include "rods.hpp"
@@ -339,6 +340,33 @@ TEST(WarmStart, SequenceSolvesAgreeWithColdSolves) {
     ASSERT_TRUE(w.converged() && c.converged());
     EXPECT_LT((w.tip().position - c.tip().position).norm(), 1e-10);
   }
+}
+
+TEST(PieceAcceptance, MeasuredContractionKeepsTheShapeOfConvergedPieces) {
+  // Pieces are accepted where the remainder of their first-order correction, c g^2 with c measured on
+  // pieces of the same kind, is below piece_tolerance^2 (docs/model.md §5). Against pieces solved to
+  // 1e-10 (where no remainder is left to estimate): every node of the warm-started step along the vsnc
+  // ramp within 1e-11 m, and some piece really accepted above the tolerance (else this checks nothing).
+  const Robot robot = Robot::build(vsnc(niti(), 0.15));
+  ForwardOptions tight;
+  tight.piece_tolerance = 1e-10;
+  const ForwardSolver solver(robot), reference(robot, tight);
+  WarmStart warm, warm_ref;
+  double loosest = 0.0;
+  for (double T : {3.8, 4.0, 4.2, 4.4}) {
+    const Solution s = solver.solve(tension(T), warm);
+    const Solution r = reference.solve(tension(T), warm_ref);
+    ASSERT_TRUE(s.converged() && r.converged());
+    ASSERT_EQ(s.nodes.size(), r.nodes.size());
+    double worst = 0.0;
+    for (std::size_t i = 0; i < s.nodes.size(); ++i)
+      worst = std::max(worst, (s.nodes[i].position - r.nodes[i].position).norm());
+    EXPECT_LT(worst, 1e-11) << T;
+    loosest = std::max(loosest, s.cable_consistency);
+    std::printf("  T = %.1f N: largest node difference %.1e m, largest accepted mismatch %.1e\n", T, worst,
+                s.cable_consistency);
+  }
+  EXPECT_GT(loosest, ForwardOptions{}.piece_tolerance);
 }
 
 TEST(Status, WrongInputIsAStatusNotAResult) {
