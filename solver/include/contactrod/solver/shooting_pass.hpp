@@ -24,8 +24,8 @@ struct RodState {
 /// that the hot loop allocates nothing.
 using LocalVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 8, 1>;
 using LocalMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 8, 8>;
-/// d(local unknowns)/d(the B derivative slots of a pass), m x B. Its capacity is B columns: a fixed
-/// capacity of 6 (the base unknowns only) overflowed in the 8- and 16-slot passes of contact_solver.cpp.
+/// d(local unknowns)/d(the B derivative slots of a pass), m x B, with room for B columns (a fixed room
+/// of 6, the base unknowns only, was too small for the 8- and 16-slot passes of contact_solver.cpp).
 template <int B>
 using GainMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 8, (B > 0 ? B : 1)>;
 
@@ -866,21 +866,23 @@ class ShootingPass {
   };
   std::vector<PieceChange> piece_change_;  // a handful of entries: linear search
 
-  /// Acceptance of a local piece solution (docs/model.md §5, "piece acceptance"). Newton's method on the
-  /// piece directions converges quadratically, g_(k+1) = c g_k^2, and the first-order correction that
-  /// accepts an iterate with mismatch g leaves the same c g^2 in its direction. The iterate is accepted
-  /// when that remainder is below piece_tol^2 (1e-10 rad by default), with c the largest ratio
-  /// g_(k+1) / g_k^2 seen on pieces of the same kind in this pass, doubled for safety, and at least
-  /// kMinCurvature; before any is seen, c = 1, i.e. g < piece_tol, which is always accepted (as before
-  /// this rule). Nearly linear pieces (an uncut
-  /// spacer, a closed notch) are thus accepted after one integration at a mismatch of up to ~1e-4.
-  /// Derivative passes (B > 0) keep g < piece_tol: their slots are first order in g.
+  /// Acceptance of a local piece solution (docs/model.md §5, pieces between guides). Newton's method on
+  /// the piece directions converges quadratically, g_(k+1) = c g_k^2, and the first-order correction that
+  /// accepts an iterate with mismatch g leaves the same c g^2 in its direction. g < piece_tol is always
+  /// accepted (the rule before this one); in a value pass also c g^2 < piece_tol^2 (1e-10 rad by
+  /// default), with c twice the largest ratio g_(k+1) / g_k^2 seen on pieces of the same kind in this
+  /// pass, at least kMinCurvature, and 1 before any is seen. Nearly linear pieces (an uncut link, a closed
+  /// notch) are thus accepted after one integration at mismatches of up to 1e-3 or 1e-4. Derivative passes
+  /// (B > 0) keep g < piece_tol: their derivative slots are first order in g.
   static constexpr double kMinCurvature = 1e-4;
   bool acceptsMismatch(const std::vector<std::size_t>& change, double g) const {
     if (!(g < std::numeric_limits<double>::infinity())) return false;
     if (B > 0 || g < piece_tol_) return g < piece_tol_;
     double c = kMinCurvature;
-    for (std::size_t k : change) c = std::max(c, piece_change_[k].curvature < 0.0 ? 1.0 : 2.0 * piece_change_[k].curvature);
+    for (std::size_t k : change) {
+      const double seen = piece_change_[k].curvature;
+      c = std::max(c, seen < 0.0 ? 1.0 : 2.0 * seen);
+    }
     return c * g * g < piece_tol_ * piece_tol_;
   }
   void observeCurvature(const std::vector<std::size_t>& change, double c) {
