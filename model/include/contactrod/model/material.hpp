@@ -64,11 +64,15 @@ class MomentCurvatureTable {
       const std::size_t mid = (lo + hi) / 2;
       (moments_[mid] <= mv ? lo : hi) = mid;
     }
+    // The cubic Hermite spline and its slope in doubles; a Jet gets the slope by the chain rule.
     const double h = moments_[hi] - moments_[lo];
-    const T t = (moment - T(moments_[lo])) / h;
-    const T t2 = t * t, t3 = t2 * t;
-    return (T(2) * t3 - T(3) * t2 + T(1)) * kappas_[lo] + (t3 - T(2) * t2 + t) * (h * slopes_[lo]) +
-           (T(3) * t2 - T(2) * t3) * kappas_[hi] + (t3 - t2) * (h * slopes_[hi]);
+    const double t = (mv - moments_[lo]) / h;
+    const double t2 = t * t, t3 = t2 * t;
+    const double kappa = (2.0 * t3 - 3.0 * t2 + 1.0) * kappas_[lo] + (t3 - 2.0 * t2 + t) * (h * slopes_[lo]) +
+                         (3.0 * t2 - 2.0 * t3) * kappas_[hi] + (t3 - t2) * (h * slopes_[hi]);
+    const double dkappa_dt = (6.0 * t2 - 6.0 * t) * kappas_[lo] + (3.0 * t2 - 4.0 * t + 1.0) * (h * slopes_[lo]) +
+                             (6.0 * t - 6.0 * t2) * kappas_[hi] + (3.0 * t2 - 2.0 * t) * (h * slopes_[hi]);
+    return chainRule(moment, kappa, dkappa_dt / h);
   }
 
  private:

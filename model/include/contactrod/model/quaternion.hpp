@@ -28,19 +28,23 @@ QuatT<T> quatExp(const Vec3T<T>& omega) {
   QuatT<T> q;
   T half_sinc;  // sin(th/2)/th
   if (valueOf(th2) < 0.36) {
-    const T x2 = th2 / T(4);  // (th/2)^2
-    // cos x = sum (-1)^k x^2k/(2k)!, sin x / x = sum (-1)^k x^2k/(2k+1)!, Horner in x^2 to k = 8.
-    T c(1.0 / 20922789888000.0), sc(1.0 / 355687428096000.0);
+    const double x2 = valueOf(th2) / 4.0;  // (th/2)^2
+    // cos x = sum (-1)^k x^2k/(2k)!, sin x / x = sum (-1)^k x^2k/(2k+1)!, Horner in x^2 to k = 8, in
+    // doubles with the derivatives d/d(x^2) alongside; the Jet gets them by the chain rule
+    // (d(x^2)/d(th^2) = 1/4).
+    double c = 1.0 / 20922789888000.0, sc = 1.0 / 355687428096000.0, dc = 0.0, dsc = 0.0;
     const double cos_coeff[8] = {-1.0 / 87178291200.0, 1.0 / 479001600.0, -1.0 / 3628800.0, 1.0 / 40320.0,
                                  -1.0 / 720.0,         1.0 / 24.0,        -1.0 / 2.0,       1.0};
     const double sinc_coeff[8] = {-1.0 / 1307674368000.0, 1.0 / 6227020800.0, -1.0 / 39916800.0, 1.0 / 362880.0,
                                   -1.0 / 5040.0,          1.0 / 120.0,        -1.0 / 6.0,        1.0};
     for (int k = 0; k < 8; ++k) {
-      c = c * x2 + T(cos_coeff[k]);
-      sc = sc * x2 + T(sinc_coeff[k]);
+      dc = dc * x2 + c;
+      dsc = dsc * x2 + sc;
+      c = c * x2 + cos_coeff[k];
+      sc = sc * x2 + sinc_coeff[k];
     }
-    q[0] = c;
-    half_sinc = sc / T(2);
+    q[0] = chainRule(th2, c, dc / 4.0);
+    half_sinc = chainRule(th2, sc / 2.0, dsc / 8.0);
   } else {
     using std::cos;
     using std::sin;

@@ -29,6 +29,18 @@ bool isExactZero(const ceres::Jet<T, N>& x) {
   return x.a == 0.0 && x.v.isZero();
 }
 
+/// f(x) for a scalar function f whose value and derivative at the value of x are already computed in
+/// doubles: for a Jet, the chain rule f'(x) dx in one operation instead of one Jet operation per arithmetic
+/// step of f (a series or a spline evaluated in Jets carries every derivative slot through each step).
+inline double chainRule(double /*x*/, double f, double /*df*/) { return f; }
+template <typename T, int N>
+ceres::Jet<T, N> chainRule(const ceres::Jet<T, N>& x, double f, double df) {
+  ceres::Jet<T, N> r;
+  r.a = f;
+  r.v = df * x.v;
+  return r;
+}
+
 /// Hand-written 3-vector and 3x3 products for the hot loops of the shooting pass. With Jet scalars,
 /// Eigen's cross products and matrix-vector products are out-of-line calls that build temporaries; these
 /// inline forms do the same operations (Eigen's order of summation, so results are bit-identical). They are
