@@ -287,6 +287,25 @@ TEST(Quaternions, StayUnitAlongTheRodWithoutRenormalisation) {
   for (const RodNode& n : sol.nodes) EXPECT_NEAR(n.quaternion.norm(), 1.0, 1e-12);
 }
 
+TEST(Quaternions, ExponentialSeriesHasTheDerivativesOfTheClosedForm) {
+  // quatExp's series branch (|Omega| < 0.6) sums in doubles and gives a Jet its derivative by the chain
+  // rule: value and Jacobian against the closed form (cos(th/2), sin(th/2) Omega/th) in Jets.
+  using J = ceres::Jet<double, 3>;
+  for (const Vec3& w : {Vec3(0.3, -0.2, 0.4), Vec3(1e-4, 2e-4, -3e-4), Vec3(0.0, 0.59, 0.0)}) {
+    Vec3T<J> omega;
+    for (int i = 0; i < 3; ++i) omega[i] = J(w[i], i);
+    const QuatT<J> q = quatExp(omega);
+    const J th = sqrt(omega.squaredNorm());
+    QuatT<J> ref;
+    ref[0] = cos(th / 2.0);
+    ref.tail<3>() = (sin(th / 2.0) / th) * omega;
+    for (int i = 0; i < 4; ++i) {
+      EXPECT_NEAR(q[i].a, ref[i].a, 1e-15);
+      EXPECT_LT((q[i].v - ref[i].v).lpNorm<Eigen::Infinity>(), 1e-14) << i;
+    }
+  }
+}
+
 TEST(VsncRobot, SuperelasticNotchesBendPast150DegreesFromStraight) {
   const Robot robot = Robot::build(vsnc(niti(), 0.15));
   const Solution sol = ForwardSolver(robot).solve(tension(4.4));

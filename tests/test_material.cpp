@@ -45,6 +45,23 @@ TEST(MomentCurvature, SuperelasticLoadingAboveUnloading) {
   EXPECT_NEAR(ml.moment(1.0) / (40e9 * sec.I_yy), 1.0, 1e-4);
 }
 
+TEST(MomentCurvature, JetDerivativeOfTheInverseLawMatchesFiniteDifferences) {
+  // curvature(M) evaluates its spline in doubles and gives a Jet the slope by the chain rule (scalar.hpp,
+  // chainRule): against central differences of the double law, inside intervals of the superelastic table.
+  const StressStrainCurve load({{0, 0}, {0.0125, 500e6}, {0.06, 580e6}, {0.09, 900e6}});
+  const SectionProperties sec = notchedSection(0.9e-3, 0.7e-3, 1.5e-3);
+  const MomentCurvatureTable table(load, sec);
+  using J = ceres::Jet<double, 2>;
+  for (double kappa : {-350.0, -20.0, 3.0, 120.0, 260.0, 410.0}) {
+    const double m = table.moment(kappa), dm = 1e-6 * std::abs(m);
+    const J k = table.curvature(J(m, 0));
+    const double fd = (table.curvature(m + dm) - table.curvature(m - dm)) / (2.0 * dm);
+    EXPECT_DOUBLE_EQ(k.a, table.curvature(m)) << kappa;
+    EXPECT_NEAR(k.v[0] / fd, 1.0, 1e-5) << kappa;
+    EXPECT_EQ(k.v[1], 0.0);
+  }
+}
+
 TEST(StressStrain, OddSymmetricAndValidated) {
   const StressStrainCurve c({{0, 0}, {0.01, 1e8}, {0.05, 2e8}});
   EXPECT_DOUBLE_EQ(c.stress(-0.03), -c.stress(0.03));
