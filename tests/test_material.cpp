@@ -47,7 +47,7 @@ TEST(MomentCurvature, SuperelasticLoadingAboveUnloading) {
 
 TEST(MomentCurvature, JetDerivativeOfTheInverseLawMatchesFiniteDifferences) {
   // curvature(M) evaluates its spline in doubles and gives a Jet the slope by the chain rule (scalar.hpp,
-  // chainRule): against central differences of the double law, inside intervals of the superelastic table.
+  // chainRule): against central differences of the double law, at curvatures across the superelastic table.
   const StressStrainCurve load({{0, 0}, {0.0125, 500e6}, {0.06, 580e6}, {0.09, 900e6}});
   const SectionProperties sec = notchedSection(0.9e-3, 0.7e-3, 1.5e-3);
   const MomentCurvatureTable table(load, sec);
