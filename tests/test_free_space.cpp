@@ -365,7 +365,8 @@ TEST(PieceAcceptance, MeasuredContractionKeepsTheShapeOfConvergedPieces) {
   // Pieces are accepted where the remainder of their first-order correction, c g^2 with c measured on
   // pieces of the same kind, is below piece_tolerance^2 (docs/model.md §5). Against pieces solved to
   // 1e-10 (where no remainder is left to estimate): every node of the warm-started step along the vsnc
-  // ramp within 1e-11 m, and some piece really accepted above the tolerance (else this checks nothing).
+  // ramp within 1e-12 m (about the 2.4e-13 m between a warm and a cold solve of the same step), and some
+  // piece really accepted above the tolerance (else this checks nothing).
   const Robot robot = Robot::build(vsnc(niti(), 0.15));
   ForwardOptions tight;
   tight.piece_tolerance = 1e-10;
@@ -380,7 +381,7 @@ TEST(PieceAcceptance, MeasuredContractionKeepsTheShapeOfConvergedPieces) {
     double worst = 0.0;
     for (std::size_t i = 0; i < s.nodes.size(); ++i)
       worst = std::max(worst, (s.nodes[i].position - r.nodes[i].position).norm());
-    EXPECT_LT(worst, 1e-11) << T;
+    EXPECT_LT(worst, 1e-12) << T;
     loosest = std::max(loosest, s.cable_consistency);
     std::printf("  T = %.1f N: largest node difference %.1e m, largest accepted mismatch %.1e\n", T, worst,
                 s.cable_consistency);

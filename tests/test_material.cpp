@@ -57,7 +57,7 @@ TEST(MomentCurvature, JetDerivativeOfTheInverseLawMatchesFiniteDifferences) {
     const J k = table.curvature(J(m, 0));
     const double fd = (table.curvature(m + dm) - table.curvature(m - dm)) / (2.0 * dm);
     EXPECT_DOUBLE_EQ(k.a, table.curvature(m)) << kappa;
-    EXPECT_NEAR(k.v[0] / fd, 1.0, 1e-5) << kappa;
+    EXPECT_NEAR(k.v[0] / fd, 1.0, 1e-8) << kappa;  // measured <= 9e-11: the rounding of the differences
     EXPECT_EQ(k.v[1], 0.0);
   }
 }

@@ -150,13 +150,21 @@ void evaluatePoint(const Robot& robot, const Portion& portion, const LoadCase& l
     }
   const Vec3T<T> nb0 = mulMatT(R, n), mb0 = mulMatT(R, m);
   const std::size_t nc = runs.size();
+  // The constitutive law of the (stiffness-scaled) wrench in the body frame.
+  auto strainsOf = [&](const Vec3T<T>& nb, const Vec3T<T>& mb) {
+    if (model.scaled) {
+      portion.law.strains(Vec3T<T>(nb * model.inverse_stiffness), Vec3T<T>(mb * model.inverse_stiffness), lc.branch,
+                          out.v, out.u);
+    } else {
+      portion.law.strains(nb, mb, lc.branch, out.v, out.u);
+    }
+  };
   bool any_span = false;
   for (const CableRun<T>& r : runs) any_span = any_span || (r.active && r.continuous);
   if (!any_span) {
     // No continuously routed span here (e.g. inside a cable piece): the law at once. tangent_body and
     // dtension are then not read (StageOut).
-    portion.law.strains(model.scaled ? Vec3T<T>(nb0 * model.inverse_stiffness) : nb0,
-                        model.scaled ? Vec3T<T>(mb0 * model.inverse_stiffness) : mb0, lc.branch, out.v, out.u);
+    strainsOf(nb0, mb0);
     out.n_body = nb0;
     out.m_body = mb0;
     return;
@@ -180,13 +188,7 @@ void evaluatePoint(const Robot& robot, const Portion& portion, const LoadCase& l
         nb -= f;
         mb -= cross3(r, f);
       }
-    if (model.scaled) {
-      portion.law.strains(Vec3T<T>(nb * model.inverse_stiffness), Vec3T<T>(mb * model.inverse_stiffness), lc.branch,
-                          out.v, out.u);
-    } else {
-      portion.law.strains(nb, mb, lc.branch, out.v, out.u);
-    }
-    if (!any_span) break;
+    strainsOf(nb, mb);
     double change = 0.0;
     for (std::size_t c = 0; c < nc; ++c)
       if (runs[c].active && runs[c].continuous) {
