@@ -4,6 +4,10 @@
 #   - branch 1 runs along +z around the robot; its right wall ends at z = 19.0 mm in a sharp corner, the
 #     tip of the septum between branch 1 and branch 2: point (2.32, 0, 19.0) mm, 1.42 mm to the right of the
 #     straight robot's surface (robot radius 0.9 mm);
+#     The septum is solid below the corner: a cone of half-angle 10 degrees (0.174533 rad) around an axis
+#     10 degrees off -z towards +x, so that its left side is branch 1's wall x = 2.32 mm (point
+#     `solid_axis`, `solid_half_angle`). Without it the corner is a bare point, and a robot that has swung
+#     through it could rest on it from inside the septum;
 #   - branch 2 turns back down on the far side of that septum (a hairpin, as in the carotid siphon); its
 #     far wall is the plane x = 6.40 mm (normal -x, into the lumen), 4.1 mm across from the corner.
 #   Both walls may act on the notched segment only: region [13 mm, L] (the paper lets the user pick the
@@ -61,7 +65,8 @@ base:
   position: [0, 0, 0]
   quaternion_wxyz: [1, 0, 0, 0]
 environment:
-  - {id: corner, type: point, position: [2.32e-3, 0, 19.0e-3], region: [0.013, 0.02608]}
+  - {id: corner, type: point, position: [2.32e-3, 0, 19.0e-3], solid_axis: [0.173648, 0, -0.984808],
+     solid_half_angle: 0.174533, region: [0.013, 0.02608]}
   - {id: wall, type: plane, point: [6.40e-3, 0, 0], normal: [-1, 0, 0], region: [0.013, 0.02608]}
 solver:
   contact_spacing: 0.08e-3

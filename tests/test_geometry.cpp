@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -158,6 +159,106 @@ TEST(PointConstraint, NormalIsTheUnitGradientEverywhere) {
 
 TEST(PointConstraint, RejectsNonFinitePosition) {
   expectInvalid([] { PointConstraint("ostium", Vector3d(0.0, std::nan(""), 0.0)); }, {"'ostium'", "position"});
+}
+
+/// The signed distance to the solid cone (apex x, unit axis a, half-angle alpha) found without the meridian
+/// reduction of point_constraint.cpp: for every generator g(phi) = cos alpha a + sin alpha (cos phi b1 +
+/// sin phi b2) the nearest point is x + max(0, g.(p - x)) g; the nearest generator is found by a scan over phi
+/// refined by zooming around the best one, and the sign by the angle test.
+double bruteForceConeDistance(const Vector3d& x, const Vector3d& a, double alpha, const Vector3d& p) {
+  const Vector3d b1 = a.unitOrthogonal(), b2 = a.cross(b1), r = p - x;
+  auto along = [&](double phi) {
+    const Vector3d g = std::cos(alpha) * a + std::sin(alpha) * (std::cos(phi) * b1 + std::sin(phi) * b2);
+    return (r - std::max(0.0, g.dot(r)) * g).norm();
+  };
+  double best = std::numeric_limits<double>::infinity(), best_phi = 0.0, span = 2.0 * M_PI;
+  for (int j = 0; j < 3600; ++j) {
+    const double phi = span * j / 3600.0, d = along(phi);
+    if (d < best) best = d, best_phi = phi;
+  }
+  span = 4.0 * M_PI / 3600.0;
+  for (int zoom = 0; zoom < 30; ++zoom, span *= 0.2) {
+    const double centre = best_phi;
+    for (int j = 0; j <= 60; ++j) {
+      const double phi = centre + span * (j / 60.0 - 0.5), d = along(phi);
+      if (d < best) best = d, best_phi = phi;
+    }
+  }
+  const double angle = std::acos(std::clamp(a.dot(r.normalized()), -1.0, 1.0));
+  return angle < alpha ? -best : best;
+}
+
+TEST(PointConstraint, SolidConeHandComputedValues) {
+  // Apex at the origin, solid below it (axis -z), half-angle 45 degrees.
+  const PointConstraint tip("septum", Vector3d::Zero(), {}, CornerSolid{Vector3d(0.0, 0.0, -3.0), M_PI / 4});
+  ASSERT_TRUE(tip.solid().has_value());
+  EXPECT_NEAR((tip.solid()->axis - Vector3d(0.0, 0.0, -1.0)).norm(), 0.0, 1e-15);  // normalised
+  const double h = std::sqrt(0.5);
+  // Above the apex: the apex is nearest, as for a bare point.
+  SurfaceQuery q = tip.query(Vector3d(0.0, 0.0, 1.0));
+  EXPECT_NEAR(q.distance, 1.0, 1e-15);
+  EXPECT_NEAR((q.normal - Vector3d::UnitZ()).norm(), 0.0, 1e-15);
+  EXPECT_EQ(q.closest, Vector3d::Zero());
+  // Level with the apex, beside it: the generator is nearest, at 2 cos 45.
+  q = tip.query(Vector3d(2.0, 0.0, 0.0));
+  EXPECT_NEAR(q.distance, 2.0 * h, 1e-15);
+  EXPECT_NEAR((q.normal - Vector3d(h, 0.0, h)).norm(), 0.0, 1e-15);
+  EXPECT_NEAR((q.closest - Vector3d(1.0, 0.0, -1.0)).norm(), 0.0, 1e-15);
+  // On the surface, and inside on the axis (depth 1: sin 45 from the surface).
+  EXPECT_NEAR(tip.distance(Vector3d(0.0, 1.0, -1.0)), 0.0, 1e-15);
+  q = tip.query(Vector3d(0.0, 0.0, -1.0));
+  EXPECT_NEAR(q.distance, -h, 1e-15);
+  EXPECT_NEAR(q.normal.norm(), 1.0, 1e-15);
+  EXPECT_NEAR(q.normal.z(), h, 1e-15);
+  // A bare point at the same place would see the inside point 1 away on the free side.
+  EXPECT_NEAR(PointConstraint("bare", Vector3d::Zero()).distance(Vector3d(0.0, 0.0, -1.0)), 1.0, 1e-15);
+}
+
+TEST(PointConstraint, SolidConeMatchesABruteForceDistanceWithItsGradient) {
+  const Vector3d apex(0.3, -0.1, 0.2), axis = Vector3d(0.2, -0.3, -1.0).normalized();
+  const double alpha = 0.35;
+  const PointConstraint tip("septum", apex, {}, CornerSolid{axis, alpha});
+  std::mt19937 rng(5);
+  int inside = 0, beside = 0, above = 0;
+  for (int k = 0; k < 200; ++k) {
+    const Vector3d p = randomPoint(rng, 2.0, apex);
+    const Vector3d r = p - apex;
+    const double t = axis.dot(r), rho = (r - t * axis).norm();
+    if (r.norm() < 0.05 || rho < 1e-3) continue;  // the apex and the axis: d is not differentiable there
+    const SurfaceQuery q = tip.query(p);
+    EXPECT_NEAR(q.distance, bruteForceConeDistance(apex, axis, alpha, p), 1e-9) << "p = " << p.transpose();
+    EXPECT_NEAR(q.normal.norm(), 1.0, 1e-14);
+    expectNormalIsGradient(tip, p);
+    EXPECT_NEAR((p - q.distance * q.normal - q.closest).norm(), 0.0, 1e-14);
+    EXPECT_NEAR(tip.distance(q.closest), 0.0, 1e-14);  // the nearest point lies on the surface
+    (q.distance < 0.0 ? inside : (q.closest == apex ? above : beside))++;
+  }
+  EXPECT_GT(inside, 3);  // every branch was exercised
+  EXPECT_GT(beside, 10);
+  EXPECT_GT(above, 10);
+}
+
+TEST(PointConstraint, SolidConeDistanceIsContinuousWhereTheApexStopsBeingNearest) {
+  // Across the boundary f.(t, rho) = 0 between the apex branch and the generator branch.
+  const PointConstraint tip("septum", Vector3d::Zero(), {}, CornerSolid{-Vector3d::UnitZ(), 0.3});
+  const double c = std::cos(0.3), s = std::sin(0.3);
+  const Vector3d boundary(c, 0.0, s);  // t = -s, rho = c: f.(t, rho) = 0
+  const Vector3d offset(s, 0.0, -c);   // along f: from the apex side into the generator side
+  for (double eps : {1e-6, 1e-9}) {
+    const SurfaceQuery a = tip.query(boundary - eps * offset), b = tip.query(boundary + eps * offset);
+    EXPECT_EQ(a.closest, Vector3d::Zero());
+    EXPECT_NE(b.closest, Vector3d::Zero());
+    EXPECT_NEAR(a.distance, b.distance, 1e-12);
+    EXPECT_NEAR((a.normal - b.normal).norm(), 0.0, 3.0 * eps);
+  }
+}
+
+TEST(PointConstraint, RejectsABadSolid) {
+  expectInvalid([] { PointConstraint("c", Vector3d::Zero(), {}, CornerSolid{Vector3d::Zero(), 0.2}); },
+                {"'c'", "solid_axis"});
+  for (double bad : {0.0, -0.1, M_PI / 2, 2.0, std::nan("")})
+    expectInvalid([&] { PointConstraint("c", Vector3d::Zero(), {}, CornerSolid{Vector3d::UnitZ(), bad}); },
+                  {"'c'", "solid_half_angle"});
 }
 
 // ---------------------------------------------------------------------------------------------------------------
@@ -845,6 +946,17 @@ TEST(MakeConstraint, BuildsEveryKind) {
                                        .distance(p));
   EXPECT_TRUE(walls[5]->isExactDistance());  // the exact distance by default
   EXPECT_EQ(walls[5]->distance(p), ellipse32(QuadricDistance::Exact).distance(p));
+}
+
+TEST(MakeConstraint, APointsSolidNeedsBothParameters) {
+  ConstraintDescription d = describe("point", "tip");
+  d.vectors["position"] = Vector3d::Zero();
+  d.vectors["solid_axis"] = -Vector3d::UnitZ();
+  expectInvalid([&] { makeConstraint(d); }, {"'tip'", "'solid_half_angle'", "required"});
+  d.scalars["solid_half_angle"] = 0.2;
+  EXPECT_NEAR(makeConstraint(d)->distance(Vector3d(0.0, 0.0, -1.0)), -std::sin(0.2), 1e-15);
+  d.vectors.erase("solid_axis");
+  expectInvalid([&] { makeConstraint(d); }, {"'tip'", "'solid_axis'", "required"});
 }
 
 TEST(MakeConstraint, RejectsUnknownKindNamingTheId) {

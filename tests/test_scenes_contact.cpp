@@ -421,6 +421,46 @@ TEST(CaseScenes, Case1PointFirstThenPointAndPlaneAsThePointForceFalls) {
   EXPECT_NEAR(bendDegrees(run, 6), 150.0, 5.0);
 }
 
+TEST(CaseScenes, Case1AtTheSyntheticTruthsParametersStaysOutOfTheSeptum) {
+  // The accuracy benchmark's truth for case 1 (friction 0.05, stiffness x 0.9: docs/estimation.md) bends
+  // further than the nominal robot, and its contact-free first step swings through the corner. With a bare
+  // point the contact solve then ended on the far side: the centreline 0.9 mm below and right of the
+  // corner, through the septum, the corner pushing it down. The scene's corner has the septum as its solid
+  // (point_constraint.hpp), so that shape is a penetration and the step ends on the lumen side.
+  LoadedScene scene;
+  loadInto(scene, "case1_point_plane.yaml");
+  const auto* corner = dynamic_cast<const PointConstraint*>(scene.walls[0].get());
+  ASSERT_NE(corner, nullptr);
+  ASSERT_TRUE(corner->solid().has_value());
+  const PointConstraint bare("corner", corner->corner(), corner->region());
+  LoadCase lc = scene.loads[0];
+  lc.friction = 0.05;
+  lc.stiffness_scale = 0.9;
+  ForwardOptions options;
+  options.max_step = scene.scene.solver.max_step;
+  ContactOptions contact;
+  contact.spacing = scene.scene.solver.contact_spacing;
+  const double r = scene.robot->outerRadiusAt(scene.robot->length());
+  // The least clearance of the centreline to the septum (the solid cone), over every node of the shape.
+  auto clearance = [&](const Solution& sol) {
+    double least = std::numeric_limits<double>::infinity();
+    for (const RodNode& n : sol.nodes) least = std::min(least, corner->distance(n.position) - r);
+    return least;
+  };
+  NavigationSolver with_solid(*scene.robot, options, scene.wallList(), contact);
+  const Solution physical = with_solid.step(lc);
+  ASSERT_TRUE(physical.converged()) << physical.message;
+  EXPECT_GT(force(physical, "corner"), 0.1);
+  EXPECT_GE(clearance(physical), -1e-6);
+  NavigationSolver with_point(*scene.robot, options, {&bare, scene.walls[1].get()}, contact);
+  const Solution through = with_point.step(lc);
+  ASSERT_TRUE(through.converged()) << through.message;
+  EXPECT_GT(force(through, "corner"), 0.1);
+  EXPECT_LT(clearance(through), -0.5e-3);  // the rod's axis inside the septum
+  std::printf("  clearance to the septum: %.3g m with its solid, %.3g m with a bare point\n", clearance(physical),
+              clearance(through));
+}
+
 TEST(CaseScenes, Case1ContactsMoveBetweenNeighbouringNodesInFewIterations) {
   // In case 1's tension steps the corner contact moves from one candidate node to its neighbour (0.08 mm).
   // The Josephy-Newton step of the contact solve (model.md §6) opens the loaded node and loads the next in

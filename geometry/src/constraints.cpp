@@ -29,6 +29,9 @@ class ParameterReader {
   Eigen::Matrix3d matrix(const std::string& name) { return require(d_.matrices, name, "a 3x3 matrix"); }
   std::string option(const std::string& name) { return require(d_.options, name, "an option"); }
 
+  std::optional<double> scalarIfGiven(const std::string& name) { return optional(d_.scalars, name); }
+  std::optional<Eigen::Vector3d> vectorIfGiven(const std::string& name) { return optional(d_.vectors, name); }
+
   Eigen::Vector3d vectorOr(const std::string& name, const Eigen::Vector3d& fallback) {
     return optional(d_.vectors, name).value_or(fallback);
   }
@@ -129,7 +132,15 @@ std::unique_ptr<WallConstraint> makeConstraint(const ConstraintDescription& d) {
   ParameterReader in(d);
   std::unique_ptr<WallConstraint> out;
   if (d.kind == "point") {
-    out = std::make_unique<PointConstraint>(d.id, in.vector("position"), d.region);
+    // The solid behind the corner (optional): both of its parameters or neither.
+    const std::optional<Eigen::Vector3d> axis = in.vectorIfGiven("solid_axis");
+    const std::optional<double> half_angle = in.scalarIfGiven("solid_half_angle");
+    if (axis.has_value() != half_angle.has_value())
+      in.fail(axis ? "solid_half_angle" : "solid_axis", "is required with " +
+                                                            std::string(axis ? "solid_axis" : "solid_half_angle"));
+    std::optional<CornerSolid> solid;
+    if (axis) solid = CornerSolid{*axis, *half_angle};
+    out = std::make_unique<PointConstraint>(d.id, in.vector("position"), d.region, solid);
   } else if (d.kind == "plane") {
     out = std::make_unique<PlaneConstraint>(d.id, in.vector("point"), in.vector("normal"), d.region);
   } else if (d.kind == "sphere") {

@@ -590,6 +590,10 @@ SequenceGeometry::SequenceGeometry(const ResultDocument& doc, const ResultDocume
     part.layer = Layer::Constraint;
     if (d.kind == "point") {
       part.mesh = sphereMesh(d.vectors.at("position"), 0.6 * r_max, colors::kPointMarker, 12);
+      if (d.vectors.count("solid_axis")) {  // the solid behind the corner: its cone, like any other wall
+        walls_.push_back(Part{"constraint " + d.id + " solid", Layer::Constraint, true,
+                              wallSurface(*walls[i], wall_box_, options.wall_cells, colors::kConstraint)});
+      }
     } else {
       part.transparent = true;
       part.mesh = wallSurface(*walls[i], wall_box_, options.wall_cells, colors::kConstraint);

@@ -41,7 +41,7 @@ Eigen::VectorXd loadVector(const LoadCase& lc, double L, double F_s, double M_s)
 /// The contact forces of `from` moved onto the nodes of `to`: each loaded node's force goes to the nearest
 /// node of the same wall, so that every wall keeps its resultant (and, to the node spacing, its location).
 /// Dropping the forces instead would restart the contact solve from the contact-free shape, which may lie
-/// past a corner (whose distance has no sign) and end on another equilibrium.
+/// past a corner (a bare corner's distance has no sign: point_constraint.hpp) and end on another equilibrium.
 std::vector<double> transferForces(const ContactSet& from, const std::vector<double>& forces, const ContactSet& to) {
   std::vector<double> out(to.nodes().size(), 0.0);
   for (std::size_t i = 0; i < from.nodes().size() && i < forces.size(); ++i) {

@@ -20,7 +20,8 @@ namespace contactrod {
 /// A wall constraint as written in a scene, before validation. SI units, world frame.
 ///
 /// Parameters by kind (R = required, o = optional):
-///   point:             vectors  position (R)
+///   point:             vectors  position (R), solid_axis (o); scalars solid_half_angle (o, rad; given
+///                      together: the solid cone behind the corner, see point_constraint.hpp)
 ///   plane:             vectors  point (R), normal (R, into the free side, any length)
 ///   sphere:            vectors  centre (R); scalars radius (R); options side (R: "inside" | "outside")
 ///   cylinder:          vectors  axis_point (R), axis_direction (R); scalars radius (R); options side (R)
