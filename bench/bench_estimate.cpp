@@ -1,7 +1,9 @@
-// Speed of one estimation step (issue 4 item 6): case 1 at its fifth step, where the corner and the wall
-// both push (two contacts), tips measured exactly from the truth of the accuracy benchmark (friction 0.05,
-// stiffness scale 0.9), friction (prior 0.15), stiffness scale (prior 1) and tension uncertain.
-//   warm: the estimator has estimated the four steps before (warm start, carried posterior);
+// Speed of one estimation step (issue 4 item 6): case 1 at its last step, where the corner and the wall
+// both push (two contacts, as in the step before), tips measured exactly from a truth with friction 0.05
+// (the accuracy benchmark's) and every stiffness 5 % high; friction (prior 0.15), stiffness scale (prior 1)
+// and tension uncertain. The accuracy benchmark's own truth (10 % soft) rests on the corner alone since the
+// corner has its solid (docs/estimation.md), and so does a truth of nominal stiffness.
+//   warm: the estimator has estimated the six steps before (warm start, carried posterior);
 //   cold: a new estimator meets this step first (contact-free shape, candidate regions, contact solve).
 #include <benchmark/benchmark.h>
 
@@ -20,6 +22,7 @@ struct CaseOne {
   ContactOptions contact;
   EstimationSetup setup;
   std::vector<StepMeasurement> steps;
+  std::vector<int> truth_contacts;  ///< walls that push in the truth, per step
   CaseOne() {
     for (const auto& w : walls) list.push_back(w.get());
     contact.spacing = scene.solver.contact_spacing;
@@ -27,13 +30,17 @@ struct CaseOne {
     setup.stiffness_scale = Prior{1.0, 0.1, 0.5, 2.0};
     NavigationSolver truth(robot, {}, list, contact);
     for (const LoadCase& nominal : loadCases(scene)) {
-      LoadCase lc = nominal;  // the truth of the accuracy benchmark: friction 0.05, stiffness 10 % low
+      LoadCase lc = nominal;  // the truth: friction 0.05, stiffness 5 % high
       lc.friction = 0.05;
-      lc.stiffness_scale = 0.9;
+      lc.stiffness_scale = 1.05;
       StepMeasurement m;
       m.loads = nominal;
       m.tension_sigma = {0.05};
-      m.tip = truth.step(lc).tip().position;
+      const Solution sol = truth.step(lc);
+      m.tip = sol.tip().position;
+      int loaded = 0;
+      for (const WallContact& wc : sol.contacts) loaded += wc.magnitude > 0.0;
+      truth_contacts.push_back(loaded);
       m.tip_sigma = 1e-4;
       steps.push_back(m);
     }
@@ -45,10 +52,11 @@ const CaseOne& caseOne() {
   return c;
 }
 
-constexpr int kStep = 4;
+constexpr int kStep = 6;
 
 void BM_EstimationStepWarm(benchmark::State& state) {
   const CaseOne& c = caseOne();
+  if (c.truth_contacts[kStep] != 2) state.SkipWithError("the truth of the benchmarked step has not two contacts");
   Estimator prepared(c.robot, {}, c.list, c.contact, c.setup);
   for (int i = 0; i < kStep; ++i) prepared.step(c.steps[i], i);
   for (auto _ : state) {
@@ -63,6 +71,7 @@ BENCHMARK(BM_EstimationStepWarm)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 void BM_EstimationStepCold(benchmark::State& state) {
   const CaseOne& c = caseOne();
+  if (c.truth_contacts[kStep] != 2) state.SkipWithError("the truth of the benchmarked step has not two contacts");
   for (auto _ : state) {
     Estimator e(c.robot, {}, c.list, c.contact, c.setup);
     const StepEstimate est = e.step(c.steps[kStep], kStep);

@@ -61,11 +61,12 @@ void keepColumns(ContactJacobian& jac, const std::vector<char>& breakpoint) {
 }  // namespace
 
 ForwardSolver::Attempt ForwardSolver::newtonContact(const LoadCase& lc, const ContactSet& contacts, WarmStart& st,
-                                                    PassRecord* record, std::vector<double>& gaps) const {
+                                                    PassRecord* record, std::vector<double>& gaps,
+                                                    bool refuse_inside) const {
   const int n = jetCables();
-  if (n <= 1) return newtonContactWith<1>(lc, contacts, st, record, gaps);
-  if (n == 2) return newtonContactWith<2>(lc, contacts, st, record, gaps);
-  return newtonContactWith<4>(lc, contacts, st, record, gaps);
+  if (n <= 1) return newtonContactWith<1>(lc, contacts, st, record, gaps, refuse_inside);
+  if (n == 2) return newtonContactWith<2>(lc, contacts, st, record, gaps, refuse_inside);
+  return newtonContactWith<4>(lc, contacts, st, record, gaps, refuse_inside);
 }
 
 // Differentiated passes of kJacobianChunk columns (Jets with that many slots beside the cable-piece slots):
@@ -219,7 +220,7 @@ bool ForwardSolver::contactJacobian(const LoadCase& lc, const ShootingGrid& grid
 template <int NC>
 ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, const ContactSet& contacts,
                                                         WarmStart& st, PassRecord* record,
-                                                        std::vector<double>& gaps) const {
+                                                        std::vector<double>& gaps, bool refuse_inside) const {
   using V = ceres::Jet<double, 2 * NC>;
   const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
   const double L = robot_.length();
@@ -299,6 +300,18 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
 
   Eigen::VectorXd F;
   if (!evaluate(z, F, gaps, dirs, record)) return a;
+  // A start without contact forces whose centreline lies inside a wall (a contact-free shape that has
+  // swung through a corner's solid, or deep past a wall) is far from any contact equilibrium, and inside
+  // a solid the walls push its nodes out of the nearest face, which need not agree: the solve from it
+  // stalls (case 1's truth in the accuracy benchmark: 20 iterations with 43 Jacobian columns). The caller
+  // then approaches the walls from their free side by load continuation.
+  if (refuse_inside && std::all_of(z.data() + 6, z.data() + m, [](double x) { return x == 0.0; }))
+    for (int i = 0; i < n; ++i)
+      if (gaps[i] < -contacts.nodes()[i].rod_radius) {
+        a.status = SolveStatus::NotConverged;
+        a.message = "the start lies inside a wall";
+        return a;
+      }
   Eigen::VectorXd R = residual(z, F);
   bool fresh = false;  // jac was differentiated at the present z
   // After the breakpoints changed: the grid anew, and (when asked) F and R at z on it.

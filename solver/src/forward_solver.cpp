@@ -183,7 +183,8 @@ template <class Solve>
 ForwardSolver::Attempt ForwardSolver::continueLoads(const LoadCase& lc, WarmStart& st, Solution& sol,
                                                     Solve solve) const {
   // Load continuation from the unloaded state in st, with adaptive increments: doubled after a success,
-  // halved after a failure down to 1/4096 of the load.
+  // halved after a failure down to 1/4096 of the load. The halving is of the increment that failed, which
+  // the end of the path may have shortened: halving the nominal one could retry the same last stage.
   Attempt att;
   double done = 0.0, inc = 0.25;
   while (done < 1.0) {
@@ -197,7 +198,7 @@ ForwardSolver::Attempt ForwardSolver::continueLoads(const LoadCase& lc, WarmStar
       inc = std::min(1.0, 2.0 * inc);
       ++sol.continuation_stages;
     } else {
-      inc *= 0.5;
+      inc = 0.5 * (next - done);
       if (inc < 1.0 / 4096 || sol.continuation_stages > options_.max_continuation_stages) break;
     }
   }
@@ -256,7 +257,8 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm, const Contact
       st.contact_forces.assign(n_nodes, 0.0);
       st.contact_jacobian.clear();
     }
-    Attempt att = newtonContact(lc, *contacts, st, &rec, gaps);
+    // From the contact-free shape, a start inside a wall goes straight to the load continuation below.
+    Attempt att = newtonContact(lc, *contacts, st, &rec, gaps, !warm_contacts);
     sol.iterations += att.iterations;
     if (!att.converged && att.status != SolveStatus::InvalidInput && att.status != SolveStatus::FrictionLock) {
       // Too far from the solution (a deep penetration of the contact-free shape, or a warm start from far

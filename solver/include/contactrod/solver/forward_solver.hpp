@@ -107,9 +107,10 @@ class ForwardSolver {
   /// without candidate nodes, the contact-free grid.
   ShootingGrid contactGrid(const LoadCase& loads, const ContactSet& contacts,
                            const std::vector<char>& breakpoints) const;
-  /// The contact solve on its own grids (contact_solver.cpp).
+  /// The contact solve on its own grids (contact_solver.cpp). With `refuse_inside`, a start without contact
+  /// forces whose centreline lies inside a wall is refused at once (status NotConverged).
   Attempt newtonContact(const LoadCase& loads, const ContactSet& contacts, WarmStart& state, PassRecord* record,
-                        std::vector<double>& gaps) const;
+                        std::vector<double>& gaps, bool refuse_inside = false) const;
   /// The values a differentiated pass computes besides its derivatives: those a value pass at z gives.
   struct PassValues {
     Eigen::VectorXd F;  ///< (scaled tip balance, g_i / L)
@@ -139,7 +140,7 @@ class ForwardSolver {
                        Attempt& attempt, PassValues* values = nullptr) const;
   template <int NC>
   Attempt newtonContactWith(const LoadCase& loads, const ContactSet& contacts, WarmStart& state,
-                            PassRecord* record, std::vector<double>& gaps) const;
+                            PassRecord* record, std::vector<double>& gaps, bool refuse_inside) const;
   void fillContacts(const ContactSet& contacts, const WarmStart& state, const std::vector<double>& gaps,
                     Solution& sol) const;
   WarmStart straightStart(const LoadCase& loads) const;
