@@ -4,9 +4,12 @@
 // estimation block from bench/accuracy/) and compared with the truth as `contactrod compare` does. Prints
 // the mean metrics per scene over the seeds and writes them to OUTDIR/accuracy.json.
 //
-//   build/bench/accuracy_benchmark [--seeds 20] [--first-seed 1] [--sequential] [-o out/accuracy] [SCENE ...]
+//   build/bench/accuracy_benchmark [--seeds 20] [--first-seed 1] [--sequential] [--stiffness-scale 0.9]
+//                                  [-o out/accuracy] [SCENE ...]
 //
 // SCENE is case1, case2 or exp1 (default: all three). Every run's files stay in OUTDIR/SCENE/seedK/.
+// --stiffness-scale sets the truth's scale (the benchmark's is 0.9; 1.1 is the other "10 % off nominal",
+// under which case 1 also reaches the wall: docs/estimation.md).
 #include <cstdio>
 #include <algorithm>
 #include <cstring>
@@ -42,11 +45,12 @@ std::vector<const WallConstraint*> pointers(const std::vector<std::unique_ptr<Wa
 }
 
 /// One scene over all seeds.
-Tally runCase(const Case& c, int first_seed, int seeds, bool joint, const std::string& out_dir) {
+Tally runCase(const Case& c, int first_seed, int seeds, bool joint, double stiffness_scale,
+              const std::string& out_dir) {
   Tally t;
   SyntheticTruth truth;
   truth.friction = 0.05;
-  truth.stiffness_scale = 0.9;
+  truth.stiffness_scale = stiffness_scale;
   truth.tip_noise = 1e-4;
   const Scene scene = loadSceneWithEstimation(c.scene, c.block);
   const Robot robot = Robot::build(scene.robot);
@@ -108,6 +112,7 @@ Tally runCase(const Case& c, int first_seed, int seeds, bool joint, const std::s
 
 int main(int argc, char** argv) {
   int seeds = 20, first_seed = 1;
+  double stiffness_scale = 0.9;
   bool joint = true;
   std::string out = "out/accuracy";
   std::vector<std::string> names;
@@ -116,22 +121,24 @@ int main(int argc, char** argv) {
     if (a == "--seeds" && i + 1 < argc) seeds = std::atoi(argv[++i]);
     else if (a == "--first-seed" && i + 1 < argc) first_seed = std::atoi(argv[++i]);
     else if (a == "--sequential") joint = false;
+    else if (a == "--stiffness-scale" && i + 1 < argc) stiffness_scale = std::atof(argv[++i]);
     else if ((a == "-o" || a == "--out") && i + 1 < argc) out = argv[++i];
     else if (a == "case1" || a == "case2" || a == "exp1") names.push_back(a);
     else {
       std::fprintf(stderr,
-                   "usage: accuracy_benchmark [--seeds N] [--first-seed K] [--sequential] [-o DIR] [case1|case2|exp1 ...]\n");
+                   "usage: accuracy_benchmark [--seeds N] [--first-seed K] [--sequential] [--stiffness-scale K] "
+                   "[-o DIR] [case1|case2|exp1 ...]\n");
       return 2;
     }
   }
-  if (seeds < 1 || first_seed < 1) return 2;
+  if (seeds < 1 || first_seed < 1 || !(stiffness_scale > 0.0)) return 2;
   if (names.empty()) names = {"case1", "case2", "exp1"};
   const std::string src = CONTACTROD_SOURCE_DIR;
   const std::vector<Case> all = {{"case1", src + "/scenes/case1_point_plane.yaml", src + "/bench/accuracy/case1.estimation.yaml"},
                                  {"case2", src + "/scenes/case2_curved_plane.yaml", src + "/bench/accuracy/case2.estimation.yaml"},
                                  {"exp1", src + "/scenes/exp1_point_loads.yaml", src + "/bench/accuracy/exp1.estimation.yaml"}};
   nlohmann::json doc = {{"format", "contactrod-accuracy"},
-                        {"truth", {{"friction", 0.05}, {"stiffness_scale", 0.9}, {"tip_noise", 1e-4}}},
+                        {"truth", {{"friction", 0.05}, {"stiffness_scale", stiffness_scale}, {"tip_noise", 1e-4}}},
                         {"seeds", seeds},
                         {"first_seed", first_seed},
                         {"joint", joint},
@@ -141,7 +148,7 @@ int main(int argc, char** argv) {
   try {
     for (const Case& c : all) {
       if (std::find(names.begin(), names.end(), c.name) == names.end()) continue;
-      const Tally t = runCase(c, first_seed, seeds, joint, out);
+      const Tally t = runCase(c, first_seed, seeds, joint, stiffness_scale, out);
       const double shape = t.shape / t.runs, force = t.with_force ? t.force / t.with_force : 0.0,
                    location = t.with_location ? t.location / t.with_location : 0.0,
                    force_sigma = t.with_sigma ? t.force_sigma / t.with_sigma : 0.0;

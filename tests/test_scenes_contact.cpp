@@ -452,13 +452,17 @@ TEST(CaseScenes, Case1AtTheSyntheticTruthsParametersStaysOutOfTheSeptum) {
   ASSERT_TRUE(physical.converged()) << physical.message;
   EXPECT_GT(force(physical, "corner"), 0.1);
   EXPECT_GE(clearance(physical), -1e-6);
+  // The contact-free start lies inside the septum: the solve goes to load continuation at once, whose
+  // failed last stage is retried with half its own increment (forward_solver.cpp). Before both, the
+  // stalled solve from inside and three identical retries of that stage took 98 iterations.
+  EXPECT_LE(physical.iterations, 50);
   NavigationSolver with_point(*scene.robot, options, {&bare, scene.walls[1].get()}, contact);
   const Solution through = with_point.step(lc);
   ASSERT_TRUE(through.converged()) << through.message;
   EXPECT_GT(force(through, "corner"), 0.1);
   EXPECT_LT(clearance(through), -0.5e-3);  // the rod's axis inside the septum
-  std::printf("  clearance to the septum: %.3g m with its solid, %.3g m with a bare point\n", clearance(physical),
-              clearance(through));
+  std::printf("  clearance to the septum: %.3g m with its solid (%d iterations), %.3g m with a bare point\n",
+              clearance(physical), physical.iterations, clearance(through));
 }
 
 TEST(CaseScenes, Case1ContactsMoveBetweenNeighbouringNodesInFewIterations) {
