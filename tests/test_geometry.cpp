@@ -161,6 +161,8 @@ TEST(PointConstraint, RejectsNonFinitePosition) {
   expectInvalid([] { PointConstraint("ostium", Vector3d(0.0, std::nan(""), 0.0)); }, {"'ostium'", "position"});
 }
 
+namespace {
+
 /// The signed distance to the solid cone (apex x, unit axis a, half-angle alpha) found without the meridian
 /// reduction of point_constraint.cpp: for every generator g(phi) = cos alpha a + sin alpha (cos phi b1 +
 /// sin phi b2) the nearest point is x + max(0, g.(p - x)) g; the nearest generator is found by a scan over phi
@@ -187,6 +189,8 @@ double bruteForceConeDistance(const Vector3d& x, const Vector3d& a, double alpha
   const double angle = std::acos(std::clamp(a.dot(r.normalized()), -1.0, 1.0));
   return angle < alpha ? -best : best;
 }
+
+}  // namespace
 
 TEST(PointConstraint, SolidConeHandComputedValues) {
   // Apex at the origin, solid below it (axis -z), half-angle 45 degrees.

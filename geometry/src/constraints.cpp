@@ -135,9 +135,8 @@ std::unique_ptr<WallConstraint> makeConstraint(const ConstraintDescription& d) {
     // The solid behind the corner (optional): both of its parameters or neither.
     const std::optional<Eigen::Vector3d> axis = in.vectorIfGiven("solid_axis");
     const std::optional<double> half_angle = in.scalarIfGiven("solid_half_angle");
-    if (axis.has_value() != half_angle.has_value())
-      in.fail(axis ? "solid_half_angle" : "solid_axis", "is required with " +
-                                                            std::string(axis ? "solid_axis" : "solid_half_angle"));
+    if (axis && !half_angle) in.fail("solid_half_angle", "is required with solid_axis");
+    if (half_angle && !axis) in.fail("solid_axis", "is required with solid_half_angle");
     std::optional<CornerSolid> solid;
     if (axis) solid = CornerSolid{*axis, *half_angle};
     out = std::make_unique<PointConstraint>(d.id, in.vector("position"), d.region, solid);
