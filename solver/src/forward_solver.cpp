@@ -37,6 +37,13 @@ ForwardSolver::ForwardSolver(const Robot& robot, ForwardOptions options) : robot
   const double L = robot_.length(), EI = robot_.referenceBendingStiffness();
   force_scale_ = EI / (L * L);
   moment_scale_ = EI / L;
+  unloaded_grid_ = ShootingGrid::build(robot_, LoadCase{}, options_.max_step);
+}
+
+const ShootingGrid& ForwardSolver::freeGrid(const LoadCase& lc, ShootingGrid& scratch) const {
+  if (lc.point_loads.empty()) return unloaded_grid_;
+  scratch = ShootingGrid::build(robot_, lc, options_.max_step);
+  return scratch;
 }
 
 WarmStart ForwardSolver::straightStart(const LoadCase& lc) const {
@@ -245,8 +252,8 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm, const Contact
   if (!warm_contacts) {
     // Without contacts, or without a contact warm start: the contact-free equilibrium first.
     if (!st.valid) st = straightStart(lc);
-    const ShootingGrid grid = ShootingGrid::build(robot_, lc, options_.max_step);
-    const Attempt att = freeSpace(lc, grid, st, rec, sol);
+    ShootingGrid scratch;
+    const Attempt att = freeSpace(lc, freeGrid(lc, scratch), st, rec, sol);
     if (!att.converged) return failWith(att);
     sol.residual = att.residual;
     sol.cable_consistency = att.piece_residual;

@@ -149,9 +149,14 @@ class ForwardSolver {
   template <class Solve>
   Attempt continueLoads(const LoadCase& loads, WarmStart& state, Solution& sol, Solve solve) const;
 
+  /// The contact-free grid of load cases without point loads (the grid depends on nothing else of a load
+  /// case), built once: a warm free-space solve is a single pass, and building its grid cost 4 % of it.
+  const ShootingGrid& freeGrid(const LoadCase& loads, ShootingGrid& scratch) const;
+
   const Robot& robot_;
   ForwardOptions options_;
   double force_scale_ = 1.0, moment_scale_ = 1.0;
+  ShootingGrid unloaded_grid_;
 };
 
 }  // namespace contactrod

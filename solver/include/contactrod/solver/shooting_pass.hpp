@@ -114,7 +114,11 @@ class ShootingPass {
     st.span_tension.assign(nc, J(0));
     if (record_) {
       record_->nodes.clear();
+      std::size_t nodes = 1;
+      for (const ShootingGrid::Interval& iv : grid_.intervals) nodes += static_cast<std::size_t>(iv.substeps);
+      record_->nodes.reserve(nodes);
       record_->guides.assign(nc, {});
+      for (std::size_t c = 0; c < nc; ++c) record_->guides[c].reserve(robot_.cables()[c].guides.size() + 1);
       record_->peak_strain.assign(robot_.portions().size(), 0.0);
     }
     // Every cable enters at guide 0 along the base axis with its proximal tension.
