@@ -29,6 +29,13 @@ bool isExactZero(const ceres::Jet<T, N>& x) {
   return x.a == 0.0 && x.v.isZero();
 }
 
+/// Whether x carries a non-zero derivative (never for a double).
+inline bool hasDerivative(double /*x*/) { return false; }
+template <typename T, int N>
+bool hasDerivative(const ceres::Jet<T, N>& x) {
+  return !x.v.isZero();
+}
+
 /// f(x) for a scalar function f whose value and derivative at the value of x are already computed in
 /// doubles: for a Jet, the chain rule f'(x) dx in one operation instead of one Jet operation per arithmetic
 /// step of f (a series or a spline evaluated in Jets carries every derivative slot through each step).

@@ -178,6 +178,13 @@ void evaluatePoint(const Robot& robot, const Portion& portion, const LoadCase& l
   }
   Vec3T<T> nb = nb0, mb = mb0;
   // Local fixed point for the tangents of continuously routed cables; it contracts by about T r^2/EI.
+  // Derivatives converge with the same contraction as values, one iterate behind: with none in the inputs
+  // or the stiffness scale (a value pass before its first cable piece opens) the first iterate that stopped
+  // changing is final.
+  bool derivatives = model.scaled && hasDerivative(model.inverse_stiffness);
+  for (int i = 0; i < 3; ++i) derivatives = derivatives || hasDerivative(nb0[i]) || hasDerivative(mb0[i]);
+  for (std::size_t c = 0; c < nc; ++c)
+    derivatives = derivatives || (runs[c].active && runs[c].continuous && hasDerivative(span_tension[c]));
   for (int it = 0; it < 80; ++it) {
     nb = nb0;
     mb = mb0;
@@ -200,7 +207,7 @@ void evaluatePoint(const Robot& robot, const Portion& portion, const LoadCase& l
         change = std::max(change, d);
         out.tangent_body[c] = t;
       }
-    if (change < 1e-30 && it > 0) break;
+    if (change < 1e-30 && (it > 0 || !derivatives)) break;
     if (it == 79) out.ok = false;
   }
   out.n_body = nb;

@@ -631,8 +631,11 @@ class ShootingPass {
     // Tensions change along continuously routed spans only (inside cable pieces they are constant).
     bool spans = false;
     for (const CableRun<J>& r : st.runs) spans = spans || (r.active && r.continuous);
+    // M' = -p' x E vanishes where no external force acts distally (E = 0 with no derivative: a pure cable
+    // load), and M stays constant over the step.
+    const bool loaded = !(isExactZero(st.E[0]) && isExactZero(st.E[1]) && isExactZero(st.E[2]));
     dp[0] = mulMat(st.R, stage_[0].v);
-    dM[0] = -cross3(dp[0], st.E);
+    if (loaded) dM[0] = -cross3(dp[0], st.E);
     if (spans) dT[0] = stage_[0].dtension;
     kk[0] = stage_[0].u;
     const double a[3] = {0.5, 0.5, 1.0};
@@ -641,7 +644,7 @@ class ShootingPass {
       const QuatT<J> qj = quatMultiply(st.q, quatExp(omega));
       const Mat3T<J> Rj = quatToRotation(qj);
       const Vec3T<J> pj = st.p + J(a[j - 1] * h) * dp[j - 1];
-      const Vec3T<J> Mj = st.M + J(a[j - 1] * h) * dM[j - 1];
+      const Vec3T<J> Mj = loaded ? Vec3T<J>(st.M + J(a[j - 1] * h) * dM[j - 1]) : st.M;
       std::vector<J>& tj = scratch_tension_;
       if (spans) {
         tj = st.span_tension;
@@ -649,7 +652,7 @@ class ShootingPass {
       }
       evaluatePoint(robot_, por, lc_, model_, pj, Rj, st.E, Mj, st.runs, spans ? tj : st.span_tension, stage_[j]);
       dp[j] = mulMat(Rj, stage_[j].v);
-      dM[j] = -cross3(dp[j], st.E);
+      if (loaded) dM[j] = -cross3(dp[j], st.E);
       if (spans) dT[j] = stage_[j].dtension;
       kk[j] = dexpInvRight(omega, stage_[j].u);
     }
@@ -658,7 +661,7 @@ class ShootingPass {
     const J w(h / 6.0);
     const Vec3T<J> Omega = w * (kk[0] + J(2) * kk[1] + J(2) * kk[2] + kk[3]);
     st.p += w * (dp[0] + J(2) * dp[1] + J(2) * dp[2] + dp[3]);
-    st.M += w * (dM[0] + J(2) * dM[1] + J(2) * dM[2] + dM[3]);
+    if (loaded) st.M += w * (dM[0] + J(2) * dM[1] + J(2) * dM[2] + dM[3]);
     if (spans)
       for (std::size_t c = 0; c < nc; ++c)
         st.span_tension[c] += w * (dT[0][c] + J(2) * dT[1][c] + J(2) * dT[2][c] + dT[3][c]);
