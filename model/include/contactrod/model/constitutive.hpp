@@ -23,15 +23,20 @@ struct SectionLaw {
   /// Strains (v, u) from the internal force and moment in the body frame.
   template <typename T>
   void strains(const Vec3T<T>& n, const Vec3T<T>& m, Branch branch, Vec3T<T>& v, Vec3T<T>& u) const {
+    // A centred section (c = 0: tubes, uncut links) and an inextensible, unshearable one (compliance 0)
+    // skip the terms that vanish (the same values).
+    const bool centred = centroid.isZero();
     const Vec3T<T> c = centroid.cast<T>();
-    const Vec3T<T> mc = m - cross3(c, n);
+    const Vec3T<T> mc = centred ? m : Vec3T<T>(m - cross3(c, n));
     Vec3T<T> du;
     du.x() = mc.x() / bending_stiffness.x();
     const auto& table = branch == Branch::Loading ? bending_loading : bending_unloading;
     du.y() = table ? table->curvature(mc.y()) : mc.y() / bending_stiffness.y();
     du.z() = mc.z() / bending_stiffness.z();
     u = rest_curvature.cast<T>() + du;
-    v = Vec3T<T>(T(0), T(0), T(1)) + shear_extension_compliance.cast<T>().cwiseProduct(n) - cross3(du, c);
+    v = Vec3T<T>(T(0), T(0), T(1));
+    if (!shear_extension_compliance.isZero()) v += shear_extension_compliance.cast<T>().cwiseProduct(n);
+    if (!centred) v -= cross3(du, c);
   }
 };
 
