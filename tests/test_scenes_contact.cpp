@@ -465,6 +465,48 @@ TEST(CaseScenes, Case1AtTheSyntheticTruthsParametersStaysOutOfTheSeptum) {
               clearance(physical), physical.iterations, clearance(through));
 }
 
+TEST(CaseScenes, Case1WallBranchEndingAtAFoldRestartsPastIt) {
+  // Case 1's last step at the parameters an estimate of the accuracy benchmark reached (seed 17 of the
+  // 10 %-stiff truth, docs/estimation.md): warm-started from the step before, which rests on the wall with
+  // the tip node alone. That branch ends at a fold: a force at the tip node alone is a fixed tip force
+  // (the wall's normal is constant), and along it the tip comes no closer to the wall than 53 um, with the
+  // largest force 0.3285 N, before the shape snaps. The solve stalled at |R| = 5e-5 (scaled); it now
+  // restarts along the fold's null direction and must reach the equilibrium past the snap.
+  LoadedScene scene;
+  loadInto(scene, "case1_point_plane.yaml");
+  ForwardOptions options;
+  options.max_step = scene.scene.solver.max_step;
+  options.tolerance = scene.scene.solver.tolerance;
+  const ForwardSolver solver(*scene.robot, options);
+  const ContactSet contacts(*scene.robot, scene.wallList(), scene.scene.solver.contact_spacing);
+  LoadCase last = scene.loads[6];
+  last.tensions = {4.2};
+  last.friction = 0.20337583702954123;
+  last.stiffness_scale = 0.98964128413143759;
+  LoadCase before = last;
+  before.tensions = {4.1870011308121411};
+  before.base_position = scene.loads[5].base_position;
+  WarmStart warm;
+  const Solution on_branch = solver.solve(before, warm, &contacts);
+  ASSERT_TRUE(on_branch.converged()) << on_branch.message;
+  EXPECT_EQ(force(on_branch, "corner"), 0.0);
+  ASSERT_GT(on_branch.contact_force.back(), 0.25);  // the tip node alone on the wall
+  const Solution past = solver.solve(last, warm, &contacts);
+  ASSERT_TRUE(past.converged()) << past.message;
+  EXPECT_LT(past.residual, options.tolerance);
+  // More force on the tip than the first branch can carry: the equilibrium is on the branch past the fold.
+  EXPECT_GT(past.contact_force.back(), 0.3285);
+  const double L = scene.robot->length();
+  for (std::size_t i = 0; i < contacts.nodes().size(); ++i) {
+    const double lambda = past.contact_force[i], gap = past.contact_gap[i];
+    EXPECT_GE(gap, -1e-6) << "node " << i;
+    EXPECT_GE(lambda, -1e-9 * solver.forceScale()) << "node " << i;
+    EXPECT_LT(lambda * std::abs(gap) / (solver.forceScale() * L), 1e-9) << "node " << i;
+  }
+  std::printf("  past the fold: tip node %.4f N on the wall, corner %.4f N, %d iterations\n",
+              past.contact_force.back(), force(past, "corner"), past.iterations);
+}
+
 TEST(CaseScenes, Case1ContactsMoveBetweenNeighbouringNodesInFewIterations) {
   // In case 1's tension steps the corner contact moves from one candidate node to its neighbour (0.08 mm).
   // The Josephy-Newton step of the contact solve (model.md §6) opens the loaded node and loads the next in

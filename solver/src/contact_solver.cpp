@@ -2,6 +2,7 @@
 // complementarity of every candidate node, with the shooting pass of shooting.hpp as its function; each
 // iteration first tries a Josephy-Newton step (the linearisation with exact complementarity, docs/model.md §6).
 #include <Eigen/LU>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 
@@ -62,11 +63,54 @@ void keepColumns(ContactJacobian& jac, const std::vector<char>& breakpoint) {
 
 ForwardSolver::Attempt ForwardSolver::newtonContact(const LoadCase& lc, const ContactSet& contacts, WarmStart& st,
                                                     PassRecord* record, std::vector<double>& gaps,
-                                                    bool refuse_inside) const {
+                                                    bool refuse_inside, bool escape_folds) const {
   const int n = jetCables();
-  if (n <= 1) return newtonContactWith<1>(lc, contacts, st, record, gaps, refuse_inside);
-  if (n == 2) return newtonContactWith<2>(lc, contacts, st, record, gaps, refuse_inside);
-  return newtonContactWith<4>(lc, contacts, st, record, gaps, refuse_inside);
+  if (n <= 1) return newtonContactWith<1>(lc, contacts, st, record, gaps, refuse_inside, escape_folds);
+  if (n == 2) return newtonContactWith<2>(lc, contacts, st, record, gaps, refuse_inside, escape_folds);
+  return newtonContactWith<4>(lc, contacts, st, record, gaps, refuse_inside, escape_folds);
+}
+
+// A stall of the contact solve: no step lowers the merit 1/2 |R|^2, with an exact Jacobian. Where the
+// equilibrium branch that a warm start follows ends at a fold (a snap-through), the iterate sits at a
+// non-zero local minimum of the merit, and the reduced Jacobian there is nearly singular, its null
+// direction the tangent of the branch at the fold (docs/estimation.md, case 1's seed 17 in session 10:
+// singular values 1.45 to 7e-7, the residual nearly orthogonal to every descent direction). No method that
+// only descends the merit leaves it. The equilibrium past the snap is sought by contact solves restarted
+// along the null direction, at growing distances of either sign; one is accepted only when it converges,
+// so with exact complementarity, and the status stays "not converged" when none does.
+constexpr double kFoldConditioning = 1e-5;  // sigma_min / sigma_max of a fold's reduced Jacobian
+constexpr double kFoldRestarts[] = {0.2, -0.2, 0.4, -0.4, 0.8, -0.8, 1.6, -1.6};  // scaled units of z
+
+template <int NC>
+bool ForwardSolver::escapeFold(const LoadCase& lc, const ContactSet& contacts, WarmStart& st, PassRecord* record,
+                               std::vector<double>& gaps, const Eigen::MatrixXd& A, const std::vector<int>& active,
+                               const Eigen::VectorXd& z, const CableDirections& dirs, Attempt& out) const {
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullV);
+  const Eigen::VectorXd& sigma = svd.singularValues();
+  if (!(sigma[sigma.size() - 1] < kFoldConditioning * sigma[0])) return false;
+  const Eigen::VectorXd v = svd.matrixV().col(A.cols() - 1);
+  const int n = static_cast<int>(contacts.nodes().size());
+  int spent = 0;
+  for (double t : kFoldRestarts) {
+    Eigen::VectorXd zt = z;
+    for (std::size_t c = 0; c < active.size(); ++c) zt[active[c]] += t * v[static_cast<Eigen::Index>(c)];
+    WarmStart restart = st;
+    restart.E0 = zt.head<3>() * force_scale_;
+    restart.M0 = zt.segment<3>(3) * moment_scale_;
+    restart.contact_forces.resize(static_cast<std::size_t>(n));
+    for (int i = 0; i < n; ++i) restart.contact_forces[static_cast<std::size_t>(i)] = std::max(0.0, zt[6 + i]) * force_scale_;
+    restart.directions = dirs;
+    restart.contact_jacobian.clear();
+    out = newtonContactWith<NC>(lc, contacts, restart, record, gaps, false, false);
+    spent += out.iterations;
+    if (out.converged) {
+      out.iterations = spent;
+      st = std::move(restart);
+      return true;
+    }
+  }
+  out.iterations = spent;
+  return false;
 }
 
 // Differentiated passes of kJacobianChunk columns (Jets with that many slots beside the cable-piece slots):
@@ -220,7 +264,8 @@ bool ForwardSolver::contactJacobian(const LoadCase& lc, const ShootingGrid& grid
 template <int NC>
 ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, const ContactSet& contacts,
                                                         WarmStart& st, PassRecord* record,
-                                                        std::vector<double>& gaps, bool refuse_inside) const {
+                                                        std::vector<double>& gaps, bool refuse_inside,
+                                                        bool escape_folds) const {
   using V = ceres::Jet<double, 2 * NC>;
   const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
   const double L = robot_.length();
@@ -468,9 +513,21 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
         accepted = search(M.ldlt().solve(Atb), 4);
       }
     }
+    bool at_fold = false;
+    if (!accepted && escape_folds) {
+      Attempt escaped;
+      at_fold = escapeFold<NC>(lc, contacts, st, record, gaps, A, active, z, dirs, escaped);
+      if (at_fold) {
+        escaped.iterations += a.iterations;
+        return escaped;
+      }
+      at_fold = escaped.iterations > 0;  // restarts were made: the Jacobian was that of a fold
+      a.iterations += escaped.iterations;
+    }
     if (!accepted) {
       a.status = SolveStatus::NotConverged;
       a.message = "the contact solve stalled (line search failed at residual " + std::to_string(a.residual) + ")";
+      if (at_fold) a.message += " at a fold of the equilibrium path; restarts past it did not converge";
       // Leave the record consistent with the last accepted iterate.
       evaluate(z, F, gaps, dirs, record);
       return a;

@@ -264,8 +264,9 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm, const Contact
       st.contact_forces.assign(n_nodes, 0.0);
       st.contact_jacobian.clear();
     }
-    // From the contact-free shape, a start inside a wall goes straight to the load continuation below.
-    Attempt att = newtonContact(lc, *contacts, st, &rec, gaps, !warm_contacts);
+    // From the contact-free shape, a start inside a wall goes straight to the load continuation below. A
+    // warm start (a sequence) may follow an equilibrium branch that ends at a fold: it may restart past it.
+    Attempt att = newtonContact(lc, *contacts, st, &rec, gaps, !warm_contacts, warm_contacts);
     sol.iterations += att.iterations;
     if (!att.converged && att.status != SolveStatus::InvalidInput && att.status != SolveStatus::FrictionLock) {
       // Too far from the solution (a deep penetration of the contact-free shape, or a warm start from far

@@ -108,9 +108,10 @@ class ForwardSolver {
   ShootingGrid contactGrid(const LoadCase& loads, const ContactSet& contacts,
                            const std::vector<char>& breakpoints) const;
   /// The contact solve on its own grids (contact_solver.cpp). With `refuse_inside`, a start without contact
-  /// forces whose centreline lies inside a wall is refused at once (status NotConverged).
+  /// forces whose centreline lies inside a wall is refused at once (status NotConverged). With
+  /// `escape_folds`, a stall at a fold of the equilibrium path restarts past the fold (escapeFold).
   Attempt newtonContact(const LoadCase& loads, const ContactSet& contacts, WarmStart& state, PassRecord* record,
-                        std::vector<double>& gaps, bool refuse_inside = false) const;
+                        std::vector<double>& gaps, bool refuse_inside = false, bool escape_folds = false) const;
   /// The values a differentiated pass computes besides its derivatives: those a value pass at z gives.
   struct PassValues {
     Eigen::VectorXd F;  ///< (scaled tip balance, g_i / L)
@@ -140,7 +141,15 @@ class ForwardSolver {
                        Attempt& attempt, PassValues* values = nullptr) const;
   template <int NC>
   Attempt newtonContactWith(const LoadCase& loads, const ContactSet& contacts, WarmStart& state,
-                            PassRecord* record, std::vector<double>& gaps, bool refuse_inside) const;
+                            PassRecord* record, std::vector<double>& gaps, bool refuse_inside,
+                            bool escape_folds) const;
+  /// A contact solve stalled at z with the exact reduced Jacobian A over the unknowns `active`: when A is
+  /// nearly singular (a fold), contact solves restarted from z + t v along its null direction v; true with
+  /// `out` and `state` of the first that converges.
+  template <int NC>
+  bool escapeFold(const LoadCase& loads, const ContactSet& contacts, WarmStart& state, PassRecord* record,
+                  std::vector<double>& gaps, const Eigen::MatrixXd& A, const std::vector<int>& active,
+                  const Eigen::VectorXd& z, const CableDirections& directions, Attempt& out) const;
   void fillContacts(const ContactSet& contacts, const WarmStart& state, const std::vector<double>& gaps,
                     Solution& sol) const;
   WarmStart straightStart(const LoadCase& loads) const;
