@@ -119,8 +119,10 @@ bool ForwardSolver::escapeFold(const LoadCase& lc, const ContactSet& contacts, W
 // nodes, which then takes one pass instead of two; a pass with eight slots costs about 1.2 of one with six
 // (docs/model.md §8). For a single-cable robot, 9 to 16 columns (an estimate's sensitivity: base, loaded
 // nodes and the uncertain quantities; a contact spread over several nodes) take one pass of sixteen, which
-// costs less than two of eight.
+// costs less than two of eight. Between them, 9 to 12 columns (an estimate's sensitivity with one or two
+// loaded nodes and three quantities) take a pass of twelve: a Jet operation costs about its slot count.
 constexpr int kJacobianChunk = 8;
+constexpr int kMidJacobianChunk = 12;
 constexpr int kWideJacobianChunk = 16;
 
 // The contact Newton iteration's constants (newtonContactWith, docs/model.md §6), measured on the case 1
@@ -152,11 +154,18 @@ bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, 
   for (int c0 = 0; c0 < mc;) {
     const int left = mc - c0;
     if constexpr (NC == 1) {
-      if (left > kJacobianChunk) {
+      if (left > kMidJacobianChunk) {
         if (!differentiateChunk<NC, kWideJacobianChunk>(lc, grid, contacts, dirs, z, columns, c0, seeds, rows, a,
                                                         c0 == 0 ? values : nullptr))
           return false;
         c0 += kWideJacobianChunk;
+        continue;
+      }
+      if (left > kJacobianChunk) {
+        if (!differentiateChunk<NC, kMidJacobianChunk>(lc, grid, contacts, dirs, z, columns, c0, seeds, rows, a,
+                                                       c0 == 0 ? values : nullptr))
+          return false;
+        c0 += kMidJacobianChunk;
         continue;
       }
     }
