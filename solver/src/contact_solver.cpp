@@ -82,12 +82,12 @@ constexpr double kFoldConditioning = 1e-5;  // sigma_min / sigma_max of a fold's
 constexpr double kFoldRestarts[] = {0.2, -0.2, 0.4, -0.4, 0.8, -0.8, 1.6, -1.6};  // scaled units of z
 
 template <int NC>
-bool ForwardSolver::escapeFold(const LoadCase& lc, const ContactSet& contacts, WarmStart& st, PassRecord* record,
+ForwardSolver::FoldEscape ForwardSolver::escapeFold(const LoadCase& lc, const ContactSet& contacts, WarmStart& st, PassRecord* record,
                                std::vector<double>& gaps, const Eigen::MatrixXd& A, const std::vector<int>& active,
                                const Eigen::VectorXd& z, const CableDirections& dirs, Attempt& out) const {
   const Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullV);
   const Eigen::VectorXd& sigma = svd.singularValues();
-  if (!(sigma[sigma.size() - 1] < kFoldConditioning * sigma[0])) return false;
+  if (!(sigma[sigma.size() - 1] < kFoldConditioning * sigma[0])) return FoldEscape::NotAFold;
   const Eigen::VectorXd v = svd.matrixV().col(A.cols() - 1);
   const int n = static_cast<int>(contacts.nodes().size());
   int spent = 0;
@@ -106,11 +106,11 @@ bool ForwardSolver::escapeFold(const LoadCase& lc, const ContactSet& contacts, W
     if (out.converged) {
       out.iterations = spent;
       st = std::move(restart);
-      return true;
+      return FoldEscape::Escaped;
     }
   }
   out.iterations = spent;
-  return false;
+  return FoldEscape::Failed;
 }
 
 // Differentiated passes of kJacobianChunk columns (Jets with that many slots beside the cable-piece slots):
@@ -118,9 +118,10 @@ bool ForwardSolver::escapeFold(const LoadCase& lc, const ContactSet& contacts, W
 // Eight, not six: the usual contact Jacobian holds the six base unknowns and one or two loaded or closed
 // nodes, which then takes one pass instead of two; a pass with eight slots costs about 1.2 of one with six
 // (docs/model.md §8). For a single-cable robot, 9 to 16 columns (an estimate's sensitivity: base, loaded
-// nodes and the uncertain quantities; a contact spread over several nodes) take one pass of sixteen, which
-// costs less than two of eight. Between them, 9 to 12 columns (an estimate's sensitivity with one or two
-// loaded nodes and three quantities) take a pass of twelve: a Jet operation costs about its slot count.
+// nodes and the uncertain quantities; a contact spread over several nodes) take one pass, which costs
+// less than two of eight: of twelve slots for 9 to 12 columns (an estimate's sensitivity with one or two
+// loaded nodes and three quantities), of sixteen for 13 to 16 (a Jet operation costs about its slot count;
+// the estimation step took 12 % fewer instructions with the pass of twelve, session 10).
 constexpr int kJacobianChunk = 8;
 constexpr int kMidJacobianChunk = 12;
 constexpr int kWideJacobianChunk = 16;
@@ -522,21 +523,18 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
         accepted = search(M.ldlt().solve(Atb), 4);
       }
     }
-    bool at_fold = false;
+    FoldEscape fold = FoldEscape::NotAFold;
     if (!accepted && escape_folds) {
       Attempt escaped;
-      at_fold = escapeFold<NC>(lc, contacts, st, record, gaps, A, active, z, dirs, escaped);
-      if (at_fold) {
-        escaped.iterations += a.iterations;
-        return escaped;
-      }
-      at_fold = escaped.iterations > 0;  // restarts were made: the Jacobian was that of a fold
-      a.iterations += escaped.iterations;
+      fold = escapeFold<NC>(lc, contacts, st, record, gaps, A, active, z, dirs, escaped);
+      escaped.iterations += a.iterations;
+      if (fold == FoldEscape::Escaped) return escaped;
+      a.iterations = escaped.iterations;
     }
     if (!accepted) {
       a.status = SolveStatus::NotConverged;
       a.message = "the contact solve stalled (line search failed at residual " + std::to_string(a.residual) + ")";
-      if (at_fold) a.message += " at a fold of the equilibrium path; restarts past it did not converge";
+      if (fold == FoldEscape::Failed) a.message += " at a fold of the equilibrium path; restarts past it did not converge";
       // Leave the record consistent with the last accepted iterate.
       evaluate(z, F, gaps, dirs, record);
       return a;

@@ -143,11 +143,12 @@ class ForwardSolver {
   Attempt newtonContactWith(const LoadCase& loads, const ContactSet& contacts, WarmStart& state,
                             PassRecord* record, std::vector<double>& gaps, bool refuse_inside,
                             bool escape_folds) const;
+  enum class FoldEscape { NotAFold, Escaped, Failed };
   /// A contact solve stalled at z with the exact reduced Jacobian A over the unknowns `active`: when A is
-  /// nearly singular (a fold), contact solves restarted from z + t v along its null direction v; true with
-  /// `out` and `state` of the first that converges.
+  /// nearly singular (a fold), contact solves restarted from z + t v along its null direction v; Escaped
+  /// with `out` and `state` of the first that converges, Failed (with the restarts' iterations in `out`).
   template <int NC>
-  bool escapeFold(const LoadCase& loads, const ContactSet& contacts, WarmStart& state, PassRecord* record,
+  FoldEscape escapeFold(const LoadCase& loads, const ContactSet& contacts, WarmStart& state, PassRecord* record,
                   std::vector<double>& gaps, const Eigen::MatrixXd& A, const std::vector<int>& active,
                   const Eigen::VectorXd& z, const CableDirections& directions, Attempt& out) const;
   void fillContacts(const ContactSet& contacts, const WarmStart& state, const std::vector<double>& gaps,
@@ -159,7 +160,7 @@ class ForwardSolver {
   Attempt continueLoads(const LoadCase& loads, WarmStart& state, Solution& sol, Solve solve) const;
 
   /// The contact-free grid of load cases without point loads (the grid depends on nothing else of a load
-  /// case), built once: a warm free-space solve is a single pass, and building its grid cost 4 % of it.
+  /// case), built once: a warm free-space solve is a single pass, and building its grid cost 4.6 % of it.
   const ShootingGrid& freeGrid(const LoadCase& loads, ShootingGrid& scratch) const;
 
   const Robot& robot_;
