@@ -5,6 +5,7 @@
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
+#include <type_traits>
 
 #include "contactrod/solver/forward_solver.hpp"
 #include "contactrod/solver/linear_complementarity.hpp"
@@ -152,28 +153,29 @@ bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, 
   const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
   const int mc = static_cast<int>(columns.size());
   rows.resize(m + 3, mc);
+  // One differentiated pass of K slots over columns [c0, c0 + K), then on to the next chunk.
+  auto pass = [&](auto slots, int& c0) {
+    constexpr int K = decltype(slots)::value;
+    const bool ok =
+        differentiateChunk<NC, K>(lc, grid, contacts, dirs, z, columns, c0, seeds, rows, a, c0 == 0 ? values : nullptr);
+    c0 += K;
+    return ok;
+  };
   for (int c0 = 0; c0 < mc;) {
     const int left = mc - c0;
+    bool ok = true;
     if constexpr (NC == 1) {
       if (left > kMidJacobianChunk) {
-        if (!differentiateChunk<NC, kWideJacobianChunk>(lc, grid, contacts, dirs, z, columns, c0, seeds, rows, a,
-                                                        c0 == 0 ? values : nullptr))
-          return false;
-        c0 += kWideJacobianChunk;
-        continue;
+        ok = pass(std::integral_constant<int, kWideJacobianChunk>{}, c0);
+      } else if (left > kJacobianChunk) {
+        ok = pass(std::integral_constant<int, kMidJacobianChunk>{}, c0);
+      } else {
+        ok = pass(std::integral_constant<int, kJacobianChunk>{}, c0);
       }
-      if (left > kJacobianChunk) {
-        if (!differentiateChunk<NC, kMidJacobianChunk>(lc, grid, contacts, dirs, z, columns, c0, seeds, rows, a,
-                                                       c0 == 0 ? values : nullptr))
-          return false;
-        c0 += kMidJacobianChunk;
-        continue;
-      }
+    } else {
+      ok = pass(std::integral_constant<int, kJacobianChunk>{}, c0);
     }
-    if (!differentiateChunk<NC, kJacobianChunk>(lc, grid, contacts, dirs, z, columns, c0, seeds, rows, a,
-                                                c0 == 0 ? values : nullptr))
-      return false;
-    c0 += kJacobianChunk;
+    if (!ok) return false;
   }
   return true;
 }
