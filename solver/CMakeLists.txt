@@ -8,9 +8,9 @@ contactrod_add_library(NAME contactrod_solver EXPORT_NAME solver
 # The shooting pass runs on ceres::Jet scalars, whose derivative part is an Eigen vector of 2 to 18
 # doubles. Inside the large pass functions GCC's default inlining limits left Eigen's loops over those
 # slots (each Jet sum, product and copy) as out-of-line calls. Wider limits inline them: the same results to
-# the last bit, a warm vsnc_wall contact solve 24.7 % fewer instructions and the estimation step about 35 %
-# less time (docs/model.md §8, session 10). Only the inlining heuristics change, not the arithmetic.
+# the last bit, a warm vsnc_wall contact solve 33 % fewer instructions and the estimation step about half
+# the time (docs/model.md §8, session 10). Only the inlining heuristics change, not the arithmetic.
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-  target_compile_options(contactrod_solver PRIVATE --param=large-function-growth=400
-                         --param=inline-unit-growth=200 --param=max-inline-insns-single=400)
+  target_compile_options(contactrod_solver PRIVATE --param=large-function-growth=800
+                         --param=inline-unit-growth=400 --param=max-inline-insns-single=400)
 endif()
