@@ -278,17 +278,78 @@ void loadInto(LoadedScene& into, const std::string& file) {
   into.loads = loadCases(into.scene);
 }
 
-struct SceneRun : LoadedScene {
-  std::vector<Solution> steps;
-  double force_scale = 0.0;
-  std::vector<std::string> failures;  ///< per-step violations of the checks every scene must pass
+/// The worst values of the checks below over the steps seen so far.
+struct EquilibriumChecks {
+  std::vector<std::string> failures;
   double worst_gap = 0.0, worst_complementarity = 0.0, worst_force_balance = 0.0, worst_moment_balance = 0.0;
 };
 
-/// Runs a scene and checks, at every converged step: no candidate node more than 1 um inside a wall,
-/// complementarity lambda_i |g_i| / (F_s L) < 1e-9 (F_s = EI_ref / L^2, the solver's force scale), and the
-/// global balance of forces and moments about the base (base reaction, every cable load on the tube, tip
-/// and point loads, every wall's node forces) to 1e-9 of the largest term.
+/// Checks a converged contact solution `sol` of `lc` on the candidate nodes `set`: no candidate node more
+/// than 1 um inside a wall, lambda_i >= 0 and complementarity lambda_i |g_i| / (F_s L) < 1e-9 (F_s = EI_ref
+/// / L^2, the solver's force scale), and the global balance of forces and moments about the base (base
+/// reaction, every cable load on the tube, tip and point loads, every wall's node forces) to 1e-9 of the
+/// largest term. Violations are appended to `out.failures`, prefixed with `at`.
+void checkEquilibrium(const Solution& sol, const LoadCase& lc, const ContactSet& set, double force_scale, double L,
+                      const std::string& at, EquilibriumChecks& out) {
+  auto nodeAt = [&](double s) -> Vec3 {
+    for (const RodNode& n : sol.nodes)
+      if (std::abs(n.s - s) < 1e-12) return n.position;
+    out.failures.push_back(at + "no node at s = " + std::to_string(s));
+    return Vec3::Zero();
+  };
+  const Vec3 p0 = lc.base_position;
+  Vec3 F = sol.base_force, M = sol.base_moment;
+  double scale_F = 0.0, scale_M = 0.0;
+  auto add = [&](const Vec3& f, const Vec3& x) {
+    F += f;
+    M += (x - p0).cross(f);
+    scale_F = std::max(scale_F, f.norm());
+    scale_M = std::max(scale_M, ((x - p0).cross(f)).norm());
+  };
+  for (const auto& guides : sol.guides)
+    for (std::size_t g = 0; g < guides.size(); ++g) {
+      const GuideState& gs = guides[g];
+      add(gs.tension_out * gs.t_out - gs.tension_in * gs.t_in, gs.point);
+      if (gs.continuous_after) {  // the resultant of a continuously routed span
+        add(guides[g + 1].tension_in * guides[g + 1].t_in, guides[g + 1].point);
+        add(-gs.tension_out * gs.t_out, gs.point);
+      }
+    }
+  add(lc.tip_force, sol.tip().position);
+  M += lc.tip_moment;
+  for (const PointLoad& pl : lc.point_loads) add(pl.force, nodeAt(pl.s));
+  if (sol.contact_force.size() != set.nodes().size()) {
+    out.failures.push_back(at + "contact forces do not match the candidate nodes");
+    return;
+  }
+  for (std::size_t i = 0; i < set.nodes().size(); ++i) {
+    const double lambda = sol.contact_force[i], gap = sol.contact_gap[i];
+    out.worst_gap = std::min(out.worst_gap, gap);
+    out.worst_complementarity = std::max(out.worst_complementarity, lambda * std::abs(gap) / (force_scale * L));
+    if (gap < -1e-6) out.failures.push_back(at + "penetration " + std::to_string(gap) + " m");
+    // lambda >= 0 to the scaled tolerance of the complementarity (phi(lambda/F_s, g/L) < 1e-11 leaves
+    // rounding-sized negative values on open nodes).
+    if (lambda < -1e-9 * force_scale) out.failures.push_back(at + "negative contact force " + std::to_string(lambda));
+    if (lambda * std::abs(gap) / (force_scale * L) > 1e-9)
+      out.failures.push_back(at + "complementarity " + std::to_string(lambda * std::abs(gap) / (force_scale * L)));
+    if (lambda > 0.0) {
+      const Vec3 p = nodeAt(set.nodes()[i].s);
+      add(lambda * set.walls()[set.nodes()[i].wall]->query(p).normal, p);
+    }
+  }
+  out.worst_force_balance = std::max(out.worst_force_balance, F.norm() / scale_F);
+  out.worst_moment_balance = std::max(out.worst_moment_balance, M.norm() / scale_M);
+  if (F.norm() > 1e-9 * scale_F) out.failures.push_back(at + "force balance " + std::to_string(F.norm() / scale_F));
+  if (M.norm() > 1e-9 * scale_M) out.failures.push_back(at + "moment balance " + std::to_string(M.norm() / scale_M));
+}
+
+/// A scene run with the worst values and the violations (per step) of the checks every scene must pass.
+struct SceneRun : LoadedScene, EquilibriumChecks {
+  std::vector<Solution> steps;
+  double force_scale = 0.0;
+};
+
+/// Runs a scene and checks every converged step with checkEquilibrium.
 SceneRun runScene(const std::string& file) {
   SceneRun run;
   loadInto(run, file);
@@ -309,57 +370,7 @@ SceneRun runScene(const std::string& file) {
       run.failures.push_back(at + "not converged: " + sol.message);
       continue;
     }
-    auto nodeAt = [&](double s) -> Vec3 {
-      for (const RodNode& n : sol.nodes)
-        if (std::abs(n.s - s) < 1e-12) return n.position;
-      run.failures.push_back(at + "no node at s = " + std::to_string(s));
-      return Vec3::Zero();
-    };
-    const Vec3 p0 = lc.base_position;
-    Vec3 F = sol.base_force, M = sol.base_moment;
-    double scale_F = 0.0, scale_M = 0.0;
-    auto add = [&](const Vec3& f, const Vec3& x) {
-      F += f;
-      M += (x - p0).cross(f);
-      scale_F = std::max(scale_F, f.norm());
-      scale_M = std::max(scale_M, ((x - p0).cross(f)).norm());
-    };
-    for (const auto& guides : sol.guides)
-      for (std::size_t g = 0; g < guides.size(); ++g) {
-        const GuideState& gs = guides[g];
-        add(gs.tension_out * gs.t_out - gs.tension_in * gs.t_in, gs.point);
-        if (gs.continuous_after) {  // the resultant of a continuously routed span
-          add(guides[g + 1].tension_in * guides[g + 1].t_in, guides[g + 1].point);
-          add(-gs.tension_out * gs.t_out, gs.point);
-        }
-      }
-    add(lc.tip_force, sol.tip().position);
-    M += lc.tip_moment;
-    for (const PointLoad& pl : lc.point_loads) add(pl.force, nodeAt(pl.s));
-    const ContactSet& set = nav.contactSet();
-    if (sol.contact_force.size() != set.nodes().size()) {
-      run.failures.push_back(at + "contact forces do not match the candidate nodes");
-      continue;
-    }
-    for (std::size_t i = 0; i < set.nodes().size(); ++i) {
-      const double lambda = sol.contact_force[i], gap = sol.contact_gap[i];
-      run.worst_gap = std::min(run.worst_gap, gap);
-      run.worst_complementarity = std::max(run.worst_complementarity, lambda * std::abs(gap) / (run.force_scale * L));
-      if (gap < -1e-6) run.failures.push_back(at + "penetration " + std::to_string(gap) + " m");
-      // lambda >= 0 to the scaled tolerance of the complementarity (phi(lambda/F_s, g/L) < 1e-11 leaves
-      // rounding-sized negative values on open nodes).
-      if (lambda < -1e-9 * run.force_scale) run.failures.push_back(at + "negative contact force " + std::to_string(lambda));
-      if (lambda * std::abs(gap) / (run.force_scale * L) > 1e-9)
-        run.failures.push_back(at + "complementarity " + std::to_string(lambda * std::abs(gap) / (run.force_scale * L)));
-      if (lambda > 0.0) {
-        const Vec3 p = nodeAt(set.nodes()[i].s);
-        add(lambda * set.walls()[set.nodes()[i].wall]->query(p).normal, p);
-      }
-    }
-    run.worst_force_balance = std::max(run.worst_force_balance, F.norm() / scale_F);
-    run.worst_moment_balance = std::max(run.worst_moment_balance, M.norm() / scale_M);
-    if (F.norm() > 1e-9 * scale_F) run.failures.push_back(at + "force balance " + std::to_string(F.norm() / scale_F));
-    if (M.norm() > 1e-9 * scale_M) run.failures.push_back(at + "moment balance " + std::to_string(M.norm() / scale_M));
+    checkEquilibrium(sol, lc, nav.contactSet(), run.force_scale, L, at, run);
   }
   std::printf("  %s: min gap %.3g m, complementarity %.3g, balance force %.3g moment %.3g\n", file.c_str(),
               run.worst_gap, run.worst_complementarity, run.worst_force_balance, run.worst_moment_balance);
@@ -493,16 +504,11 @@ TEST(CaseScenes, Case1WallBranchEndingAtAFoldRestartsPastIt) {
   ASSERT_GT(on_branch.contact_force.back(), 0.25);  // the tip node alone on the wall
   const Solution past = solver.solve(last, warm, &contacts);
   ASSERT_TRUE(past.converged()) << past.message;
-  EXPECT_LT(past.residual, options.tolerance);
   // More force on the tip than the first branch can carry: the equilibrium is on the branch past the fold.
   EXPECT_GT(past.contact_force.back(), 0.3285);
-  const double L = scene.robot->length();
-  for (std::size_t i = 0; i < contacts.nodes().size(); ++i) {
-    const double lambda = past.contact_force[i], gap = past.contact_gap[i];
-    EXPECT_GE(gap, -1e-6) << "node " << i;
-    EXPECT_GE(lambda, -1e-9 * solver.forceScale()) << "node " << i;
-    EXPECT_LT(lambda * std::abs(gap) / (solver.forceScale() * L), 1e-9) << "node " << i;
-  }
+  EquilibriumChecks checks;
+  checkEquilibrium(past, last, contacts, solver.forceScale(), scene.robot->length(), "past the fold: ", checks);
+  for (const std::string& f : checks.failures) ADD_FAILURE() << f;
   std::printf("  past the fold: tip node %.4f N on the wall, corner %.4f N, %d iterations\n",
               past.contact_force.back(), force(past, "corner"), past.iterations);
 }

@@ -83,9 +83,11 @@ constexpr double kFoldConditioning = 1e-5;  // sigma_min / sigma_max of a fold's
 constexpr double kFoldRestarts[] = {0.2, -0.2, 0.4, -0.4, 0.8, -0.8, 1.6, -1.6};  // scaled units of z
 
 template <int NC>
-ForwardSolver::FoldEscape ForwardSolver::escapeFold(const LoadCase& lc, const ContactSet& contacts, WarmStart& st, PassRecord* record,
-                               std::vector<double>& gaps, const Eigen::MatrixXd& A, const std::vector<int>& active,
-                               const Eigen::VectorXd& z, const CableDirections& dirs, Attempt& out) const {
+ForwardSolver::FoldEscape ForwardSolver::escapeFold(const LoadCase& lc, const ContactSet& contacts, WarmStart& st,
+                                                    PassRecord* record, std::vector<double>& gaps,
+                                                    const Eigen::MatrixXd& A, const std::vector<int>& active,
+                                                    const Eigen::VectorXd& z, const CableDirections& dirs,
+                                                    Attempt& out) const {
   const Eigen::JacobiSVD<Eigen::MatrixXd> svd(A, Eigen::ComputeFullV);
   const Eigen::VectorXd& sigma = svd.singularValues();
   if (!(sigma[sigma.size() - 1] < kFoldConditioning * sigma[0])) return FoldEscape::NotAFold;
@@ -99,7 +101,8 @@ ForwardSolver::FoldEscape ForwardSolver::escapeFold(const LoadCase& lc, const Co
     restart.E0 = zt.head<3>() * force_scale_;
     restart.M0 = zt.segment<3>(3) * moment_scale_;
     restart.contact_forces.resize(static_cast<std::size_t>(n));
-    for (int i = 0; i < n; ++i) restart.contact_forces[static_cast<std::size_t>(i)] = std::max(0.0, zt[6 + i]) * force_scale_;
+    for (int i = 0; i < n; ++i)
+      restart.contact_forces[static_cast<std::size_t>(i)] = std::max(0.0, zt[6 + i]) * force_scale_;
     restart.directions = dirs;
     restart.contact_jacobian.clear();
     out = newtonContactWith<NC>(lc, contacts, restart, record, gaps, false, false);
