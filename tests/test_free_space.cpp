@@ -389,6 +389,82 @@ TEST(PieceAcceptance, MeasuredContractionKeepsTheShapeOfConvergedPieces) {
   EXPECT_GT(loosest, ForwardOptions{}.piece_tolerance);
 }
 
+/// One value pass at a converged state with P local unknowns per piece (shooting_pass.hpp): P = 2 the
+/// general pass, P = 1 the planar one. Returns the recorded node positions.
+template <int P>
+std::vector<Vec3> valuePassNodes(const Robot& robot, const LoadCase& lc, const WarmStart& at, PassOutput& out) {
+  using J = ceres::Jet<double, P>;
+  const ShootingGrid grid = ShootingGrid::build(robot, lc, robot.length() / 48.0);
+  Vec3T<J> E0 = at.E0.cast<J>(), M0 = at.M0.cast<J>(), EL, ML;
+  PassRecord record;
+  out = shoot<0, P, P>(robot, grid, lc, at.directions, E0, M0, EL, ML, &record, ForwardOptions{}.piece_tolerance);
+  std::vector<Vec3> nodes;
+  for (const RodNode& n : record.nodes) nodes.push_back(n.position);
+  return nodes;
+}
+
+TEST(PlanarPass, AgreesWithTheGeneralPassOnAMirrorSymmetricRobot) {
+  // The vsnc robot bends in its body x-z plane: a planar pass (one local unknown per piece, its angle in
+  // that plane) must reproduce the general pass (two per piece) to rounding, node by node, from the same
+  // warm start of a loaded step whose pieces need re-integration.
+  const Robot robot = Robot::build(vsnc(niti(), 0.15));
+  const ForwardSolver solver(robot);
+  WarmStart warm;
+  ASSERT_TRUE(solver.solve(tension(4.0), warm).converged());
+  const LoadCase next = tension(4.4);
+  PassOutput general, planar;
+  const std::vector<Vec3> a = valuePassNodes<2>(robot, next, warm, general);
+  const std::vector<Vec3> b = valuePassNodes<1>(robot, next, warm, planar);
+  ASSERT_TRUE(general.ok && planar.ok) << planar.message;
+  ASSERT_EQ(a.size(), b.size());
+  double worst = 0.0;
+  for (std::size_t i = 0; i < a.size(); ++i) worst = std::max(worst, (a[i] - b[i]).norm());
+  EXPECT_LT(worst, 1e-15);
+  EXPECT_GT((a.back() - robot.length() * Vec3::UnitZ()).norm(), 1e-3);  // really bent
+}
+
+TEST(PlanarPass, RefusesAPieceThatLeavesTheBendingPlane) {
+  // A cable off the x-z plane (45 degrees round the axis) bends the tube out of it: the planar pass must
+  // stop at the first piece (off_plane), and the forward solver then solves it with the general pass.
+  RobotDescription d = vsnc(niti(), 0.15);
+  d.cables[0].offset = Eigen::Vector2d(0.5e-3, 0.5e-3);
+  const Robot robot = Robot::build(d);
+  const ForwardSolver solver(robot);
+  WarmStart warm;
+  const Solution sol = solver.solve(tension(2.0), warm);
+  ASSERT_TRUE(sol.converged()) << sol.message;
+  EXPECT_GT(std::abs(sol.tip().position.y()), 1e-5);
+  PassOutput planar;
+  valuePassNodes<1>(robot, tension(2.0), warm, planar);
+  EXPECT_FALSE(planar.ok);
+  EXPECT_TRUE(planar.off_plane);
+}
+
+TEST(PlanarPass, ARotatedBaseRotatesTheWholeShape) {
+  // The bending plane is the base's x-z plane: with the base turned and tilted (and moved), every node is
+  // the turned node of the unrotated solve, and an out-of-plane tip force (which the planar pass may not
+  // take) still converges.
+  const Robot robot = Robot::build(vsnc(niti(), 0.15));
+  const ForwardSolver solver(robot);
+  const Solution upright = solver.solve(tension(3.0));
+  LoadCase turned = tension(3.0);
+  turned.base_orientation = quatFromAxisAngle(Vec3(0.3, -0.5, 1.0), 0.7);
+  turned.base_position = Vec3(0.01, -0.02, 0.03);
+  const Solution rotated = solver.solve(turned);
+  ASSERT_TRUE(upright.converged() && rotated.converged());
+  ASSERT_EQ(upright.nodes.size(), rotated.nodes.size());
+  const Mat3 R = quatToRotation(turned.base_orientation);
+  double worst = 0.0;
+  for (std::size_t i = 0; i < upright.nodes.size(); ++i)
+    worst = std::max(worst, (turned.base_position + R * upright.nodes[i].position - rotated.nodes[i].position).norm());
+  EXPECT_LT(worst, 1e-12);
+  LoadCase pushed = tension(3.0);
+  pushed.tip_force = Vec3(0.0, 0.02, 0.0);
+  const Solution off = solver.solve(pushed);
+  ASSERT_TRUE(off.converged()) << off.message;
+  EXPECT_GT(std::abs(off.tip().position.y()), 1e-5);
+}
+
 TEST(Status, WrongInputIsAStatusNotAResult) {
   const Robot robot = Robot::build(vsnc(niti(), 0.15));
   LoadCase lc;

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <optional>
+#include <type_traits>
 
 namespace contactrod {
 namespace {
@@ -38,6 +39,56 @@ ForwardSolver::ForwardSolver(const Robot& robot, ForwardOptions options) : robot
   force_scale_ = EI / (L * L);
   moment_scale_ = EI / L;
   unloaded_grid_ = ShootingGrid::build(robot_, LoadCase{}, options_.max_step);
+  mirror_symmetric_ = mirrorSymmetric();
+}
+
+bool ForwardSolver::mirrorSymmetric() const {
+  // The reflection y -> -y maps the rod's equations to themselves when nothing of the robot has a y
+  // offset: the law (constitutive.hpp) is diagonal in the body frame, so it commutes with the reflection
+  // once the centroid has no y and the rest curvature (an axial vector) no x or z component.
+  for (const CableRoute& c : robot_.cables())
+    if (c.offset.y() != 0.0) return false;
+  for (const Portion& p : robot_.portions())
+    if (p.law.centroid.y() != 0.0 || p.law.rest_curvature.x() != 0.0 || p.law.rest_curvature.z() != 0.0)
+      return false;
+  return true;
+}
+
+bool ForwardSolver::planar(const LoadCase& lc, const Vec3& E0, const Vec3& M0) const {
+  if (!mirror_symmetric_) return false;
+  // Forces in the plane (no component along its normal y_w), moments along y_w, to rounding.
+  const Vec3 normal = quatToRotation(lc.base_orientation).col(1);
+  constexpr double kRound = 1e-14;
+  auto inPlane = [&](const Vec3& f) { return std::abs(f.dot(normal)) <= kRound * f.norm(); };
+  auto alongNormal = [&](const Vec3& m) { return m.cross(normal).norm() <= kRound * m.norm(); };
+  if (!inPlane(lc.tip_force) || !inPlane(E0) || !alongNormal(lc.tip_moment) || !alongNormal(M0)) return false;
+  for (const PointLoad& p : lc.point_loads)
+    if (!inPlane(p.force)) return false;
+  return true;
+}
+
+template <int NC>
+PassOutput ForwardSolver::valuePass(const LoadCase& lc, const ShootingGrid& grid, const CableDirections& directions,
+                                    const Vec3& E0, const Vec3& M0, Vec3& E_tip, Vec3& M_tip,
+                                    PassRecord* record) const {
+  auto run = [&](auto jet, auto pieces) {
+    using V = decltype(jet);
+    constexpr int P = decltype(pieces)::value;
+    Vec3T<V> E = E0.cast<V>(), M = M0.cast<V>(), EL, ML;
+    const PassOutput out = shoot<0, P * NC, P>(robot_, grid, lc, directions, E, M, EL, ML, record,
+                                               options_.piece_tolerance);
+    for (int i = 0; i < 3; ++i) {
+      E_tip[i] = EL[i].a;
+      M_tip[i] = ML[i].a;
+    }
+    return out;
+  };
+  // A planar pass carries one local slot per piece instead of two (a 2-slot Jet to a 1-slot one).
+  if (planar(lc, E0, M0)) {
+    PassOutput out = run(ceres::Jet<double, NC>(), std::integral_constant<int, 1>());
+    if (!out.off_plane) return out;
+  }
+  return run(ceres::Jet<double, 2 * NC>(), std::integral_constant<int, 2>());
 }
 
 const ShootingGrid& ForwardSolver::freeGrid(const LoadCase& lc, ShootingGrid& scratch) const {
@@ -92,17 +143,14 @@ ForwardSolver::Attempt ForwardSolver::newton(const LoadCase& lc, const ShootingG
 template <int NC>
 ForwardSolver::Attempt ForwardSolver::newtonWith(const LoadCase& lc, const ShootingGrid& grid, WarmStart& st,
                                                  PassRecord* record) const {
-  constexpr int kLocal = 2 * NC;
-  using V = ceres::Jet<double, kLocal>;
   Attempt a;
   Eigen::Matrix<double, 6, 1> y;
   y << st.E0 / force_scale_, st.M0 / moment_scale_;
   for (int it = 0; it <= options_.max_iterations; ++it) {
     a.iterations = it;
     const Vec3 E0d = y.head<3>() * force_scale_, M0d = y.tail<3>() * moment_scale_;
-    Vec3T<V> E0 = E0d.cast<V>(), M0 = M0d.cast<V>(), EL, ML;
-    const PassOutput pass =
-        shoot<0, kLocal>(robot_, grid, lc, st.directions, E0, M0, EL, ML, record, options_.piece_tolerance);
+    Vec3 EL, ML;
+    const PassOutput pass = valuePass<NC>(lc, grid, st.directions, E0d, M0d, EL, ML, record);
     if (!pass.ok) {
       a.status = pass.failure;
       a.message = pass.message;
@@ -110,8 +158,8 @@ ForwardSolver::Attempt ForwardSolver::newtonWith(const LoadCase& lc, const Shoot
     }
     Eigen::Matrix<double, 6, 1> r;
     for (int i = 0; i < 3; ++i) {
-      r[i] = (EL[i].a - lc.tip_force[i]) / force_scale_;
-      r[3 + i] = (ML[i].a - lc.tip_moment[i]) / moment_scale_;
+      r[i] = (EL[i] - lc.tip_force[i]) / force_scale_;
+      r[3 + i] = (ML[i] - lc.tip_moment[i]) / moment_scale_;
     }
     a.residual = r.lpNorm<Eigen::Infinity>();
     a.piece_residual = pass.piece_residual;

@@ -101,6 +101,17 @@ class ForwardSolver {
                                                       const WarmStart& state,
                                                       const Eigen::Matrix<double, 6, 1>& y) const;
   int jetCables() const;
+  /// The robot is mirror-symmetric about its body x-z plane (every cable offset and section centroid in
+  /// it, no rest curvature out of it): a planar value pass may then solve it (shooting_pass.hpp, P = 1).
+  bool mirrorSymmetric() const;
+  /// ... and so are the loads and the base unknowns (E0, M0) of a pass: forces in that plane, moments
+  /// normal to it, which keeps the whole shape in the plane.
+  bool planar(const LoadCase& loads, const Vec3& E0, const Vec3& M0) const;
+  /// The value pass of newtonWith: planar (one local slot per piece) where planar() holds and its pieces
+  /// stay in the plane, else general. Returns the tip values E(L), M(L).
+  template <int NC>
+  PassOutput valuePass(const LoadCase& loads, const ShootingGrid& grid, const CableDirections& directions,
+                       const Vec3& E0, const Vec3& M0, Vec3& E_tip, Vec3& M_tip, PassRecord* record) const;
   /// Flags of the candidate nodes with a force in z = (E0/F_s, M0/M_s, lambda/F_s).
   static std::vector<char> loadedNodes(const Eigen::VectorXd& z, int nodes);
   /// The grid of a contact solve whose flagged nodes are breakpoints (contact_solver.cpp, "dense gaps");
@@ -167,6 +178,7 @@ class ForwardSolver {
   ForwardOptions options_;
   double force_scale_ = 1.0, moment_scale_ = 1.0;
   ShootingGrid unloaded_grid_;
+  bool mirror_symmetric_ = false;
 };
 
 }  // namespace contactrod

@@ -81,6 +81,7 @@ struct PassOutput {
   std::string message;
   CableDirections directions;  ///< the converged piece directions of this pass (body frames)
   double piece_residual = 0.0;  ///< largest local chord mismatch before its final correction
+  bool off_plane = false;       ///< a planar pass (P = 1) met a piece that left the bending plane
 };
 
 /// Derivative slots of the uncertain model quantities (MODEL.md §8) in a Jacobian pass: each seeded

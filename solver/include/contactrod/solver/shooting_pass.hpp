@@ -1,7 +1,8 @@
 #pragma once
 // The shooting pass itself (included by shooting.hpp). Written for ceres::Jet<double, N>: the first B
-// slots carry d/d(E0, M0) (B = 6 for a Jacobian pass, 0 for a value pass), the remaining N - B = 2 per
-// discretely routed cable carry the local piece-direction unknowns of the piece being solved.
+// slots carry d/d(E0, M0) (B = 6 for a Jacobian pass, 0 for a value pass), the remaining N - B = P per
+// discretely routed cable carry the local piece-direction unknowns of the piece being solved: P = 2 in
+// general, P = 1 in a planar pass (a robot and loads mirror-symmetric about the body x-z plane).
 #include <Eigen/LU>
 #include <algorithm>
 #include <limits>
@@ -81,11 +82,21 @@ inline std::pair<Vec3, Vec3> tangentBasis(const Vec3& d) {
   return {e1, d.cross(e1)};
 }
 
-template <int B, int N>
+/// The same for a direction d in the body x-z plane: the in-plane tangent y x d first, then the plane's
+/// normal y, along which a mirror-symmetric piece has no mismatch (the planar pass checks that it has none).
+inline std::pair<Vec3, Vec3> planarBasis(const Vec3& d) {
+  return {Vec3::UnitY().cross(d).normalized(), Vec3::UnitY()};
+}
+
+/// P local unknowns per piece: 2, the direction on the unit sphere, or 1 in a planar pass, its angle in
+/// the body x-z plane (docs/model.md §5, "planar passes").
+template <int B, int N, int P = 2>
 class ShootingPass {
+  static_assert(P == 1 || P == 2, "a piece direction has one (planar) or two local unknowns");
+
  public:
   using J = ceres::Jet<double, N>;
-  static constexpr int kMaxPieces = (N - B) / 2;
+  static constexpr int kMaxPieces = (N - B) / P;
 
   ShootingPass(const Robot& robot, const ShootingGrid& grid, const LoadCase& lc, const CableDirections& guesses,
                PassRecord* record, double piece_tolerance, const ParameterSeeds* seeds = nullptr)
@@ -293,7 +304,8 @@ class ShootingPass {
       warm_dir[j] = out_.directions[pieces[j].cable][pieces[j].guide].normalized();
       change[j] = pieceChange(pieces[j].cable, start_portion);
       const PieceChange& pc = piece_change_[change[j]];
-      const Vec3 guess = pc.valid ? Vec3((warm_dir[j] + pc.change).normalized()) : warm_dir[j];
+      Vec3 guess = pc.valid ? Vec3((warm_dir[j] + pc.change).normalized()) : warm_dir[j];
+      if constexpr (P == 1) guess = Vec3(guess.x(), 0.0, guess.z()).normalized();  // into the bending plane
       dir_body[j] = guess.template cast<J>();
     }
     next.clear();
@@ -322,9 +334,9 @@ class ShootingPass {
       for (int j = 0; j < m; ++j) {
         Vec3 dv;
         for (int i = 0; i < 3; ++i) dv[i] = dir_body[j][i].a;
-        basis[j] = tangentBasis(dv);
-        J a1(0.0, B + 2 * j), a2(0.0, B + 2 * j + 1);
-        const Vec3T<J> w = dir_body[j] + a1 * basis[j].first.cast<J>() + a2 * basis[j].second.cast<J>();
+        basis[j] = pieceBasis(dv);
+        Vec3T<J> w = dir_body[j] + J(0.0, B + P * j) * basis[j].first.cast<J>();
+        if constexpr (P == 2) w += J(0.0, B + 2 * j + 1) * basis[j].second.cast<J>();
         d[j] = w / w.norm();
         if (!openPiece(st, pieces[j], mulMat(st.R, d[j]))) {
           next.clear();
@@ -363,22 +375,29 @@ class ShootingPass {
       // Residual g = chord - d(alpha) in the tangent plane of d(0), its local Jacobian and y-derivatives.
       // It also vanishes for a chord opposite to d: such an inverted piece (an overshooting iterate) is
       // treated like a failed step.
-      LocalVector g(2 * m);
-      LocalMatrix Jl(2 * m, 2 * m);
-      GainMatrix<B> Gy(2 * m, B);
+      LocalVector g(P * m);
+      LocalMatrix Jl(P * m, P * m);
+      GainMatrix<B> Gy(P * m, B);
       bool inverted = false;
       for (const Closing& c : closed) {
         const int j = pieceIndex(pieces, c.cable);
         inverted = inverted || c.chord_body.dot(d[j]).a < 0.5;
         const Vec3T<J> diff = c.chord_body - d[j];
-        const J g1 = diff.dot(basis[j].first.cast<J>()), g2 = diff.dot(basis[j].second.cast<J>());
-        g[2 * j] = g1.a;
-        g[2 * j + 1] = g2.a;
-        Jl.row(2 * j) = g1.v.segment(B, 2 * m).transpose();
-        Jl.row(2 * j + 1) = g2.v.segment(B, 2 * m).transpose();
-        if constexpr (B > 0) {
-          Gy.row(2 * j) = g1.v.template head<B>().transpose();
-          Gy.row(2 * j + 1) = g2.v.template head<B>().transpose();
+        for (int k = 0; k < P; ++k) {
+          const J gk = diff.dot((k == 0 ? basis[j].first : basis[j].second).template cast<J>());
+          g[P * j + k] = gk.a;
+          Jl.row(P * j + k) = gk.v.segment(B, P * m).transpose();
+          if constexpr (B > 0) Gy.row(P * j + k) = gk.v.template head<B>().transpose();
+        }
+        if constexpr (P == 1) {
+          // The mismatch normal to the bending plane is not an unknown here: it must vanish (to the
+          // rounding of a mirror-symmetric problem), or the caller repeats the pass with P = 2.
+          if (!(std::abs(diff.dot(basis[j].second.template cast<J>()).a) <= piece_tol_ * piece_tol_)) {
+            fail(SolveStatus::InvalidInput, "a cable piece left the bending plane of a planar pass");
+            out_.off_plane = true;
+            next.clear();
+            return;
+          }
         }
       }
       LocalVector shift;
@@ -434,7 +453,7 @@ class ShootingPass {
       stepped_from = damping == 1.0 ? best_g : -1.0;
       std::vector<std::pair<Vec3, Vec3>>& best_basis = best_basis_;
       best_basis.resize(m);
-      for (int j = 0; j < m; ++j) best_basis[j] = tangentBasis(values(best_dir[j]));
+      for (int j = 0; j < m; ++j) best_basis[j] = pieceBasis(values(best_dir[j]));
       // Newton step on the directions, carrying the y-derivatives of the step (implicit function).
       for (int j = 0; j < m; ++j) {
         Vec3T<J> w = best_dir[j];
@@ -442,10 +461,12 @@ class ShootingPass {
           J step(0.0);
           const Vec3& e1 = best_basis[j].first;
           const Vec3& e2 = best_basis[j].second;
-          step.a = damping * (best_shift[2 * j] * e1[i] + best_shift[2 * j + 1] * e2[i]);
-          if constexpr (B > 0)
-            step.v.template head<B>() =
-                damping * (best_gain.row(2 * j) * e1[i] + best_gain.row(2 * j + 1) * e2[i]).transpose();
+          step.a = damping * best_shift[P * j] * e1[i];
+          if constexpr (B > 0) step.v.template head<B>() = damping * best_gain.row(P * j).transpose() * e1[i];
+          if constexpr (P == 2) {
+            step.a += damping * best_shift[2 * j + 1] * e2[i];
+            if constexpr (B > 0) step.v.template head<B>() += damping * best_gain.row(2 * j + 1).transpose() * e2[i];
+          }
           w[i] -= step;
         }
         dir_body[j] = w / w.norm();
@@ -459,6 +480,11 @@ class ShootingPass {
   /// Jl gives non-finite results, which the caller rejects.
   static void solveLocal(const LocalMatrix& Jl, const LocalVector& g, const GainMatrix<B>& Gy, LocalVector& shift,
                          GainMatrix<B>& gain) {
+    if (Jl.rows() == 1) {  // one planar piece
+      shift = g / Jl(0, 0);
+      gain = Gy / Jl(0, 0);
+      return;
+    }
     if (Jl.rows() == 2) {
       const double det = Jl(0, 0) * Jl(1, 1) - Jl(0, 1) * Jl(1, 0);
       Eigen::Matrix2d inv;
@@ -471,6 +497,11 @@ class ShootingPass {
     const Eigen::PartialPivLU<LocalMatrix> lu(Jl);
     shift = lu.solve(g);
     gain = lu.solve(Gy);
+  }
+
+  static std::pair<Vec3, Vec3> pieceBasis(const Vec3& d) {
+    if constexpr (P == 1) return planarBasis(d);
+    return tangentBasis(d);
   }
 
   static int pieceIndex(const std::vector<Opening>& pieces, int cable) {
@@ -914,12 +945,12 @@ class ShootingPass {
 /// One shooting pass with Jet<double, N> scalars whose first B slots are d/d(E0, M0). Returns the tip values E(L), M(L) for the unknowns
 /// (E0, M0); `record` receives nodes, guides and strains. `piece_tolerance` is the local chord mismatch
 /// below which a piece is accepted with its first-order correction.
-template <int B, int N>
+template <int B, int N, int P = 2>
 PassOutput shoot(const Robot& robot, const ShootingGrid& grid, const LoadCase& lc, const CableDirections& guesses,
                  const Vec3T<ceres::Jet<double, N>>& E0, const Vec3T<ceres::Jet<double, N>>& M0,
                  Vec3T<ceres::Jet<double, N>>& E_tip, Vec3T<ceres::Jet<double, N>>& M_tip, PassRecord* record,
                  double piece_tolerance) {
-  detail::ShootingPass<B, N> pass(robot, grid, lc, guesses, record, piece_tolerance);
+  detail::ShootingPass<B, N, P> pass(robot, grid, lc, guesses, record, piece_tolerance);
   return pass.execute(E0, M0, E_tip, M_tip);
 }
 
