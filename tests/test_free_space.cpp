@@ -316,6 +316,32 @@ TEST(VsncRobot, SuperelasticNotchesBendPast150DegreesFromStraight) {
   EXPECT_LT(peak, 0.08);  // inside the recoverable range of NiTi (MODEL.md §9)
 }
 
+TEST(VsncRobot, DefaultGridErrorIsThatOfOneStepPerCutNearClosure) {
+  // The free-space grid's accuracy on the reference robot, against a 32x finer grid (converged to 1e-8 m):
+  // far from notch closure the default grid (L/48: one step per cut portion in sections A and B) is exact
+  // to 1e-9 m; at the last step of the vsnc ramp, with sections A and B near closure (the law is only C1
+  // there), it is 3.45 um off (1.3e-4 L) and two steps per cut (max_step 0.3 mm) bring it to 0.29 um
+  // (docs/model.md §7). Bounds: the measured errors with a margin of 1.5.
+  const Robot robot = Robot::build(vsnc(niti(), 0.15));
+  const double L = robot.length();
+  ForwardOptions fine, halved;
+  fine.max_step = L / 48.0 / 32.0;
+  halved.max_step = 0.3e-3;
+  auto tipError = [&](double T, const ForwardOptions& options) {
+    const Solution a = ForwardSolver(robot, options).solve(tension(T));
+    const Solution ref = ForwardSolver(robot, fine).solve(tension(T));
+    EXPECT_TRUE(a.converged() && ref.converged());
+    return (a.tip().position - ref.tip().position).norm();
+  };
+  const double low = tipError(2.0, ForwardOptions{}), high = tipError(4.4, ForwardOptions{});
+  const double refined = tipError(4.4, halved);
+  std::printf("  default grid: %.2e m at 2 N, %.2e m at 4.4 N; max_step 0.3 mm: %.2e m at 4.4 N\n", low, high,
+              refined);
+  EXPECT_LT(low, 1e-8);
+  EXPECT_LT(high, 1.5 * 3.45e-6);
+  EXPECT_LT(refined, 1.5 * 0.29e-6);
+}
+
 TEST(VsncRobot, NotchesCloseInsteadOfFoldingThrough) {
   // Far past the working range every notch is shut: each cut portion stops near its closing angle
   // h / (r_o - x_c) instead of folding through (docs/model.md, notch closure).

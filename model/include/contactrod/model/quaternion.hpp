@@ -20,28 +20,32 @@ EIGEN_ALWAYS_INLINE QuatT<T> quatMultiply(const QuatT<T>& a, const QuatT<T>& b) 
 }
 
 /// exp of a rotation vector Omega (rad): (cos(|Omega|/2), sin(|Omega|/2) Omega/|Omega|). Integration steps
-/// turn by well under 0.6 rad, where the Taylor series to (|Omega|/2)^16 is exact to rounding and needs no
-/// square root or trigonometric call (and has no singular derivative at zero).
+/// turn by well under 0.6 rad, where a Taylor series is exact to rounding and needs no square root or
+/// trigonometric call (and has no singular derivative at zero).
 template <typename T>
 QuatT<T> quatExp(const Vec3T<T>& omega) {
   const T th2 = omega.squaredNorm();
   QuatT<T> q;
   T half_sinc;  // sin(th/2)/th
   if (valueOf(th2) < 0.36) {
-    const double x2 = valueOf(th2) / 4.0;  // (th/2)^2
-    // cos x = sum (-1)^k x^2k/(2k)!, sin x / x = sum (-1)^k x^2k/(2k+1)!, Horner in x^2 to k = 8, in
+    const double x2 = valueOf(th2) / 4.0;  // (th/2)^2 < 0.09
+    // cos x = sum (-1)^k x^2k/(2k)!, sin x / x = sum (-1)^k x^2k/(2k+1)!, Horner in x^2 to k = K, in
     // doubles with the derivatives d/d(x^2) alongside; the Jet gets them by the chain rule
-    // (d(x^2)/d(th^2) = 1/4).
-    double c = 1.0 / 20922789888000.0, sc = 1.0 / 355687428096000.0, dc = 0.0, dsc = 0.0;
-    const double cos_coeff[8] = {-1.0 / 87178291200.0, 1.0 / 479001600.0, -1.0 / 3628800.0, 1.0 / 40320.0,
-                                 -1.0 / 720.0,         1.0 / 24.0,        -1.0 / 2.0,       1.0};
-    const double sinc_coeff[8] = {-1.0 / 1307674368000.0, 1.0 / 6227020800.0, -1.0 / 39916800.0, 1.0 / 362880.0,
-                                  -1.0 / 5040.0,          1.0 / 120.0,        -1.0 / 6.0,        1.0};
-    for (int k = 0; k < 8; ++k) {
+    // (d(x^2)/d(th^2) = 1/4). K grows with x^2 so that the first omitted term of cos, x^2(K+1)/(2K+2)!,
+    // and its derivative stay below 1e-17 (bounds of x^2 computed for K = 3 .. 7; K = 7 holds to 0.2).
+    // Most steps turn by less than 0.23 rad (x^2 < 0.013), for which K = 5 suffices.
+    static constexpr double kCos[8] = {-1.0 / 87178291200.0, 1.0 / 479001600.0, -1.0 / 3628800.0, 1.0 / 40320.0,
+                                       -1.0 / 720.0,         1.0 / 24.0,        -1.0 / 2.0,       1.0};
+    static constexpr double kSinc[8] = {-1.0 / 1307674368000.0, 1.0 / 6227020800.0, -1.0 / 39916800.0,
+                                        1.0 / 362880.0,         -1.0 / 5040.0,      1.0 / 120.0,
+                                        -1.0 / 6.0,             1.0};  // index i: the coefficient of x^2(7 - i)
+    const int K = x2 < 3.69e-5 ? 3 : x2 < 1.38e-3 ? 4 : x2 < 1.318e-2 ? 5 : x2 < 6.29e-2 ? 6 : 7;
+    double c = kCos[7 - K], sc = kSinc[7 - K], dc = 0.0, dsc = 0.0;
+    for (int i = 8 - K; i < 8; ++i) {
       dc = dc * x2 + c;
       dsc = dsc * x2 + sc;
-      c = c * x2 + cos_coeff[k];
-      sc = sc * x2 + sinc_coeff[k];
+      c = c * x2 + kCos[i];
+      sc = sc * x2 + kSinc[i];
     }
     q[0] = chainRule(th2, c, dc / 4.0);
     half_sinc = chainRule(th2, sc / 2.0, dsc / 8.0);
