@@ -281,7 +281,6 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
                                                         WarmStart& st, PassRecord* record,
                                                         std::vector<double>& gaps, bool refuse_inside,
                                                         bool escape_folds) const {
-  using V = ceres::Jet<double, 2 * NC>;
   const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
   const double L = robot_.length();
   Attempt a;
@@ -303,13 +302,14 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
   // The record (the shape of the solution) lags behind F when F came from a differentiated pass (below).
   bool record_behind = false;
   // Value pass: the smooth part F and the gaps at z; false when the pass itself fails.
+  bool try_planar = true;  // valuePass: planar passes until one leaves the plane
+  std::vector<double> forces(n);
   auto evaluate = [&](const Eigen::VectorXd& zz, Eigen::VectorXd& F, std::vector<double>& g, CableDirections& d,
                       PassRecord* rec) -> bool {
-    Vec3T<V> E0 = (zz.head<3>() * force_scale_).cast<V>(), M0 = (zz.segment<3>(3) * moment_scale_).cast<V>(), EL, ML;
-    std::vector<V> forces(n), gv;
-    for (int i = 0; i < n; ++i) forces[i] = V(zz[6 + i] * force_scale_);
-    const PassOutput pass = shootWithContacts<0, 2 * NC>(robot_, grid, lc, d, contacts, forces, gv, E0, M0, EL, ML,
-                                                         rec, options_.piece_tolerance);
+    const Vec3 E0 = zz.head<3>() * force_scale_, M0 = zz.segment<3>(3) * moment_scale_;
+    Vec3 EL, ML;
+    for (int i = 0; i < n; ++i) forces[i] = zz[6 + i] * force_scale_;
+    const PassOutput pass = valuePass<NC>(lc, grid, d, E0, M0, EL, ML, rec, try_planar, &contacts, forces.data(), &g);
     if (!pass.ok) {
       a.status = pass.failure;
       a.message = pass.message;
@@ -319,15 +319,11 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     a.piece_residual = pass.piece_residual;
     if (rec) record_behind = false;
     F.resize(m);
-    g.resize(n);
     for (int i = 0; i < 3; ++i) {
-      F[i] = (EL[i].a - lc.tip_force[i]) / force_scale_;
-      F[3 + i] = (ML[i].a - lc.tip_moment[i]) / moment_scale_;
+      F[i] = (EL[i] - lc.tip_force[i]) / force_scale_;
+      F[3 + i] = (ML[i] - lc.tip_moment[i]) / moment_scale_;
     }
-    for (int i = 0; i < n; ++i) {
-      g[i] = gv[i].a;
-      F[6 + i] = g[i] / L;
-    }
+    for (int i = 0; i < n; ++i) F[6 + i] = g[i] / L;
     return F.allFinite();
   };
   auto residual = [&](const Eigen::VectorXd& zz, const Eigen::VectorXd& F) {

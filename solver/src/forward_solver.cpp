@@ -69,24 +69,38 @@ bool ForwardSolver::planar(const LoadCase& lc, const Vec3& E0, const Vec3& M0) c
 
 template <int NC>
 PassOutput ForwardSolver::valuePass(const LoadCase& lc, const ShootingGrid& grid, const CableDirections& directions,
-                                    const Vec3& E0, const Vec3& M0, Vec3& E_tip, Vec3& M_tip,
-                                    PassRecord* record) const {
+                                    const Vec3& E0, const Vec3& M0, Vec3& E_tip, Vec3& M_tip, PassRecord* record,
+                                    bool& try_planar, const ContactSet* contacts, const double* forces,
+                                    std::vector<double>* gaps) const {
   auto run = [&](auto jet, auto pieces) {
     using V = decltype(jet);
     constexpr int P = decltype(pieces)::value;
     Vec3T<V> E = E0.cast<V>(), M = M0.cast<V>(), EL, ML;
-    const PassOutput out = shoot<0, P * NC, P>(robot_, grid, lc, directions, E, M, EL, ML, record,
-                                               options_.piece_tolerance);
+    PassOutput out;
+    if (contacts) {
+      const std::size_t n = contacts->nodes().size();
+      std::vector<V> f(n), g;
+      for (std::size_t i = 0; i < n; ++i) f[i] = V(forces[i]);
+      out = shootWithContacts<0, P * NC, P>(robot_, grid, lc, directions, *contacts, f, g, E, M, EL, ML, record,
+                                            options_.piece_tolerance);
+      gaps->resize(n);
+      for (std::size_t i = 0; i < n && out.ok; ++i) (*gaps)[i] = g[i].a;
+    } else {
+      out = shoot<0, P * NC, P>(robot_, grid, lc, directions, E, M, EL, ML, record, options_.piece_tolerance);
+    }
     for (int i = 0; i < 3; ++i) {
       E_tip[i] = EL[i].a;
       M_tip[i] = ML[i].a;
     }
     return out;
   };
-  // A planar pass carries one local slot per piece instead of two (a 2-slot Jet to a 1-slot one).
-  if (planar(lc, E0, M0)) {
+  // A planar pass carries one local slot per piece instead of two (a 2-slot Jet to a 1-slot one). Contact
+  // forces act along the walls' normals, which planar() does not see: a wall that pushes the shape out of
+  // the plane shows as a piece off the plane, once per solve.
+  if (try_planar && planar(lc, E0, M0)) {
     PassOutput out = run(ceres::Jet<double, NC>(), std::integral_constant<int, 1>());
     if (!out.off_plane) return out;
+    try_planar = false;
   }
   return run(ceres::Jet<double, 2 * NC>(), std::integral_constant<int, 2>());
 }
@@ -146,11 +160,12 @@ ForwardSolver::Attempt ForwardSolver::newtonWith(const LoadCase& lc, const Shoot
   Attempt a;
   Eigen::Matrix<double, 6, 1> y;
   y << st.E0 / force_scale_, st.M0 / moment_scale_;
+  bool try_planar = true;
   for (int it = 0; it <= options_.max_iterations; ++it) {
     a.iterations = it;
     const Vec3 E0d = y.head<3>() * force_scale_, M0d = y.tail<3>() * moment_scale_;
     Vec3 EL, ML;
-    const PassOutput pass = valuePass<NC>(lc, grid, st.directions, E0d, M0d, EL, ML, record);
+    const PassOutput pass = valuePass<NC>(lc, grid, st.directions, E0d, M0d, EL, ML, record, try_planar);
     if (!pass.ok) {
       a.status = pass.failure;
       a.message = pass.message;
@@ -350,5 +365,15 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm, const Contact
   warm = st;
   return finish();
 }
+
+// The contact solve (contact_solver.cpp) runs its value passes through the same function.
+#define CONTACTROD_VALUE_PASS(NC)                                                                              \
+  template PassOutput ForwardSolver::valuePass<NC>(const LoadCase&, const ShootingGrid&, const CableDirections&, \
+                                                   const Vec3&, const Vec3&, Vec3&, Vec3&, PassRecord*, bool&,     \
+                                                   const ContactSet*, const double*, std::vector<double>*) const;
+CONTACTROD_VALUE_PASS(1)
+CONTACTROD_VALUE_PASS(2)
+CONTACTROD_VALUE_PASS(4)
+#undef CONTACTROD_VALUE_PASS
 
 }  // namespace contactrod

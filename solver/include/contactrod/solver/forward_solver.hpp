@@ -107,11 +107,15 @@ class ForwardSolver {
   /// ... and so are the loads and the base unknowns (E0, M0) of a pass: forces in that plane, moments
   /// normal to it, which keeps the whole shape in the plane.
   bool planar(const LoadCase& loads, const Vec3& E0, const Vec3& M0) const;
-  /// The value pass of newtonWith: planar (one local slot per piece) where planar() holds and its pieces
-  /// stay in the plane, else general. Returns the tip values E(L), M(L).
+  /// A value pass (Jets of the local cable-piece slots only) at (E0, M0), with the contact forces `forces`
+  /// (N) at the nodes of `contacts` when given, their gaps into `gaps`. Planar (one local slot per piece)
+  /// while `try_planar` and planar() hold; a planar pass whose pieces leave the plane is repeated with the
+  /// general pass and clears `try_planar` (for the rest of a solve). Returns the tip values E(L), M(L).
   template <int NC>
   PassOutput valuePass(const LoadCase& loads, const ShootingGrid& grid, const CableDirections& directions,
-                       const Vec3& E0, const Vec3& M0, Vec3& E_tip, Vec3& M_tip, PassRecord* record) const;
+                       const Vec3& E0, const Vec3& M0, Vec3& E_tip, Vec3& M_tip, PassRecord* record,
+                       bool& try_planar, const ContactSet* contacts = nullptr, const double* forces = nullptr,
+                       std::vector<double>* gaps = nullptr) const;
   /// Flags of the candidate nodes with a force in z = (E0/F_s, M0/M_s, lambda/F_s).
   static std::vector<char> loadedNodes(const Eigen::VectorXd& z, int nodes);
   /// The grid of a contact solve whose flagged nodes are breakpoints (contact_solver.cpp, "dense gaps");

@@ -956,7 +956,7 @@ PassOutput shoot(const Robot& robot, const ShootingGrid& grid, const LoadCase& l
 
 /// The same pass with contact forces at the candidate nodes of `contacts`; `gaps` receives their gaps.
 /// With `seeds`, uncertain model quantities carry derivatives in their slots; `tip_position` receives p(L).
-template <int B, int N>
+template <int B, int N, int P = 2>
 PassOutput shootWithContacts(const Robot& robot, const ShootingGrid& grid, const LoadCase& lc,
                              const CableDirections& guesses, const ContactSet& contacts,
                              const std::vector<ceres::Jet<double, N>>& forces,
@@ -965,7 +965,7 @@ PassOutput shootWithContacts(const Robot& robot, const ShootingGrid& grid, const
                              Vec3T<ceres::Jet<double, N>>& M_tip, PassRecord* record, double piece_tolerance,
                              const ParameterSeeds* seeds = nullptr,
                              Vec3T<ceres::Jet<double, N>>* tip_position = nullptr) {
-  detail::ShootingPass<B, N> pass(robot, grid, lc, guesses, record, piece_tolerance, seeds);
+  detail::ShootingPass<B, N, P> pass(robot, grid, lc, guesses, record, piece_tolerance, seeds);
   gaps.assign(contacts.nodes().size(), ceres::Jet<double, N>(0.0));
   pass.setContacts(&contacts, &forces, &gaps);
   PassOutput out = pass.execute(E0, M0, E_tip, M_tip);
