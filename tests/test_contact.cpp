@@ -171,59 +171,58 @@ TEST(ContactRefinement, WallForceConvergesAsCandidateNodesGetDenser) {
 #include "contactrod/scenes/result_io.hpp"
 #include "contactrod/scenes/scene.hpp"
 
+namespace {
+
+/// The reference robot pushed (base at z = -6 mm) and pulled (2.5 N, then 3.8 N) against a corner and a
+/// roof through z = 14.2 mm with the given normal: the last step's solution, which must converge. Checks
+/// exact complementarity at both walls and the global force balance with the cable (which pulls the base
+/// along z with T) and both walls.
+Solution cornerAndRoof(const Vec3& roof_normal) {
+  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  const PointConstraint corner("corner", Vec3(1.3e-3, 0.0, 9.8e-3), ArcLengthRegion{0.013, robot.length()});
+  const PlaneConstraint roof("roof", Vec3(0.0, 0.0, 14.2e-3), roof_normal, ArcLengthRegion{0.015, robot.length()});
+  NavigationSolver nav(robot, {}, {&corner, &roof});
+  Solution sol;
+  LoadCase lc;
+  lc.base_position = Vec3(0.0, 0.0, -6e-3);
+  for (double T : {2.5, 3.8}) {
+    lc.tensions = {T};
+    sol = nav.step(lc);
+    EXPECT_TRUE(sol.converged()) << T << ": " << sol.message;
+  }
+  const double tension = lc.tensions[0];
+  EXPECT_EQ(sol.contacts.size(), 2u);
+  if (sol.contacts.size() != 2u) return sol;
+  for (const WallContact& c : sol.contacts) EXPECT_GT(c.min_gap, -1e-6) << c.id;
+  const Vec3 F = sol.base_force - tension * Vec3::UnitZ() + sol.contacts[0].force + sol.contacts[1].force;
+  EXPECT_LT(F.norm(), 1e-9 * tension);
+  return sol;
+}
+
+}  // namespace
+
 TEST(ContactVsnc, CornerAndRoofActTogetherOnTheNotchedRobot) {
   // The reference robot bends around a sharp corner while its distal part presses on a flat roof: two
   // interacting walls, forces of the paper's order (0.1-0.3 N), exact complementarity at both.
-  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc.yaml");
-  const Robot robot = Robot::build(scene.robot);
-  const PointConstraint corner("corner", Vec3(1.3e-3, 0.0, 9.8e-3), ArcLengthRegion{0.013, robot.length()});
-  const PlaneConstraint roof("roof", Vec3(0.0, 0.0, 14.2e-3), Vec3(0.0, 0.0, -1.0),
-                             ArcLengthRegion{0.015, robot.length()});
-  NavigationSolver nav(robot, {}, {&corner, &roof});
-  Solution sol;
-  LoadCase lc;
-  lc.base_position = Vec3(0.0, 0.0, -6e-3);
-  for (double T : {2.5, 3.8}) {
-    lc.tensions = {T};
-    sol = nav.step(lc);
-    ASSERT_TRUE(sol.converged()) << T << ": " << sol.message;
-  }
-  ASSERT_EQ(sol.contacts.size(), 2u);
+  const Solution sol = cornerAndRoof(Vec3(0.0, 0.0, -1.0));
+  ASSERT_TRUE(sol.converged() && sol.contacts.size() == 2u);
   for (const WallContact& c : sol.contacts) {
     EXPECT_GT(c.magnitude, 0.03) << c.id;
     EXPECT_LT(c.magnitude, 0.5) << c.id;
-    EXPECT_GT(c.min_gap, -1e-6) << c.id;
   }
-  // Global force balance with the cable (which pulls the base along z with T) and both walls.
-  const Vec3 F = sol.base_force - lc.tensions[0] * Vec3::UnitZ() + sol.contacts[0].force + sol.contacts[1].force;
-  EXPECT_LT(F.norm(), 1e-9 * lc.tensions[0]);
 }
 
 TEST(ContactVsnc, ARoofTiltedOutOfTheBendingPlaneTurnsTheShapeOutOfIt) {
-  // The same robot and corner under the roof turned by 0.3 rad about the x axis: its line in the bending
-  // plane (y = 0) stays, its normal leaves the plane, and the shape with it. The contact solve's value passes start planar (one local
-  // slot per cable piece, shooting_pass.hpp) and must notice the pieces leaving the plane and go on with
-  // the general pass: the solve converges out of the plane, with exact complementarity and the balance.
-  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc.yaml");
-  const Robot robot = Robot::build(scene.robot);
-  const PointConstraint corner("corner", Vec3(1.3e-3, 0.0, 9.8e-3), ArcLengthRegion{0.013, robot.length()});
-  const Vec3 normal = quatToRotation(quatFromAxisAngle(Vec3::UnitX(), 0.3)) * Vec3(0.0, 0.0, -1.0);
-  const PlaneConstraint roof("roof", Vec3(0.0, 0.0, 14.2e-3), normal, ArcLengthRegion{0.015, robot.length()});
-  NavigationSolver nav(robot, {}, {&corner, &roof});
-  Solution sol;
-  LoadCase lc;
-  lc.base_position = Vec3(0.0, 0.0, -6e-3);
-  for (double T : {2.5, 3.8}) {
-    lc.tensions = {T};
-    sol = nav.step(lc);
-    ASSERT_TRUE(sol.converged()) << T << ": " << sol.message;
-  }
-  ASSERT_EQ(sol.contacts.size(), 2u);
+  // The same with the roof turned by 0.3 rad about the x axis: its line in the bending plane (y = 0)
+  // stays, its normal leaves the plane, and the shape with it. The contact solve's value passes start
+  // planar (one local slot per cable piece, shooting_pass.hpp) and must notice the pieces leaving the
+  // plane and go on with the general pass: the solve converges out of the plane, with exact
+  // complementarity and the balance.
+  const Solution sol = cornerAndRoof(quatToRotation(quatFromAxisAngle(Vec3::UnitX(), 0.3)) * Vec3(0.0, 0.0, -1.0));
+  ASSERT_TRUE(sol.converged() && sol.contacts.size() == 2u);
   EXPECT_GT(sol.contacts[1].magnitude, 0.03);
   EXPECT_GT(std::abs(sol.tip().position.y()), 1e-5);
-  for (const WallContact& c : sol.contacts) EXPECT_GT(c.min_gap, -1e-6) << c.id;
-  const Vec3 F = sol.base_force - lc.tensions[0] * Vec3::UnitZ() + sol.contacts[0].force + sol.contacts[1].force;
-  EXPECT_LT(F.norm(), 1e-9 * lc.tensions[0]);
 }
 
 namespace contactrod {

@@ -301,9 +301,9 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
 
   // The record (the shape of the solution) lags behind F when F came from a differentiated pass (below).
   bool record_behind = false;
-  // Value pass: the smooth part F and the gaps at z; false when the pass itself fails.
   bool try_planar = true;  // valuePass: planar passes until one leaves the plane
   std::vector<double> forces(n);
+  // Value pass: the smooth part F and the gaps at z; false when the pass itself fails.
   auto evaluate = [&](const Eigen::VectorXd& zz, Eigen::VectorXd& F, std::vector<double>& g, CableDirections& d,
                       PassRecord* rec) -> bool {
     const Vec3 E0 = zz.head<3>() * force_scale_, M0 = zz.segment<3>(3) * moment_scale_;

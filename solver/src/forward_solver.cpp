@@ -127,7 +127,8 @@ WarmStart ForwardSolver::straightStart(const LoadCase& lc) const {
 }
 
 int ForwardSolver::jetCables() const {
-  // Cables with at least one piece between discrete guides need two local Jet slots each.
+  // Cables with at least one piece between discrete guides need two local Jet slots each (one in a planar
+  // value pass).
   int n = 0;
   for (const CableRoute& c : robot_.cables())
     for (bool continuous : c.opens_continuous)
@@ -367,13 +368,14 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm, const Contact
 }
 
 // The contact solve (contact_solver.cpp) runs its value passes through the same function.
-#define CONTACTROD_VALUE_PASS(NC)                                                                              \
-  template PassOutput ForwardSolver::valuePass<NC>(const LoadCase&, const ShootingGrid&, const CableDirections&, \
-                                                   const Vec3&, const Vec3&, Vec3&, Vec3&, PassRecord*, bool&,     \
-                                                   const ContactSet*, const double*, std::vector<double>*) const;
-CONTACTROD_VALUE_PASS(1)
-CONTACTROD_VALUE_PASS(2)
-CONTACTROD_VALUE_PASS(4)
-#undef CONTACTROD_VALUE_PASS
+template PassOutput ForwardSolver::valuePass<1>(const LoadCase&, const ShootingGrid&, const CableDirections&,
+                                                const Vec3&, const Vec3&, Vec3&, Vec3&, PassRecord*, bool&,
+                                                const ContactSet*, const double*, std::vector<double>*) const;
+template PassOutput ForwardSolver::valuePass<2>(const LoadCase&, const ShootingGrid&, const CableDirections&,
+                                                const Vec3&, const Vec3&, Vec3&, Vec3&, PassRecord*, bool&,
+                                                const ContactSet*, const double*, std::vector<double>*) const;
+template PassOutput ForwardSolver::valuePass<4>(const LoadCase&, const ShootingGrid&, const CableDirections&,
+                                                const Vec3&, const Vec3&, Vec3&, Vec3&, PassRecord*, bool&,
+                                                const ContactSet*, const double*, std::vector<double>*) const;
 
 }  // namespace contactrod

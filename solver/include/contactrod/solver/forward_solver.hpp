@@ -104,8 +104,8 @@ class ForwardSolver {
   /// The robot is mirror-symmetric about its body x-z plane (every cable offset and section centroid in
   /// it, no rest curvature out of it): a planar value pass may then solve it (shooting_pass.hpp, P = 1).
   bool mirrorSymmetric() const;
-  /// ... and so are the loads and the base unknowns (E0, M0) of a pass: forces in that plane, moments
-  /// normal to it, which keeps the whole shape in the plane.
+  /// ... and so are the loads and the base unknowns (E0, M0) of a pass: forces in the base's x-z plane,
+  /// moments along its normal, which keeps the whole shape in the plane.
   bool planar(const LoadCase& loads, const Vec3& E0, const Vec3& M0) const;
   /// A value pass (Jets of the local cable-piece slots only) at (E0, M0), with the contact forces `forces`
   /// (N) at the nodes of `contacts` when given, their gaps into `gaps`. Planar (one local slot per piece)

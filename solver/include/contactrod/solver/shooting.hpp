@@ -14,7 +14,8 @@
 // The direction of a piece between guides depends on the next guide position, which lies ahead of the
 // shooting. Each piece is therefore a small local problem: its direction d in the body frame of its
 // proximal guide is found by Newton's method on chord(d) - d = 0, re-integrating the piece. The local
-// unknowns ride in extra derivative slots of the Jet (6 base unknowns + 2 per discretely routed cable),
+// unknowns ride in extra derivative slots of the Jet (6 base unknowns + 2 per discretely routed cable, 1
+// in the planar value passes of a mirror-symmetric problem, shooting_pass.hpp),
 // so the local Jacobian comes for free and the implicit-function correction keeps the derivatives of
 // the tip residual exact: dd/dy = -J_local^-1 dg/dy. Cables routed through discrete guides therefore
 // share the guide positions (the guides are features of the tube: notch edges or spacer disks).
