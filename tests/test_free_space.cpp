@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "contactrod/solver/forward_solver.hpp"
+#include "balance.hpp"
 #include "rods.hpp"
 
 using namespace contactrod;
@@ -246,36 +247,10 @@ TEST(GlobalBalance, BaseReactionBalancesEveryCableAndExternalLoad) {
   lc.base_orientation = quatFromAxisAngle(Vec3(1, 2, 0.5), 0.7);
   const Solution sol = ForwardSolver(robot).solve(lc);
   ASSERT_TRUE(sol.converged()) << sol.message;
-  const Vec3 p0 = lc.base_position;
-  Vec3 F = sol.base_force, M = sol.base_moment;
-  double scale_F = 0.0, scale_M = 0.0;
-  auto add = [&](const Vec3& f, const Vec3& at) {
-    F += f;
-    M += (at - p0).cross(f);
-    scale_F = std::max(scale_F, f.norm());
-    scale_M = std::max(scale_M, ((at - p0).cross(f)).norm());
-  };
-  for (const auto& guides : sol.guides)
-    for (std::size_t k = 0; k < guides.size(); ++k) {
-      const GuideState& g = guides[k];
-      add(g.tension_out * g.t_out - g.tension_in * g.t_in, g.point);
-      if (g.continuous_after) {  // the resultant of a continuously routed span
-        const GuideState& exit = guides[k + 1];
-        add(exit.tension_in * exit.t_in, exit.point);
-        add(-g.tension_out * g.t_out, g.point);
-      }
-    }
-  auto nodeAt = [&](double s) {
-    for (const RodNode& n : sol.nodes)
-      if (std::abs(n.s - s) < 1e-12) return n.position;
-    ADD_FAILURE() << "no node at s = " << s;
-    return Vec3(Vec3::Zero());
-  };
-  add(lc.tip_force, sol.tip().position);
-  M += lc.tip_moment;
-  for (const PointLoad& pl : lc.point_loads) add(pl.force, nodeAt(pl.s));
-  EXPECT_LT(F.norm(), 1e-9 * scale_F);
-  EXPECT_LT(M.norm(), 1e-9 * scale_M);
+  const LoadBalance balance = balanceOfLoads(sol, lc);
+  EXPECT_TRUE(balance.missing_nodes.empty());
+  EXPECT_LT(balance.forceResidual(), 1e-9);
+  EXPECT_LT(balance.momentResidual(), 1e-9);
 }
 
 TEST(Quaternions, StayUnitAlongTheRodWithoutRenormalisation) {

@@ -8,6 +8,7 @@
 #include <functional>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -17,6 +18,7 @@
 #include "contactrod/scenes/scene.hpp"
 #include "contactrod/solver/forward_solver.hpp"
 #include "contactrod/solver/navigation_solver.hpp"
+#include "balance.hpp"
 #include "rods.hpp"
 
 using namespace contactrod;
@@ -291,33 +293,8 @@ struct EquilibriumChecks {
 /// largest term. Violations are appended to `out.failures`, prefixed with `at`.
 void checkEquilibrium(const Solution& sol, const LoadCase& lc, const ContactSet& set, double force_scale, double L,
                       const std::string& at, EquilibriumChecks& out) {
-  auto nodeAt = [&](double s) -> Vec3 {
-    for (const RodNode& n : sol.nodes)
-      if (std::abs(n.s - s) < 1e-12) return n.position;
-    out.failures.push_back(at + "no node at s = " + std::to_string(s));
-    return Vec3::Zero();
-  };
-  const Vec3 p0 = lc.base_position;
-  Vec3 F = sol.base_force, M = sol.base_moment;
-  double scale_F = 0.0, scale_M = 0.0;
-  auto add = [&](const Vec3& f, const Vec3& x) {
-    F += f;
-    M += (x - p0).cross(f);
-    scale_F = std::max(scale_F, f.norm());
-    scale_M = std::max(scale_M, ((x - p0).cross(f)).norm());
-  };
-  for (const auto& guides : sol.guides)
-    for (std::size_t g = 0; g < guides.size(); ++g) {
-      const GuideState& gs = guides[g];
-      add(gs.tension_out * gs.t_out - gs.tension_in * gs.t_in, gs.point);
-      if (gs.continuous_after) {  // the resultant of a continuously routed span
-        add(guides[g + 1].tension_in * guides[g + 1].t_in, guides[g + 1].point);
-        add(-gs.tension_out * gs.t_out, gs.point);
-      }
-    }
-  add(lc.tip_force, sol.tip().position);
-  M += lc.tip_moment;
-  for (const PointLoad& pl : lc.point_loads) add(pl.force, nodeAt(pl.s));
+  LoadBalance balance = balanceOfLoads(sol, lc);
+  for (double s : balance.missing_nodes) out.failures.push_back(at + "no node at s = " + std::to_string(s));
   if (sol.contact_force.size() != set.nodes().size()) {
     out.failures.push_back(at + "contact forces do not match the candidate nodes");
     return;
@@ -333,14 +310,19 @@ void checkEquilibrium(const Solution& sol, const LoadCase& lc, const ContactSet&
     if (lambda * std::abs(gap) / (force_scale * L) > 1e-9)
       out.failures.push_back(at + "complementarity " + std::to_string(lambda * std::abs(gap) / (force_scale * L)));
     if (lambda > 0.0) {
-      const Vec3 p = nodeAt(set.nodes()[i].s);
-      add(lambda * set.walls()[set.nodes()[i].wall]->query(p).normal, p);
+      const std::optional<Vec3> p = nodePosition(sol, set.nodes()[i].s);
+      if (!p) {
+        out.failures.push_back(at + "no node at s = " + std::to_string(set.nodes()[i].s));
+        continue;
+      }
+      balance.add(lambda * set.walls()[set.nodes()[i].wall]->query(*p).normal, *p);
     }
   }
-  out.worst_force_balance = std::max(out.worst_force_balance, F.norm() / scale_F);
-  out.worst_moment_balance = std::max(out.worst_moment_balance, M.norm() / scale_M);
-  if (F.norm() > 1e-9 * scale_F) out.failures.push_back(at + "force balance " + std::to_string(F.norm() / scale_F));
-  if (M.norm() > 1e-9 * scale_M) out.failures.push_back(at + "moment balance " + std::to_string(M.norm() / scale_M));
+  const double force = balance.forceResidual(), moment = balance.momentResidual();
+  out.worst_force_balance = std::max(out.worst_force_balance, force);
+  out.worst_moment_balance = std::max(out.worst_moment_balance, moment);
+  if (force > 1e-9) out.failures.push_back(at + "force balance " + std::to_string(force));
+  if (moment > 1e-9) out.failures.push_back(at + "moment balance " + std::to_string(moment));
 }
 
 /// A scene run with the worst values and the violations (per step) of the checks every scene must pass.
