@@ -66,3 +66,24 @@ TEST(NotchedSection, RejectsImpossibleCuts) {
   EXPECT_THROW(notchedSection(1e-3, 0.5e-3, 0.0), std::invalid_argument);
   EXPECT_THROW(tubeSection(1e-3, 1e-3), std::invalid_argument);
 }
+
+TEST(PeakLinearStrain, IsTheLargestStrainOverTheMaterial) {
+  // Reference: at each x of the material, a linear field is extreme at the outer boundary y = +-sqrt(ro^2 - x^2);
+  // a fine scan of x over [x_min, x_max] (ends included) finds the largest |e| without the hull argument.
+  const SectionProperties sections[] = {tubeSection(0.9e-3, 0.7e-3), notchedSection(0.9e-3, 0.7e-3, 0.5e-3),
+                                        notchedSection(0.9e-3, 0.7e-3, 1.55e-3), notchedSection(1e-3, 0.0, 1.2e-3)};
+  const Eigen::Vector2d gradients[] = {{40.0, 0.0}, {-40.0, 0.0}, {0.0, 25.0}, {30.0, -12.0}, {-7.0, 31.0}, {0.0, 0.0}};
+  for (const SectionProperties& sec : sections)
+    for (const Eigen::Vector2d& b : gradients)
+      for (double axial : {0.0, 0.01, -0.02}) {
+        const int N = 400000;
+        double ref = 0.0;
+        for (int k = 0; k <= N; ++k) {
+          const double x = sec.x_min + (sec.x_max - sec.x_min) * k / N;
+          const double y = std::sqrt(std::max(0.0, sec.outer_radius * sec.outer_radius - x * x));
+          for (double yy : {y, -y}) ref = std::max(ref, std::abs(axial + b.x() * x + b.y() * yy));
+        }
+        EXPECT_NEAR(peakLinearStrain(sec, axial, b), ref, 1e-9 * std::max(ref, 1e-3))
+            << "x_max " << sec.x_max << " gradient " << b.transpose() << " axial " << axial;
+      }
+}

@@ -67,4 +67,17 @@ double sectionWidthAt(const SectionProperties& sec, double x) {
   return w_out - w_in;
 }
 
+double peakLinearStrain(const SectionProperties& section, double axial, const Eigen::Vector2d& gradient) {
+  const double ro = section.outer_radius, b = gradient.norm();
+  if (!(b > 0.0) || !(ro > 0.0)) return std::abs(axial);
+  // max of d . f over the hull, for d = +-gradient: on the circle at f = ro d/|d| where that point is kept,
+  // else at an end of the arc x <= x_max, which is an end (x_max, +-y_c) of the cut chord.
+  const double yc = std::sqrt(std::max(0.0, ro * ro - section.x_max * section.x_max));
+  auto largest = [&](const Eigen::Vector2d& d) {
+    if (!section.cut || ro * d.x() <= section.x_max * b) return ro * b;
+    return d.x() * section.x_max + std::abs(d.y()) * yc;
+  };
+  return std::max(std::abs(axial + largest(gradient)), std::abs(axial - largest(-gradient)));
+}
+
 }  // namespace contactrod

@@ -103,20 +103,6 @@ void checkSharedGuides(const std::vector<CableRoute>& cables) {
     }
 }
 
-std::vector<Eigen::Vector2d> boundaryFibres(const SectionProperties& g) {
-  std::vector<Eigen::Vector2d> pts;
-  const double ro = g.outer_radius;
-  for (int k = 0; k < 32; ++k) {
-    const double a = 2.0 * M_PI * k / 32;
-    if (ro * std::cos(a) <= g.x_max + 1e-15) pts.emplace_back(ro * std::cos(a), ro * std::sin(a));
-  }
-  if (g.cut) {
-    pts.emplace_back(g.x_max, g.y_extent);
-    pts.emplace_back(g.x_max, -g.y_extent);
-  }
-  return pts;
-}
-
 }  // namespace
 
 const char* toString(Portion::Kind kind) {
@@ -152,7 +138,6 @@ Robot Robot::build(const RobotDescription& d) {
       p.geometry = g;
       p.law = law;
       p.law.rest_curvature = sd.rest_curvature;
-      p.fibres = boundaryFibres(g);
       robot.portions_.push_back(p);
       s += len;
     };

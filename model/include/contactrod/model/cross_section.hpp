@@ -48,4 +48,9 @@ SectionProperties notchedSection(double outer_radius, double inner_radius, doubl
 /// moment-curvature integral of superelastic portions.
 double sectionWidthAt(const SectionProperties& section, double x);
 
+/// Largest |e| of a linear axial strain field e(x, y) = axial + gradient . (x, y) over the material of
+/// `section` (coordinates relative to the tube axis). A linear field takes its extremes on the convex
+/// hull of the material: the outer circle where it is kept (x <= x_max) and the two ends of the cut chord.
+double peakLinearStrain(const SectionProperties& section, double axial, const Eigen::Vector2d& gradient);
+
 }  // namespace contactrod

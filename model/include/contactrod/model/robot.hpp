@@ -22,9 +22,6 @@ struct Portion {
   double length = 0.0; ///< m
   SectionProperties geometry;
   SectionLaw law;
-  /// Points (x, y) of the material boundary where fibre strains are sampled for the peak strain: the outer
-  /// circle where it is kept and the ends of the cut chord.
-  std::vector<Eigen::Vector2d> fibres;
 };
 
 const char* toString(Portion::Kind kind);

@@ -235,10 +235,10 @@ Vec3T<T> dexpInvRight(const Vec3T<T>& omega, const Vec3T<T>& u) {
   return u + T(0.5) * ou + cross3(omega, ou) / T(12);
 }
 
-/// Largest |axial strain| over the fibres of a portion: (v + u x r)_z - 1 = v_z - 1 + u_x y - u_y x.
+/// Largest |axial strain| over the material of a portion: (v + u x r)_z - 1 = v_z - 1 + u_x y - u_y x at
+/// the fibre r = (x, y), a linear field over the section (peakLinearStrain, exact on its boundary).
 inline void portionStrainPeak(const Portion& portion, const Vec3& v, const Vec3& u, double& peak) {
-  for (const Eigen::Vector2d& f : portion.fibres)
-    peak = std::max(peak, std::abs(v.z() - 1.0 + u.x() * f.y() - u.y() * f.x()));
+  peak = std::max(peak, peakLinearStrain(portion.geometry, v.z() - 1.0, Eigen::Vector2d(-u.y(), u.x())));
 }
 
 }  // namespace detail
