@@ -362,6 +362,30 @@ TEST(WarmStart, SequenceSolvesAgreeWithColdSolves) {
   }
 }
 
+TEST(WarmStart, CarriesTheTensionArrivingAtEachPiece) {
+  // The predictor of the next step (shooting_pass.hpp, tensionGuess) reads the tension each piece started
+  // with: it must be the tension the recorded guide receives, and 0 where no piece starts (continuous
+  // spans, the anchor). The warm-started steps themselves are checked by the tests around this one.
+  const Robot robot = Robot::build(vsnc(niti(), 0.15));
+  WarmStart warm;
+  const Solution sol = ForwardSolver(robot).solve(tension(4.2), warm);
+  ASSERT_TRUE(sol.converged()) << sol.message;
+  ASSERT_EQ(warm.piece_tensions.size(), robot.cables().size());
+  const CableRoute& route = robot.cables()[0];
+  ASSERT_EQ(warm.piece_tensions[0].size(), route.guides.size());
+  int pieces = 0;
+  for (std::size_t g = 0; g < route.guides.size(); ++g) {
+    const GuideState& gs = sol.guides[0][g];
+    if (route.opens_continuous[g]) {
+      EXPECT_EQ(warm.piece_tensions[0][g], 0.0) << g;
+    } else {
+      EXPECT_NEAR(warm.piece_tensions[0][g], gs.tension_in, 1e-12) << g;
+      ++pieces;
+    }
+  }
+  EXPECT_GE(pieces, 24);  // at least the guides at both edges of the 12 notches
+}
+
 TEST(PieceAcceptance, MeasuredContractionKeepsTheShapeOfConvergedPieces) {
   // Pieces are accepted where the remainder of their first-order correction, c g^2 with c measured on
   // pieces of the same kind, is below piece_tolerance^2 (docs/model.md §5). Against pieces solved to

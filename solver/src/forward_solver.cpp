@@ -71,7 +71,7 @@ template <int NC>
 PassOutput ForwardSolver::valuePass(const LoadCase& lc, const ShootingGrid& grid, const CableDirections& directions,
                                     const Vec3& E0, const Vec3& M0, Vec3& E_tip, Vec3& M_tip, PassRecord* record,
                                     bool& try_planar, const ContactSet* contacts, const double* forces,
-                                    std::vector<double>* gaps) const {
+                                    std::vector<double>* gaps, const PieceTensions* warm_tensions) const {
   auto run = [&](auto jet, auto pieces) {
     using V = decltype(jet);
     constexpr int P = decltype(pieces)::value;
@@ -82,11 +82,12 @@ PassOutput ForwardSolver::valuePass(const LoadCase& lc, const ShootingGrid& grid
       std::vector<V> f(n), g;
       for (std::size_t i = 0; i < n; ++i) f[i] = V(forces[i]);
       out = shootWithContacts<0, P * NC, P>(robot_, grid, lc, directions, *contacts, f, g, E, M, EL, ML, record,
-                                            options_.piece_tolerance);
+                                            options_.piece_tolerance, nullptr, nullptr, warm_tensions);
       gaps->resize(n);
       for (std::size_t i = 0; i < n && out.ok; ++i) (*gaps)[i] = g[i].a;
     } else {
-      out = shoot<0, P * NC, P>(robot_, grid, lc, directions, E, M, EL, ML, record, options_.piece_tolerance);
+      out = shoot<0, P * NC, P>(robot_, grid, lc, directions, E, M, EL, ML, record, options_.piece_tolerance,
+                                warm_tensions);
     }
     for (int i = 0; i < 3; ++i) {
       E_tip[i] = EL[i].a;
@@ -166,7 +167,8 @@ ForwardSolver::Attempt ForwardSolver::newtonWith(const LoadCase& lc, const Shoot
     a.iterations = it;
     const Vec3 E0d = y.head<3>() * force_scale_, M0d = y.tail<3>() * moment_scale_;
     Vec3 EL, ML;
-    const PassOutput pass = valuePass<NC>(lc, grid, st.directions, E0d, M0d, EL, ML, record, try_planar);
+    const PassOutput pass = valuePass<NC>(lc, grid, st.directions, E0d, M0d, EL, ML, record, try_planar, nullptr,
+                                          nullptr, nullptr, &st.piece_tensions);
     if (!pass.ok) {
       a.status = pass.failure;
       a.message = pass.message;
@@ -180,6 +182,7 @@ ForwardSolver::Attempt ForwardSolver::newtonWith(const LoadCase& lc, const Shoot
     a.residual = r.lpNorm<Eigen::Infinity>();
     a.piece_residual = pass.piece_residual;
     st.directions = pass.directions;
+    st.piece_tensions = pass.tensions;
     st.E0 = E0d;
     st.M0 = M0d;
     if (!std::isfinite(a.residual) || a.residual > 1e8) {
@@ -370,12 +373,15 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm, const Contact
 // The contact solve (contact_solver.cpp) runs its value passes through the same function.
 template PassOutput ForwardSolver::valuePass<1>(const LoadCase&, const ShootingGrid&, const CableDirections&,
                                                 const Vec3&, const Vec3&, Vec3&, Vec3&, PassRecord*, bool&,
-                                                const ContactSet*, const double*, std::vector<double>*) const;
+                                                const ContactSet*, const double*, std::vector<double>*,
+                                                const PieceTensions*) const;
 template PassOutput ForwardSolver::valuePass<2>(const LoadCase&, const ShootingGrid&, const CableDirections&,
                                                 const Vec3&, const Vec3&, Vec3&, Vec3&, PassRecord*, bool&,
-                                                const ContactSet*, const double*, std::vector<double>*) const;
+                                                const ContactSet*, const double*, std::vector<double>*,
+                                                const PieceTensions*) const;
 template PassOutput ForwardSolver::valuePass<4>(const LoadCase&, const ShootingGrid&, const CableDirections&,
                                                 const Vec3&, const Vec3&, Vec3&, Vec3&, PassRecord*, bool&,
-                                                const ContactSet*, const double*, std::vector<double>*) const;
+                                                const ContactSet*, const double*, std::vector<double>*,
+                                                const PieceTensions*) const;
 
 }  // namespace contactrod

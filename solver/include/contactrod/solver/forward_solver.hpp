@@ -42,6 +42,7 @@ struct ContactJacobian {
 struct WarmStart {
   Vec3 E0 = Vec3::Zero(), M0 = Vec3::Zero();
   CableDirections directions;
+  PieceTensions piece_tensions;        ///< of the directions' pieces (empty: none known)
   std::vector<double> contact_forces;  ///< lambda per candidate node, N (empty: start without contact)
   ContactJacobian contact_jacobian;    ///< for the same candidate nodes as contact_forces
   bool valid = false;
@@ -110,12 +111,14 @@ class ForwardSolver {
   /// A value pass (Jets of the local cable-piece slots only) at (E0, M0), with the contact forces `forces`
   /// (N) at the nodes of `contacts` when given, their gaps into `gaps`. Planar (one local slot per piece)
   /// while `try_planar` and planar() hold; a planar pass whose pieces leave the plane is repeated with the
-  /// general pass and clears `try_planar` (for the rest of a solve). Returns the tip values E(L), M(L).
+  /// general pass and clears `try_planar` (for the rest of a solve). `warm_tensions`, the tensions of the
+  /// pieces of `directions`, sharpen the pass's guesses where cables alone load the rod. Returns the tip
+  /// values E(L), M(L).
   template <int NC>
   PassOutput valuePass(const LoadCase& loads, const ShootingGrid& grid, const CableDirections& directions,
                        const Vec3& E0, const Vec3& M0, Vec3& E_tip, Vec3& M_tip, PassRecord* record,
                        bool& try_planar, const ContactSet* contacts = nullptr, const double* forces = nullptr,
-                       std::vector<double>* gaps = nullptr) const;
+                       std::vector<double>* gaps = nullptr, const PieceTensions* warm_tensions = nullptr) const;
   /// Flags of the candidate nodes with a force in z = (E0/F_s, M0/M_s, lambda/F_s).
   static std::vector<char> loadedNodes(const Eigen::VectorXd& z, int nodes);
   /// The grid of a contact solve whose flagged nodes are breakpoints (contact_solver.cpp, "dense gaps");

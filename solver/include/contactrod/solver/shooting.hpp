@@ -68,6 +68,10 @@ struct ShootingGrid {
 /// starts at that guide, in the body frame of that guide (unused where the guide opens a continuous span).
 using CableDirections = std::vector<std::vector<Vec3>>;
 CableDirections straightCableDirections(const Robot& robot);
+/// The tension arriving at the guide where each solved piece starts, tensions[cable][guide] (N; 0 where no
+/// piece was solved): with the directions, the data of the next pass's predictor (shooting_pass.hpp,
+/// tensionGuess).
+using PieceTensions = std::vector<std::vector<double>>;
 
 /// What a recording pass stores besides the tip values.
 struct PassRecord {
@@ -81,6 +85,7 @@ struct PassOutput {
   SolveStatus failure = SolveStatus::Converged;
   std::string message;
   CableDirections directions;  ///< the converged piece directions of this pass (body frames)
+  PieceTensions tensions;      ///< the tensions arriving at their guides (shape of directions)
   double piece_residual = 0.0;  ///< largest local chord mismatch before its final correction
   bool off_plane = false;       ///< a planar pass (P = 1) met a piece that left the bending plane
 };

@@ -102,7 +102,14 @@ class ShootingPass {
                PassRecord* record, double piece_tolerance, const ParameterSeeds* seeds = nullptr)
       : robot_(robot), grid_(grid), lc_(lc), record_(record), piece_tol_(piece_tolerance), seeds_(seeds) {
     out_.directions = guesses;
+    out_.tensions.resize(guesses.size());
+    for (std::size_t c = 0; c < guesses.size(); ++c) out_.tensions[c].assign(guesses[c].size(), 0.0);
     setUpModel();
+  }
+
+  /// The tensions of the guesses' pieces (PieceTensions, same shape), or null.
+  void setGuessTensions(const PieceTensions* t) {
+    guess_tensions_ = t && t->size() == out_.directions.size() ? t : nullptr;
   }
 
   /// Contact forces lambda_i (N, along each wall's normal) to apply at the candidate nodes, and where to
@@ -300,11 +307,13 @@ class ShootingPass {
     std::vector<std::size_t>& change = change_;  // indices: pieceChange may grow the table
     warm_dir.resize(m);
     change.resize(m);
+    const bool cable_only = cableOnly(st);
     for (int j = 0; j < m; ++j) {
       warm_dir[j] = out_.directions[pieces[j].cable][pieces[j].guide].normalized();
       change[j] = pieceChange(pieces[j].cable, start_portion);
       const PieceChange& pc = piece_change_[change[j]];
       Vec3 guess = pc.valid ? Vec3((warm_dir[j] + pc.change).normalized()) : warm_dir[j];
+      if (cable_only) tensionGuess(pieces[j], pc, warm_dir[j], guess);
       if constexpr (P == 1) guess = Vec3(guess.x(), 0.0, guess.z()).normalized();  // into the bending plane
       dir_body[j] = guess.template cast<J>();
     }
@@ -419,9 +428,16 @@ class ShootingPass {
         for (int j = 0; j < m; ++j) {
           Vec3T<J> dj = d[j];
           correctJet<B>(dj, corr);
-          for (int i = 0; i < 3; ++i) out_.directions[pieces[j].cable][pieces[j].guide][i] = dj[i].a;
-          piece_change_[change[j]].change = out_.directions[pieces[j].cable][pieces[j].guide] - warm_dir[j];
-          piece_change_[change[j]].valid = true;
+          const Opening& o = pieces[j];
+          for (int i = 0; i < 3; ++i) out_.directions[o.cable][o.guide][i] = dj[i].a;
+          out_.tensions[o.cable][o.guide] = o.tension_in.a;
+          PieceChange& pc = piece_change_[change[j]];
+          pc.change = out_.directions[o.cable][o.guide] - warm_dir[j];
+          pc.valid = true;
+          pc.last = {};
+          const double warm_tension = guess_tensions_ ? (*guess_tensions_)[o.cable][o.guide] : 0.0;
+          if (cable_only && warm_tension > 0.0)
+            pc.last = {true, o.tension_in.a, out_.directions[o.cable][o.guide], warm_tension, warm_dir[j]};
         }
         for (Opening& o : next) {
           correctJet<B>(o.t_in, corr);
@@ -892,6 +908,15 @@ class ShootingPass {
   std::vector<std::size_t> change_;
   std::vector<std::pair<Vec3, Vec3>> basis_, best_basis_;
   std::vector<std::pair<int, PendingGuide>> pending_guides_;
+  /// The last accepted piece of a kind in a cable-only stretch: its tension and direction in this pass
+  /// and in the warm start (tensionGuess).
+  struct LastPiece {
+    bool valid = false;
+    double tension = 0.0;
+    Vec3 dir = Vec3::Zero();
+    double warm_tension = 0.0;
+    Vec3 warm_dir = Vec3::Zero();
+  };
   /// Per cable and kind of portion (kind and bending stiffness) the piece starts in: how much the last
   /// accepted such piece moved from its warm-start direction (the predictor of solvePieces).
   struct PieceChange {
@@ -901,8 +926,38 @@ class ShootingPass {
     Vec3 change = Vec3::Zero();
     bool valid = false;
     double curvature = -1.0;  ///< largest g_(k+1) / g_k^2 of a full Newton step seen (acceptsMismatch), or -1
+    LastPiece last;
   };
   std::vector<PieceChange> piece_change_;  // a handful of entries: linear search
+  const PieceTensions* guess_tensions_ = nullptr;
+
+  /// No external load reaches the rod from here on to the tip: E = M = 0 exactly, values and derivatives
+  /// (MODEL.md §3: the external resultant and its moment). A pure cable load until a contact or point load.
+  static bool cableOnly(const RodState<J>& st) {
+    for (int i = 0; i < 3; ++i)
+      if (!isExactZero(st.E[i]) || !isExactZero(st.M[i])) return false;
+    return true;
+  }
+
+  /// Predictor where cables alone load the rod. With E = M = 0 the internal wrench of a piece is its own
+  /// cable's pull (shooting.hpp), so the piece's local problem involves only the tension arriving at its
+  /// guide (and, through the previous piece, the incoming cable): the pieces of one kind share one smooth
+  /// direction-tension curve d(T). Three points of that curve bracket the piece: the last such piece of
+  /// this pass, and that piece and this one in the warm start (a sequence step apart). The quadratic through
+  /// them replaces the guess when its nodes are distinct and its weights moderate (docs/model.md §5).
+  void tensionGuess(const Opening& o, const PieceChange& pc, const Vec3& warm, Vec3& guess) const {
+    if (!guess_tensions_ || !pc.last.valid) return;
+    const double x0 = pc.last.warm_tension, x1 = pc.last.tension, x2 = (*guess_tensions_)[o.cable][o.guide];
+    const double x = o.tension_in.a;
+    const double d01 = x0 - x1, d02 = x0 - x2, d12 = x1 - x2, tiny = 1e-9 * std::abs(x);
+    if (!(x2 > 0.0) || std::abs(d01) <= tiny || std::abs(d02) <= tiny || std::abs(d12) <= tiny) return;
+    const double w0 = (x - x1) * (x - x2) / (d01 * d02), w1 = -(x - x0) * (x - x2) / (d01 * d12),
+                 w2 = (x - x0) * (x - x1) / (d02 * d12);
+    if (std::abs(w0) + std::abs(w1) + std::abs(w2) > kMaxGuessWeight) return;
+    const Vec3 d = w0 * pc.last.warm_dir + w1 * pc.last.dir + w2 * warm;
+    if (d.norm() > 0.5) guess = d.normalized();
+  }
+  static constexpr double kMaxGuessWeight = 50.0;
 
   /// Acceptance of a local piece solution (docs/model.md §5, pieces between guides). Newton's method on
   /// the piece directions converges quadratically, g_(k+1) = c g_k^2, and the first-order correction that
@@ -949,8 +1004,9 @@ template <int B, int N, int P = 2>
 PassOutput shoot(const Robot& robot, const ShootingGrid& grid, const LoadCase& lc, const CableDirections& guesses,
                  const Vec3T<ceres::Jet<double, N>>& E0, const Vec3T<ceres::Jet<double, N>>& M0,
                  Vec3T<ceres::Jet<double, N>>& E_tip, Vec3T<ceres::Jet<double, N>>& M_tip, PassRecord* record,
-                 double piece_tolerance) {
+                 double piece_tolerance, const PieceTensions* guess_tensions = nullptr) {
   detail::ShootingPass<B, N, P> pass(robot, grid, lc, guesses, record, piece_tolerance);
+  pass.setGuessTensions(guess_tensions);
   return pass.execute(E0, M0, E_tip, M_tip);
 }
 
@@ -964,8 +1020,10 @@ PassOutput shootWithContacts(const Robot& robot, const ShootingGrid& grid, const
                              const Vec3T<ceres::Jet<double, N>>& M0, Vec3T<ceres::Jet<double, N>>& E_tip,
                              Vec3T<ceres::Jet<double, N>>& M_tip, PassRecord* record, double piece_tolerance,
                              const ParameterSeeds* seeds = nullptr,
-                             Vec3T<ceres::Jet<double, N>>* tip_position = nullptr) {
+                             Vec3T<ceres::Jet<double, N>>* tip_position = nullptr,
+                             const PieceTensions* guess_tensions = nullptr) {
   detail::ShootingPass<B, N, P> pass(robot, grid, lc, guesses, record, piece_tolerance, seeds);
+  pass.setGuessTensions(guess_tensions);
   gaps.assign(contacts.nodes().size(), ceres::Jet<double, N>(0.0));
   pass.setContacts(&contacts, &forces, &gaps);
   PassOutput out = pass.execute(E0, M0, E_tip, M_tip);
