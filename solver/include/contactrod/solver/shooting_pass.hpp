@@ -330,7 +330,7 @@ class ShootingPass {
     double damping = 1.0;
     double stepped_from = -1.0;  // mismatch of the iterate the last full Newton step started from, or -1
     for (int iter = 0; iter < 40; ++iter) {
-      st = start;
+      if (iter > 0) st = start;  // the first iteration starts from st itself
       cursor = start_cursor;
       pending_guides_.clear();
       clearPendingNodes();
@@ -738,8 +738,33 @@ class ShootingPass {
     J tension_in, tension_out;
   };
 
+  /// What evaluateDeferred reads of a node's state: no rotation matrix (it follows from q) and no piece
+  /// frames, so that keeping and correcting the node costs less than a whole RodState.
+  struct DeferredRun {
+    bool active = false, continuous = false;
+    Vec3T<J> from, dir;
+    J tension, span_tension;
+  };
+  struct DeferredState {
+    Vec3T<J> p, E, M;
+    QuatT<J> q;
+    std::vector<DeferredRun> runs;
+  };
+  static void correctDeferred(DeferredState& d, const LocalCorrection<B, N - B>& c) {
+    correctJet<B>(d.p, c);
+    correctJet<B>(d.E, c);
+    correctJet<B>(d.M, c);
+    correctJet<B>(d.q, c);
+    d.q /= d.q.norm();  // as in correctState
+    for (DeferredRun& r : d.runs) {
+      correctJet<B>(r.from, c);
+      correctJet<B>(r.dir, c);
+      correctJet<B>(r.tension, c);
+      correctJet<B>(r.span_tension, c);
+    }
+  }
   void correctNode(PendingNode& n, const LocalCorrection<B, N - B>& c) {
-    if (n.deferred >= 0) return correctState<B>(deferred_states_[n.deferred], c);
+    if (n.deferred >= 0) return correctDeferred(deferred_states_[n.deferred], c);
     for (Vec3T<J>* x : {&n.p, &n.n_body, &n.m_body, &n.v, &n.u}) correctJet<B>(*x, c);
     correctJet<B>(n.q, c);
     n.q /= n.q.norm();  // as in correctState
@@ -758,7 +783,16 @@ class ShootingPass {
   void recordEndNode(const RodState<J>& st, double s, int portion) {
     if (!record_) return;
     if (deferred_used_ == deferred_states_.size()) deferred_states_.emplace_back();
-    deferred_states_[deferred_used_] = st;  // copy-assignment reuses the capacity of the vectors held
+    DeferredState& d = deferred_states_[deferred_used_];
+    d.p = st.p;
+    d.E = st.E;
+    d.M = st.M;
+    d.q = st.q;
+    d.runs.resize(st.runs.size());  // reuses the capacity held
+    for (std::size_t c = 0; c < st.runs.size(); ++c) {
+      const CableRun<J>& r = st.runs[c];
+      d.runs[c] = {r.active, r.continuous, r.from, r.dir, r.tension, st.span_tension[c]};
+    }
     PendingNode pn;
     pn.s = s;
     pn.portion = portion;
@@ -774,7 +808,7 @@ class ShootingPass {
 
   /// Strains and wrench of a deferred node from its state, in doubles (the same law as the pass).
   void evaluateDeferred(const PendingNode& pn, RodNode& n) {
-    const RodState<J>& st = deferred_states_[pn.deferred];
+    const DeferredState& st = deferred_states_[pn.deferred];
     const Vec3 p = values(st.p);
     Quat q;
     for (int i = 0; i < 4; ++i) q[i] = st.q[i].a;
@@ -782,15 +816,14 @@ class ShootingPass {
     flush_runs_.resize(st.runs.size());
     flush_span_.resize(st.runs.size());
     for (std::size_t c = 0; c < st.runs.size(); ++c) {
-      const CableRun<J>& r = st.runs[c];
+      const DeferredRun& r = st.runs[c];
       CableRun<double>& d = flush_runs_[c];
       d.active = r.active;
       d.continuous = r.continuous;
-      d.guide = r.guide;
       d.from = values(r.from);
       d.dir = values(r.dir);
       d.tension = r.tension.a;
-      flush_span_[c] = st.span_tension[c].a;
+      flush_span_[c] = r.span_tension.a;
     }
     evaluatePoint(robot_, robot_.portions()[pn.portion], lc_, flush_model_, p, R, values(st.E), values(st.M),
                   flush_runs_, flush_span_, flush_out_);
@@ -892,7 +925,7 @@ class ShootingPass {
   std::vector<J> scratch_tension_;
   std::vector<CableRun<J>> scratch_runs_;
   std::vector<PendingNode> pending_nodes_;
-  std::vector<RodState<J>> deferred_states_;  ///< states of the deferred nodes (pool, see PendingNode)
+  std::vector<DeferredState> deferred_states_;  ///< states of the deferred nodes (pool, see PendingNode)
   std::size_t deferred_used_ = 0;
   PassModel<double> flush_model_;  ///< the values of model_
   std::vector<CableRun<double>> flush_runs_;
