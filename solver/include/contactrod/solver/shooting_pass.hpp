@@ -555,7 +555,9 @@ class ShootingPass {
     const double h = (iv.s1 - iv.s0) / iv.substeps;
     for (int k = 0; k < iv.substeps && ok(); ++k) {
       evaluatePoint(robot_, por, lc_, model_, st.p, st.R, st.E, st.M, st.runs, st.span_tension, stage_[0]);
-      recordNode(st, iv.s0 + k * h, iv.portion, stage_[0]);
+      // An interval starts where the one before ended, whose end node is the one kept (flushNodes): of
+      // the start node only the strains count, for the peak strain of this interval's portion.
+      recordNode(st, iv.s0 + k * h, iv.portion, stage_[0], k == 0 && index > 0);
       step(st, por, h);
       for (const ShootingGrid::InnerNode& in : iv.inner_nodes)
         if (in.substep == k && ok()) innerGap(in, h);
@@ -731,6 +733,7 @@ class ShootingPass {
     Vec3T<J> p, n_body, m_body, v, u;
     QuatT<J> q;
     int deferred = -1;  ///< index into deferred_states_, or -1
+    bool strains_only = false;  ///< a node that coincides with the one before: only v, u are kept
   };
   struct PendingGuide {
     GuideState value;  ///< s and flags
@@ -765,6 +768,11 @@ class ShootingPass {
   }
   void correctNode(PendingNode& n, const LocalCorrection<B, N - B>& c) {
     if (n.deferred >= 0) return correctDeferred(deferred_states_[n.deferred], c);
+    if (n.strains_only) {
+      correctJet<B>(n.v, c);
+      correctJet<B>(n.u, c);
+      return;
+    }
     for (Vec3T<J>* x : {&n.p, &n.n_body, &n.m_body, &n.v, &n.u}) correctJet<B>(*x, c);
     correctJet<B>(n.q, c);
     n.q /= n.q.norm();  // as in correctState
@@ -775,9 +783,19 @@ class ShootingPass {
     correctJet<B>(g.tension_out, c);
   }
 
-  void recordNode(const RodState<J>& st, double s, int portion, const StageOut<J>& so) {
+  void recordNode(const RodState<J>& st, double s, int portion, const StageOut<J>& so, bool strains_only) {
     if (!record_) return;
-    pending_nodes_.push_back({s, portion, st.p, so.n_body, so.m_body, so.v, so.u, st.q, -1});
+    if (strains_only) {
+      PendingNode pn;
+      pn.s = s;
+      pn.portion = portion;
+      pn.v = so.v;
+      pn.u = so.u;
+      pn.strains_only = true;
+      pending_nodes_.push_back(pn);
+      return;
+    }
+    pending_nodes_.push_back({s, portion, st.p, so.n_body, so.m_body, so.v, so.u, st.q, -1, false});
   }
   /// The node at the end of an interval (evaluated when flushed, see PendingNode).
   void recordEndNode(const RodState<J>& st, double s, int portion) {
@@ -837,6 +855,10 @@ class ShootingPass {
 
   void flushNodes(std::vector<PendingNode>& nodes) {
     for (const PendingNode& pn : nodes) {
+      if (pn.strains_only) {
+        portionStrainPeak(robot_.portions()[pn.portion], values(pn.v), values(pn.u), record_->peak_strain[pn.portion]);
+        continue;
+      }
       RodNode n;
       n.s = pn.s;
       n.portion = pn.portion;
