@@ -107,9 +107,14 @@ class ShootingPass {
     setUpModel();
   }
 
-  /// The tensions of the guesses' pieces (PieceTensions, same shape), or null.
+  /// The tensions of the guesses' pieces (PieceTensions, same shape), or null; one of another shape (a warm
+  /// start of another robot, or none yet) is not used.
   void setGuessTensions(const PieceTensions* t) {
-    guess_tensions_ = t && t->size() == out_.directions.size() ? t : nullptr;
+    guess_tensions_ = nullptr;
+    if (!t || t->size() != out_.directions.size()) return;
+    for (std::size_t c = 0; c < t->size(); ++c)
+      if ((*t)[c].size() != out_.directions[c].size()) return;
+    guess_tensions_ = t;
   }
 
   /// Contact forces lambda_i (N, along each wall's normal) to apply at the candidate nodes, and where to
@@ -986,8 +991,8 @@ class ShootingPass {
   std::vector<PieceChange> piece_change_;  // a handful of entries: linear search
   const PieceTensions* guess_tensions_ = nullptr;
 
-  /// No external load reaches the rod from here on to the tip: E = M = 0 exactly, values and derivatives
-  /// (MODEL.md §3: the external resultant and its moment). A pure cable load until a contact or point load.
+  /// E = M = 0 exactly, values and derivatives: the external loads distal to this point (their resultant
+  /// and moment, shooting.hpp) vanish, as everywhere along a rod loaded by its cables alone.
   static bool cableOnly(const RodState<J>& st) {
     for (int i = 0; i < 3; ++i)
       if (!isExactZero(st.E[i]) || !isExactZero(st.M[i])) return false;
@@ -997,9 +1002,10 @@ class ShootingPass {
   /// Predictor where cables alone load the rod. With E = M = 0 the internal wrench of a piece is its own
   /// cable's pull (shooting.hpp), so the piece's local problem involves only the tension arriving at its
   /// guide (and, through the previous piece, the incoming cable): the pieces of one kind share one smooth
-  /// direction-tension curve d(T). Three points of that curve bracket the piece: the last such piece of
-  /// this pass, and that piece and this one in the warm start (a sequence step apart). The quadratic through
-  /// them replaces the guess when its nodes are distinct and its weights moderate (docs/model.md §5).
+  /// direction-tension curve d(T). Three points of that curve lie near the piece's tension: the last such
+  /// piece of this pass, and that piece and this one in the warm start (a sequence step apart). The
+  /// quadratic through them replaces the guess when its nodes are distinct and its weights moderate
+  /// (docs/model.md §5, "Guesses"); it only moves the start of the local iteration.
   void tensionGuess(const Opening& o, const PieceChange& pc, const Vec3& warm, Vec3& guess) const {
     if (!guess_tensions_ || !pc.last.valid) return;
     const double x0 = pc.last.warm_tension, x1 = pc.last.tension, x2 = (*guess_tensions_)[o.cable][o.guide];
