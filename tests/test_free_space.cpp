@@ -294,7 +294,7 @@ TEST(VsncRobot, SuperelasticNotchesBendPast150DegreesFromStraight) {
 TEST(VsncRobot, DefaultGridErrorIsThatOfOneStepPerCutNearClosure) {
   // The free-space grid's accuracy on the reference robot, against a 32x finer grid (converged to 1e-8 m):
   // far from notch closure the default grid (L/48: one step per cut portion in sections A and B) is exact
-  // to 1e-9 m; at the last step of the vsnc ramp, with sections A and B near closure (the law is only C1
+  // to 1.7e-9 m at 2 N; at the last step of the vsnc ramp, with sections A and B near closure (the law is only C1
   // there), it is 3.45 um off (1.3e-4 L) and two steps per cut (max_step 0.3 mm) bring it to 0.29 um
   // (docs/model.md §7). Bounds: the measured errors with a margin of 1.5.
   const Robot robot = Robot::build(vsnc(niti(), 0.15));
@@ -312,7 +312,7 @@ TEST(VsncRobot, DefaultGridErrorIsThatOfOneStepPerCutNearClosure) {
   const double refined = tipError(4.4, halved);
   std::printf("  default grid: %.2e m at 2 N, %.2e m at 4.4 N; max_step 0.3 mm: %.2e m at 4.4 N\n", low, high,
               refined);
-  EXPECT_LT(low, 1e-8);
+  EXPECT_LT(low, 1.5 * 1.72e-9);
   EXPECT_LT(high, 1.5 * 3.45e-6);
   EXPECT_LT(refined, 1.5 * 0.29e-6);
 }

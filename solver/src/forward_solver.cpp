@@ -82,7 +82,7 @@ PassOutput ForwardSolver::valuePass(const LoadCase& lc, const ShootingGrid& grid
       std::vector<V> f(n), g;
       for (std::size_t i = 0; i < n; ++i) f[i] = V(forces[i]);
       out = shootWithContacts<0, P * NC, P>(robot_, grid, lc, directions, *contacts, f, g, E, M, EL, ML, record,
-                                            options_.piece_tolerance, nullptr, nullptr, warm_tensions);
+                                            options_.piece_tolerance);
       gaps->resize(n);
       for (std::size_t i = 0; i < n && out.ok; ++i) (*gaps)[i] = g[i].a;
     } else {

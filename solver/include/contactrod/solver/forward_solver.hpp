@@ -111,9 +111,10 @@ class ForwardSolver {
   /// A value pass (Jets of the local cable-piece slots only) at (E0, M0), with the contact forces `forces`
   /// (N) at the nodes of `contacts` when given, their gaps into `gaps`. Planar (one local slot per piece)
   /// while `try_planar` and planar() hold; a planar pass whose pieces leave the plane is repeated with the
-  /// general pass and clears `try_planar` (for the rest of a solve). `warm_tensions`, the tensions of the
-  /// pieces of `directions`, sharpen the pass's guesses where cables alone load the rod. Returns the tip
-  /// values E(L), M(L).
+  /// general pass and clears `try_planar` (for the rest of a solve). Without contacts, `warm_tensions`, the
+  /// tensions of the pieces of `directions`, sharpen the pass's guesses where cables alone load the rod
+  /// (the contact solve's passes start from the directions of the pass before, already close). Returns the
+  /// tip values E(L), M(L).
   template <int NC>
   PassOutput valuePass(const LoadCase& loads, const ShootingGrid& grid, const CableDirections& directions,
                        const Vec3& E0, const Vec3& M0, Vec3& E_tip, Vec3& M_tip, PassRecord* record,

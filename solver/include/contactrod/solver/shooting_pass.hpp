@@ -1081,10 +1081,8 @@ PassOutput shootWithContacts(const Robot& robot, const ShootingGrid& grid, const
                              const Vec3T<ceres::Jet<double, N>>& M0, Vec3T<ceres::Jet<double, N>>& E_tip,
                              Vec3T<ceres::Jet<double, N>>& M_tip, PassRecord* record, double piece_tolerance,
                              const ParameterSeeds* seeds = nullptr,
-                             Vec3T<ceres::Jet<double, N>>* tip_position = nullptr,
-                             const PieceTensions* guess_tensions = nullptr) {
+                             Vec3T<ceres::Jet<double, N>>* tip_position = nullptr) {
   detail::ShootingPass<B, N, P> pass(robot, grid, lc, guesses, record, piece_tolerance, seeds);
-  pass.setGuessTensions(guess_tensions);
   gaps.assign(contacts.nodes().size(), ceres::Jet<double, N>(0.0));
   pass.setContacts(&contacts, &forces, &gaps);
   PassOutput out = pass.execute(E0, M0, E_tip, M_tip);
