@@ -28,3 +28,8 @@ target_compile_definitions(accuracy_benchmark PRIVATE CONTACTROD_SOURCE_DIR="${P
 add_executable(bench_estimate bench_estimate.cpp)
 target_link_libraries(bench_estimate PRIVATE contactrod_scenes benchmark::benchmark contactrod_warnings)
 target_compile_definitions(bench_estimate PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+# Deterministic driver for callgrind instruction counts of that step (see estimate_driver.cpp).
+add_executable(estimate_driver estimate_driver.cpp)
+target_link_libraries(estimate_driver PRIVATE contactrod_scenes contactrod_warnings)
+target_compile_definitions(estimate_driver PRIVATE CONTACTROD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -6,6 +6,7 @@
 #include "contactrod/scenes/scene.hpp"
 #include "contactrod/solver/estimator.hpp"
 #include "contactrod/solver/tip_measurement.hpp"
+#include "../solver/src/estimator_detail.hpp"  // the convergence tests of the estimate
 
 namespace contactrod {
 namespace {
@@ -268,6 +269,77 @@ TEST(EstimationResiduals, TipCostRemembersItsLastTwoEquilibria) {
   EXPECT_EQ(cost.forwardSolves(), 3);
   ASSERT_TRUE(evaluate(b, r, nullptr));
   EXPECT_EQ(cost.forwardSolves(), 4);
+}
+
+/// r(theta) = A theta - b with a residual orthogonal to the range of A at the least-squares solution.
+class LinearResidual : public ceres::SizedCostFunction<3, 2> {
+ public:
+  bool Evaluate(double const* const* p, double* r, double** jac) const override {
+    const Eigen::Map<const Eigen::Vector2d> theta(p[0]);
+    Eigen::Map<Eigen::Vector3d> residual(r);
+    residual = A() * theta - b();
+    if (jac && jac[0]) {
+      Eigen::Map<Eigen::Matrix<double, 3, 2, Eigen::RowMajor>> jacobian(jac[0]);
+      jacobian = A();
+    }
+    return true;
+  }
+  static Eigen::Matrix<double, 3, 2> A() { return (Eigen::Matrix<double, 3, 2>() << 2, 0, 0, 1, 0, 0).finished(); }
+  static Eigen::Vector3d b() { return {2.0, 3.0, 0.5}; }  // optimum (1, 3), residual (0, 0, -0.5) there
+};
+
+// The predicted test ends the solve exactly when the Gauss-Newton step would lower 1/2 chi^2 by less than
+// kChiSquareChange / 2 (5e-9), whatever the cost left that no step can remove.
+TEST(EstimationConvergence, EndsWhenNoStepOfTheModelCanChangeTheChiSquare) {
+  const LinearResidual cost;
+  auto verdict = [&](double dx) {
+    const double theta[] = {1.0 + dx, 3.0};  // the Gauss-Newton step removes 1/2 (2 dx)^2
+    estimation_detail::PredictedChiSquareConvergence test({&cost}, theta, 2);
+    return test(ceres::IterationSummary{});
+  };
+  const double limit = 0.5 * estimation_detail::ChiSquareConvergence::kChiSquareChange;  // 1/2 (2 dx)^2
+  EXPECT_EQ(verdict(0.0), ceres::SOLVER_TERMINATE_SUCCESSFULLY);  // cost 0.125 left, none removable
+  EXPECT_EQ(verdict(0.99 * std::sqrt(limit / 2.0)), ceres::SOLVER_TERMINATE_SUCCESSFULLY);
+  EXPECT_EQ(verdict(1.01 * std::sqrt(limit / 2.0)), ceres::SOLVER_CONTINUE);
+  EXPECT_EQ(verdict(1e-2), ceres::SOLVER_CONTINUE);
+}
+
+// The model at an estimate starts from the trial solve's equilibrium there (NavigationSolver::adopt): a
+// step at the adopted loads on the same candidate nodes converges at its first pass, to the solution the
+// sequence reaches by itself; a state on other candidate nodes is not taken.
+TEST(EstimationResiduals, AnAdoptedEquilibriumStartsTheStepAtItsLoads) {
+  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  const Walls walls(scene);
+  const EstimationSetup setup = wallStepPriors();
+  const StepMeasurement m = wallStepMeasurement();
+  const UncertainParameters params(setup, setup.friction, setup.stiffness_scale, m, 0);
+  std::vector<double> a = {3.6, 0.1, 1.0}, b = {3.6, 0.12, 0.97};
+  NavigationSolver nav(robot, {}, walls.list);
+  ASSERT_TRUE(nav.step(params.apply(a.data())).converged());
+  const ContactSet contacts = nav.contactSet();
+  WarmStart at_b = nav.warmStart();
+  ASSERT_TRUE(ForwardSolver(robot).solve(params.apply(b.data()), at_b, &contacts).converged());
+
+  NavigationSolver itself = nav, adopted = nav, elsewhere = nav;
+  const Solution reference = itself.step(params.apply(b.data()));
+  ASSERT_TRUE(reference.converged()) << reference.message;
+  ASSERT_GT(reference.iterations, 1);
+  ASSERT_GT(reference.contacts[1].magnitude, 0.05);  // on the wall
+
+  adopted.adopt(at_b, params.apply(b.data()), contacts);
+  const Solution from_adopted = adopted.step(params.apply(b.data()));
+  ASSERT_TRUE(from_adopted.converged()) << from_adopted.message;
+  EXPECT_EQ(from_adopted.iterations, 0);
+  EXPECT_LT((from_adopted.tip().position - reference.tip().position).norm(), 1e-12);
+  EXPECT_NEAR(from_adopted.contacts[1].magnitude, reference.contacts[1].magnitude, 1e-9);
+
+  const ContactSet other(robot, walls.list, robot.length() / 50.0);  // other candidate nodes
+  ASSERT_FALSE(other.sameNodes(contacts));
+  elsewhere.adopt(at_b, params.apply(b.data()), other);
+  const Solution ignored = elsewhere.step(params.apply(b.data()));
+  EXPECT_EQ(ignored.iterations, reference.iterations);
+  EXPECT_EQ(ignored.tip().position, reference.tip().position);
 }
 
 }  // namespace

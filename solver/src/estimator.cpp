@@ -83,11 +83,23 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   for (int round = 0; round < 2; ++round) {
     contacts = initial_.contactSet();
     problem = stepProblem(params, m, contacts, theta, &tip);
-    ceres::Solve(solverOptions(setup_.max_iterations), problem.get(), &summary);
+    ceres::Solver::Options options = solverOptions(setup_.max_iterations);
+    std::vector<const ceres::CostFunction*> costs;
+    std::vector<ceres::ResidualBlockId> blocks;
+    problem->GetResidualBlocks(&blocks);
+    for (ceres::ResidualBlockId b : blocks) costs.push_back(problem->GetCostFunctionForResidualBlock(b));
+    PredictedChiSquareConvergence predicted(std::move(costs), theta.data(), P);
+    options.update_state_every_iteration = true;
+    options.callbacks.push_back(&predicted);
+    ceres::Solve(options, problem.get(), &summary);
     out.iterations += static_cast<int>(summary.iterations.size()) - 1;
     out.forward_solves += tip->forwardSolves();
-    // The reported model at the estimate, with the candidate nodes it selects itself.
-    final_solution = initial_.step(params.apply(theta.data()));
+    // The reported model at the estimate, with the candidate nodes it selects itself. It starts from the
+    // trial solve's equilibrium there, which is the solution whenever the nodes are the same (a contact
+    // solve from it converges at its first pass).
+    const LoadCase at_estimate = params.apply(theta.data());
+    if (tip->equilibrium(theta.data())) initial_.adopt(tip->warmStart(), at_estimate, contacts);
+    final_solution = initial_.step(at_estimate);
     if (!final_solution.converged() || initial_.contactSet().sameNodes(contacts)) break;
   }
   out.loads = params.apply(theta.data());

@@ -3,6 +3,7 @@
 #include <ceres/ceres.h>
 #include <ceres/normal_prior.h>
 
+#include <Eigen/QR>
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
@@ -105,7 +106,48 @@ class ChiSquareConvergence : public ceres::IterationCallback {
   }
 };
 
-/// Ceres's own convergence tests or the one above.
+/// Converged when no step can change the cost by kChiSquareChange / 2 or more by the Gauss-Newton model at
+/// the present estimate: the decrease of the Gauss-Newton step, 1/2 |J J^+ r|^2, bounds that of every step
+/// of the model, damped (Levenberg-Marquardt) or held by bounds, so the data cannot tell the estimates that
+/// step would reach from this one. It ends a warm step one iteration before ChiSquareConvergence can, which
+/// judges a step taken: that step's solve and its derivatives are saved. The cost functions (all on the one
+/// parameter block theta) are evaluated at the present estimate, which Ceres has just evaluated with its
+/// Jacobian (TipMeasurementCost remembers both), so this costs no solve. Needs
+/// Solver::Options::update_state_every_iteration, for theta to hold the present estimate.
+class PredictedChiSquareConvergence : public ceres::IterationCallback {
+ public:
+  PredictedChiSquareConvergence(std::vector<const ceres::CostFunction*> costs, const double* theta, int size)
+      : costs_(std::move(costs)), theta_(theta), size_(size) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary&) override {
+    if (size_ == 0) return ceres::SOLVER_CONTINUE;
+    int rows = 0;
+    for (const ceres::CostFunction* c : costs_) rows += c->num_residuals();
+    Eigen::MatrixXd J(rows, size_);
+    Eigen::VectorXd r(rows);
+    int row = 0;
+    for (const ceres::CostFunction* c : costs_) {
+      const int m = c->num_residuals();
+      Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Jc(m, size_);
+      double* jacobians[] = {Jc.data()};
+      const double* parameters[] = {theta_};
+      if (!c->Evaluate(parameters, r.data() + row, jacobians)) return ceres::SOLVER_CONTINUE;
+      J.middleRows(row, m) = Jc;
+      row += m;
+    }
+    if (!J.allFinite() || !r.allFinite()) return ceres::SOLVER_CONTINUE;
+    const Eigen::VectorXd step = J.completeOrthogonalDecomposition().solve(r);
+    const double decrease = 0.5 * (J * step).squaredNorm();
+    return decrease < 0.5 * ChiSquareConvergence::kChiSquareChange ? ceres::SOLVER_TERMINATE_SUCCESSFULLY
+                                                                    : ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  std::vector<const ceres::CostFunction*> costs_;
+  const double* theta_;
+  int size_;
+};
+
+/// Ceres's own convergence tests or the ones above.
 inline bool converged(const ceres::Solver::Summary& summary) {
   return summary.termination_type == ceres::CONVERGENCE || summary.termination_type == ceres::USER_SUCCESS;
 }

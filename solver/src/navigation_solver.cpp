@@ -86,6 +86,14 @@ void NavigationSolver::predict(const LoadCase& next) {
     warm_.contact_forces[i] = std::max(0.0, warm_.contact_forces[i] + r * (warm_.contact_forces[i] - before_.contact_forces[i]));
 }
 
+void NavigationSolver::adopt(const WarmStart& state, const LoadCase& loads, const ContactSet& on) {
+  if (!state.valid || !on.sameNodes(contacts_) || state.contact_forces.size() != contacts_.nodes().size()) return;
+  warm_ = state;
+  // The predictor extrapolates from two steps of a path; the adopted state starts a new one.
+  last_ = loads;
+  before_loads_.reset();
+}
+
 Solution NavigationSolver::step(const LoadCase& loads) {
   if (walls_.empty()) return solver_.solve(loads, warm_);
   // Candidate regions from the contact-free shape of this step.

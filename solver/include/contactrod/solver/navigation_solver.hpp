@@ -25,6 +25,10 @@ class NavigationSolver {
   const ContactSet& contactSet() const { return contacts_; }
   /// The converged state of the last successful step (for the contact set contactSet()).
   const WarmStart& warmStart() const { return warm_; }
+  /// Take `state`, an equilibrium under `loads` on the candidate nodes `on` solved elsewhere (an estimate's
+  /// trial solve), as the last step, so that a step at those loads starts from it. Ignored when `on` is not
+  /// the present candidate set (the state's forces belong to other nodes).
+  void adopt(const WarmStart& state, const LoadCase& loads, const ContactSet& on);
 
  private:
   const Robot& robot_;
