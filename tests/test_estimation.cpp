@@ -304,6 +304,39 @@ TEST(EstimationConvergence, EndsWhenNoStepOfTheModelCanChangeTheChiSquare) {
   EXPECT_EQ(verdict(1e-2), ceres::SOLVER_CONTINUE);
 }
 
+// The estimate's first evaluation is at the initial guess, where the navigation solver has just solved the
+// model: the cost takes that solution (remember) and solves nothing for it.
+TEST(EstimationResiduals, TipCostTakesTheModelAtTheStartWithoutSolving) {
+  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  const Walls walls(scene);
+  const EstimationSetup setup = wallStepPriors();
+  const StepMeasurement m = wallStepMeasurement();
+  const UncertainParameters params(setup, setup.friction, setup.stiffness_scale, m, 0);
+  std::vector<double> a = {3.6, 0.1, 1.0};
+  NavigationSolver nav(robot, {}, walls.list);
+  const Solution at_a = nav.step(params.apply(a.data()));
+  ASSERT_TRUE(at_a.converged());
+  const ContactSet contacts = nav.contactSet();
+  const ForwardSolver solver(robot);
+  TipMeasurementCost cost(solver, &contacts, params, m.tip, m.tip_sigma, nav.warmStart());
+  cost.remember(a.data(), at_a, nav.warmStart());
+  const double* blocks[] = {a.data()};
+  double r[3], j[9];
+  double* jacobians[] = {j};
+  ASSERT_TRUE(cost.Evaluate(blocks, r, jacobians));
+  EXPECT_EQ(cost.forwardSolves(), 0);
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(r[i], (at_a.tip().position[i] - m.tip[i]) / m.tip_sigma);
+  // The derivatives are those of the equilibrium solved afresh.
+  TipMeasurementCost fresh(solver, &contacts, params, m.tip, m.tip_sigma, nav.warmStart());
+  double r_f[3], j_f[9];
+  double* jacobians_f[] = {j_f};
+  ASSERT_TRUE(fresh.Evaluate(blocks, r_f, jacobians_f));
+  EXPECT_EQ(fresh.forwardSolves(), 1);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(r[i], r_f[i], 1e-9);
+  for (int i = 0; i < 9; ++i) EXPECT_NEAR(j[i], j_f[i], 1e-9 * std::abs(j_f[i]) + 1e-9);
+}
+
 // The model at an estimate starts from the trial solve's equilibrium there (NavigationSolver::adopt): a
 // step at the adopted loads on the same candidate nodes converges at its first pass, to the solution the
 // sequence reaches by itself; a state on other candidate nodes is not taken.

@@ -82,7 +82,7 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   // At most two rounds: a second one when the candidate nodes at the estimate differ from those at the start.
   for (int round = 0; round < 2; ++round) {
     contacts = initial_.contactSet();
-    problem = stepProblem(params, m, contacts, theta, &tip);
+    problem = stepProblem(params, m, contacts, theta, round == 0 ? start : final_solution, &tip);
     ceres::Solver::Options options = solverOptions(setup_.max_iterations);
     std::vector<const ceres::CostFunction*> costs;
     std::vector<ceres::ResidualBlockId> blocks;
@@ -112,7 +112,7 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   // The covariance problem uses the final candidate nodes.
   if (!initial_.contactSet().sameNodes(contacts)) {
     contacts = initial_.contactSet();
-    problem = stepProblem(params, m, contacts, theta, &tip);
+    problem = stepProblem(params, m, contacts, theta, final_solution, &tip);
   }
   out.tip_residual = final_solution.tip().position - m.tip;
 
@@ -148,9 +148,11 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
 // the initial guess), the priors, and the bounds.
 std::unique_ptr<ceres::Problem> Estimator::stepProblem(const UncertainParameters& params, const StepMeasurement& m,
                                                        const ContactSet& contacts, std::vector<double>& theta,
-                                                       TipMeasurementCost** tip) const {
+                                                       const Solution& at_theta, TipMeasurementCost** tip) const {
   auto problem = std::make_unique<ceres::Problem>();
   *tip = new TipMeasurementCost(solver_, &contacts, params, m.tip, m.tip_sigma, initial_.warmStart());
+  // The model's solution at theta, which the navigation solver has just found on these nodes.
+  (*tip)->remember(theta.data(), at_theta, initial_.warmStart());
   problem->AddResidualBlock(*tip, nullptr, theta.data());
   if (ceres::CostFunction* prior = priorCost(params)) problem->AddResidualBlock(prior, nullptr, theta.data());
   for (int k = 0; k < params.size(); ++k) {

@@ -13,6 +13,16 @@ TipMeasurementCost::TipMeasurementCost(const ForwardSolver& solver, const Contac
   entries_[current_].warm = warm;
 }
 
+void TipMeasurementCost::remember(const double* theta, const Solution& solution, const WarmStart& warm) {
+  if (!solution.converged()) return;
+  Entry& e = entries_[current_];
+  e.theta.assign(theta, theta + parameters_.size());
+  e.solution = solution;
+  e.warm = warm;
+  e.solved = true;
+  e.sensitivity = Sensitivity{};
+}
+
 const Solution* TipMeasurementCost::equilibrium(const double* theta) const {
   const int P = parameters_.size();
   if (current().at(theta)) return &current().solution;
