@@ -4,6 +4,9 @@
 // space and with contacts.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
+#include "contactrod/geometry/plane_constraint.hpp"
 #include "contactrod/scenes/scene.hpp"
 #include "contactrod/solver/navigation_solver.hpp"
 
@@ -109,6 +112,54 @@ TEST(Sensitivity, ContactForceAndTipDerivativesMatchFiniteDifferences) {
   theta << 3.6, 0.12, 1.05;
   steps << 1e-4, 1e-5, 1e-5;
   expectMatchesFiniteDifferences(robot, LoadCase{}, theta, steps, false, &contacts);
+}
+
+// A planar state is differentiated by planar passes (one local slot per cable piece, the three in-plane
+// base unknowns; differentiation.cpp) when its bending plane is normal to the world y axis, and by the
+// general passes (two local slots, all six base unknowns) otherwise. The same state turned 90 degrees about
+// the base axis, bending plane normal to x, must have the same derivatives turned with it, and the contact
+// solves (planar reduced Newton steps in one frame, general ones in the other) the same solution.
+TEST(Sensitivity, PlanarPassesGiveTheDerivativesOfTheGeneralPassesInAnotherFrame) {
+  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  const Mat3 Rz = Eigen::AngleAxisd(0.5 * M_PI, Vec3::UnitZ()).toRotationMatrix();
+  const ArcLengthRegion region{0.013, 0.02608};
+  const PlaneConstraint wall("wall", Vec3(5.0e-3, 0.0, 0.0), Vec3(-1.0, 0.0, 0.0), region);
+  const PlaneConstraint turned_wall("wall", Rz * Vec3(5.0e-3, 0.0, 0.0), Rz * Vec3(-1.0, 0.0, 0.0), region);
+  const ContactSet contacts(robot, {&wall}), turned_contacts(robot, {&turned_wall});
+  Eigen::VectorXd theta(3);
+  theta << 3.6, 0.12, 1.05;
+  const LoadCase lc = withTheta(LoadCase{}, theta, false);
+  LoadCase turned = lc;
+  turned.base_orientation = Quat(std::cos(0.25 * M_PI), 0.0, 0.0, std::sin(0.25 * M_PI));
+  const ForwardSolver solver(robot);
+  WarmStart warm, turned_warm;
+  const Solution sol = solver.solve(lc, warm, &contacts);
+  const Solution turned_sol = solver.solve(turned, turned_warm, &turned_contacts);
+  ASSERT_TRUE(sol.converged()) << sol.message;
+  ASSERT_TRUE(turned_sol.converged()) << turned_sol.message;
+  ASSERT_GT(sol.contacts[0].magnitude, 0.05);  // the tip presses on the wall
+  EXPECT_LT((turned_sol.tip().position - Rz * sol.tip().position).norm(), 1e-12);
+  ASSERT_EQ(sol.contact_force.size(), turned_sol.contact_force.size());
+  for (std::size_t i = 0; i < sol.contact_force.size(); ++i)
+    EXPECT_NEAR(turned_sol.contact_force[i], sol.contact_force[i], 1e-10) << "node " << i;
+
+  const Sensitivity sens = solver.sensitivity(lc, warm, &contacts, seedsFor(false), 3);
+  const Sensitivity turned_sens = solver.sensitivity(turned, turned_warm, &turned_contacts, seedsFor(false), 3);
+  ASSERT_TRUE(sens.ok) << sens.message;
+  ASSERT_TRUE(turned_sens.ok) << turned_sens.message;
+  for (int k = 0; k < 3; ++k) {
+    const Vec3 d = Rz * sens.tip_position.col(k);
+    EXPECT_LT((turned_sens.tip_position.col(k) - d).norm(), 1e-9 * d.norm()) << "parameter " << k;
+    for (int part = 0; part < 2; ++part) {
+      const Vec3 b = Rz * sens.base.col(k).segment<3>(3 * part);
+      EXPECT_LT((turned_sens.base.col(k).segment<3>(3 * part) - b).norm(), 1e-9 * b.norm() + 1e-15)
+          << "parameter " << k << " part " << part;
+    }
+    for (Eigen::Index i = 0; i < sens.contact_force.rows(); ++i)
+      EXPECT_NEAR(turned_sens.contact_force(i, k), sens.contact_force(i, k), 1e-9 * sens.contact_force.col(k).norm())
+          << "parameter " << k << " node " << i;
+  }
 }
 
 }  // namespace

@@ -24,24 +24,6 @@ FischerBurmeister fischerBurmeister(double a, double b) {
   return {a + b - r, 1.0 - a / r, 1.0 - b / r};
 }
 
-/// The seeds of the parameters this pass differentiates, in their slots of the pass (-1: not this pass).
-ParameterSeeds remapSeeds(const ParameterSeeds& seeds, const std::vector<int>& parameter_slot) {
-  auto slotOf = [&](int k) { return k >= 0 && k < static_cast<int>(parameter_slot.size()) ? parameter_slot[k] : -1; };
-  ParameterSeeds out;
-  for (int k : seeds.tension) out.tension.push_back(slotOf(k));
-  out.friction = slotOf(seeds.friction);
-  out.stiffness_scale = slotOf(seeds.stiffness_scale);
-  for (ParameterSeeds::LoadForce lf : seeds.load_force) {
-    lf.slot = slotOf(lf.slot);
-    if (lf.slot >= 0) out.load_force.push_back(lf);
-  }
-  for (ParameterSeeds::LoadLocation ll : seeds.load_location) {
-    ll.slot = slotOf(ll.slot);
-    if (ll.slot >= 0) out.load_location.push_back(ll);
-  }
-  return out;
-}
-
 /// Keep the base columns and those of breakpoint nodes (the others cannot be seeded on the grid).
 void keepColumns(ContactJacobian& jac, const std::vector<char>& breakpoint) {
   std::vector<int> columns;
@@ -117,23 +99,11 @@ ForwardSolver::FoldEscape ForwardSolver::escapeFold(const LoadCase& lc, const Co
   return FoldEscape::Failed;
 }
 
-// Differentiated passes of kJacobianChunk columns (Jets with that many slots beside the cable-piece slots):
-// a column of z seeds its unknown, a parameter column the model quantity (ParameterSeeds, slot remapped).
-// Eight, not six: the usual contact Jacobian holds the six base unknowns and one or two loaded or closed
-// nodes, which then takes one pass instead of two; a pass with eight slots costs about 1.2 of one with six
-// (docs/model.md §8). For a single-cable robot, 9 to 16 columns (an estimate's sensitivity: base, loaded
-// nodes and the uncertain quantities; a contact spread over several nodes) take one pass, which costs
-// less than two of eight: of twelve slots for 9 to 12 columns (an estimate's sensitivity with one or two
-// loaded nodes and three quantities), of sixteen for 13 to 16 (a Jet operation costs about its slot count;
-// the estimation step took 12 % fewer instructions with the pass of twelve, session 10).
-constexpr int kJacobianChunk = 8;
-constexpr int kMidJacobianChunk = 12;
-constexpr int kWideJacobianChunk = 16;
-
 // The contact Newton iteration's constants (newtonContactWith, docs/model.md §6), measured on the case 1
 // and vsnc_wall scenes: the merit increase allowed to one Josephy step per solve (a factor 2 on |R|), the
 // residual below which opened nodes leave the grid, and below which F is evaluated anew when they do.
 constexpr double kRelaxedMerit = 4.0;
+const std::vector<int> kBase = {0, 1, 2, 3, 4, 5};  // the base unknowns z_0 .. z_5 (E0, M0 scaled)
 constexpr double kPruneBelow = 1e-3;
 constexpr double kReevaluateBelow = 1e-6;
 
@@ -146,119 +116,6 @@ std::vector<char> ForwardSolver::loadedNodes(const Eigen::VectorXd& z, int nodes
 ShootingGrid ForwardSolver::contactGrid(const LoadCase& lc, const ContactSet& contacts,
                                         const std::vector<char>& breakpoints) const {
   return ShootingGrid::build(robot_, lc, options_.max_step, contacts.empty() ? nullptr : &contacts, &breakpoints);
-}
-
-template <int NC>
-bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, const ContactSet& contacts,
-                                  const CableDirections& dirs, const Eigen::VectorXd& z,
-                                  const std::vector<int>& columns, const ParameterSeeds* seeds,
-                                  Eigen::MatrixXd& rows, Attempt& a, PassValues* values) const {
-  const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
-  const int mc = static_cast<int>(columns.size());
-  rows.resize(m + 3, mc);
-  // One differentiated pass of K slots over columns [c0, c0 + K), then on to the next chunk.
-  auto pass = [&](auto slots, int& c0) {
-    constexpr int K = decltype(slots)::value;
-    const bool ok =
-        differentiateChunk<NC, K>(lc, grid, contacts, dirs, z, columns, c0, seeds, rows, a, c0 == 0 ? values : nullptr);
-    c0 += K;
-    return ok;
-  };
-  for (int c0 = 0; c0 < mc;) {
-    const int left = mc - c0;
-    bool ok = true;
-    if constexpr (NC == 1) {
-      if (left > kMidJacobianChunk) {
-        ok = pass(std::integral_constant<int, kWideJacobianChunk>{}, c0);
-      } else if (left > kJacobianChunk) {
-        ok = pass(std::integral_constant<int, kMidJacobianChunk>{}, c0);
-      } else {
-        ok = pass(std::integral_constant<int, kJacobianChunk>{}, c0);
-      }
-    } else {
-      ok = pass(std::integral_constant<int, kJacobianChunk>{}, c0);
-    }
-    if (!ok) return false;
-  }
-  return true;
-}
-
-template <int NC, int K>
-bool ForwardSolver::differentiateChunk(const LoadCase& lc, const ShootingGrid& grid, const ContactSet& contacts,
-                                       const CableDirections& dirs, const Eigen::VectorXd& z,
-                                       const std::vector<int>& columns, int c0, const ParameterSeeds* seeds,
-                                       Eigen::MatrixXd& rows, Attempt& a, PassValues* values) const {
-  using J = ceres::Jet<double, K + 2 * NC>;
-  const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
-  const int mc = static_cast<int>(columns.size());
-  const double L = robot_.length();
-  std::vector<int> slot(m, -1);
-  std::vector<int> parameter_slot;  // theta index -> slot in this pass
-  for (int k = 0; k < K && c0 + k < mc; ++k) {
-    const int col = columns[c0 + k];
-    if (col < m) {
-      slot[col] = k;
-    } else {
-      parameter_slot.resize(std::max<std::size_t>(parameter_slot.size(), col - m + 1), -1);
-      parameter_slot[col - m] = k;
-    }
-  }
-  ParameterSeeds chunk;
-  if (seeds) chunk = remapSeeds(*seeds, parameter_slot);
-  auto seed = [&](int index, double scale) {
-    J x(z[index] * scale);
-    if (slot[index] >= 0) x.v[slot[index]] = scale;
-    return x;
-  };
-  Vec3T<J> E0, M0, EL, ML, PL;
-  std::vector<J> forces(n), gj;
-  for (int i = 0; i < 3; ++i) {
-    E0[i] = seed(i, force_scale_);
-    M0[i] = seed(3 + i, moment_scale_);
-  }
-  for (int i = 0; i < n; ++i) forces[i] = seed(6 + i, force_scale_);
-  const PassOutput pass = shootWithContacts<K, K + 2 * NC>(robot_, grid, lc, dirs, contacts, forces, gj, E0, M0, EL, ML,
-                                                           nullptr, options_.piece_tolerance, seeds ? &chunk : nullptr,
-                                                           &PL);
-  if (!pass.ok) {
-    a.status = pass.failure;
-    a.message = pass.message;
-    return false;
-  }
-  for (int k = 0; k < K && c0 + k < mc; ++k) {
-    for (int i = 0; i < 3; ++i) {
-      rows(i, c0 + k) = EL[i].v[k] / force_scale_;
-      rows(3 + i, c0 + k) = ML[i].v[k] / moment_scale_;
-      rows(m + i, c0 + k) = PL[i].v[k];
-    }
-    for (int i = 0; i < n; ++i) rows(6 + i, c0 + k) = gj[i].v[k] / L;
-  }
-  if (values) {
-    values->F.resize(m);
-    values->gaps.resize(n);
-    for (int i = 0; i < 3; ++i) {
-      values->F[i] = (EL[i].a - lc.tip_force[i]) / force_scale_;
-      values->F[3 + i] = (ML[i].a - lc.tip_moment[i]) / moment_scale_;
-    }
-    for (int i = 0; i < n; ++i) {
-      values->gaps[i] = gj[i].a;
-      values->F[6 + i] = gj[i].a / L;
-    }
-    values->directions = pass.directions;
-    values->piece_residual = pass.piece_residual;
-  }
-  return true;
-}
-
-// The Jacobian columns jac.columns of F = (scaled tip balance, g/L) with respect to z.
-template <int NC>
-bool ForwardSolver::contactJacobian(const LoadCase& lc, const ShootingGrid& grid, const ContactSet& contacts,
-                                    const CableDirections& dirs, const Eigen::VectorXd& z, ContactJacobian& jac,
-                                    Attempt& a, PassValues* values) const {
-  Eigen::MatrixXd rows;
-  if (!differentiate<NC>(lc, grid, contacts, dirs, z, jac.columns, nullptr, rows, a, values)) return false;
-  jac.G = rows.topRows(rows.rows() - 3);
-  return true;
 }
 
 // Unknowns z = (E0/F_s, M0/M_s, lambda/F_s); residuals R = (F_tip, phi(lambda_i/F_s, g_i/L)) with the
@@ -332,25 +189,30 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     return R;
   };
 
-  // The Josephy-Newton step over the held columns (the six base unknowns first, then nodes): false when the
-  // pivoting gives up.
+  // The Josephy-Newton step over the base unknowns `base` and the held node columns: false when a base
+  // column is not held, no node column is, or the pivoting gives up.
   Eigen::VectorXd step_lcp;
+  std::vector<int> use, held(m, -1);
   auto josephyStep = [&](const Eigen::VectorXd& zz, const Eigen::VectorXd& FF, const ContactJacobian& J,
-                         Eigen::VectorXd& step) {
-    const int k = static_cast<int>(J.columns.size());
-    if (k <= 6 || J.columns[5] != 5) return false;
+                         const std::vector<int>& base, Eigen::VectorXd& step) {
+    std::fill(held.begin(), held.end(), -1);
+    for (std::size_t c = 0; c < J.columns.size(); ++c) held[J.columns[c]] = static_cast<int>(c);
+    use = base;
+    for (int c : J.columns)
+      if (c >= 6) use.push_back(c);
+    const int k = static_cast<int>(use.size()), nb = static_cast<int>(base.size());
+    if (k <= nb || std::any_of(base.begin(), base.end(), [&](int c) { return held[c] < 0; })) return false;
     Eigen::MatrixXd M(k, k);
-    Eigen::VectorXd q(k), lambda(k - 6);
+    Eigen::VectorXd q(k), lambda(k - nb);
     for (int r = 0; r < k; ++r) {
-      const int row = r < 6 ? r : J.columns[r];
-      M.row(r) = J.G.row(row);
-      q[r] = FF[row];
-      if (r >= 6) lambda[r - 6] = zz[row];
+      for (int c = 0; c < k; ++c) M(r, c) = J.G(use[r], held[use[c]]);
+      q[r] = FF[use[r]];
+      if (r >= nb) lambda[r - nb] = zz[use[r]];
     }
-    const MixedComplementarityStep lcp = solveMixedComplementarity(M, q, lambda, 6);
+    const MixedComplementarityStep lcp = solveMixedComplementarity(M, q, lambda, nb);
     if (!lcp.solved) return false;
     step = Eigen::VectorXd::Zero(m);
-    for (int c = 0; c < k; ++c) step[J.columns[c]] = lcp.x[c];
+    for (int c = 0; c < k; ++c) step[use[c]] = lcp.x[c];
     return true;
   };
 
@@ -413,8 +275,13 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
       st.directions = dirs;
       return a;
     }
-    // The unknowns of the linear system: base and the loaded or closed nodes.
-    active.assign({0, 1, 2, 3, 4, 5});
+    // The unknowns of the linear system: base and the loaded or closed nodes. Of the base, a planar state
+    // (differentiation.cpp, planarColumns) has only the in-plane unknowns: the out-of-plane equations are
+    // satisfied and decoupled from the in-plane ones, so their Newton step is zero, and the Jacobian
+    // passes are planar too.
+    const bool in_plane = NC == 1 && try_planar && planarColumns(lc, z, {}, nullptr);
+    const std::vector<int>& base = in_plane ? inPlaneBase() : kBase;
+    active = base;
     for (int i = 0; i < n; ++i)
       if (z[6 + i] != 0.0 || !(F[6 + i] > 0.0)) active.push_back(6 + i);
     std::fill(position.begin(), position.end(), -1);
@@ -423,7 +290,8 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     if (!covered && (!fresh || columns_behind)) {
       // Differentiate the active columns, and keep the ones held so far (they may be needed again).
       std::vector<int> cols = active;
-      for (int c : jac.columns) cols.push_back(c);
+      for (int c : jac.columns)
+        if (!in_plane || c >= 6 || std::find(base.begin(), base.end(), c) != base.end()) cols.push_back(c);
       std::sort(cols.begin(), cols.end());
       cols.erase(std::unique(cols.begin(), cols.end()), cols.end());
       // A column's node must be a breakpoint (a force acts there): refine the grid first. F at z on the
@@ -438,7 +306,9 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
       if (refined && !regrid(false)) return a;
       jac.columns = cols;
       PassValues values;
-      if (!contactJacobian<NC>(lc, grid, contacts, dirs, z, jac, a, refined ? &values : nullptr)) return a;
+      bool planar_passes = false;
+      if (!contactJacobian<NC>(lc, grid, contacts, dirs, z, jac, a, refined ? &values : nullptr, &planar_passes))
+        return a;
       if (refined) {
         F = std::move(values.F);
         gaps = std::move(values.gaps);
@@ -449,6 +319,10 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
       }
       columns_behind = refined;
       fresh = true;
+      if (in_plane && !planar_passes) {  // off the plane after all: differentiate every base column next
+        try_planar = false;
+        fresh = false;
+      }
       --it;  // the same iterate, with its Jacobian now
       continue;
     }
@@ -457,7 +331,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     Eigen::MatrixXd A(k, k);
     Eigen::VectorXd b(k);
     for (int r = 0; r < k; ++r) {
-      const int row = r < 6 ? r : active[r];
+      const int row = active[r];
       b[r] = -R[row];
       double d_a = 0.0, d_b = 1.0;
       if (row >= 6) {
@@ -502,7 +376,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     // of an estimation cannot wander.
     const bool relaxed = relaxed_left > 0 && fresh;
     bool accepted =
-        josephyStep(z, F, jac, step_lcp) && searchAlong(step_lcp, 1, relaxed ? kRelaxedMerit : 1.0);
+        josephyStep(z, F, jac, base, step_lcp) && searchAlong(step_lcp, 1, relaxed ? kRelaxedMerit : 1.0);
     if (accepted && 0.5 * Rt.squaredNorm() > merit) --relaxed_left;
     // The Newton direction is a descent direction of the merit. With a reused Jacobian only the full step
     // is tried: if it fails, the Jacobian is differentiated anew at the same iterate.
@@ -618,19 +492,5 @@ void ForwardSolver::fillContacts(const ContactSet& contacts, const WarmStart& st
   }
 }
 
-
-// The sensitivity (sensitivity.cpp) differentiates through the same passes.
-template bool ForwardSolver::differentiate<1>(const LoadCase&, const ShootingGrid&, const ContactSet&,
-                                              const CableDirections&, const Eigen::VectorXd&, const std::vector<int>&,
-                                              const ParameterSeeds*, Eigen::MatrixXd&, Attempt&,
-                                              PassValues*) const;
-template bool ForwardSolver::differentiate<2>(const LoadCase&, const ShootingGrid&, const ContactSet&,
-                                              const CableDirections&, const Eigen::VectorXd&, const std::vector<int>&,
-                                              const ParameterSeeds*, Eigen::MatrixXd&, Attempt&,
-                                              PassValues*) const;
-template bool ForwardSolver::differentiate<4>(const LoadCase&, const ShootingGrid&, const ContactSet&,
-                                              const CableDirections&, const Eigen::VectorXd&, const std::vector<int>&,
-                                              const ParameterSeeds*, Eigen::MatrixXd&, Attempt&,
-                                              PassValues*) const;
 
 }  // namespace contactrod

@@ -31,19 +31,28 @@ Sensitivity ForwardSolver::sensitivityWith(const LoadCase& lc, const WarmStart& 
   Eigen::VectorXd z = Eigen::VectorXd::Zero(m);
   z << solved.E0 / force_scale_, solved.M0 / moment_scale_,
       Eigen::Map<const Eigen::VectorXd>(solved.contact_forces.data(), n) / force_scale_;
-  // z_A: the base unknowns and the loaded nodes; then the parameter columns.
-  std::vector<int> columns = {0, 1, 2, 3, 4, 5};
-  for (int i = 0; i < n; ++i)
-    if (z[6 + i] > 0.0) columns.push_back(6 + i);
-  const int k = static_cast<int>(columns.size());
-  for (int p = 0; p < parameters; ++p) columns.push_back(m + p);
+  // z_A: the base unknowns and the loaded nodes; then the parameter columns. In a planar state only the
+  // in-plane base unknowns (differentiation.cpp, planarColumns): the in-plane equations do not depend on
+  // the out-of-plane unknowns, nor these on in-plane quantities, whose derivatives stay zero.
   // The grid of the solve's solution: its loaded nodes are the contact breakpoints (contact_solver.cpp).
   const ShootingGrid grid = contactGrid(lc, contacts, loadedNodes(z, n));
+  std::vector<int> columns;
+  int k = 0;
   Eigen::MatrixXd rows;
   Attempt attempt;
-  if (!differentiate<NC>(lc, grid, contacts, solved.directions, z, columns, &seeds, rows, attempt)) {
-    out.message = "differentiated pass failed: " + attempt.message;
-    return out;
+  for (bool try_planar : {NC == 1 && planarColumns(lc, z, {}, &seeds), false}) {
+    columns = try_planar ? inPlaneBase() : std::vector<int>{0, 1, 2, 3, 4, 5};
+    for (int i = 0; i < n; ++i)
+      if (z[6 + i] > 0.0) columns.push_back(6 + i);
+    k = static_cast<int>(columns.size());
+    for (int p = 0; p < parameters; ++p) columns.push_back(m + p);
+    bool planar_passes = false;
+    if (!differentiate<NC>(lc, grid, contacts, solved.directions, z, columns, &seeds, rows, attempt, nullptr,
+                           &planar_passes)) {
+      out.message = "differentiated pass failed: " + attempt.message;
+      return out;
+    }
+    if (planar_passes || !try_planar) break;  // a state found off the plane takes every base column
   }
   // The equations of z_A are the rows of the same indices (tip balance 0..5, gap rows of the loaded nodes).
   Eigen::MatrixXd A(k, k), B(k, parameters);
@@ -59,10 +68,17 @@ Sensitivity ForwardSolver::sensitivityWith(const LoadCase& lc, const WarmStart& 
   const Eigen::MatrixXd X = -lu.solve(B);
   out.tip_position = rows.bottomRows(3).rightCols(parameters) + rows.bottomRows(3).leftCols(k) * X;
   out.contact_force = Eigen::MatrixXd::Zero(n, parameters);
-  for (int r = 6; r < k; ++r) out.contact_force.row(columns[r] - 6) = force_scale_ * X.row(r);
-  out.base.resize(6, parameters);
-  out.base.topRows(3) = force_scale_ * X.topRows(3);
-  out.base.bottomRows(3) = moment_scale_ * X.middleRows(3, 3);
+  out.base = Eigen::MatrixXd::Zero(6, parameters);
+  for (int r = 0; r < k; ++r) {
+    const int c = columns[r];
+    if (c < 3) {
+      out.base.row(c) = force_scale_ * X.row(r);
+    } else if (c < 6) {
+      out.base.row(c) = moment_scale_ * X.row(r);
+    } else {
+      out.contact_force.row(c - 6) = force_scale_ * X.row(r);
+    }
+  }
   out.ok = out.tip_position.allFinite() && out.contact_force.allFinite() && out.base.allFinite();
   if (!out.ok) out.message = "non-finite derivatives";
   return out;

@@ -140,24 +140,34 @@ class ForwardSolver {
   };
   /// Rows (scaled tip balance 6, gap_i / L per candidate node, tip position 3 in m) differentiated with
   /// respect to `columns`: indices < 6 + nodes are the scaled unknowns z, the others theta_(index - 6 - nodes).
+  /// By planar passes where planarColumns() allows (`planar_passes` tells whether they ran: a state whose
+  /// contact forces leave the plane is found by them and differentiated by the general ones).
   template <int NC>
   bool differentiate(const LoadCase& loads, const ShootingGrid& grid, const ContactSet& contacts,
                      const CableDirections& directions, const Eigen::VectorXd& z, const std::vector<int>& columns,
                      const ParameterSeeds* seeds, Eigen::MatrixXd& rows, Attempt& attempt,
-                     PassValues* values = nullptr) const;
-  /// One differentiated pass for columns[c0 .. c0 + K) (fewer at the end).
-  template <int NC, int K>
+                     PassValues* values = nullptr, bool* planar_passes = nullptr) const;
+  /// One differentiated pass for columns[c0 .. c0 + K) (fewer at the end), with P local slots per cable
+  /// piece (P = 1: planar); `off_plane` tells a planar pass that failed because a piece left the plane.
+  template <int NC, int K, int P>
   bool differentiateChunk(const LoadCase& loads, const ShootingGrid& grid, const ContactSet& contacts,
                           const CableDirections& directions, const Eigen::VectorXd& z,
                           const std::vector<int>& columns, int c0, const ParameterSeeds* seeds,
-                          Eigen::MatrixXd& rows, Attempt& attempt, PassValues* values) const;
+                          Eigen::MatrixXd& rows, Attempt& attempt, PassValues* values, bool& off_plane) const;
+  /// The derivatives of a planar state at z with respect to `columns` may come from a planar pass: the base
+  /// plane's normal is the world y axis, no column is an out-of-plane unknown (z_1, z_3, z_5), every seeded
+  /// load force is in the plane, and planar() holds (differentiation.cpp).
+  bool planarColumns(const LoadCase& loads, const Eigen::VectorXd& z, const std::vector<int>& columns,
+                     const ParameterSeeds* seeds) const;
+  /// The in-plane base unknowns z_0, z_2, z_4 of a planar state whose plane normal is the world y axis.
+  static const std::vector<int>& inPlaneBase();
   template <int NC>
   Sensitivity sensitivityWith(const LoadCase& loads, const WarmStart& solved, const ContactSet& contacts,
                               const ParameterSeeds& seeds, int parameters) const;
   template <int NC>
   bool contactJacobian(const LoadCase& loads, const ShootingGrid& grid, const ContactSet& contacts,
                        const CableDirections& directions, const Eigen::VectorXd& z, ContactJacobian& jac,
-                       Attempt& attempt, PassValues* values = nullptr) const;
+                       Attempt& attempt, PassValues* values = nullptr, bool* planar_passes = nullptr) const;
   template <int NC>
   Attempt newtonContactWith(const LoadCase& loads, const ContactSet& contacts, WarmStart& state,
                             PassRecord* record, std::vector<double>& gaps, bool refuse_inside,

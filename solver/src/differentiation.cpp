@@ -1,0 +1,230 @@
+// Differentiated shooting passes (docs/model.md §5, §8): the Jacobian columns of the contact solve and of
+// an estimate's sensitivities, from passes whose Jet slots carry d/d(column) beside the local cable-piece
+// slots. Automatic derivatives of the same pass as the values, exact to rounding.
+#include <algorithm>
+#include <cmath>
+#include <type_traits>
+
+#include "contactrod/solver/forward_solver.hpp"
+
+namespace contactrod {
+namespace {
+
+/// The seeds of the parameters this pass differentiates, in their slots of the pass (-1: not this pass).
+ParameterSeeds remapSeeds(const ParameterSeeds& seeds, const std::vector<int>& parameter_slot) {
+  auto slotOf = [&](int k) { return k >= 0 && k < static_cast<int>(parameter_slot.size()) ? parameter_slot[k] : -1; };
+  ParameterSeeds out;
+  for (int k : seeds.tension) out.tension.push_back(slotOf(k));
+  out.friction = slotOf(seeds.friction);
+  out.stiffness_scale = slotOf(seeds.stiffness_scale);
+  for (ParameterSeeds::LoadForce lf : seeds.load_force) {
+    lf.slot = slotOf(lf.slot);
+    if (lf.slot >= 0) out.load_force.push_back(lf);
+  }
+  for (ParameterSeeds::LoadLocation ll : seeds.load_location) {
+    ll.slot = slotOf(ll.slot);
+    if (ll.slot >= 0) out.load_location.push_back(ll);
+  }
+  return out;
+}
+
+}  // namespace
+
+// Differentiated passes of kJacobianChunk columns (Jets with that many slots beside the cable-piece slots):
+// a column of z seeds its unknown, a parameter column the model quantity (ParameterSeeds, slot remapped).
+// Eight, not six: the usual contact Jacobian holds the six base unknowns and one or two loaded or closed
+// nodes, which then takes one pass instead of two; a pass with eight slots costs about 1.2 of one with six
+// (docs/model.md §8). For a single-cable robot, 9 to 16 columns (an estimate's sensitivity: base, loaded
+// nodes and the uncertain quantities; a contact spread over several nodes) take one pass, which costs
+// less than two of eight: of twelve slots for 9 to 12 columns (an estimate's sensitivity with one or two
+// loaded nodes and three quantities), of sixteen for 13 to 16 (a Jet operation costs about its slot count;
+// the estimation step took 12 % fewer instructions with the pass of twelve, session 10).
+constexpr int kJacobianChunk = 8;
+constexpr int kMidJacobianChunk = 12;
+constexpr int kWideJacobianChunk = 16;
+// A planar pass (one local slot per piece, planarColumns) has three base columns fewer: a contact Jacobian
+// takes six slots (the three in-plane base unknowns and up to three nodes), an estimate's sensitivity nine
+// (and its three quantities).
+constexpr int kPlanarJacobianChunk = 6;
+constexpr int kPlanarMidJacobianChunk = 9;
+
+// The mirror symmetry of a planar state (ForwardSolver::planar) about the base's x-z plane: a perturbation
+// in the plane keeps the shape in it, to first order. The derivatives with respect to in-plane unknowns and
+// quantities therefore come from a planar pass (one local slot per cable piece, as a planar value pass),
+// and those of the in-plane equations with respect to the out-of-plane unknowns vanish. Here the plane's
+// normal must be the world's y axis, so that the in-plane unknowns are z_0, z_2, z_4 (E0_x, E0_z, M0_y)
+// and the out-of-plane ones z_1, z_3, z_5, none of which may be a column; every seeded load force must lie
+// in the plane. (Contact normals out of the plane show as a piece off the plane: the pass then fails with
+// off_plane, and differentiate repeats it with the general pass.)
+bool ForwardSolver::planarColumns(const LoadCase& lc, const Eigen::VectorXd& z, const std::vector<int>& columns,
+                                  const ParameterSeeds* seeds) const {
+  const Vec3 normal = quatToRotation(lc.base_orientation).col(1);
+  constexpr double kRound = 1e-14;
+  if (!(std::abs(std::abs(normal.y()) - 1.0) <= kRound)) return false;
+  for (int c : columns)
+    if (c == 1 || c == 3 || c == 5) return false;
+  if (seeds)
+    for (const ParameterSeeds::LoadForce& lf : seeds->load_force)
+      if (!(std::abs(lf.dforce.y()) <= kRound * lf.dforce.norm())) return false;
+  return planar(lc, z.head<3>() * force_scale_, z.segment<3>(3) * moment_scale_);
+}
+
+const std::vector<int>& ForwardSolver::inPlaneBase() {
+  static const std::vector<int> base = {0, 2, 4};
+  return base;
+}
+
+template <int NC>
+bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, const ContactSet& contacts,
+                                  const CableDirections& dirs, const Eigen::VectorXd& z,
+                                  const std::vector<int>& columns, const ParameterSeeds* seeds,
+                                  Eigen::MatrixXd& rows, Attempt& a, PassValues* values, bool* planar_passes) const {
+  const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
+  const int mc = static_cast<int>(columns.size());
+  rows.resize(m + 3, mc);
+  bool off_plane = false;
+  if (planar_passes) *planar_passes = false;
+  // One differentiated pass of K slots (P local slots per piece) over columns [c0, c0 + K), then on to the
+  // next chunk.
+  auto pass = [&](auto slots, auto pieces, int& c0) {
+    constexpr int K = decltype(slots)::value, P = decltype(pieces)::value;
+    const bool ok = differentiateChunk<NC, K, P>(lc, grid, contacts, dirs, z, columns, c0, seeds, rows, a,
+                                                 c0 == 0 ? values : nullptr, off_plane);
+    c0 += K;
+    return ok;
+  };
+  using Planar = std::integral_constant<int, 1>;
+  using General = std::integral_constant<int, 2>;
+  if constexpr (NC == 1) {
+    if (planarColumns(lc, z, columns, seeds)) {
+      bool ok = true;
+      for (int c0 = 0; c0 < mc && ok;) {
+        const int left = mc - c0;
+        if (left > kPlanarMidJacobianChunk) {
+          ok = pass(std::integral_constant<int, kWideJacobianChunk>{}, Planar{}, c0);
+        } else if (left > kPlanarJacobianChunk) {
+          ok = pass(std::integral_constant<int, kPlanarMidJacobianChunk>{}, Planar{}, c0);
+        } else {
+          ok = pass(std::integral_constant<int, kPlanarJacobianChunk>{}, Planar{}, c0);
+        }
+      }
+      if (ok && planar_passes) *planar_passes = true;
+      if (ok) return true;
+      if (!off_plane) return false;
+      a = Attempt{};  // the state is not planar after all: the general passes below
+    }
+  }
+  for (int c0 = 0; c0 < mc;) {
+    const int left = mc - c0;
+    bool ok = true;
+    if constexpr (NC == 1) {
+      if (left > kMidJacobianChunk) {
+        ok = pass(std::integral_constant<int, kWideJacobianChunk>{}, General{}, c0);
+      } else if (left > kJacobianChunk) {
+        ok = pass(std::integral_constant<int, kMidJacobianChunk>{}, General{}, c0);
+      } else {
+        ok = pass(std::integral_constant<int, kJacobianChunk>{}, General{}, c0);
+      }
+    } else {
+      ok = pass(std::integral_constant<int, kJacobianChunk>{}, General{}, c0);
+    }
+    if (!ok) return false;
+  }
+  return true;
+}
+
+template <int NC, int K, int P>
+bool ForwardSolver::differentiateChunk(const LoadCase& lc, const ShootingGrid& grid, const ContactSet& contacts,
+                                       const CableDirections& dirs, const Eigen::VectorXd& z,
+                                       const std::vector<int>& columns, int c0, const ParameterSeeds* seeds,
+                                       Eigen::MatrixXd& rows, Attempt& a, PassValues* values, bool& off_plane) const {
+  using J = ceres::Jet<double, K + P * NC>;
+  const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
+  const int mc = static_cast<int>(columns.size());
+  const double L = robot_.length();
+  std::vector<int> slot(m, -1);
+  std::vector<int> parameter_slot;  // theta index -> slot in this pass
+  for (int k = 0; k < K && c0 + k < mc; ++k) {
+    const int col = columns[c0 + k];
+    if (col < m) {
+      slot[col] = k;
+    } else {
+      parameter_slot.resize(std::max<std::size_t>(parameter_slot.size(), col - m + 1), -1);
+      parameter_slot[col - m] = k;
+    }
+  }
+  ParameterSeeds chunk;
+  if (seeds) chunk = remapSeeds(*seeds, parameter_slot);
+  auto seed = [&](int index, double scale) {
+    J x(z[index] * scale);
+    if (slot[index] >= 0) x.v[slot[index]] = scale;
+    return x;
+  };
+  Vec3T<J> E0, M0, EL, ML, PL;
+  std::vector<J> forces(n), gj;
+  for (int i = 0; i < 3; ++i) {
+    E0[i] = seed(i, force_scale_);
+    M0[i] = seed(3 + i, moment_scale_);
+  }
+  for (int i = 0; i < n; ++i) forces[i] = seed(6 + i, force_scale_);
+  const PassOutput pass = shootWithContacts<K, K + P * NC, P>(robot_, grid, lc, dirs, contacts, forces, gj, E0, M0,
+                                                              EL, ML, nullptr, options_.piece_tolerance,
+                                                              seeds ? &chunk : nullptr, &PL);
+  if (!pass.ok) {
+    a.status = pass.failure;
+    a.message = pass.message;
+    off_plane = pass.off_plane;
+    return false;
+  }
+  for (int k = 0; k < K && c0 + k < mc; ++k) {
+    for (int i = 0; i < 3; ++i) {
+      rows(i, c0 + k) = EL[i].v[k] / force_scale_;
+      rows(3 + i, c0 + k) = ML[i].v[k] / moment_scale_;
+      rows(m + i, c0 + k) = PL[i].v[k];
+    }
+    for (int i = 0; i < n; ++i) rows(6 + i, c0 + k) = gj[i].v[k] / L;
+  }
+  if (values) {
+    values->F.resize(m);
+    values->gaps.resize(n);
+    for (int i = 0; i < 3; ++i) {
+      values->F[i] = (EL[i].a - lc.tip_force[i]) / force_scale_;
+      values->F[3 + i] = (ML[i].a - lc.tip_moment[i]) / moment_scale_;
+    }
+    for (int i = 0; i < n; ++i) {
+      values->gaps[i] = gj[i].a;
+      values->F[6 + i] = gj[i].a / L;
+    }
+    values->directions = pass.directions;
+    values->piece_residual = pass.piece_residual;
+  }
+  return true;
+}
+
+// The Jacobian columns jac.columns of F = (scaled tip balance, g/L) with respect to z.
+template <int NC>
+bool ForwardSolver::contactJacobian(const LoadCase& lc, const ShootingGrid& grid, const ContactSet& contacts,
+                                    const CableDirections& dirs, const Eigen::VectorXd& z, ContactJacobian& jac,
+                                    Attempt& a, PassValues* values, bool* planar_passes) const {
+  Eigen::MatrixXd rows;
+  if (!differentiate<NC>(lc, grid, contacts, dirs, z, jac.columns, nullptr, rows, a, values, planar_passes))
+    return false;
+  jac.G = rows.topRows(rows.rows() - 3);
+  return true;
+}
+
+// The contact solve (contact_solver.cpp) and the sensitivity (sensitivity.cpp) differentiate through these.
+#define CONTACTROD_DIFFERENTIATION(NC)                                                                          \
+  template bool ForwardSolver::differentiate<NC>(const LoadCase&, const ShootingGrid&, const ContactSet&,       \
+                                                 const CableDirections&, const Eigen::VectorXd&,                \
+                                                 const std::vector<int>&, const ParameterSeeds*, Eigen::MatrixXd&, \
+                                                 Attempt&, PassValues*, bool*) const;                           \
+  template bool ForwardSolver::contactJacobian<NC>(const LoadCase&, const ShootingGrid&, const ContactSet&,     \
+                                                   const CableDirections&, const Eigen::VectorXd&, ContactJacobian&, \
+                                                   Attempt&, PassValues*, bool*) const;
+CONTACTROD_DIFFERENTIATION(1)
+CONTACTROD_DIFFERENTIATION(2)
+CONTACTROD_DIFFERENTIATION(4)
+#undef CONTACTROD_DIFFERENTIATION
+
+}  // namespace contactrod
