@@ -14,6 +14,7 @@ ContactSet::ContactSet(const Robot& robot, std::vector<const WallConstraint*> wa
     const double b = region ? std::min(region->second, robot.length()) : robot.length();
     addNodes(robot, w, a, b, spacing);
   }
+  sortOrder();
 }
 
 ContactSet ContactSet::fromShape(const Robot& robot, std::vector<const WallConstraint*> walls,
@@ -44,7 +45,14 @@ ContactSet ContactSet::fromShape(const Robot& robot, std::vector<const WallConst
     }
     if (hi >= lo) set.addNodes(robot, w, lo, hi, spacing);  // none: this wall is out of reach of the shape
   }
+  set.sortOrder();
   return set;
+}
+
+void ContactSet::sortOrder() {
+  order_.resize(nodes_.size());
+  for (std::size_t j = 0; j < nodes_.size(); ++j) order_[j] = static_cast<int>(j);
+  std::stable_sort(order_.begin(), order_.end(), [&](int a, int b) { return nodes_[a].s < nodes_[b].s; });
 }
 
 void ContactSet::addNodes(const Robot& robot, int wall, double a, double b, double spacing) {

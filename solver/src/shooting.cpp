@@ -77,13 +77,19 @@ ShootingGrid ShootingGrid::build(const Robot& robot, const LoadCase& loads, doub
         iv.events_at_end.push_back({Event::Type::PointLoad, -1, j});
     grid.intervals.push_back(std::move(iv));
   }
-  // Nodes in increasing s (ContactSet keeps each wall's nodes in order; walls may interleave): one sweep.
-  std::vector<int> order(n_nodes);
-  for (int j = 0; j < n_nodes; ++j) order[j] = j;
-  std::stable_sort(order.begin(), order.end(),
-                   [&](int a, int b) { return contacts->nodes()[a].s < contacts->nodes()[b].s; });
+  // Nodes in increasing s: one sweep (twice: the first counts each interval's inner nodes, so that the
+  // second fills vectors of the right size).
+  if (n_nodes == 0) return grid;
+  std::vector<int> inner(grid.intervals.size(), 0);
   std::size_t i = 0;
-  for (int j : order) {
+  for (int j : contacts->sOrder()) {
+    const double s = std::min(contacts->nodes()[j].s, L);
+    while (i + 1 < grid.intervals.size() && grid.intervals[i].s1 < s - kTol) ++i;
+    if (!isBreak(j)) ++inner[i];
+  }
+  for (std::size_t k = 0; k < grid.intervals.size(); ++k) grid.intervals[k].inner_nodes.reserve(inner[k]);
+  i = 0;
+  for (int j : contacts->sOrder()) {
     const double s = std::min(contacts->nodes()[j].s, L);
     while (i + 1 < grid.intervals.size() && grid.intervals[i].s1 < s - kTol) ++i;
     Interval& iv = grid.intervals[i];

@@ -35,6 +35,9 @@ class ContactSet {
 
   const std::vector<const WallConstraint*>& walls() const { return walls_; }
   const std::vector<ContactNode>& nodes() const { return nodes_; }
+  /// The node indices in increasing s (each wall's nodes are in order; walls may interleave), ties in
+  /// index order: the order a shooting grid sweeps them in.
+  const std::vector<int>& sOrder() const { return order_; }
   bool empty() const { return nodes_.empty(); }
   /// Same walls and the same nodes (so that contact forces can be carried over as a warm start).
   bool sameNodes(const ContactSet& other) const {
@@ -46,8 +49,10 @@ class ContactSet {
 
  private:
   void addNodes(const Robot& robot, int wall, double a, double b, double spacing);
+  void sortOrder();
   std::vector<const WallConstraint*> walls_;
   std::vector<ContactNode> nodes_;
+  std::vector<int> order_;
 };
 
 /// The resultant of one wall on the robot (MODEL.md §6, reported per constraint).
