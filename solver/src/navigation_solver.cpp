@@ -96,16 +96,24 @@ void NavigationSolver::adopt(const WarmStart& state, const LoadCase& loads, cons
 
 Solution NavigationSolver::step(const LoadCase& loads) {
   if (walls_.empty()) return solver_.solve(loads, warm_);
-  // Candidate regions from the contact-free shape of this step.
-  const Solution free = solver_.solve(loads, free_warm_);
-  if (!free.converged()) return free;
-  std::vector<Vec3> positions;
-  std::vector<double> s;
-  for (const RodNode& n : free.nodes) {
-    positions.push_back(n.position);
-    s.push_back(n.s);
+  // Candidate regions from the contact-free shape of this step. Where every wall has its region from the
+  // user, the nodes do not depend on the shape, and a warm-started step (which does not start from the
+  // contact-free state either) needs no contact-free solve.
+  const bool given = std::all_of(walls_.begin(), walls_.end(), [](const WallConstraint* w) { return w->region(); });
+  ContactSet next;
+  if (given && warm_.valid && !contacts_.empty()) {
+    next = ContactSet(robot_, walls_, contact_.spacing);
+  } else {
+    const Solution free = solver_.solve(loads, free_warm_);
+    if (!free.converged()) return free;
+    std::vector<Vec3> positions;
+    std::vector<double> s;
+    for (const RodNode& n : free.nodes) {
+      positions.push_back(n.position);
+      s.push_back(n.s);
+    }
+    next = ContactSet::fromShape(robot_, walls_, positions, s, contact_.margin, contact_.widen, contact_.spacing);
   }
-  ContactSet next = ContactSet::fromShape(robot_, walls_, positions, s, contact_.margin, contact_.widen, contact_.spacing);
   if (!next.sameNodes(contacts_)) {
     // Other candidate nodes: the forces move to the nearest new node of their wall; the Jacobian's
     // columns belong to the old nodes.
