@@ -337,6 +337,59 @@ TEST(EstimationResiduals, TipCostTakesTheModelAtTheStartWithoutSolving) {
   for (int i = 0; i < 9; ++i) EXPECT_NEAR(j[i], j_f[i], 1e-9 * std::abs(j_f[i]) + 1e-9);
 }
 
+// Along a sequence the model of a step starts from the last two estimates continued along the measured
+// loads, with the part of their change that theta caused taken out by the sensitivities
+// (predictAlongSequence): on a smooth path (an insertion at a steady rate while the tension and the friction
+// change) its error is of second order, far below the distance from the last estimate.
+TEST(EstimationSequence, PredictedStartIsOfSecondOrderAlongTheMeasuredLoads) {
+  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  const Walls walls(scene);
+  const ContactSet contacts(robot, walls.list, scene.solver.contact_spacing);
+  const ForwardSolver solver(robot);
+  ParameterSeeds seeds;
+  seeds.tension = {0};
+  seeds.friction = 1;
+  seeds.stiffness_scale = 2;
+  const std::vector<std::vector<double>> thetas = {{3.6, 0.12, 1.0}, {3.62, 0.121, 1.002}, {3.64, 0.121, 1.002}};
+  std::vector<EstimatedState> states;
+  WarmStart warm;
+  for (int k = 0; k < 3; ++k) {
+    EstimatedState e;
+    e.measured.base_position = Vec3(0.0, 0.0, 20e-6 * k);  // an insertion of 20 um per step
+    LoadCase lc = e.measured;
+    lc.tensions = {thetas[k][0]};
+    lc.friction = thetas[k][1];
+    lc.stiffness_scale = thetas[k][2];
+    ASSERT_TRUE(solver.solve(lc, warm, &contacts).converged());
+    e.state = warm;
+    e.nodes = contacts;
+    e.names = {"tension", "friction", "stiffness_scale"};
+    e.theta = thetas[k];
+    e.sensitivity = solver.sensitivity(lc, warm, &contacts, seeds, 3);
+    ASSERT_TRUE(e.sensitivity.ok) << e.sensitivity.message;
+    states.push_back(e);
+  }
+  const double L = robot.length();
+  const std::optional<WarmStart> start = estimation_detail::predictAlongSequence(
+      states[0], states[1], states[2].measured, thetas[2], L, solver.forceScale(), solver.momentScale());
+  ASSERT_TRUE(start.has_value());
+  const WarmStart &b = states[1].state, &c = states[2].state;
+  auto distance = [&](const WarmStart& x) {
+    double d = ((x.E0 - c.E0) / solver.forceScale()).norm() + ((x.M0 - c.M0) / solver.momentScale()).norm();
+    for (std::size_t i = 0; i < c.contact_forces.size(); ++i)
+      d += std::abs(x.contact_forces[i] - c.contact_forces[i]) / solver.forceScale();
+    return d;
+  };
+  ASSERT_GT(distance(b), 1e-3);
+  EXPECT_LT(distance(*start), 0.05 * distance(b)) << distance(*start) << " vs " << distance(b);
+  // Not on a straight path of the measured loads: no prediction.
+  LoadCase sideways = states[2].measured;
+  sideways.base_position.x() = 20e-6;
+  EXPECT_FALSE(estimation_detail::predictAlongSequence(states[0], states[1], sideways, thetas[2], L,
+                                                       solver.forceScale(), solver.momentScale()));
+}
+
 // The model at an estimate starts from the trial solve's equilibrium there (NavigationSolver::adopt): a
 // step at the adopted loads on the same candidate nodes converges at its first pass, to the solution the
 // sequence reaches by itself; a state on other candidate nodes is not taken.

@@ -64,6 +64,7 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
     for (const EstimatedQuantity& q : last_)
       if (q.name == e.name) theta[k] = std::clamp(q.value, e.lower, e.upper);
   }
+  predict(m, params, theta);
   // The model at the initial guess (contact-free shape, candidate regions, contact solve).
   Solution start = initial_.step(params.apply(theta.data()));
   if (!start.converged()) {
@@ -137,12 +138,42 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
       known = tip->sensitivity(theta.data());
   report(out, params, theta, cov, have_cov, fixed, initial_.contactSet(), initial_.warmStart(), ill_posed,
          converged(summary) ? std::string() : summary.message, &known);
+  remember(m, params, theta, known);
   if (out.status == EstimateStatus::Converged && setup_.carry_posterior) carryPosterior(out);
   if (out.status != EstimateStatus::NotConverged) last_ = out.quantities;
   out.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;
 }
 
+
+void Estimator::remember(const StepMeasurement& m, const UncertainParameters& params, const std::vector<double>& theta,
+                         const Sensitivity& sensitivity) {
+  if (!sensitivity.ok || !initial_.warmStart().valid) {
+    before_.reset();
+    latest_.reset();
+    return;
+  }
+  EstimatedState e{initial_.warmStart(), initial_.contactSet(), m.loads, {}, theta, sensitivity};
+  for (const auto& entry : params.entries()) e.names.push_back(entry.name);
+  before_ = std::move(latest_);
+  latest_ = std::move(e);
+}
+
+// The start of a step's model along a sequence (predictAlongSequence): the contact solve starts there
+// instead of at the last estimate's equilibrium. Only the start moves; the solve and its acceptance are the
+// same.
+void Estimator::predict(const StepMeasurement& m, const UncertainParameters& params, const std::vector<double>& theta) {
+  if (!before_ || !latest_) return;
+  const int P = params.size();
+  for (const EstimatedState* e : {&*before_, &*latest_}) {
+    if (static_cast<int>(e->names.size()) != P) return;
+    for (int k = 0; k < P; ++k)
+      if (e->names[k] != params.entries()[k].name) return;
+  }
+  if (const std::optional<WarmStart> start = predictAlongSequence(*before_, *latest_, m.loads, theta, robot_.length(),
+                                                                  solver_.forceScale(), solver_.momentScale()))
+    initial_.adopt(*start, params.apply(theta.data()), latest_->nodes);
+}
 
 // One step's problem: the tip residual on the candidate nodes `contacts` (warm-started from the model at
 // the initial guess), the priors, and the bounds.

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "contactrod/solver/estimator.hpp"
 #include "contactrod/solver/uncertain_parameters.hpp"
@@ -146,6 +147,66 @@ class PredictedChiSquareConvergence : public ceres::IterationCallback {
   const double* theta_;
   int size_;
 };
+
+/// The measured loads that theta does not replace (tensions are theta's), in scaled units (forces / F_s,
+/// moments / M_s, lengths / L), for the predictor's step ratio.
+inline Eigen::VectorXd measuredPath(const LoadCase& lc, double L, double F_s, double M_s) {
+  Eigen::VectorXd v(static_cast<Eigen::Index>(13 + 4 * lc.point_loads.size()));
+  v.segment<3>(0) = lc.base_position / L;
+  v.segment<4>(3) = lc.base_orientation;
+  v.segment<3>(7) = lc.tip_force / F_s;
+  v.segment<3>(10) = lc.tip_moment / M_s;
+  for (std::size_t j = 0; j < lc.point_loads.size(); ++j) {
+    const auto k = static_cast<Eigen::Index>(13 + 4 * j);
+    v.segment<3>(k) = lc.point_loads[j].force / F_s;
+    v[k + 3] = lc.point_loads[j].s / L;
+  }
+  return v;
+}
+
+/// First-order prediction of the equilibrium z (base unknowns E0, M0 and contact forces) of the next step
+/// of a sequence from the estimates a, b of the two steps before (same theta entries, same candidate
+/// nodes). z depends on the measured loads n and on theta; b's sensitivity S_b takes out of the change
+/// from a to b the part that theta's change caused, and the rest is continued along n:
+///   z(n', theta') ~ z_b + r [z_b - z_a - S_b (theta_b - theta_a)] + S_b (theta' - theta_b),
+/// where n' - n_b = r (n_b - n_a), 0 < r <= 2, on a straight path of the measured loads (an insertion at a
+/// steady rate), and r = 0 when they stay. Forces stay on the nodes b loads, and >= 0. Empty when the steps
+/// do not lie on such a path.
+inline std::optional<WarmStart> predictAlongSequence(const EstimatedState& a, const EstimatedState& b,
+                                                     const LoadCase& measured, const std::vector<double>& theta,
+                                                     double L, double F_s, double M_s) {
+  const auto P = static_cast<Eigen::Index>(theta.size());
+  const std::size_t n = b.state.contact_forces.size();
+  if (static_cast<Eigen::Index>(a.theta.size()) != P || static_cast<Eigen::Index>(b.theta.size()) != P ||
+      !b.sensitivity.ok || b.sensitivity.base.cols() != P || !a.nodes.sameNodes(b.nodes) ||
+      a.state.contact_forces.size() != n || static_cast<std::size_t>(b.sensitivity.contact_force.rows()) != n)
+    return std::nullopt;
+  const Eigen::VectorXd pa = measuredPath(a.measured, L, F_s, M_s), pb = measuredPath(b.measured, L, F_s, M_s),
+                        pc = measuredPath(measured, L, F_s, M_s);
+  if (pa.size() != pb.size() || pb.size() != pc.size()) return std::nullopt;
+  const Eigen::VectorXd d_last = pb - pa, d_next = pc - pb;
+  double r = 0.0;
+  if (d_next.squaredNorm() > 0.0) {
+    const double n2 = d_last.squaredNorm();
+    if (n2 == 0.0) return std::nullopt;
+    r = d_next.dot(d_last) / n2;
+    if (!(r > 0.0 && r <= 2.0) || (d_next - r * d_last).norm() > 1e-6 * d_next.norm()) return std::nullopt;
+  }
+  const Eigen::Map<const Eigen::VectorXd> ta(a.theta.data(), P), tb(b.theta.data(), P), tc(theta.data(), P);
+  const Eigen::VectorXd along = b.sensitivity.base * (tb - ta), next = b.sensitivity.base * (tc - tb);
+  WarmStart start = b.state;
+  start.E0 += r * (b.state.E0 - a.state.E0 - along.head<3>()) + next.head<3>();
+  start.M0 += r * (b.state.M0 - a.state.M0 - along.tail<3>()) + next.tail<3>();
+  const Eigen::VectorXd f_along = b.sensitivity.contact_force * (tb - ta);
+  const Eigen::VectorXd f_next = b.sensitivity.contact_force * (tc - tb);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!(b.state.contact_forces[i] > 0.0)) continue;
+    const auto ii = static_cast<Eigen::Index>(i);
+    const double change = b.state.contact_forces[i] - a.state.contact_forces[i] - f_along[ii];
+    start.contact_forces[i] = std::max(0.0, b.state.contact_forces[i] + r * change + f_next[ii]);
+  }
+  return start;
+}
 
 /// Ceres's own convergence tests or the ones above.
 inline bool converged(const ceres::Solver::Summary& summary) {

@@ -23,6 +23,16 @@ namespace contactrod {
 
 class TipMeasurementCost;
 
+/// A step's converged state at its estimate, with what the sequence predictor needs (Estimator::predict).
+struct EstimatedState {
+  WarmStart state;                 ///< the equilibrium at the estimate (on `nodes`)
+  ContactSet nodes;
+  LoadCase measured;               ///< the step's measured loads (before theta is applied)
+  std::vector<std::string> names;  ///< theta's entries
+  std::vector<double> theta;
+  Sensitivity sensitivity;         ///< d(E0, M0, lambda) / d theta there
+};
+
 class Estimator {
  public:
   Estimator(const Robot& robot, ForwardOptions options, std::vector<const WallConstraint*> walls,
@@ -47,6 +57,9 @@ class Estimator {
               const WarmStart& warm, bool ill_posed, const std::string& not_converged,
               const Sensitivity* known = nullptr) const;
   std::vector<StepEstimate> joint(const std::vector<StepMeasurement>& measurements, std::vector<StepEstimate> seq);
+  void remember(const StepMeasurement& m, const UncertainParameters& params, const std::vector<double>& theta,
+                const Sensitivity& sensitivity);
+  void predict(const StepMeasurement& m, const UncertainParameters& params, const std::vector<double>& theta);
 
   const Robot& robot_;
   ForwardSolver solver_;
@@ -57,6 +70,7 @@ class Estimator {
   std::vector<const WallConstraint*> walls_;
   std::optional<Prior> friction_, stiffness_;  ///< priors of the next step (posterior carried)
   std::vector<EstimatedQuantity> last_;        ///< the estimate of the step before (initial guess)
+  std::optional<EstimatedState> before_, latest_;  ///< the last two steps' estimates (predictor)
 };
 
 }  // namespace contactrod

@@ -25,9 +25,10 @@ class NavigationSolver {
   const ContactSet& contactSet() const { return contacts_; }
   /// The converged state of the last successful step (for the contact set contactSet()).
   const WarmStart& warmStart() const { return warm_; }
-  /// Take `state`, an equilibrium under `loads` on the candidate nodes `on` solved elsewhere (an estimate's
-  /// trial solve), as the last step, so that a step at those loads starts from it. Ignored when `on` is not
-  /// the present candidate set (the state's forces belong to other nodes).
+  /// Take `state` under `loads` on the candidate nodes `on` as the last step, so that the next step starts
+  /// from it: an equilibrium solved elsewhere (an estimate's trial solve at the estimate), or a prediction of
+  /// the next one (Estimator::predict). Ignored when `on` is not the present candidate set (the state's
+  /// forces belong to other nodes). The secant predictor of step() starts anew from it.
   void adopt(const WarmStart& state, const LoadCase& loads, const ContactSet& on);
 
  private:
