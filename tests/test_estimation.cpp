@@ -390,10 +390,11 @@ TEST(EstimationSequence, PredictedStartIsOfSecondOrderAlongTheMeasuredLoads) {
                                                        solver.forceScale(), solver.momentScale()));
 }
 
-// The model at an estimate starts from the trial solve's equilibrium there (NavigationSolver::adopt): a
-// step at the adopted loads on the same candidate nodes converges at its first pass, to the solution the
-// sequence reaches by itself; a state on other candidate nodes is not taken.
-TEST(EstimationResiduals, AnAdoptedEquilibriumStartsTheStepAtItsLoads) {
+// The model at an estimate is the trial solve's equilibrium there. NavigationSolver::adopt makes it the start
+// of a step: at the adopted loads on the same candidate nodes the step converges at its first pass, to the
+// solution the sequence reaches by itself; a state on other candidate nodes is not taken.
+// NavigationSolver::accept takes it as the step itself when the step would place the same nodes.
+TEST(EstimationResiduals, AnEquilibriumSolvedElsewhereIsTheStepOrItsStart) {
   const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
   const Robot robot = Robot::build(scene.robot);
   const Walls walls(scene);
@@ -426,6 +427,30 @@ TEST(EstimationResiduals, AnAdoptedEquilibriumStartsTheStepAtItsLoads) {
   const Solution ignored = elsewhere.step(params.apply(b.data()));
   EXPECT_EQ(ignored.iterations, reference.iterations);
   EXPECT_EQ(ignored.tip().position, reference.tip().position);
+
+  // accept: the solution solved elsewhere is the step, every wall reported, and the sequence goes on from it
+  // as from the step itself.
+  WarmStart state_b = nav.warmStart();
+  const Solution solved_b = ForwardSolver(robot).solve(params.apply(b.data()), state_b, &contacts);
+  NavigationSolver accepted = nav;
+  const Solution taken = accepted.accept(solved_b, state_b, params.apply(b.data()), contacts);
+  ASSERT_TRUE(taken.converged());
+  ASSERT_EQ(taken.contacts.size(), reference.contacts.size());
+  EXPECT_LT((taken.tip().position - reference.tip().position).norm(), 1e-12);
+  for (std::size_t w = 0; w < taken.contacts.size(); ++w) {
+    EXPECT_EQ(taken.contacts[w].id, reference.contacts[w].id);
+    EXPECT_NEAR(taken.contacts[w].magnitude, reference.contacts[w].magnitude, 1e-9);
+    EXPECT_NEAR(taken.contacts[w].min_gap, reference.contacts[w].min_gap, 1e-12);
+  }
+  std::vector<double> c = {3.7, 0.12, 0.97};
+  const Solution next_taken = accepted.step(params.apply(c.data()));
+  const Solution next_itself = itself.step(params.apply(c.data()));
+  ASSERT_TRUE(next_taken.converged() && next_itself.converged());
+  EXPECT_LT((next_taken.tip().position - next_itself.tip().position).norm(), 1e-12);
+  // On other nodes than the step's, the step is solved from it.
+  NavigationSolver refused = nav;
+  const Solution solved = refused.accept(solved_b, state_b, params.apply(b.data()), other);
+  EXPECT_EQ(solved.iterations, reference.iterations);
 }
 
 }  // namespace

@@ -95,12 +95,14 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
     ceres::Solve(options, problem.get(), &summary);
     out.iterations += static_cast<int>(summary.iterations.size()) - 1;
     out.forward_solves += tip->forwardSolves();
-    // The reported model at the estimate, with the candidate nodes it selects itself. It starts from the
-    // trial solve's equilibrium there, which is the solution whenever the nodes are the same (a contact
-    // solve from it converges at its first pass).
+    // The reported model at the estimate, with the candidate nodes it selects itself: the trial solve's
+    // equilibrium there, which is that model when the nodes are the same (given regions), or the start of
+    // its solve.
     const LoadCase at_estimate = params.apply(theta.data());
-    if (tip->equilibrium(theta.data())) initial_.adopt(tip->warmStart(), at_estimate, contacts);
-    final_solution = initial_.step(at_estimate);
+    if (const Solution* eq = tip->equilibrium(theta.data()))
+      final_solution = initial_.accept(*eq, tip->warmStart(), at_estimate, contacts);
+    else
+      final_solution = initial_.step(at_estimate);
     if (!final_solution.converged() || initial_.contactSet().sameNodes(contacts)) break;
   }
   out.loads = params.apply(theta.data());

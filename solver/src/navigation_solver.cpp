@@ -143,6 +143,29 @@ Solution NavigationSolver::step(const LoadCase& loads) {
     before_loads_.reset();
   }
   last_ = loads;
+  reportWalls(sol);
+  return sol;
+}
+
+Solution NavigationSolver::accept(const Solution& solved, const WarmStart& state, const LoadCase& loads,
+                                  const ContactSet& on) {
+  const bool given = std::all_of(walls_.begin(), walls_.end(), [](const WallConstraint* w) { return w->region(); });
+  if (!given || !solved.converged() || !state.valid || !warm_.valid || !on.sameNodes(contacts_) ||
+      state.contact_forces.size() != contacts_.nodes().size()) {
+    adopt(state, loads, on);
+    return step(loads);
+  }
+  // What step() would leave after a converged solve on the same nodes: the last two states and loads.
+  before_ = std::move(warm_);
+  before_loads_ = last_;
+  warm_ = state;
+  last_ = loads;
+  Solution sol = solved;
+  reportWalls(sol);
+  return sol;
+}
+
+void NavigationSolver::reportWalls(Solution& sol) const {
   // Every wall is reported; one without candidate nodes (out of reach) with no force and its clearance
   // over the whole shape.
   if (sol.contacts.empty()) {
@@ -159,7 +182,6 @@ Solution NavigationSolver::step(const LoadCase& loads) {
     for (const RodNode& n : sol.nodes)
       if (walls_[w]->actsOn(n.s)) c.min_gap = std::min(c.min_gap, walls_[w]->gap(n.position, robot_.outerRadiusAt(n.s)));
   }
-  return sol;
 }
 
 }  // namespace contactrod

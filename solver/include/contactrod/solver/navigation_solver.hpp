@@ -30,6 +30,11 @@ class NavigationSolver {
   /// the next one (Estimator::predict). Ignored when `on` is not the present candidate set (the state's
   /// forces belong to other nodes). The secant predictor of step() starts anew from it.
   void adopt(const WarmStart& state, const LoadCase& loads, const ContactSet& on);
+  /// The step at `loads` when `solved` (with its state) is already its converged solution on the nodes `on`,
+  /// solved elsewhere (an estimate's trial solve at the estimate): taken as it is, with the walls reported as
+  /// step() reports them, when `on` are the nodes the step would place (every wall has a user-given region
+  /// and the set is the present one); otherwise step() from it (adopt).
+  Solution accept(const Solution& solved, const WarmStart& state, const LoadCase& loads, const ContactSet& on);
 
  private:
   const Robot& robot_;
@@ -39,6 +44,8 @@ class NavigationSolver {
   /// Secant predictor along the sequence: the contact solve starts from the last state extrapolated by
   /// the change of the step before, in proportion to the change of the loads.
   void predict(const LoadCase& next);
+  /// Every wall in sol.contacts, and the clearance of those without candidate nodes.
+  void reportWalls(Solution& sol) const;
 
   ContactSet contacts_;
   WarmStart warm_, free_warm_;
