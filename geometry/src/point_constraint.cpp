@@ -14,6 +14,8 @@ PointConstraint::PointConstraint(std::string id, const Eigen::Vector3d& corner, 
     requireFinite("point", "solid_half_angle", solid_->half_angle);
     if (!(solid_->half_angle > 0.0 && solid_->half_angle < 0.5 * M_PI))
       reject("point", "solid_half_angle", "must lie in (0, pi/2) rad (got " + std::to_string(solid_->half_angle) + ")");
+    cos_half_ = std::cos(solid_->half_angle);
+    sin_half_ = std::sin(solid_->half_angle);
   }
 }
 
@@ -28,7 +30,7 @@ SurfaceQuery PointConstraint::query(const Eigen::Vector3d& p) const {
     const Eigen::Vector3d w = r - t * a;
     const double rho = w.norm();
     const Eigen::Vector3d e = rho > 0.0 ? Eigen::Vector3d(w / rho) : a.unitOrthogonal();
-    const double c = std::cos(solid_->half_angle), s = std::sin(solid_->half_angle);
+    const double c = cos_half_, s = sin_half_;
     if (t * c + rho * s >= 0.0) {  // a generator is nearest: beside or inside the cone
       q.distance = rho * c - t * s;
       q.normal = -s * a + c * e;

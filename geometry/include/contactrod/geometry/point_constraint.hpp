@@ -45,6 +45,7 @@ class PointConstraint final : public WallConstraint {
  private:
   Eigen::Vector3d corner_;
   std::optional<CornerSolid> solid_;
+  double cos_half_ = 1.0, sin_half_ = 0.0;  ///< of the solid's half angle (query runs for every candidate node)
 };
 
 }  // namespace contactrod
