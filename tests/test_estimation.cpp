@@ -234,16 +234,25 @@ TEST(EstimationResiduals, TipResidualDerivativesMatchFiniteDifferences) {
   }
 }
 
+/// The wall scene's step of wallStepMeasurement with its quantities (tension, friction, stiffness scale).
+struct WallStep {
+  Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
+  Robot robot = Robot::build(scene.robot);
+  Walls walls{scene};
+  EstimationSetup setup = wallStepPriors();
+  StepMeasurement m = wallStepMeasurement();
+  UncertainParameters params{setup, setup.friction, setup.stiffness_scale, m, 0};
+};
+
 // After its last step Ceres returns the point before it and asks again for its derivatives (so do the
 // observability and the covariance): the cost remembers its last two equilibria with their derivatives,
 // and gives back the same numbers without solving again; a third theta replaces the older one.
 TEST(EstimationResiduals, TipCostRemembersItsLastTwoEquilibria) {
-  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
-  const Robot robot = Robot::build(scene.robot);
-  const Walls walls(scene);
-  const EstimationSetup setup = wallStepPriors();
-  const StepMeasurement m = wallStepMeasurement();
-  const UncertainParameters params(setup, setup.friction, setup.stiffness_scale, m, 0);
+  const WallStep step;
+  const Robot& robot = step.robot;
+  const Walls& walls = step.walls;
+  const StepMeasurement& m = step.m;
+  const UncertainParameters& params = step.params;
   ASSERT_EQ(params.size(), 3);
   std::vector<double> a = {3.6, 0.1, 1.0}, b = {3.6, 0.11, 1.0}, c = {3.6, 0.1, 1.01};
   NavigationSolver nav(robot, {}, walls.list);
@@ -307,12 +316,11 @@ TEST(EstimationConvergence, EndsWhenNoStepOfTheModelCanChangeTheChiSquare) {
 // The estimate's first evaluation is at the initial guess, where the navigation solver has just solved the
 // model: the cost takes that solution (remember) and solves nothing for it.
 TEST(EstimationResiduals, TipCostTakesTheModelAtTheStartWithoutSolving) {
-  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
-  const Robot robot = Robot::build(scene.robot);
-  const Walls walls(scene);
-  const EstimationSetup setup = wallStepPriors();
-  const StepMeasurement m = wallStepMeasurement();
-  const UncertainParameters params(setup, setup.friction, setup.stiffness_scale, m, 0);
+  const WallStep step;
+  const Robot& robot = step.robot;
+  const Walls& walls = step.walls;
+  const StepMeasurement& m = step.m;
+  const UncertainParameters& params = step.params;
   std::vector<double> a = {3.6, 0.1, 1.0};
   NavigationSolver nav(robot, {}, walls.list);
   const Solution at_a = nav.step(params.apply(a.data()));
@@ -395,12 +403,10 @@ TEST(EstimationSequence, PredictedStartIsOfSecondOrderAlongTheMeasuredLoads) {
 // solution the sequence reaches by itself; a state on other candidate nodes is not taken.
 // NavigationSolver::accept takes it as the step itself when the step would place the same nodes.
 TEST(EstimationResiduals, AnEquilibriumSolvedElsewhereIsTheStepOrItsStart) {
-  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
-  const Robot robot = Robot::build(scene.robot);
-  const Walls walls(scene);
-  const EstimationSetup setup = wallStepPriors();
-  const StepMeasurement m = wallStepMeasurement();
-  const UncertainParameters params(setup, setup.friction, setup.stiffness_scale, m, 0);
+  const WallStep step;
+  const Robot& robot = step.robot;
+  const Walls& walls = step.walls;
+  const UncertainParameters& params = step.params;
   std::vector<double> a = {3.6, 0.1, 1.0}, b = {3.6, 0.12, 0.97};
   NavigationSolver nav(robot, {}, walls.list);
   ASSERT_TRUE(nav.step(params.apply(a.data())).converged());

@@ -93,44 +93,42 @@ bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, 
     c0 += K;
     return ok;
   };
+  // Every column in passes of P local slots per piece: of `mid` slots for more than `small` columns left,
+  // of kWideJacobianChunk for more than `mid`, else of `small`.
+  auto chunks = [&](auto pieces, auto small, auto mid) {
+    constexpr int kSmall = decltype(small)::value, kMid = decltype(mid)::value;
+    for (int c0 = 0; c0 < mc;) {
+      const int left = mc - c0;
+      bool ok = true;
+      if (left > kMid) {
+        ok = pass(std::integral_constant<int, kWideJacobianChunk>{}, pieces, c0);
+      } else if (left > kSmall) {
+        ok = pass(mid, pieces, c0);
+      } else {
+        ok = pass(small, pieces, c0);
+      }
+      if (!ok) return false;
+    }
+    return true;
+  };
   using Planar = std::integral_constant<int, 1>;
   using General = std::integral_constant<int, 2>;
+  using Eight = std::integral_constant<int, kJacobianChunk>;
   if constexpr (NC == 1) {
     if (planarColumns(lc, z, columns, seeds)) {
-      bool ok = true;
-      for (int c0 = 0; c0 < mc && ok;) {
-        const int left = mc - c0;
-        if (left > kPlanarMidJacobianChunk) {
-          ok = pass(std::integral_constant<int, kWideJacobianChunk>{}, Planar{}, c0);
-        } else if (left > kPlanarJacobianChunk) {
-          ok = pass(std::integral_constant<int, kPlanarMidJacobianChunk>{}, Planar{}, c0);
-        } else {
-          ok = pass(std::integral_constant<int, kPlanarJacobianChunk>{}, Planar{}, c0);
-        }
-      }
+      const bool ok = chunks(Planar{}, std::integral_constant<int, kPlanarJacobianChunk>{},
+                             std::integral_constant<int, kPlanarMidJacobianChunk>{});
       if (ok && planar_passes) *planar_passes = true;
       if (ok) return true;
       if (!off_plane) return false;
       a = Attempt{};  // the state is not planar after all: the general passes below
     }
+    return chunks(General{}, Eight{}, std::integral_constant<int, kMidJacobianChunk>{});
+  } else {
+    for (int c0 = 0; c0 < mc;)
+      if (!pass(Eight{}, General{}, c0)) return false;
+    return true;
   }
-  for (int c0 = 0; c0 < mc;) {
-    const int left = mc - c0;
-    bool ok = true;
-    if constexpr (NC == 1) {
-      if (left > kMidJacobianChunk) {
-        ok = pass(std::integral_constant<int, kWideJacobianChunk>{}, General{}, c0);
-      } else if (left > kJacobianChunk) {
-        ok = pass(std::integral_constant<int, kMidJacobianChunk>{}, General{}, c0);
-      } else {
-        ok = pass(std::integral_constant<int, kJacobianChunk>{}, General{}, c0);
-      }
-    } else {
-      ok = pass(std::integral_constant<int, kJacobianChunk>{}, General{}, c0);
-    }
-    if (!ok) return false;
-  }
-  return true;
 }
 
 template <int NC, int K, int P>
