@@ -328,7 +328,7 @@ TEST(EstimationResiduals, TipCostTakesTheModelAtTheStartWithoutSolving) {
   const ContactSet contacts = nav.contactSet();
   const ForwardSolver solver(robot);
   TipMeasurementCost cost(solver, &contacts, params, m.tip, m.tip_sigma, nav.warmStart());
-  cost.remember(a.data(), at_a, nav.warmStart());
+  cost.remember(a.data(), at_a);
   const double* blocks[] = {a.data()};
   double r[3], j[9];
   double* jacobians[] = {j};

@@ -118,7 +118,8 @@ TEST(Sensitivity, ContactForceAndTipDerivativesMatchFiniteDifferences) {
 // base unknowns; differentiation.cpp) when its bending plane is normal to the world y axis, and by the
 // general passes (two local slots, all six base unknowns) otherwise. The same state turned 90 degrees about
 // the base axis, bending plane normal to x, must have the same derivatives turned with it, and the contact
-// solves (planar reduced Newton steps in one frame, general ones in the other) the same solution.
+// solves (planar reduced Newton steps in one frame, general ones in the other) the same solution, to
+// rounding (measured: 6e-19 m, 5e-15 relative).
 TEST(Sensitivity, PlanarPassesGiveTheDerivativesOfTheGeneralPassesInAnotherFrame) {
   const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
   const Robot robot = Robot::build(scene.robot);
@@ -139,10 +140,10 @@ TEST(Sensitivity, PlanarPassesGiveTheDerivativesOfTheGeneralPassesInAnotherFrame
   ASSERT_TRUE(sol.converged()) << sol.message;
   ASSERT_TRUE(turned_sol.converged()) << turned_sol.message;
   ASSERT_GT(sol.contacts[0].magnitude, 0.05);  // the tip presses on the wall
-  EXPECT_LT((turned_sol.tip().position - Rz * sol.tip().position).norm(), 1e-12);
+  EXPECT_LT((turned_sol.tip().position - Rz * sol.tip().position).norm(), 1e-15);  // measured 6e-19 m
   ASSERT_EQ(sol.contact_force.size(), turned_sol.contact_force.size());
   for (std::size_t i = 0; i < sol.contact_force.size(); ++i)
-    EXPECT_NEAR(turned_sol.contact_force[i], sol.contact_force[i], 1e-10) << "node " << i;
+    EXPECT_NEAR(turned_sol.contact_force[i], sol.contact_force[i], 1e-13) << "node " << i;
 
   const Sensitivity sens = solver.sensitivity(lc, warm, &contacts, seedsFor(false), 3);
   const Sensitivity turned_sens = solver.sensitivity(turned, turned_warm, &turned_contacts, seedsFor(false), 3);
@@ -150,14 +151,14 @@ TEST(Sensitivity, PlanarPassesGiveTheDerivativesOfTheGeneralPassesInAnotherFrame
   ASSERT_TRUE(turned_sens.ok) << turned_sens.message;
   for (int k = 0; k < 3; ++k) {
     const Vec3 d = Rz * sens.tip_position.col(k);
-    EXPECT_LT((turned_sens.tip_position.col(k) - d).norm(), 1e-9 * d.norm()) << "parameter " << k;
+    EXPECT_LT((turned_sens.tip_position.col(k) - d).norm(), 1e-12 * d.norm()) << "parameter " << k;  // 5e-15
     for (int part = 0; part < 2; ++part) {
       const Vec3 b = Rz * sens.base.col(k).segment<3>(3 * part);
-      EXPECT_LT((turned_sens.base.col(k).segment<3>(3 * part) - b).norm(), 1e-9 * b.norm() + 1e-15)
+      EXPECT_LT((turned_sens.base.col(k).segment<3>(3 * part) - b).norm(), 1e-12 * b.norm() + 1e-18)
           << "parameter " << k << " part " << part;
     }
     for (Eigen::Index i = 0; i < sens.contact_force.rows(); ++i)
-      EXPECT_NEAR(turned_sens.contact_force(i, k), sens.contact_force(i, k), 1e-9 * sens.contact_force.col(k).norm())
+      EXPECT_NEAR(turned_sens.contact_force(i, k), sens.contact_force(i, k), 1e-12 * sens.contact_force.col(k).norm())
           << "parameter " << k << " node " << i;
   }
 }

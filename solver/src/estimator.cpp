@@ -185,7 +185,7 @@ std::unique_ptr<ceres::Problem> Estimator::stepProblem(const UncertainParameters
   auto problem = std::make_unique<ceres::Problem>();
   *tip = new TipMeasurementCost(solver_, &contacts, params, m.tip, m.tip_sigma, initial_.warmStart());
   // The model's solution at theta, which the navigation solver has just found on these nodes.
-  (*tip)->remember(theta.data(), at_theta, initial_.warmStart());
+  (*tip)->remember(theta.data(), at_theta);
   problem->AddResidualBlock(*tip, nullptr, theta.data());
   if (ceres::CostFunction* prior = priorCost(params)) problem->AddResidualBlock(prior, nullptr, theta.data());
   for (int k = 0; k < params.size(); ++k) {

@@ -13,6 +13,7 @@ NavigationSolver::NavigationSolver(const Robot& robot, ForwardOptions options, s
   for (const Portion& p : robot.portions()) r_max = std::max(r_max, p.geometry.outer_radius);
   if (contact_.margin <= 0.0) contact_.margin = 2.0 * r_max;
   if (contact_.widen <= 0.0) contact_.widen = robot.length() / 8.0;
+  regions_given_ = std::all_of(walls_.begin(), walls_.end(), [](const WallConstraint* w) { return w->region(); });
 }
 
 namespace {
@@ -99,10 +100,9 @@ Solution NavigationSolver::step(const LoadCase& loads) {
   // Candidate regions from the contact-free shape of this step. Where every wall has its region from the
   // user, the nodes do not depend on the shape, and a warm-started step (which does not start from the
   // contact-free state either) needs no contact-free solve.
-  const bool given = std::all_of(walls_.begin(), walls_.end(), [](const WallConstraint* w) { return w->region(); });
   ContactSet next;
-  if (given && warm_.valid && !contacts_.empty()) {
-    next = ContactSet(robot_, walls_, contact_.spacing);
+  if (regions_given_ && warm_.valid && !contacts_.empty()) {
+    next = contacts_;  // the regions' nodes, placed at the first step
   } else {
     const Solution free = solver_.solve(loads, free_warm_);
     if (!free.converged()) return free;
@@ -149,8 +149,7 @@ Solution NavigationSolver::step(const LoadCase& loads) {
 
 Solution NavigationSolver::accept(const Solution& solved, const WarmStart& state, const LoadCase& loads,
                                   const ContactSet& on) {
-  const bool given = std::all_of(walls_.begin(), walls_.end(), [](const WallConstraint* w) { return w->region(); });
-  if (!given || !solved.converged() || !state.valid || !warm_.valid || !on.sameNodes(contacts_) ||
+  if (!regions_given_ || !solved.converged() || !state.valid || !warm_.valid || !on.sameNodes(contacts_) ||
       state.contact_forces.size() != contacts_.nodes().size()) {
     adopt(state, loads, on);
     return step(loads);

@@ -13,12 +13,11 @@ TipMeasurementCost::TipMeasurementCost(const ForwardSolver& solver, const Contac
   entries_[current_].warm = warm;
 }
 
-void TipMeasurementCost::remember(const double* theta, const Solution& solution, const WarmStart& warm) {
+void TipMeasurementCost::remember(const double* theta, const Solution& solution) {
   if (!solution.converged()) return;
   Entry& e = entries_[current_];
   e.theta.assign(theta, theta + parameters_.size());
   e.solution = solution;
-  e.warm = warm;
   e.solved = true;
   e.sensitivity = Sensitivity{};
 }

@@ -47,6 +47,7 @@ class NavigationSolver {
   /// Every wall in sol.contacts, and the clearance of those without candidate nodes.
   void reportWalls(Solution& sol) const;
 
+  bool regions_given_ = false;  ///< every wall has a user-given region: the nodes do not depend on the shape
   ContactSet contacts_;
   WarmStart warm_, free_warm_;
   WarmStart before_;                          ///< converged state of the step before the last

@@ -22,9 +22,10 @@ class TipMeasurementCost : public ceres::CostFunction {
 
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
-  /// Remember `solution`, solved elsewhere at theta on these candidate nodes and converged, with its state:
-  /// the start's equilibrium (the model at the initial guess), which Ceres asks for first.
-  void remember(const double* theta, const Solution& solution, const WarmStart& warm);
+  /// Remember `solution`, solved elsewhere at theta on these candidate nodes and converged, whose state is
+  /// the `warm` of the constructor: the start's equilibrium (the model at the initial guess), which Ceres
+  /// asks for first.
+  void remember(const double* theta, const Solution& solution);
   /// The equilibrium at theta (solved, or remembered when theta is one of the last two); null when it fails.
   const Solution* equilibrium(const double* theta) const;
   /// The converged state of the last equilibrium() that succeeded.
