@@ -45,8 +45,8 @@ Command addCompareCommand(CLI::App& app) {
       "truth's centreline is interpolated by cubic Hermite), and per wall with force in either file the\n"
       "force magnitude error ||F_est| - |F_true|| and the location error |s_est - s_true| (MODEL.md §8).\n"
       "Prints a table in mm and mN; -o writes the same numbers as JSON in SI units.");
-  compare->add_option("estimate", args->estimate, "Result file of the estimate (or any run)")->required();
-  compare->add_option("truth", args->truth, "Result file of the ground truth")->required();
+  compare->add_option("estimate", args->estimate, "Result file of the estimate (or any run), or the folder that holds it as result.json")->required();
+  compare->add_option("truth", args->truth, "Result file of the ground truth, or its folder (synth's OUTDIR/truth)")->required();
   compare->add_option("-o,--out", args->out, "Also write the metrics as JSON to this file (written atomically)");
   compare->add_flag("-q,--quiet", args->quiet, "Do not print the table");
   return {compare, [args] { return runCompare(*args); }};

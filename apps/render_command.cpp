@@ -97,9 +97,9 @@ Command addRenderCommand(CLI::App& app) {
       "--truth is given. Also DIR/forces.png (force per constraint against step), DIR/shape_error.png\n"
       "(with --truth), and per step DIR/step_NNN.glb (glTF) and DIR/step_NNN.ply (+ _centreline.ply).\n"
       "The same input gives the same pixels. See docs/rendering.md.");
-  cmd->add_option("result", args->result, "Result file (result.json of simulate)")->required();
+  cmd->add_option("result", args->result, "Result file (result.json of simulate or estimate), or the folder that holds it")->required();
   cmd->add_option("-o,--out", args->out, "Output folder (created if missing)")->required();
-  cmd->add_option("--truth", args->truth, "Ground-truth result file: drawn as a green tube, and the shape error plotted");
+  cmd->add_option("--truth", args->truth, "Ground-truth result file (or its folder): drawn as a green tube, and the shape error plotted");
   cmd->add_option("--width", args->run.view.width, "Image width in pixels (default 1024)")->check(CLI::Range(16, 8192));
   cmd->add_option("--height", args->run.view.height, "Image height in pixels (default 768)")->check(CLI::Range(16, 8192));
   cmd->add_option("--samples", args->run.view.samples,

@@ -141,5 +141,31 @@ TEST(Compare, BadFilesAreClearErrors) {
   EXPECT_NE(message(broken, one).find("not valid JSON"), std::string::npos);
 }
 
+// simulate and estimate write OUTDIR/result.json, synth OUTDIR/truth/result.json: a folder stands for the
+// result file in it, and a folder without one is named in the error (it was an internal read error).
+TEST(Compare, AFolderNamesTheResultFileInIt) {
+  const double L = 0.026;
+  auto straight = [](double s) { return Eigen::Vector3d(0.0, 0.0, s); };
+  auto bent = [](double s) { return Eigen::Vector3d(1e-3 * s / 0.026, 0.0, s); };
+  auto zero = [](double) { return 0.0; };
+  const std::filesystem::path root = std::filesystem::temp_directory_path() / "contactrod_compare_folders";
+  std::filesystem::remove_all(root);
+  std::filesystem::create_directories(root / "estimate");
+  std::filesystem::create_directories(root / "empty");
+  std::filesystem::rename(writeResult("folder_est", L, {{grid(L, 10), bent, zero, {}}}), root / "estimate" / "result.json");
+  const std::string truth = writeResult("folder_truth", L, {{grid(L, 10), straight, zero, {}}});
+  const Comparison by_folder = compareResultFiles((root / "estimate").string(), truth);
+  const Comparison by_file = compareResultFiles((root / "estimate" / "result.json").string(), truth);
+  EXPECT_GT(by_folder.shape_error_mean, 1e-4);
+  EXPECT_EQ(by_folder.shape_error_mean, by_file.shape_error_mean);
+  try {
+    compareResultFiles((root / "empty").string(), truth);
+    ADD_FAILURE() << "a folder without result.json was read";
+  } catch (const ResultReadError& e) {
+    EXPECT_NE(std::string(e.what()).find("empty: a folder without result.json"), std::string::npos) << e.what();
+  }
+  std::filesystem::remove_all(root);
+}
+
 }  // namespace
 }  // namespace contactrod

@@ -252,6 +252,23 @@ TEST(RenderDocument, MalformedFilesNameTheField) {
   EXPECT_THROW(readResultDocument("/nonexistent/result.json"), ResultFormatError);
 }
 
+// A folder stands for its result.json (what simulate and estimate write into -o), and one without it is
+// named in the error.
+TEST(RenderDocument, AFolderNamesTheResultFileInIt) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("contactrod-doc-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  try {
+    readResultDocument(dir.string());
+    ADD_FAILURE() << "an empty folder was read";
+  } catch (const ResultFormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("a folder without result.json"), std::string::npos) << e.what();
+  }
+  std::ofstream(dir / "result.json") << wallText();
+  EXPECT_EQ(readResultDocument(dir.string()).steps.size(), parseResultDocument(wallText(), "wall.json").steps.size());
+  std::filesystem::remove_all(dir);
+}
+
 TEST(RenderDocument, UnknownWallKindsAreKeptButNotDrawn) {
   json j = json::parse(wallText());
   j["environment"].push_back({{"id", "aorta"}, {"type", "voxels"}, {"file", "aorta.raw"}, {"region", nullptr}});

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "contactrod/meshes/triangle_mesh.hpp"
+#include "contactrod/scenes/result_io.hpp"
 
 namespace contactrod::render {
 namespace {
@@ -269,9 +270,9 @@ ResultDocument parseResultDocument(const std::string& text, const std::string& f
   return doc;
 }
 
-ResultDocument readResultDocument(const std::string& path) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw ResultFormatError(path, "", "is a directory, not a result file");
+ResultDocument readResultDocument(const std::string& named) {
+  const std::string path = resultFileAt(named);
+  if (path.empty()) throw ResultFormatError(named, "", "a folder without result.json");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ResultFormatError(path, "", "cannot be read");
   std::ostringstream ss;

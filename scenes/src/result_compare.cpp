@@ -1,6 +1,8 @@
 // Accuracy metrics between two result files (MODEL.md §8), see result_compare.hpp.
 #include "contactrod/scenes/result_compare.hpp"
 
+#include "contactrod/scenes/result_io.hpp"
+
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
@@ -19,7 +21,8 @@ using json = nlohmann::json;
 /// Reads fields of one result file with messages that name the file and the field.
 class Reader {
  public:
-  explicit Reader(std::string path) : path_(std::move(path)) {
+  explicit Reader(const std::string& path) : path_(resultFileAt(path)) {
+    if (path_.empty()) throw ResultReadError(path + ": a folder without result.json");
     std::ifstream in(path_, std::ios::binary);
     if (!in) throw ResultReadError(path_ + ": cannot open the file");
     try {

@@ -365,4 +365,11 @@ void writeResultFiles(const std::string& dir, const RunInfo& info, const Scene& 
   commitFiles({{csv_tmp, csv}, {result_tmp, result}});
 }
 
+std::string resultFileAt(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::is_directory(path, ec)) return path;
+  const std::filesystem::path inside = std::filesystem::path(path) / "result.json";
+  return std::filesystem::is_regular_file(inside, ec) ? inside.string() : std::string();
+}
+
 }  // namespace contactrod

@@ -47,6 +47,10 @@ void writeResultFiles(const std::string& dir, const RunInfo& info, const Scene& 
 /// Throws ResultWriteError.
 void writeFileAtomically(const std::string& path, const std::string& text);
 
+/// The result file that a path names: the path itself, or PATH/result.json when PATH is a folder (the
+/// OUTDIR that simulate and estimate write, or synth's OUTDIR/truth). Empty for a folder without one.
+std::string resultFileAt(const std::string& path);
+
 /// Angle between the base axis and the tip tangent, rad, in [0, pi].
 double tipBendAngle(const Solution& solution, const LoadCase& loads);
 
