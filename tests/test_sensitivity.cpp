@@ -163,5 +163,80 @@ TEST(Sensitivity, PlanarPassesGiveTheDerivativesOfTheGeneralPassesInAnotherFrame
   }
 }
 
+// The sensitivity on the way (ForwardSolver::solve with a SensitivityRequest, contact_solver.cpp): the
+// contact solve differentiates an iterate within 1e-6 (scaled) of its solution instead of only evaluating
+// it. Its derivatives must be those of the solution, and the solution the one of a plain solve from the
+// same start: for a start at the solution before, a start predicted to first order over an estimate's last
+// short step, and one predicted over a long step (which lies too far from the solution for its own
+// derivatives: it may come without a sensitivity, never with one from far away). The bound is 1e-5
+// relative, the accuracy of every differentiated pass (its cable pieces are accepted at a mismatch below
+// 1e-5, to which their derivatives are first order; the finite-difference tests above use the same bound).
+// Measured: 5e-8 (differentiated at |R| = 7e-10), 3.7e-6 (at 1.4e-9) and 5e-12 (at 2e-14, after the
+// predicted start at 1.7e-5 was not kept).
+TEST(Sensitivity, OnTheWayIsTheSensitivityOfTheSolution) {
+  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  const auto walls = makeConstraints(scene.environment);
+  std::vector<const WallConstraint*> list;
+  for (const auto& w : walls) list.push_back(w.get());
+  const ContactSet contacts(robot, list, scene.solver.contact_spacing);
+  const ForwardSolver solver(robot);
+  const ParameterSeeds seeds = seedsFor(false);
+  Eigen::VectorXd theta(3);
+  theta << 3.6, 0.12, 1.05;
+  WarmStart warm;
+  ASSERT_TRUE(solver.solve(withTheta(LoadCase{}, theta, false), warm, &contacts).converged());
+  const Sensitivity at_theta = solver.sensitivity(withTheta(LoadCase{}, theta, false), warm, &contacts, seeds, 3);
+  ASSERT_TRUE(at_theta.ok) << at_theta.message;
+  // The predicted start: the base unknowns and the loaded nodes' forces moved by their derivatives.
+  auto predictedAt = [&](const Eigen::VectorXd& next) {
+    WarmStart predicted = warm;
+    const Eigen::VectorXd d = next - theta;
+    predicted.E0 += (at_theta.base * d).head<3>();
+    predicted.M0 += (at_theta.base * d).tail<3>();
+    const Eigen::VectorXd dlambda = at_theta.contact_force * d;
+    for (std::size_t i = 0; i < predicted.contact_forces.size(); ++i)
+      if (predicted.contact_forces[i] > 0.0) predicted.contact_forces[i] += dlambda[static_cast<Eigen::Index>(i)];
+    return predicted;
+  };
+  struct Case {
+    const char* what;
+    Eigen::Vector3d step;
+    bool predicted, must_have;
+  };
+  const Case cases[] = {{"start at the solution before", {0.02, 1e-3, -1e-3}, false, true},
+                        {"predicted over a short step", {1e-4, 5e-5, -5e-5}, true, true},
+                        {"predicted over a long step", {0.02, 1e-3, -1e-3}, true, false}};
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.what);
+    const Eigen::VectorXd next = theta + c.step;
+    const LoadCase lc = withTheta(LoadCase{}, next, false);
+    const WarmStart start = c.predicted ? predictedAt(next) : warm;
+    WarmStart plain = start, differentiated = start;
+    const Solution a = solver.solve(lc, plain, &contacts);
+    const SensitivityRequest request{&seeds, 3, c.predicted};
+    Sensitivity on_the_way;
+    const Solution b = solver.solve(lc, differentiated, &contacts, &request, &on_the_way);
+    ASSERT_TRUE(a.converged()) << a.message;
+    ASSERT_TRUE(b.converged()) << b.message;
+    EXPECT_LT((a.tip().position - b.tip().position).norm(), 1e-12);
+    if (c.must_have) {
+      EXPECT_TRUE(on_the_way.ok) << on_the_way.message;
+    }
+    if (!on_the_way.ok) continue;
+    const Sensitivity at_solution = solver.sensitivity(lc, differentiated, &contacts, seeds, 3);
+    ASSERT_TRUE(at_solution.ok) << at_solution.message;
+    auto relative = [](const Eigen::MatrixXd& x, const Eigen::MatrixXd& y) { return (x - y).norm() / y.norm(); };
+    const double tip = relative(on_the_way.tip_position, at_solution.tip_position);
+    const double force = relative(on_the_way.contact_force, at_solution.contact_force);
+    const double base = relative(on_the_way.base, at_solution.base);
+    std::printf("%s: tip %.2e, forces %.2e, base %.2e relative; tips %.2e m apart\n", c.what, tip, force, base,
+                (a.tip().position - b.tip().position).norm());
+    EXPECT_LT(tip, 1e-5);
+    EXPECT_LT(force, 1e-5);
+    EXPECT_LT(base, 1e-5);
+  }
+}
+
 }  // namespace
 }  // namespace contactrod

@@ -46,11 +46,13 @@ void keepColumns(ContactJacobian& jac, const std::vector<char>& breakpoint) {
 
 ForwardSolver::Attempt ForwardSolver::newtonContact(const LoadCase& lc, const ContactSet& contacts, WarmStart& st,
                                                     PassRecord* record, std::vector<double>& gaps,
-                                                    bool refuse_inside, bool escape_folds) const {
+                                                    bool refuse_inside, bool escape_folds,
+                                                    const SensitivityRequest* request, Sensitivity* sensitivity) const {
   const int n = jetCables();
-  if (n <= 1) return newtonContactWith<1>(lc, contacts, st, record, gaps, refuse_inside, escape_folds);
-  if (n == 2) return newtonContactWith<2>(lc, contacts, st, record, gaps, refuse_inside, escape_folds);
-  return newtonContactWith<4>(lc, contacts, st, record, gaps, refuse_inside, escape_folds);
+  if (!sensitivity) request = nullptr;
+  if (n <= 1) return newtonContactWith<1>(lc, contacts, st, record, gaps, refuse_inside, escape_folds, request, sensitivity);
+  if (n == 2) return newtonContactWith<2>(lc, contacts, st, record, gaps, refuse_inside, escape_folds, request, sensitivity);
+  return newtonContactWith<4>(lc, contacts, st, record, gaps, refuse_inside, escape_folds, request, sensitivity);
 }
 
 // A stall of the contact solve: no step lowers the merit 1/2 |R|^2, with an exact Jacobian. Where the
@@ -87,7 +89,7 @@ ForwardSolver::FoldEscape ForwardSolver::escapeFold(const LoadCase& lc, const Co
       restart.contact_forces[static_cast<std::size_t>(i)] = std::max(0.0, zt[6 + i]) * force_scale_;
     restart.directions = dirs;
     restart.contact_jacobian.clear();
-    out = newtonContactWith<NC>(lc, contacts, restart, record, gaps, false, false);
+    out = newtonContactWith<NC>(lc, contacts, restart, record, gaps, false, false, nullptr, nullptr);
     spent += out.iterations;
     if (out.converged) {
       out.iterations = spent;
@@ -106,6 +108,9 @@ constexpr double kRelaxedMerit = 4.0;
 const std::vector<int> kBase = {0, 1, 2, 3, 4, 5};  // the base unknowns z_0 .. z_5 (E0, M0 scaled)
 constexpr double kPruneBelow = 1e-3;
 constexpr double kReevaluateBelow = 1e-6;
+// The sensitivity on the way (SensitivityRequest) is differentiated at an iterate predicted below this
+// residual: its derivatives then differ from those at the solution by about as much, relatively.
+constexpr double kDifferentiateBelow = 1e-6;
 
 std::vector<char> ForwardSolver::loadedNodes(const Eigen::VectorXd& z, int nodes) {
   std::vector<char> loaded(static_cast<std::size_t>(nodes), 0);
@@ -137,7 +142,8 @@ template <int NC>
 ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, const ContactSet& contacts,
                                                         WarmStart& st, PassRecord* record,
                                                         std::vector<double>& gaps, bool refuse_inside,
-                                                        bool escape_folds) const {
+                                                        bool escape_folds, const SensitivityRequest* request,
+                                                        Sensitivity* sensitivity) const {
   const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
   const double L = robot_.length();
   Attempt a;
@@ -183,6 +189,42 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     for (int i = 0; i < n; ++i) F[6 + i] = g[i] / L;
     return F.allFinite();
   };
+  // The sensitivity on the way (SensitivityRequest). A differentiated pass over the base unknowns, the
+  // breakpoint nodes and the parameters replaces the value pass of a predicted start, or of the iterate
+  // after a step that is predicted (by the contraction of the step before) to land below
+  // kDifferentiateBelow. Its values are those of the value pass; its z columns are the exact Jacobian
+  // there, so that the Newton step from it converges at once; its rows give the sensitivity of the
+  // solution when that loads no node without a column on the same grid (sensitivityFromRows), differing
+  // from the derivatives at the solution by O(|R|). Otherwise the caller differentiates the solution.
+  struct OnTheWay {
+    Eigen::MatrixXd rows;
+    std::vector<int> columns;  // the z columns, then the parameters
+    int z_columns = 0;
+    std::vector<char> breakpoint;  // the grid's
+    bool valid = false;
+  } way, pending;
+  auto differentiated = [&](const Eigen::VectorXd& zz, Eigen::VectorXd& FF, std::vector<double>& g,
+                            CableDirections& d) -> bool {
+    const bool in_plane = NC == 1 && try_planar && planarColumns(lc, zz, {}, request->seeds);
+    std::vector<int> cols = in_plane ? inPlaneBase() : kBase;
+    for (int i = 0; i < n; ++i)
+      if (breakpoint[i]) cols.push_back(6 + i);
+    const int zc = static_cast<int>(cols.size());
+    for (int p = 0; p < request->parameters; ++p) cols.push_back(m + p);
+    PassValues values;
+    bool planar_passes = false;
+    Attempt failed;
+    Eigen::MatrixXd rows;
+    if (!differentiate<NC>(lc, grid, contacts, d, zz, cols, request->seeds, rows, failed, &values, &planar_passes) ||
+        (in_plane && !planar_passes))
+      return false;  // the caller takes a value pass
+    FF = std::move(values.F);
+    g = std::move(values.gaps);
+    d = std::move(values.directions);
+    a.piece_residual = values.piece_residual;
+    pending = {std::move(rows), std::move(cols), zc, breakpoint, true};
+    return FF.allFinite();
+  };
   auto residual = [&](const Eigen::VectorXd& zz, const Eigen::VectorXd& F) {
     Eigen::VectorXd R = F;
     for (int i = 0; i < n; ++i) R[6 + i] = fischerBurmeister(zz[6 + i], F[6 + i]).phi;
@@ -216,8 +258,25 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     return true;
   };
 
+  bool fresh = false;           // jac was differentiated at the present z
+  bool columns_behind = false;  // F changed after the held columns were chosen (it came with them)
+  // The differentiated pass at the present iterate, whose residual is `residual_norm`: its Jacobian becomes
+  // the solve's, and its rows the way's when the iterate lies within kDifferentiateBelow of the solution
+  // (a predicted start may not: a long step of the estimate's trust region).
+  auto adoptPending = [&](double residual_norm) {
+    way = std::move(pending);
+    way.valid = residual_norm < kDifferentiateBelow;
+    pending.valid = false;
+    jac.columns.assign(way.columns.begin(), way.columns.begin() + way.z_columns);
+    jac.G = way.rows.topRows(m).leftCols(way.z_columns);
+    fresh = true;
+    columns_behind = true;  // a closed node off the breakpoints has no column yet: differentiated next
+    record_behind = true;
+  };
   Eigen::VectorXd F;
-  if (!evaluate(z, F, gaps, dirs, record)) return a;
+  const bool start_differentiated = request && request->predicted_start && differentiated(z, F, gaps, dirs);
+  if (!start_differentiated && !evaluate(z, F, gaps, dirs, record)) return a;
+
   // A start without contact forces whose centreline lies inside a wall (a contact-free shape that has
   // swung through a corner's solid, or deep past a wall) is far from any contact equilibrium, and inside
   // a solid the walls push its nodes out of the nearest face, which need not agree: the solve from it
@@ -231,7 +290,8 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
         return a;
       }
   Eigen::VectorXd R = residual(z, F);
-  bool fresh = false;  // jac was differentiated at the present z
+  if (start_differentiated) adoptPending(R.lpNorm<Eigen::Infinity>());
+  double contraction = 1.0;  // |R| after the last accepted step over |R| before it
   // After the breakpoints changed: the grid anew, and (when asked) F and R at z on it.
   auto regrid = [&](bool reevaluate) {
     grid = contactGrid(lc, contacts, breakpoint);
@@ -241,7 +301,6 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     return true;
   };
   std::vector<int> active, position(m, -1);
-  bool columns_behind = false;  // F changed after the held columns were chosen (it came with them)
   for (int it = 0; it <= options_.max_iterations; ++it) {
     a.iterations = it;
     a.residual = R.lpNorm<Eigen::Infinity>();
@@ -273,6 +332,12 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
       st.contact_forces.resize(n);
       for (int i = 0; i < n; ++i) st.contact_forces[i] = z[6 + i] * force_scale_;
       st.directions = dirs;
+      if (request && way.valid && way.breakpoint == breakpoint) {
+        const auto first = way.columns.begin(), last = first + way.z_columns;
+        bool covers = true;  // every loaded node has a column of the way's rows
+        for (int i = 0; i < n; ++i) covers = covers && (z[6 + i] == 0.0 || std::find(first, last, 6 + i) != last);
+        if (covers) *sensitivity = sensitivityFromRows(way.rows, way.columns, z, request->parameters);
+      }
       return a;
     }
     // The unknowns of the linear system: base and the loaded or closed nodes. Of the base, a planar state
@@ -347,13 +412,19 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     Eigen::VectorXd Ft, Rt, trial;
     std::vector<double> gt;
     CableDirections dt;
+    // The full step's iterate is differentiated once (the sensitivity on the way) when it is predicted
+    // below kDifferentiateBelow, and the present Jacobian is not exact (after an exact one the step converges).
+    bool differentiate_next = request && !way.valid && !fresh && contraction * a.residual < kDifferentiateBelow;
+    bool trial_differentiated = false;
     auto searchAlong = [&](const Eigen::VectorXd& step, int tries, double allowance = 1.0) {
       if (!step.allFinite()) return false;
       double alpha = 1.0;
       for (int ls = 0; ls < tries; ++ls, alpha *= 0.5) {
         trial = z + alpha * step;
         dt = dirs;
-        if (!evaluate(trial, Ft, gt, dt, record)) continue;
+        trial_differentiated = differentiate_next && differentiated(trial, Ft, gt, dt);
+        differentiate_next = false;
+        if (!trial_differentiated && !evaluate(trial, Ft, gt, dt, record)) continue;
         Rt = residual(trial, Ft);
         if (0.5 * Rt.squaredNorm() <= (1.0 - 1e-4 * alpha) * merit * allowance) return true;
       }
@@ -418,9 +489,10 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     Eigen::VectorXd dzc(jac.columns.size());
     for (std::size_t c = 0; c < jac.columns.size(); ++c) dzc[c] = trial[jac.columns[c]] - z[jac.columns[c]];
     const double dz2 = dzc.squaredNorm();
-    if (dz2 > 0.0) jac.G.noalias() += ((Ft - F) - jac.G * dzc) * (dzc.transpose() / dz2);
+    if (dz2 > 0.0 && !trial_differentiated) jac.G.noalias() += ((Ft - F) - jac.G * dzc) * (dzc.transpose() / dz2);
     // A reused Jacobian that no longer contracts well is refreshed at the next iterate.
-    const bool slow = Rt.lpNorm<Eigen::Infinity>() > 0.5 * a.residual;
+    const bool slow = !trial_differentiated && Rt.lpNorm<Eigen::Infinity>() > 0.5 * a.residual;
+    contraction = Rt.lpNorm<Eigen::Infinity>() / a.residual;
     z = trial;
     F = Ft;
     R = Rt;
@@ -436,6 +508,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     fresh = false;
     columns_behind = false;
     if (slow) jac.clear();
+    if (trial_differentiated) adoptPending(R.lpNorm<Eigen::Infinity>());
     // Near the solution, a breakpoint node that the step has opened leaves the grid (with its column), so
     // that the iteration ends on the grid of its loaded nodes. Farther out nodes open and close as the
     // contact moves, and keep their columns as before. F is evaluated anew on the new grid only close to

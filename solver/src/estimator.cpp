@@ -65,8 +65,12 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
       if (q.name == e.name) theta[k] = std::clamp(q.value, e.lower, e.upper);
   }
   predict(m, params, theta);
-  // The model at the initial guess (contact-free shape, candidate regions, contact solve).
-  Solution start = initial_.step(params.apply(theta.data()));
+  // The model at the initial guess (contact-free shape, candidate regions, contact solve), and its
+  // sensitivity when the contact solve differentiated it on the way (Ceres asks for it first).
+  const ParameterSeeds seeds = params.seeds();
+  const SensitivityRequest request{&seeds, P, false};
+  Sensitivity start_sensitivity;
+  Solution start = initial_.step(params.apply(theta.data()), P > 0 ? &request : nullptr, &start_sensitivity);
   if (!start.converged()) {
     out.status = EstimateStatus::Failed;
     out.message = std::string("the model fails at the initial guess: ") + toString(start.status) + ": " + start.message;
@@ -83,7 +87,8 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   // At most two rounds: a second one when the candidate nodes at the estimate differ from those at the start.
   for (int round = 0; round < 2; ++round) {
     contacts = initial_.contactSet();
-    problem = stepProblem(params, m, contacts, theta, round == 0 ? start : final_solution, &tip);
+    problem = stepProblem(params, m, contacts, theta, round == 0 ? start : final_solution,
+                          round == 0 ? start_sensitivity : Sensitivity{}, &tip);
     ceres::Solver::Options options = solverOptions(setup_.max_iterations);
     std::vector<const ceres::CostFunction*> costs;
     std::vector<ceres::ResidualBlockId> blocks;
@@ -115,7 +120,7 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   // The covariance problem uses the final candidate nodes.
   if (!initial_.contactSet().sameNodes(contacts)) {
     contacts = initial_.contactSet();
-    problem = stepProblem(params, m, contacts, theta, final_solution, &tip);
+    problem = stepProblem(params, m, contacts, theta, final_solution, Sensitivity{}, &tip);
   }
   out.tip_residual = final_solution.tip().position - m.tip;
 
@@ -181,11 +186,13 @@ void Estimator::predict(const StepMeasurement& m, const UncertainParameters& par
 // the initial guess), the priors, and the bounds.
 std::unique_ptr<ceres::Problem> Estimator::stepProblem(const UncertainParameters& params, const StepMeasurement& m,
                                                        const ContactSet& contacts, std::vector<double>& theta,
-                                                       const Solution& at_theta, TipMeasurementCost** tip) const {
+                                                       const Solution& at_theta,
+                                                       const Sensitivity& at_theta_sensitivity,
+                                                       TipMeasurementCost** tip) const {
   auto problem = std::make_unique<ceres::Problem>();
   *tip = new TipMeasurementCost(solver_, &contacts, params, m.tip, m.tip_sigma, initial_.warmStart());
   // The model's solution at theta, which the navigation solver has just found on these nodes.
-  (*tip)->remember(theta.data(), at_theta);
+  (*tip)->remember(theta.data(), at_theta, at_theta_sensitivity);
   problem->AddResidualBlock(*tip, nullptr, theta.data());
   if (ceres::CostFunction* prior = priorCost(params)) problem->AddResidualBlock(prior, nullptr, theta.data());
   for (int k = 0; k < params.size(); ++k) {

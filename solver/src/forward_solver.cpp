@@ -284,7 +284,9 @@ ForwardSolver::Attempt ForwardSolver::continueLoads(const LoadCase& lc, WarmStar
   return att;
 }
 
-Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm, const ContactSet* contacts) const {
+Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm, const ContactSet* contacts,
+                              const SensitivityRequest* request, Sensitivity* sensitivity) const {
+  if (sensitivity) *sensitivity = Sensitivity{};
   const auto t0 = std::chrono::steady_clock::now();
   Solution sol;
   auto finish = [&]() -> Solution {
@@ -333,7 +335,7 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm, const Contact
     }
     // From the contact-free shape, a start inside a wall goes straight to the load continuation below. A
     // warm start (a sequence) may follow an equilibrium branch that ends at a fold: it may restart past it.
-    Attempt att = newtonContact(lc, *contacts, st, &rec, gaps, !warm_contacts, warm_contacts);
+    Attempt att = newtonContact(lc, *contacts, st, &rec, gaps, !warm_contacts, warm_contacts, request, sensitivity);
     sol.iterations += att.iterations;
     if (!att.converged && att.status != SolveStatus::InvalidInput && att.status != SolveStatus::FrictionLock) {
       // Too far from the solution (a deep penetration of the contact-free shape, or a warm start from far
@@ -341,6 +343,7 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm, const Contact
       st = straightStart(lc.scaled(0.0));
       st.contact_forces.assign(n_nodes, 0.0);
       st.contact_jacobian.clear();
+      if (sensitivity) *sensitivity = Sensitivity{};
       att = continueLoads(lc, st, sol, [&](const LoadCase& scaled, WarmStart& trial) {
         return newtonContact(scaled, *contacts, trial, &rec, gaps);
       });

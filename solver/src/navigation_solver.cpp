@@ -95,7 +95,8 @@ void NavigationSolver::adopt(const WarmStart& state, const LoadCase& loads, cons
   before_loads_.reset();
 }
 
-Solution NavigationSolver::step(const LoadCase& loads) {
+Solution NavigationSolver::step(const LoadCase& loads, const SensitivityRequest* request, Sensitivity* sensitivity) {
+  if (sensitivity) *sensitivity = Sensitivity{};
   if (walls_.empty()) return solver_.solve(loads, warm_);
   // Candidate regions from the contact-free shape of this step. Where every wall has its region from the
   // user, the nodes do not depend on the shape, and a warm-started step (which does not start from the
@@ -129,7 +130,7 @@ Solution NavigationSolver::step(const LoadCase& loads) {
   contacts_ = std::move(next);
   WarmStart last = warm_;
   if (same_nodes) predict(loads);
-  Solution sol = solver_.solve(loads, warm_, &contacts_);
+  Solution sol = solver_.solve(loads, warm_, &contacts_, request, sensitivity);
   if (!sol.converged()) {
     warm_ = last;  // the predictor's state is no start for anything
     before_loads_.reset();

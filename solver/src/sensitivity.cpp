@@ -37,14 +37,12 @@ Sensitivity ForwardSolver::sensitivityWith(const LoadCase& lc, const WarmStart& 
   // The grid of the solve's solution: its loaded nodes are the contact breakpoints (contact_solver.cpp).
   const ShootingGrid grid = contactGrid(lc, contacts, loadedNodes(z, n));
   std::vector<int> columns;
-  int k = 0;
   Eigen::MatrixXd rows;
   Attempt attempt;
   for (bool try_planar : {NC == 1 && planarColumns(lc, z, {}, &seeds), false}) {
     columns = try_planar ? inPlaneBase() : std::vector<int>{0, 1, 2, 3, 4, 5};
     for (int i = 0; i < n; ++i)
       if (z[6 + i] > 0.0) columns.push_back(6 + i);
-    k = static_cast<int>(columns.size());
     for (int p = 0; p < parameters; ++p) columns.push_back(m + p);
     bool planar_passes = false;
     if (!differentiate<NC>(lc, grid, contacts, solved.directions, z, columns, &seeds, rows, attempt, nullptr,
@@ -54,23 +52,37 @@ Sensitivity ForwardSolver::sensitivityWith(const LoadCase& lc, const WarmStart& 
     }
     if (planar_passes || !try_planar) break;  // a state found off the plane takes every base column
   }
-  // The equations of z_A are the rows of the same indices (tip balance 0..5, gap rows of the loaded nodes).
-  Eigen::MatrixXd A(k, k), B(k, parameters);
+  return sensitivityFromRows(rows, columns, z, parameters);
+}
+
+Sensitivity ForwardSolver::sensitivityFromRows(const Eigen::MatrixXd& rows, const std::vector<int>& columns,
+                                               const Eigen::VectorXd& z, int parameters) const {
+  Sensitivity out;
+  const int m = static_cast<int>(z.size()), mc = static_cast<int>(columns.size()) - parameters;
+  // z_A: the base columns and the loaded nodes' columns; their equations are the rows of the same indices
+  // (tip balance 0..5, gap rows of the loaded nodes).
+  std::vector<int> unknowns;
+  for (int c = 0; c < mc; ++c)
+    if (columns[c] < 6 || z[columns[c]] > 0.0) unknowns.push_back(c);
+  const int k = static_cast<int>(unknowns.size());
+  Eigen::MatrixXd A(k, k), B(k, parameters), P(3, k);
   for (int r = 0; r < k; ++r) {
-    A.row(r) = rows.row(columns[r]).head(k);
-    B.row(r) = rows.row(columns[r]).tail(parameters);
+    for (int c = 0; c < k; ++c) A(r, c) = rows(columns[unknowns[r]], unknowns[c]);
+    B.row(r) = rows.row(columns[unknowns[r]]).segment(mc, parameters);
   }
+  for (int c = 0; c < k; ++c) P.col(c) = rows.bottomRows(3).col(unknowns[c]);
   const Eigen::FullPivLU<Eigen::MatrixXd> lu(A);
   if (lu.rank() < k) {
     out.message = "the equilibrium is singular (rank " + std::to_string(lu.rank()) + " of " + std::to_string(k) + ")";
     return out;
   }
   const Eigen::MatrixXd X = -lu.solve(B);
-  out.tip_position = rows.bottomRows(3).rightCols(parameters) + rows.bottomRows(3).leftCols(k) * X;
+  out.tip_position = rows.bottomRows(3).middleCols(mc, parameters) + P * X;
+  const int n = m - 6;
   out.contact_force = Eigen::MatrixXd::Zero(n, parameters);
   out.base = Eigen::MatrixXd::Zero(6, parameters);
   for (int r = 0; r < k; ++r) {
-    const int c = columns[r];
+    const int c = columns[unknowns[r]];
     if (c < 3) {
       out.base.row(c) = force_scale_ * X.row(r);
     } else if (c < 6) {

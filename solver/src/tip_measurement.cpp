@@ -7,19 +7,24 @@ namespace contactrod {
 TipMeasurementCost::TipMeasurementCost(const ForwardSolver& solver, const ContactSet* contacts,
                                        const UncertainParameters& parameters, const Vec3& measured, double sigma,
                                        const WarmStart& warm)
-    : solver_(solver), contacts_(contacts), parameters_(parameters), measured_(measured), sigma_(sigma) {
+    : solver_(solver),
+      contacts_(contacts),
+      parameters_(parameters),
+      seeds_(parameters.seeds()),
+      measured_(measured),
+      sigma_(sigma) {
   set_num_residuals(3);
   mutable_parameter_block_sizes()->push_back(parameters.size());
   entries_[current_].warm = warm;
 }
 
-void TipMeasurementCost::remember(const double* theta, const Solution& solution) {
+void TipMeasurementCost::remember(const double* theta, const Solution& solution, const Sensitivity& sensitivity) {
   if (!solution.converged()) return;
   Entry& e = entries_[current_];
   e.theta.assign(theta, theta + parameters_.size());
   e.solution = solution;
   e.solved = true;
-  e.sensitivity = Sensitivity{};
+  e.sensitivity = sensitivity.ok ? sensitivity : Sensitivity{};
 }
 
 const Solution* TipMeasurementCost::equilibrium(const double* theta) const {
@@ -30,8 +35,11 @@ const Solution* TipMeasurementCost::equilibrium(const double* theta) const {
     return &current().solution;
   }
   WarmStart trial = current().warm;  // from the last converged state: the next theta is near it
-  predict(theta, trial);
-  Solution sol = solver_.solve(parameters_.apply(theta), trial, contacts_);
+  // A start predicted to first order is differentiated at once, with the parameters: the sensitivity on
+  // the way (ForwardSolver::solve), which Ceres asks for when it accepts the step.
+  SensitivityRequest request{&seeds_, P, predict(theta, trial)};
+  Sensitivity sensitivity;
+  Solution sol = solver_.solve(parameters_.apply(theta), trial, contacts_, &request, &sensitivity);
   ++solves_;
   if (!sol.converged()) return nullptr;
   // The new equilibrium replaces the older entry and becomes the current one.
@@ -40,7 +48,7 @@ const Solution* TipMeasurementCost::equilibrium(const double* theta) const {
   e.solution = std::move(sol);
   e.warm = std::move(trial);
   e.solved = true;
-  e.sensitivity = Sensitivity{};
+  e.sensitivity = sensitivity.ok ? std::move(sensitivity) : Sensitivity{};
   current_ = 1 - current_;
   return &e.solution;
 }
@@ -48,9 +56,9 @@ const Solution* TipMeasurementCost::equilibrium(const double* theta) const {
 // First-order predictor of the equilibrium at theta from the derivatives at the last equilibrium (the
 // implicit-function theorem again): the base unknowns and the loaded nodes' forces move by their
 // sensitivities times the change of theta, so that the contact solve starts within O(|dtheta|^2).
-void TipMeasurementCost::predict(const double* theta, WarmStart& trial) const {
+bool TipMeasurementCost::predict(const double* theta, WarmStart& trial) const {
   const Entry& last = current();
-  if (!last.solved || !last.sensitivity.ok) return;
+  if (!last.solved || !last.sensitivity.ok) return false;
   const int P = parameters_.size();
   Eigen::VectorXd d(P);
   for (int k = 0; k < P; ++k) d[k] = theta[k] - last.theta[k];
@@ -60,6 +68,7 @@ void TipMeasurementCost::predict(const double* theta, WarmStart& trial) const {
   const Eigen::VectorXd dlambda = last.sensitivity.contact_force * d;
   for (std::size_t i = 0; i < trial.contact_forces.size() && i < static_cast<std::size_t>(dlambda.size()); ++i)
     if (trial.contact_forces[i] > 0.0) trial.contact_forces[i] = std::max(0.0, trial.contact_forces[i] + dlambda[i]);
+  return true;
 }
 
 Sensitivity TipMeasurementCost::sensitivity(const double* theta) const {
@@ -69,7 +78,7 @@ Sensitivity TipMeasurementCost::sensitivity(const double* theta) const {
   Entry& e = entries_[current_];
   if (!e.sensitivity.ok)
     e.sensitivity =
-        solver_.sensitivity(parameters_.apply(theta), e.warm, contacts_, parameters_.seeds(), parameters_.size());
+        solver_.sensitivity(parameters_.apply(theta), e.warm, contacts_, seeds_, parameters_.size());
   return e.sensitivity;
 }
 

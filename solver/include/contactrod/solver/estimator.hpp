@@ -50,7 +50,8 @@ class Estimator {
  private:
   std::unique_ptr<ceres::Problem> stepProblem(const UncertainParameters& params, const StepMeasurement& m,
                                               const ContactSet& contacts, std::vector<double>& theta,
-                                              const Solution& at_theta, TipMeasurementCost** tip) const;
+                                              const Solution& at_theta, const Sensitivity& at_theta_sensitivity,
+                                              TipMeasurementCost** tip) const;
   void carryPosterior(const StepEstimate& out);
   void report(StepEstimate& out, const UncertainParameters& params, const std::vector<double>& theta,
               const Eigen::MatrixXd& cov, bool have_cov, const std::vector<int>& fixed, const ContactSet& set,

@@ -60,6 +60,18 @@ struct Sensitivity {
   Eigen::MatrixXd base;           ///< 6 x P: d(E0, M0) / d theta_k (N, N m), the base unknowns of the solve
 };
 
+/// A solve that will be differentiated (an estimate's trial, MODEL.md §8): the quantities to differentiate
+/// with respect to. The contact solve then differentiates its last iterate before convergence instead of
+/// only evaluating it (contact_solver.cpp, "the sensitivity on the way"), which also makes its last Newton
+/// step exact.
+struct SensitivityRequest {
+  const ParameterSeeds* seeds = nullptr;
+  int parameters = 0;
+  /// The start is the first-order prediction of this solution (TipMeasurementCost::predict): differentiate
+  /// it at once.
+  bool predicted_start = false;
+};
+
 class ForwardSolver {
  public:
   explicit ForwardSolver(const Robot& robot, ForwardOptions options = {});
@@ -70,7 +82,14 @@ class ForwardSolver {
   /// With contacts (MODEL.md §6): exact complementarity at the candidate nodes of `contacts`, by a
   /// semismooth Newton method on the Fischer-Burmeister function. A cold solve first finds the
   /// contact-free shape and starts the contact solve from it (the paper's procedure).
-  Solution solve(const LoadCase& loads, WarmStart& warm, const ContactSet* contacts) const;
+  Solution solve(const LoadCase& loads, WarmStart& warm, const ContactSet* contacts) const {
+    return solve(loads, warm, contacts, nullptr, nullptr);
+  }
+  /// The same solve, with the sensitivity of its solution to `request`'s quantities in `sensitivity` when
+  /// the contact solve differentiated it on the way (at an iterate within 1e-6, scaled, of the solution,
+  /// with the loaded nodes and the grid of the solution); else `sensitivity->ok` is false.
+  Solution solve(const LoadCase& loads, WarmStart& warm, const ContactSet* contacts,
+                 const SensitivityRequest* request, Sensitivity* sensitivity) const;
   Solution solve(const LoadCase& loads) const {
     WarmStart cold;
     return solve(loads, cold);
@@ -129,8 +148,10 @@ class ForwardSolver {
   /// The contact solve on its own grids (contact_solver.cpp). With `refuse_inside`, a start without contact
   /// forces whose centreline lies inside a wall is refused at once (status NotConverged). With
   /// `escape_folds`, a stall at a fold of the equilibrium path restarts past the fold (escapeFold).
+  /// With a `request`, the sensitivity on the way into `sensitivity` (see solve()).
   Attempt newtonContact(const LoadCase& loads, const ContactSet& contacts, WarmStart& state, PassRecord* record,
-                        std::vector<double>& gaps, bool refuse_inside = false, bool escape_folds = false) const;
+                        std::vector<double>& gaps, bool refuse_inside = false, bool escape_folds = false,
+                        const SensitivityRequest* request = nullptr, Sensitivity* sensitivity = nullptr) const;
   /// The values a differentiated pass computes besides its derivatives: those a value pass at z gives.
   struct PassValues {
     Eigen::VectorXd F;  ///< (scaled tip balance, g_i / L)
@@ -161,6 +182,11 @@ class ForwardSolver {
                      const ParameterSeeds* seeds) const;
   /// The in-plane base unknowns z_0, z_2, z_4 of a planar state whose plane normal is the world y axis.
   static const std::vector<int>& inPlaneBase();
+  /// The implicit-function derivatives from differentiated `rows` at a state z: `columns` are z columns (the
+  /// base unknowns of the pass, and nodes) followed by the `parameters` theta columns; the unknowns and
+  /// equations are the base columns and those of the nodes loaded in z.
+  Sensitivity sensitivityFromRows(const Eigen::MatrixXd& rows, const std::vector<int>& columns,
+                                  const Eigen::VectorXd& z, int parameters) const;
   template <int NC>
   Sensitivity sensitivityWith(const LoadCase& loads, const WarmStart& solved, const ContactSet& contacts,
                               const ParameterSeeds& seeds, int parameters) const;
@@ -171,7 +197,7 @@ class ForwardSolver {
   template <int NC>
   Attempt newtonContactWith(const LoadCase& loads, const ContactSet& contacts, WarmStart& state,
                             PassRecord* record, std::vector<double>& gaps, bool refuse_inside,
-                            bool escape_folds) const;
+                            bool escape_folds, const SensitivityRequest* request, Sensitivity* sensitivity) const;
   enum class FoldEscape { NotAFold, Escaped, Failed };
   /// A contact solve stalled at z with the exact reduced Jacobian A over the unknowns `active`: when A is
   /// nearly singular (a fold), contact solves restarted from z + t v along its null direction v; Escaped

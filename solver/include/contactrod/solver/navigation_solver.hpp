@@ -20,8 +20,10 @@ class NavigationSolver {
   NavigationSolver(const Robot& robot, ForwardOptions options, std::vector<const WallConstraint*> walls,
                    ContactOptions contact = {});
 
-  /// Solve the next step of the sequence. The contact set used is contactSet() afterwards.
-  Solution step(const LoadCase& loads);
+  /// Solve the next step of the sequence. The contact set used is contactSet() afterwards. With a
+  /// `request`, the sensitivity of the solution when the contact solve differentiated it on the way
+  /// (ForwardSolver::solve); else `sensitivity->ok` is false.
+  Solution step(const LoadCase& loads, const SensitivityRequest* request = nullptr, Sensitivity* sensitivity = nullptr);
   const ContactSet& contactSet() const { return contacts_; }
   /// The converged state of the last successful step (for the contact set contactSet()).
   const WarmStart& warmStart() const { return warm_; }

@@ -24,8 +24,8 @@ class TipMeasurementCost : public ceres::CostFunction {
 
   /// Remember `solution`, solved elsewhere at theta on these candidate nodes and converged, whose state is
   /// the `warm` of the constructor: the start's equilibrium (the model at the initial guess), which Ceres
-  /// asks for first.
-  void remember(const double* theta, const Solution& solution);
+  /// asks for first; with its `sensitivity` when the solve differentiated it on the way (ok).
+  void remember(const double* theta, const Solution& solution, const Sensitivity& sensitivity = {});
   /// The equilibrium at theta (solved, or remembered when theta is one of the last two); null when it fails.
   const Solution* equilibrium(const double* theta) const;
   /// The converged state of the last equilibrium() that succeeded.
@@ -38,6 +38,7 @@ class TipMeasurementCost : public ceres::CostFunction {
   const ForwardSolver& solver_;
   const ContactSet* contacts_;
   const UncertainParameters& parameters_;
+  ParameterSeeds seeds_;  ///< parameters_.seeds()
   Vec3 measured_;
   double sigma_;
   /// One remembered equilibrium and, once asked for, its derivatives.
@@ -55,7 +56,8 @@ class TipMeasurementCost : public ceres::CostFunction {
   mutable Entry entries_[2];
   mutable int current_ = 0;
   const Entry& current() const { return entries_[current_]; }
-  void predict(const double* theta, WarmStart& trial) const;
+  /// Moves `trial` to the first-order prediction at theta; false when there are no derivatives to do it.
+  bool predict(const double* theta, WarmStart& trial) const;
   mutable int solves_ = 0;
 };
 
