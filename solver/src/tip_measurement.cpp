@@ -1,6 +1,7 @@
 #include "contactrod/solver/tip_measurement.hpp"
 
 #include <algorithm>
+#include <limits>
 
 namespace contactrod {
 
@@ -35,9 +36,10 @@ const Solution* TipMeasurementCost::equilibrium(const double* theta) const {
     return &current().solution;
   }
   WarmStart trial = current().warm;  // from the last converged state: the next theta is near it
-  // A start predicted to first order is differentiated at once, with the parameters: the sensitivity on
-  // the way (ForwardSolver::solve), which Ceres asks for when it accepts the step.
-  SensitivityRequest request{&seeds_, P, predict(theta, trial)};
+  // A start predicted to first order over a short step is differentiated at once, with the parameters:
+  // the sensitivity on the way (ForwardSolver::solve), which Ceres asks for when it accepts the step.
+  const double move = predict(theta, trial);
+  SensitivityRequest request{&seeds_, P, move < kDifferentiatedStartMove};
   Sensitivity sensitivity;
   Solution sol = solver_.solve(parameters_.apply(theta), trial, contacts_, &request, &sensitivity);
   ++solves_;
@@ -56,9 +58,9 @@ const Solution* TipMeasurementCost::equilibrium(const double* theta) const {
 // First-order predictor of the equilibrium at theta from the derivatives at the last equilibrium (the
 // implicit-function theorem again): the base unknowns and the loaded nodes' forces move by their
 // sensitivities times the change of theta, so that the contact solve starts within O(|dtheta|^2).
-bool TipMeasurementCost::predict(const double* theta, WarmStart& trial) const {
+double TipMeasurementCost::predict(const double* theta, WarmStart& trial) const {
   const Entry& last = current();
-  if (!last.solved || !last.sensitivity.ok) return false;
+  if (!last.solved || !last.sensitivity.ok) return std::numeric_limits<double>::infinity();
   const int P = parameters_.size();
   Eigen::VectorXd d(P);
   for (int k = 0; k < P; ++k) d[k] = theta[k] - last.theta[k];
@@ -68,7 +70,7 @@ bool TipMeasurementCost::predict(const double* theta, WarmStart& trial) const {
   const Eigen::VectorXd dlambda = last.sensitivity.contact_force * d;
   for (std::size_t i = 0; i < trial.contact_forces.size() && i < static_cast<std::size_t>(dlambda.size()); ++i)
     if (trial.contact_forces[i] > 0.0) trial.contact_forces[i] = std::max(0.0, trial.contact_forces[i] + dlambda[i]);
-  return true;
+  return (last.sensitivity.tip_position * d).norm() / sigma_;
 }
 
 Sensitivity TipMeasurementCost::sensitivity(const double* theta) const {

@@ -56,8 +56,15 @@ class TipMeasurementCost : public ceres::CostFunction {
   mutable Entry entries_[2];
   mutable int current_ = 0;
   const Entry& current() const { return entries_[current_]; }
-  /// Moves `trial` to the first-order prediction at theta; false when there are no derivatives to do it.
-  bool predict(const double* theta, WarmStart& trial) const;
+  /// Moves `trial` to the first-order prediction at theta and returns the predicted move of the tip in
+  /// units of sigma; infinity (and `trial` unchanged) when there are no derivatives to predict with.
+  double predict(const double* theta, WarmStart& trial) const;
+  /// The prediction's error is of second order in the step: measured on case 1's estimation step, the
+  /// start's residual is about the square of the predicted tip move in sigmas (3e-11 at 1.6e-4, 1.6e-7 at
+  /// 5.6e-4, 1.2e-4 at 1.3e-2). A start predicted over a move below this is differentiated at once; a
+  /// longer step's start lies too far from its solution for the solution's derivatives (contact_solver.cpp,
+  /// kDifferentiateBelow) and is only evaluated.
+  static constexpr double kDifferentiatedStartMove = 2e-3;
   mutable int solves_ = 0;
 };
 
