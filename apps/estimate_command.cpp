@@ -2,9 +2,12 @@
 // (MODEL.md §8), with 1-sigma uncertainties and an honest status per step.
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "cli_common.hpp"
 #include "contactrod/scenes/result_io.hpp"
@@ -53,6 +56,24 @@ void printProgress(std::size_t i, std::size_t n, const std::string& label, const
   if (e.status != EstimateStatus::Converged && !e.message.empty()) std::fprintf(stderr, "          %s\n", e.message.c_str());
 }
 
+// The joint problem may have more than one minimum (docs/estimation.md, accuracy): when its two starts
+// end apart, the user is told both, and which one the steps report.
+void reportJointStarts(const std::vector<Estimator::JointStart>& starts) {
+  if (starts.size() < 2) return;
+  bool apart = false;
+  for (std::size_t k = 0; k < starts[0].end.size(); ++k)
+    apart = apart || std::abs(starts[0].end[k] - starts[1].end[k]) > 1e-6 * std::max(1.0, std::abs(starts[0].end[k]));
+  if (!apart) return;
+  std::string text = "contactrod: the joint problem has more than one minimum:";
+  for (const Estimator::JointStart& s : starts) {
+    text += std::string(s.kept ? " [reported]" : "") + " from the " + s.from + ",";
+    for (std::size_t k = 0; k < s.end.size(); ++k) text += " " + s.names[k] + " " + std::to_string(s.end[k]);
+    text += " (chi^2/2 " + (s.usable ? std::to_string(s.cost) : std::string("not usable")) + ");";
+  }
+  text.back() = '\n';
+  std::fputs(text.c_str(), stderr);
+}
+
 int runEstimate(const EstimateArgs& args) {
   SceneSetup setup;
   if (const int status = setUpScene(args.scene, args.max_step, setup); status != kExitOk) return status;
@@ -72,6 +93,7 @@ int runEstimate(const EstimateArgs& args) {
   if (estimation.joint) {
     if (progress) std::fprintf(stderr, "contactrod: %zu steps, sequential pass then the joint estimate\n", measurements.size());
     estimates = estimator.sequence(measurements);
+    if (!args.quiet) reportJointStarts(estimator.jointStarts());
   } else {
     for (std::size_t i = 0; i < measurements.size(); ++i) {
       estimates.push_back(estimator.step(measurements[i], static_cast<int>(i)));

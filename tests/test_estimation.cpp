@@ -501,6 +501,20 @@ TEST(EstimationSequence, JointEstimateRecoversTheSequenceConstants) {
     EXPECT_NEAR(e.loads.stiffness_scale, 0.9, 1e-5);
     EXPECT_LT(e.tip_residual.norm(), 1e-10);
   }
+  // Solved from the sequential estimates and from the priors' means, the kept solution is the one of lower
+  // cost, and the steps report its constants; here both starts reach the same exact solution.
+  const auto& starts = estimator.jointStarts();
+  ASSERT_EQ(starts.size(), 2u);
+  EXPECT_EQ(starts[1].start, (std::vector<double>{0.15, 1.0}));
+  const int kept = starts[0].kept ? 0 : 1;
+  EXPECT_TRUE(starts[kept].kept && !starts[1 - kept].kept);
+  EXPECT_LE(starts[kept].cost, starts[1 - kept].cost);
+  EXPECT_EQ(*est[0].loads.friction, starts[kept].end[0]);
+  EXPECT_EQ(est[0].loads.stiffness_scale, starts[kept].end[1]);
+  for (const auto& s : starts) {
+    EXPECT_TRUE(s.usable);
+    EXPECT_NEAR(s.end[0], 0.05, 1e-4) << s.from;
+  }
 }
 
 }  // namespace

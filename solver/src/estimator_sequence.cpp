@@ -116,40 +116,86 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
     sets[i] = path.contactSet();
     warms[i] = path.warmStart();
   }
-  ceres::Problem problem;
-  const ForwardSolver& solver = solver_;
-  for (int i = 0; i < n; ++i) {
-    if (!used[i]) continue;
-    auto tip = std::make_unique<TipMeasurementCost>(solver, &sets[i], *params[i], ms[i].tip, ms[i].tip_sigma, warms[i]);
-    std::vector<double*> blocks;
-    if (S > 0) blocks.push_back(shared.data());
-    if (layouts[i].locals > 0) blocks.push_back(local[i].data());
-    problem.AddResidualBlock(new SequenceTipCost(std::move(tip), layouts[i], S), nullptr, blocks);
-    if (ceres::CostFunction* prior = blockPrior(*params[i], layouts[i].local_of, layouts[i].locals))
-      problem.AddResidualBlock(prior, nullptr, local[i].data());
-    for (int k = 0; k < params[i]->size(); ++k) {
-      const auto& e = params[i]->entries()[k];
-      const int j = layouts[i].local_of[k];
-      if (j < 0) continue;
-      if (e.lower > -1e299) problem.SetParameterLowerBound(local[i].data(), j, e.lower);
-      if (e.upper < 1e299) problem.SetParameterUpperBound(local[i].data(), j, e.upper);
-    }
-  }
   const int first = static_cast<int>(std::find(used.begin(), used.end(), true) - used.begin());
-  if (S > 0 && first < n) {
-    if (ceres::CostFunction* prior = blockPrior(*params[first], layouts[first].shared_of, S))
-      problem.AddResidualBlock(prior, nullptr, shared.data());
-    for (int k = 0; k < params[first]->size(); ++k) {
-      const int j = layouts[first].shared_of[k];
-      if (j < 0) continue;
-      const auto& e = params[first]->entries()[k];
-      problem.SetParameterLowerBound(shared.data(), j, e.lower);
-      problem.SetParameterUpperBound(shared.data(), j, e.upper);
+  if (first >= n) return seq;
+  // The joint problem from a start of the constants (the steps' own quantities from the sequential
+  // estimates), solved. Each run owns its parameter blocks, which its problem points into.
+  struct Run {
+    ceres::Problem problem;
+    std::vector<double> shared;
+    std::vector<std::vector<double>> local;
+    ceres::Solver::Summary summary;
+  };
+  const ForwardSolver& solver = solver_;
+  auto solveFrom = [&](const std::vector<double>& shared_start) {
+    auto run = std::make_unique<Run>();
+    run->shared = shared_start;
+    run->local = local;
+    ceres::Problem& problem = run->problem;
+    for (int i = 0; i < n; ++i) {
+      if (!used[i]) continue;
+      auto tip = std::make_unique<TipMeasurementCost>(solver, &sets[i], *params[i], ms[i].tip, ms[i].tip_sigma, warms[i]);
+      std::vector<double*> blocks;
+      if (S > 0) blocks.push_back(run->shared.data());
+      if (layouts[i].locals > 0) blocks.push_back(run->local[i].data());
+      problem.AddResidualBlock(new SequenceTipCost(std::move(tip), layouts[i], S), nullptr, blocks);
+      if (ceres::CostFunction* prior = blockPrior(*params[i], layouts[i].local_of, layouts[i].locals))
+        problem.AddResidualBlock(prior, nullptr, run->local[i].data());
+      for (int k = 0; k < params[i]->size(); ++k) {
+        const auto& e = params[i]->entries()[k];
+        const int j = layouts[i].local_of[k];
+        if (j < 0) continue;
+        if (e.lower > -1e299) problem.SetParameterLowerBound(run->local[i].data(), j, e.lower);
+        if (e.upper < 1e299) problem.SetParameterUpperBound(run->local[i].data(), j, e.upper);
+      }
+    }
+    if (S > 0) {
+      if (ceres::CostFunction* prior = blockPrior(*params[first], layouts[first].shared_of, S))
+        problem.AddResidualBlock(prior, nullptr, run->shared.data());
+      for (int k = 0; k < params[first]->size(); ++k) {
+        const int j = layouts[first].shared_of[k];
+        if (j < 0) continue;
+        const auto& e = params[first]->entries()[k];
+        problem.SetParameterLowerBound(run->shared.data(), j, e.lower);
+        problem.SetParameterUpperBound(run->shared.data(), j, e.upper);
+      }
+    }
+    ceres::Solve(solverOptions(setup_.max_iterations), &problem, &run->summary);
+    return run;
+  };
+  // The joint problem has several local minima (the contacts of its steps switch between them, and the
+  // tips leave a direction of (friction, stiffness) to the priors; docs/estimation.md, accuracy): from the
+  // sequential estimates and from the priors' means, the solution of lower cost is kept.
+  joint_starts_.clear();
+  auto record = [&](const char* from, const std::vector<double>& start, const Run& run) {
+    std::vector<std::string> names;
+    for (Kind k : shared_kinds) names.push_back(k == Kind::Friction ? "friction" : "stiffness_scale");
+    joint_starts_.push_back(
+        {from, names, start, run.shared, run.summary.final_cost, run.summary.IsSolutionUsable(), false});
+  };
+  std::unique_ptr<Run> best = solveFrom(shared);
+  record("sequential estimates", shared, *best);
+  std::size_t kept = 0;
+  if (S > 0) {
+    std::vector<double> prior_means(S);
+    for (int s = 0; s < S; ++s)
+      prior_means[s] = (shared_kinds[s] == Kind::Friction ? setup_.friction : setup_.stiffness_scale)->mean;
+    if (prior_means != shared) {
+      std::unique_ptr<Run> other = solveFrom(prior_means);
+      record("priors' means", prior_means, *other);
+      if (other->summary.IsSolutionUsable() &&
+          (!best->summary.IsSolutionUsable() || other->summary.final_cost < best->summary.final_cost)) {
+        best = std::move(other);
+        kept = 1;
+      }
     }
   }
-  if (first >= n) return seq;
-  ceres::Solver::Summary summary;
-  ceres::Solve(solverOptions(setup_.max_iterations), &problem, &summary);
+  joint_starts_[kept].kept = true;
+  // The kept run's problem points into its own blocks: the covariance and the report read them there.
+  ceres::Problem& problem = best->problem;
+  std::vector<double>& constants = best->shared;
+  std::vector<std::vector<double>>& own = best->local;
+  const ceres::Solver::Summary& summary = best->summary;
   const std::string not_converged = converged(summary) ? std::string() : summary.message;
 
   // Covariance of all blocks at once (the constants correlate every step).
@@ -157,10 +203,10 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
   std::vector<double> theta;
   for (int i = 0; i < n; ++i) {
     if (!used[i]) continue;
-    layouts[i].assemble(shared.data(), local[i].data(), theta);
+    layouts[i].assemble(constants.data(), own[i].data(), theta);
     for (int k : undeterminedCoordinates(*params[i], theta)) fixed[i].push_back(layouts[i].local_of[k]);
     if (!fixed[i].empty() && layouts[i].locals > 0)
-      problem.SetManifold(local[i].data(), new ceres::SubsetManifold(layouts[i].locals, fixed[i]));
+      problem.SetManifold(own[i].data(), new ceres::SubsetManifold(layouts[i].locals, fixed[i]));
   }
   // Observability per step: the columns of the constants and of the step's own quantities (tangent space,
   // blocks in a fixed order), all rows. A step whose own quantities the data cannot determine is ill-posed;
@@ -168,10 +214,10 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
   ceres::Problem::EvaluateOptions eo;
   std::vector<int> offset(n, -1), width(n, 0);
   int columns = 0;
-  if (S > 0) eo.parameter_blocks.push_back(shared.data()), columns = S;
+  if (S > 0) eo.parameter_blocks.push_back(constants.data()), columns = S;
   for (int i = 0; i < n; ++i)
     if (used[i] && layouts[i].locals > 0) {
-      eo.parameter_blocks.push_back(local[i].data());
+      eo.parameter_blocks.push_back(own[i].data());
       offset[i] = columns;
       width[i] = layouts[i].locals - static_cast<int>(fixed[i].size());
       columns += width[i];
@@ -187,23 +233,23 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
     for (int c = 0; c < width[i]; ++c) cols.push_back(offset[i] + c);
     seen[i] = observe(J, cols);
     ill[i] = seen[i].rank < seen[i].parameters;
-    if (ill[i] && layouts[i].locals > 0) problem.SetParameterBlockConstant(local[i].data());
+    if (ill[i] && layouts[i].locals > 0) problem.SetParameterBlockConstant(own[i].data());
   }
   ceres::Covariance::Options copt;
   copt.algorithm_type = ceres::DENSE_SVD;
   copt.num_threads = 1;
   ceres::Covariance covariance(copt);
   std::vector<std::pair<const double*, const double*>> pairs;
-  if (S > 0) pairs.push_back({shared.data(), shared.data()});
+  if (S > 0) pairs.push_back({constants.data(), constants.data()});
   for (int i = 0; i < n; ++i)
     if (used[i] && !ill[i] && layouts[i].locals > 0) {
-      pairs.push_back({local[i].data(), local[i].data()});
-      if (S > 0) pairs.push_back({shared.data(), local[i].data()});
+      pairs.push_back({own[i].data(), own[i].data()});
+      if (S > 0) pairs.push_back({constants.data(), own[i].data()});
     }
   const bool have_cov = covariance.Compute(pairs, &problem);
   using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
   RowMajor css = RowMajor::Zero(S, S);
-  if (have_cov && S > 0) covariance.GetCovarianceBlock(shared.data(), shared.data(), css.data());
+  if (have_cov && S > 0) covariance.GetCovarianceBlock(constants.data(), constants.data(), css.data());
 
   // Each step reported at the joint estimate, with its own covariance block.
   NavigationSolver final_path(robot_, options_, walls_, contact_);
@@ -211,7 +257,7 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
     if (!used[i]) continue;
     const UncertainParameters& p = *params[i];
     const Layout& lay = layouts[i];
-    layouts[i].assemble(shared.data(), local[i].data(), theta);
+    layouts[i].assemble(constants.data(), own[i].data(), theta);
     StepEstimate out;
     out.measured_tip = ms[i].tip;
     out.tip_sigma = ms[i].tip_sigma;
@@ -228,8 +274,8 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
     const int L = lay.locals, P = p.size();
     RowMajor cll = RowMajor::Zero(L, L), csl = RowMajor::Zero(S, L);
     if (have_cov && !ill[i] && L > 0) {
-      covariance.GetCovarianceBlock(local[i].data(), local[i].data(), cll.data());
-      if (S > 0) covariance.GetCovarianceBlock(shared.data(), local[i].data(), csl.data());
+      covariance.GetCovarianceBlock(own[i].data(), own[i].data(), cll.data());
+      if (S > 0) covariance.GetCovarianceBlock(constants.data(), own[i].data(), csl.data());
     }
     Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(P, P);
     for (int a = 0; a < P; ++a)

@@ -44,8 +44,19 @@ class Estimator {
   /// Estimate a whole sequence. Sequential (the default): step() after step(), each using what the steps
   /// before it measured. With EstimationSetup::joint, the sequence constants (friction, stiffness scale)
   /// are then estimated once from every step together (a sparse problem: the constants and the per-step
-  /// quantities), starting from the sequential estimates.
+  /// quantities), from two starts of the constants, the sequential estimates and the priors' means, of
+  /// which the solution of lower cost is kept (jointStarts()).
   std::vector<StepEstimate> sequence(const std::vector<StepMeasurement>& measurements);
+
+  /// The joint problem solved from one start of the constants (the last sequence() with joint).
+  struct JointStart {
+    std::string from;                ///< "sequential estimates" or "priors' means"
+    std::vector<std::string> names;  ///< of the constants: "friction", "stiffness_scale" (those estimated)
+    std::vector<double> start, end;  ///< the constants at the start and at the solution
+    double cost = 0.0;               ///< final chi^2 / 2 of the whole problem
+    bool usable = false, kept = false;
+  };
+  const std::vector<JointStart>& jointStarts() const { return joint_starts_; }
 
  private:
   std::unique_ptr<ceres::Problem> stepProblem(const UncertainParameters& params, const StepMeasurement& m,
@@ -72,6 +83,7 @@ class Estimator {
   std::optional<Prior> friction_, stiffness_;  ///< priors of the next step (posterior carried)
   std::vector<EstimatedQuantity> last_;        ///< the estimate of the step before (initial guess)
   std::optional<EstimatedState> before_, latest_;  ///< the last two steps' estimates (predictor)
+  std::vector<JointStart> joint_starts_;
 };
 
 }  // namespace contactrod
