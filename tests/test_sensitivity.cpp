@@ -34,6 +34,20 @@ ParameterSeeds seedsFor(bool with_load) {
   return seeds;
 }
 
+/// scenes/vsnc_wall.yaml: its robot and the candidate nodes of its wall (constructed in place: the
+/// contact set points to the walls).
+struct VsncWall {
+  Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
+  Robot robot = Robot::build(scene.robot);
+  std::vector<std::unique_ptr<WallConstraint>> walls = makeConstraints(scene.environment);
+  ContactSet contacts{robot, pointers(walls), scene.solver.contact_spacing};
+  static std::vector<const WallConstraint*> pointers(const std::vector<std::unique_ptr<WallConstraint>>& owned) {
+    std::vector<const WallConstraint*> out;
+    for (const auto& w : owned) out.push_back(w.get());
+    return out;
+  }
+};
+
 struct Probe {
   Vec3 tip;
   std::vector<double> forces;
@@ -102,12 +116,9 @@ TEST(Sensitivity, FreeSpaceTipDerivativesMatchFiniteDifferences) {
 }
 
 TEST(Sensitivity, ContactForceAndTipDerivativesMatchFiniteDifferences) {
-  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
-  const Robot robot = Robot::build(scene.robot);
-  const auto walls = makeConstraints(scene.environment);
-  std::vector<const WallConstraint*> list;
-  for (const auto& w : walls) list.push_back(w.get());
-  const ContactSet contacts(robot, list, scene.solver.contact_spacing);
+  const VsncWall wall;
+  const Robot& robot = wall.robot;
+  const ContactSet& contacts = wall.contacts;
   Eigen::VectorXd theta(3), steps(3);
   theta << 3.6, 0.12, 1.05;
   steps << 1e-4, 1e-5, 1e-5;
@@ -174,12 +185,9 @@ TEST(Sensitivity, PlanarPassesGiveTheDerivativesOfTheGeneralPassesInAnotherFrame
 // Measured: 5e-8 (differentiated at |R| = 7e-10), 3.7e-6 (at 1.4e-9) and 5e-12 (at 2e-14, after the
 // predicted start at 1.7e-5 was not kept).
 TEST(Sensitivity, OnTheWayIsTheSensitivityOfTheSolution) {
-  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
-  const Robot robot = Robot::build(scene.robot);
-  const auto walls = makeConstraints(scene.environment);
-  std::vector<const WallConstraint*> list;
-  for (const auto& w : walls) list.push_back(w.get());
-  const ContactSet contacts(robot, list, scene.solver.contact_spacing);
+  const VsncWall wall;
+  const Robot& robot = wall.robot;
+  const ContactSet& contacts = wall.contacts;
   const ForwardSolver solver(robot);
   const ParameterSeeds seeds = seedsFor(false);
   Eigen::VectorXd theta(3);
