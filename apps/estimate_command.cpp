@@ -146,7 +146,9 @@ Command addEstimateCommand(CLI::App& app) {
       ->check(finitePositive());
   cmd->add_flag("--joint", args->joint,
                 "Estimate the sequence constants (friction, stiffness scale) from all steps together after\n"
-                "the sequential pass (as estimation.joint: true); the steps are then reported at the end");
+                "the sequential pass (as estimation.joint: true), solved from the sequential estimates and from\n"
+                "the priors' means; the lower cost is kept, and both are printed when they differ. The steps are\n"
+                "then reported at the end");
   cmd->add_flag("-q,--quiet", args->quiet, "No progress lines and no summary");
   cmd->add_flag("--no-timing", args->no_timing, "Write solve times as 0 (byte-identical reruns)");
   cmd->add_flag("--render", args->render, "Also render every step into OUTDIR/render/ (as contactrod render)");
