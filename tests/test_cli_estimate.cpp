@@ -55,6 +55,40 @@ TEST_F(CliEstimate, SynthThenEstimateRecoversTheTruthAndReportsSigmas) {
   EXPECT_NE(c.out.find("overall"), std::string::npos);
 }
 
+// estimate --joint writes where the joint problem went from each of its starts (docs/result-format.md,
+// `joint`), and the steps report the one of lower cost.
+TEST_F(CliEstimate, JointEstimateRecordsItsStarts) {
+  ASSERT_EQ(run({"synth", kScene, "--true", "friction=0.05", "--true", "stiffness_scale=0.9", "--tip-noise", "1e-5",
+                 "--seed", "5", "-o", (dir / "syn").string(), "-q"})
+                .code,
+            0);
+  const CliRun e = run({"estimate", (dir / "syn/estimate.yaml").string(), "--joint", "-o", (dir / "est").string()});
+  ASSERT_EQ(e.code, 0) << e.err;
+  const json doc = json::parse(readFile(dir / "est/result.json"));
+  ASSERT_TRUE(doc.contains("joint"));
+  const json& starts = doc["joint"]["starts"];
+  ASSERT_EQ(starts.size(), 2u);
+  EXPECT_EQ(starts[0]["from"], "sequential estimates");
+  EXPECT_EQ(starts[1]["from"], "priors' means");
+  EXPECT_EQ(starts[1]["start"]["friction"], 0.15);  // vsnc.yaml's cable friction: the prior's mean
+  int kept = -1;
+  for (int k = 0; k < 2; ++k)
+    if (starts[k]["kept"].get<bool>()) {
+      EXPECT_EQ(kept, -1) << "two starts kept";
+      kept = k;
+    }
+  ASSERT_GE(kept, 0);
+  EXPECT_LE(starts[kept]["cost"].get<double>(), starts[1 - kept]["cost"].get<double>());
+  for (const json& step : doc["steps"])
+    for (const json& q : step["estimate"]["quantities"]) {
+      if (q["name"] != "friction") continue;
+      EXPECT_EQ(q["value"], starts[kept]["end"]["friction"]);
+    }
+  // A sequential estimate writes no `joint`.
+  ASSERT_EQ(run({"estimate", (dir / "syn/estimate.yaml").string(), "-o", (dir / "seq").string(), "-q"}).code, 0);
+  EXPECT_FALSE(json::parse(readFile(dir / "seq/result.json")).contains("joint"));
+}
+
 // estimate --render draws every step (with the measured tip; the force plot with its 1-sigma band needs
 // contacts, tests/test_render.cpp).
 TEST_F(CliEstimate, EstimateRenderWritesOneImagePerStep) {

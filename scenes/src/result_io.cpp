@@ -300,6 +300,23 @@ double tipBendAngle(const Solution& sol, const LoadCase& loads) {
   return std::atan2(base_axis.cross(tip_axis).norm(), base_axis.dot(tip_axis));
 }
 
+namespace {
+/// The joint estimate's starts (Estimator::jointStarts): where each began and ended, and its cost.
+json jointJson(const std::vector<Estimator::JointStart>& starts) {
+  json arr = json::array();
+  for (const Estimator::JointStart& s : starts) {
+    json start = json::object(), end = json::object();
+    for (std::size_t k = 0; k < s.names.size(); ++k) {
+      start[s.names[k]] = s.start[k];
+      end[s.names[k]] = s.end[k];
+    }
+    arr.push_back({{"from", s.from}, {"start", start}, {"end", end}, {"cost", s.usable ? json(s.cost) : json(nullptr)},
+                   {"kept", s.kept}});
+  }
+  return {{"starts", arr}};
+}
+}  // namespace
+
 std::string resultJson(const RunInfo& info, const Scene& scene, const Robot& robot,
                        const std::vector<StepResult>& steps) {
   json doc;
@@ -323,6 +340,7 @@ std::string resultJson(const RunInfo& info, const Scene& scene, const Robot& rob
     converged += steps[i].solution.converged() ? 1 : 0;
   }
   doc["summary"] = {{"steps", steps.size()}, {"converged", converged}, {"failed", steps.size() - converged}};
+  if (!info.joint_starts.empty()) doc["joint"] = jointJson(info.joint_starts);
   doc["steps"] = arr;
   return doc.dump() + "\n";  // compact: a sequence holds thousands of nodes
 }

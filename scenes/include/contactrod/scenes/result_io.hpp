@@ -9,6 +9,7 @@
 #include "contactrod/model/robot.hpp"
 #include "contactrod/scenes/scene.hpp"
 #include "contactrod/solver/estimation.hpp"
+#include "contactrod/solver/estimator.hpp"
 #include "contactrod/solver/solution.hpp"
 
 namespace contactrod {
@@ -27,6 +28,8 @@ struct RunInfo {
   std::string command;       ///< e.g. "simulate"
   std::string scene_file;    ///< as given on the command line
   bool include_timing = true;///< false: solve times are written as 0 (byte-identical reruns)
+  /// estimate --joint: the joint problem's starts, written as `joint` (docs/result-format.md).
+  std::vector<Estimator::JointStart> joint_starts = {};
 };
 
 class ResultWriteError : public std::runtime_error {
