@@ -194,14 +194,14 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
   // after a step that is predicted (by the contraction of the step before) to land below
   // kDifferentiateBelow. Its values are those of the value pass; its z columns are the exact Jacobian
   // there, so that the Newton step from it converges at once; its rows give the sensitivity of the
-  // solution when that loads no node without a column on the same grid (sensitivityFromRows), differing
+  // solution when the solution is on the same grid (sensitivityFromRows), differing
   // from the derivatives at the solution by O(|R|). Otherwise the caller differentiates the solution.
   struct OnTheWay {
     Eigen::MatrixXd rows;
     std::vector<int> columns;  // the z columns, then the parameters
     int z_columns = 0;
     std::vector<char> breakpoint;  // the grid's
-    bool valid = false;
+    bool valid = false;            // the rows may stand for the solution's (adoptPending)
   } way, pending;
   auto differentiated = [&](const Eigen::VectorXd& zz, Eigen::VectorXd& FF, std::vector<double>& g,
                             CableDirections& d) -> bool {
@@ -222,7 +222,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     g = std::move(values.gaps);
     d = std::move(values.directions);
     a.piece_residual = values.piece_residual;
-    pending = {std::move(rows), std::move(cols), zc, breakpoint, true};
+    pending = {std::move(rows), std::move(cols), zc, breakpoint, false};
     return FF.allFinite();
   };
   auto residual = [&](const Eigen::VectorXd& zz, const Eigen::VectorXd& F) {
@@ -266,7 +266,6 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
   auto adoptPending = [&](double residual_norm) {
     way = std::move(pending);
     way.valid = residual_norm < kDifferentiateBelow;
-    pending.valid = false;
     jac.columns.assign(way.columns.begin(), way.columns.begin() + way.z_columns);
     jac.G = way.rows.topRows(m).leftCols(way.z_columns);
     fresh = true;
@@ -332,12 +331,10 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
       st.contact_forces.resize(n);
       for (int i = 0; i < n; ++i) st.contact_forces[i] = z[6 + i] * force_scale_;
       st.directions = dirs;
-      if (request && way.valid && way.breakpoint == breakpoint) {
-        const auto first = way.columns.begin(), last = first + way.z_columns;
-        bool covers = true;  // every loaded node has a column of the way's rows
-        for (int i = 0; i < n; ++i) covers = covers && (z[6 + i] == 0.0 || std::find(first, last, 6 + i) != last);
-        if (covers) *sensitivity = sensitivityFromRows(way.rows, way.columns, z, request->parameters);
-      }
+      // On the same grid every loaded node has a column of the way's rows: loaded nodes are breakpoints,
+      // and the way differentiated every breakpoint.
+      if (request && way.valid && way.breakpoint == breakpoint)
+        *sensitivity = sensitivityFromRows(way.rows, way.columns, z, request->parameters);
       return a;
     }
     // The unknowns of the linear system: base and the loaded or closed nodes. Of the base, a planar state
