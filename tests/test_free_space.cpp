@@ -490,6 +490,34 @@ TEST(PlanarPass, ARotatedBaseRotatesTheWholeShape) {
   EXPECT_GT(std::abs(off.tip().position.y()), 1e-5);
 }
 
+TEST(PlanarStep, AgreesWithTheGeneralStepUnderATipForceAndAPointLoad) {
+  // An upright base keeps the state in the body x-z plane to the bit, so the shooting pass takes its
+  // planar steps (shooting_pass.hpp, stepPlanar: in-plane components only); a turned and tilted base
+  // does not, and takes the general RKMK4 step. With every load turned with the base, each node must be
+  // the turned node of the upright solve. The loads make M vary along the rod (the moment rate of the
+  // step) and bend the notched sections, with their offset centroids, onto the superelastic plateau.
+  const Robot robot = Robot::build(vsnc(niti(), 0.15));
+  const ForwardSolver solver(robot);
+  LoadCase upright = tension(3.0);
+  upright.tip_force = Vec3(0.05, 0.0, -0.02);
+  upright.point_loads = {{0.6 * robot.length(), Vec3(-0.1, 0.0, 0.03)}};
+  LoadCase turned = upright;
+  turned.base_orientation = quatFromAxisAngle(Vec3(0.3, -0.5, 1.0), 0.7);
+  turned.base_position = Vec3(0.01, -0.02, 0.03);
+  const Mat3 R = quatToRotation(turned.base_orientation);
+  turned.tip_force = R * upright.tip_force;
+  turned.point_loads[0].force = R * upright.point_loads[0].force;
+  const Solution a = solver.solve(upright), b = solver.solve(turned);
+  ASSERT_TRUE(a.converged() && b.converged()) << a.message << b.message;
+  ASSERT_EQ(a.nodes.size(), b.nodes.size());
+  double worst = 0.0;
+  for (std::size_t i = 0; i < a.nodes.size(); ++i)
+    worst = std::max(worst, (turned.base_position + R * a.nodes[i].position - b.nodes[i].position).norm());
+  EXPECT_LT(worst, 1e-12);
+  EXPECT_EQ(a.tip().position.y(), 0.0);  // the upright shape stays in its plane exactly
+  EXPECT_GT(std::abs(a.tip().position.x()), 1e-3);  // really bent
+}
+
 TEST(Status, WrongInputIsAStatusNotAResult) {
   const Robot robot = Robot::build(vsnc(niti(), 0.15));
   LoadCase lc;

@@ -38,6 +38,30 @@ struct SectionLaw {
     if (!shear_extension_compliance.isZero()) v += shear_extension_compliance.cast<T>().cwiseProduct(n);
     if (!centred) v -= cross3(du, c);
   }
+
+  /// Whether a wrench in the body x-z plane, (n_x, 0, n_z) and (0, m_y, 0), gives strains in it: a centroid
+  /// and a rest curvature that do not leave the plane.
+  bool keepsPlane() const {
+    return centroid.y() == 0.0 && centroid.z() == 0.0 && rest_curvature.x() == 0.0 && rest_curvature.z() == 0.0;
+  }
+  /// strains() of such a wrench (keepsPlane()): v = (v_x, 0, v_z), u = (0, u_y, 0). The operations on the
+  /// components that are not zero are those of strains(), in its order, so the values are the same to the
+  /// bit; the terms that are exactly zero are skipped.
+  template <typename T>
+  void planarStrains(const T& nx, const T& nz, const T& my, Branch branch, T& vx, T& vz, T& uy) const {
+    const bool centred = centroid.isZero();
+    const T mcy = centred ? my : T(my - (T(centroid.z()) * nx - T(centroid.x()) * nz));
+    const auto& table = branch == Branch::Loading ? bending_loading : bending_unloading;
+    const T duy = table ? table->curvature(mcy) : T(mcy / bending_stiffness.y());
+    uy = T(rest_curvature.y()) + duy;
+    vx = T(0);
+    vz = T(1);
+    if (!shear_extension_compliance.isZero()) {
+      vx += T(shear_extension_compliance.x()) * nx;
+      vz += T(shear_extension_compliance.z()) * nz;
+    }
+    if (!centred) vz -= T(0) * T(centroid.y()) - duy * T(centroid.x());
+  }
 };
 
 }  // namespace contactrod

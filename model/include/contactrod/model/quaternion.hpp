@@ -19,14 +19,10 @@ EIGEN_ALWAYS_INLINE QuatT<T> quatMultiply(const QuatT<T>& a, const QuatT<T>& b) 
   return r;
 }
 
-/// exp of a rotation vector Omega (rad): (cos(|Omega|/2), sin(|Omega|/2) Omega/|Omega|). Integration steps
-/// turn by well under 0.6 rad, where a Taylor series is exact to rounding and needs no square root or
-/// trigonometric call (and has no singular derivative at zero).
+/// cos(th/2) and sin(th/2)/th of a rotation by th = |Omega|, from th^2: quatExp's scalar part and the
+/// factor of its vector part (the planar step of shooting_pass.hpp uses them alone).
 template <typename T>
-QuatT<T> quatExp(const Vec3T<T>& omega) {
-  const T th2 = omega.squaredNorm();
-  QuatT<T> q;
-  T half_sinc;  // sin(th/2)/th
+void halfAngleCosSinc(const T& th2, T& cos_half, T& half_sinc) {
   if (valueOf(th2) < 0.36) {
     const double x2 = valueOf(th2) / 4.0;  // (th/2)^2 < 0.09
     // cos x = sum (-1)^k x^2k/(2k)!, sin x / x = sum (-1)^k x^2k/(2k+1)!, Horner in x^2 to k = K, in
@@ -47,16 +43,26 @@ QuatT<T> quatExp(const Vec3T<T>& omega) {
       c = c * x2 + kCos[i];
       sc = sc * x2 + kSinc[i];
     }
-    q[0] = chainRule(th2, c, dc / 4.0);
+    cos_half = chainRule(th2, c, dc / 4.0);
     half_sinc = chainRule(th2, sc / 2.0, dsc / 8.0);
   } else {
     using std::cos;
     using std::sin;
     using std::sqrt;
     const T th = sqrt(th2);
-    q[0] = cos(th / T(2));
+    cos_half = cos(th / T(2));
     half_sinc = sin(th / T(2)) / th;
   }
+}
+
+/// exp of a rotation vector Omega (rad): (cos(|Omega|/2), sin(|Omega|/2) Omega/|Omega|). Integration steps
+/// turn by well under 0.6 rad, where a Taylor series is exact to rounding and needs no square root or
+/// trigonometric call (and has no singular derivative at zero).
+template <typename T>
+QuatT<T> quatExp(const Vec3T<T>& omega) {
+  QuatT<T> q;
+  T half_sinc;  // sin(th/2)/th
+  halfAngleCosSinc(T(omega.squaredNorm()), q[0], half_sinc);
   q.template tail<3>() = half_sinc * omega;
   return q;
 }

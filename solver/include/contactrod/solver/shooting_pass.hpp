@@ -559,11 +559,20 @@ class ShootingPass {
     const Portion& por = robot_.portions()[iv.portion];
     const double h = (iv.s1 - iv.s0) / iv.substeps;
     for (int k = 0; k < iv.substeps && ok(); ++k) {
-      evaluatePoint(robot_, por, lc_, model_, st.p, st.R, st.E, st.M, st.runs, st.span_tension, stage_[0]);
+      const bool planar = planarState(st, por);
+      if (planar) {
+        evaluatePlanar(por, st.p, st.R(0, 0), st.R(0, 2), st.R(2, 0), st.R(2, 2), st.E, st.M[1], st.runs, stage_[0]);
+      } else {
+        evaluatePoint(robot_, por, lc_, model_, st.p, st.R, st.E, st.M, st.runs, st.span_tension, stage_[0]);
+      }
       // An interval starts where the one before ended, whose end node is the one kept (flushNodes): of
       // the start node only the strains count, for the peak strain of this interval's portion.
       recordNode(st, iv.s0 + k * h, iv.portion, stage_[0], k == 0 && index > 0);
-      step(st, por, h);
+      if (planar) {
+        stepPlanar(st, por, h);
+      } else {
+        step(st, por, h);
+      }
       for (const ShootingGrid::InnerNode& in : iv.inner_nodes)
         if (in.substep == k && ok()) innerGap(in, h);
     }
@@ -720,6 +729,98 @@ class ShootingPass {
       for (std::size_t c = 0; c < nc; ++c)
         st.span_tension[c] += w * (dT[0][c] + J(2) * dT[1][c] + J(2) * dT[2][c] + dT[3][c]);
     st.q = quatMultiply(st.q, quatExp(Omega));
+    st.R = quatToRotation(st.q);
+    if (!std::isfinite(st.p.squaredNorm().a) || !std::isfinite(st.M.squaredNorm().a))
+      fail(SolveStatus::Diverged, "the shape left the finite numbers");
+  }
+
+  /// A state in the body x-z plane to the bit: every out-of-plane component (value and derivatives) of the
+  /// position, the wrench and the orientation exactly zero, with only discrete cable pieces in the plane, on
+  /// a portion whose law keeps the plane. Bending is then about body y alone, the rotations of a step
+  /// commute, and the step below computes only the in-plane components (docs/model.md §7, planar steps).
+  bool planarState(const RodState<J>& st, const Portion& por) const {
+    if (!por.law.keepsPlane()) return false;
+    if (!(isExactZero(st.p[1]) && isExactZero(st.E[1]) && isExactZero(st.M[0]) && isExactZero(st.M[2]) &&
+          isExactZero(st.q[1]) && isExactZero(st.q[3])))
+      return false;
+    for (const CableRun<J>& r : st.runs)
+      if (r.active && (r.continuous || !isExactZero(r.dir[1]) || !isExactZero(r.from[1]))) return false;
+    return true;
+  }
+
+  /// evaluatePoint of a planar state, at the point p with the rotation R = [r00 0 r02; 0 1 0; r20 0 r22]
+  /// and the moment (0, my, 0). The operations on the in-plane components are evaluatePoint's, in its
+  /// order; the terms it adds that are exactly zero are skipped, so the values are the same to the bit.
+  void evaluatePlanar(const Portion& por, const Vec3T<J>& p, const J& r00, const J& r02, const J& r20, const J& r22,
+                      const Vec3T<J>& E, const J& My, const std::vector<CableRun<J>>& runs, StageOut<J>& out) const {
+    out.ok = true;
+    J nx = E[0], nz = E[2], my = My;
+    for (const CableRun<J>& r : runs)
+      if (r.active && !r.continuous) {
+        const J fx = r.tension * r.dir[0], fz = r.tension * r.dir[2];
+        nx -= fx;
+        nz -= fz;
+        my -= (r.from[2] - p[2]) * fx - (r.from[0] - p[0]) * fz;  // (r.from - p) x f, its y component
+      }
+    const J nbx = r00 * nx + r20 * nz, nbz = r02 * nx + r22 * nz;  // R^T n
+    J vx, vz, uy;
+    if (model_.scaled) {
+      const J& k = model_.inverse_stiffness;
+      por.law.planarStrains(J(nbx * k), J(nbz * k), J(my * k), lc_.branch, vx, vz, uy);
+    } else {
+      por.law.planarStrains(nbx, nbz, my, lc_.branch, vx, vz, uy);
+    }
+    out.v = Vec3T<J>(vx, J(0), vz);
+    out.u = Vec3T<J>(J(0), uy, J(0));
+    out.n_body = Vec3T<J>(nbx, J(0), nbz);
+    out.m_body = Vec3T<J>(J(0), my, J(0));
+  }
+
+  /// step() of a planar state (planarState): the same RKMK4 step on the in-plane components only. The
+  /// orientation is q = (w, 0, y, 0), a stage's exp(Omega) turns about y alone, and dexp^-1 of a rotation
+  /// about the axis it turns about is the identity; the operations on what is not zero are step()'s.
+  void stepPlanar(RodState<J>& st, const Portion& por, double h) {
+    Vec3T<J>* dp = step_dp_;
+    step_p0_ = st.p;
+    const bool loaded = !(isExactZero(st.E[0]) && isExactZero(st.E[1]) && isExactZero(st.E[2]));
+    auto planarDp = [](const J& r00, const J& r02, const J& r20, const J& r22, const StageOut<J>& so) {
+      return Vec3T<J>(r00 * so.v[0] + r02 * so.v[2], J(0), r20 * so.v[0] + r22 * so.v[2]);  // R v
+    };
+    auto momentRate = [&](const Vec3T<J>& d) { return J(-(d[2] * st.E[0] - d[0] * st.E[2])); };  // -(p' x E)_y
+    // The half-angle quaternion (w, 0, y, 0) of q ⊗ exp((0, omega, 0)).
+    auto turn = [](const J& w, const J& y, const J& omega, J& w_out, J& y_out) {
+      J ew, half_sinc;
+      halfAngleCosSinc(J(omega * omega), ew, half_sinc);
+      const J ey = half_sinc * omega;
+      w_out = w * ew - y * ey;
+      y_out = w * ey + y * ew;
+    };
+    J dM[4], kk[4];
+    dp[0] = planarDp(st.R(0, 0), st.R(0, 2), st.R(2, 0), st.R(2, 2), stage_[0]);
+    if (loaded) dM[0] = momentRate(dp[0]);
+    kk[0] = stage_[0].u[1];
+    const double a[3] = {0.5, 0.5, 1.0};
+    for (int j = 1; j < 4; ++j) {
+      const J ah(a[j - 1] * h);
+      const J omega = ah * kk[j - 1];
+      J qw, qy;
+      turn(st.q[0], st.q[2], omega, qw, qy);
+      const J yy = qy * qy, wy = qw * qy;
+      const J r00 = J(1) - J(2) * yy, r02 = J(2) * wy, r20 = J(2) * (J(0) - wy);  // quatToRotation
+      const Vec3T<J> pj(st.p[0] + ah * dp[j - 1][0], st.p[1], st.p[2] + ah * dp[j - 1][2]);
+      const J Mj = loaded ? J(st.M[1] + ah * dM[j - 1]) : st.M[1];
+      evaluatePlanar(por, pj, r00, r02, r20, r00, st.E, Mj, st.runs, stage_[j]);
+      dp[j] = planarDp(r00, r02, r20, r00, stage_[j]);
+      if (loaded) dM[j] = momentRate(dp[j]);
+      kk[j] = stage_[j].u[1];
+    }
+    const J w(h / 6.0);
+    const J Omega = w * (kk[0] + J(2) * kk[1] + J(2) * kk[2] + kk[3]);
+    for (int i : {0, 2}) st.p[i] += w * (dp[0][i] + J(2) * dp[1][i] + J(2) * dp[2][i] + dp[3][i]);
+    if (loaded) st.M[1] += w * (dM[0] + J(2) * dM[1] + J(2) * dM[2] + dM[3]);
+    J qw, qy;
+    turn(st.q[0], st.q[2], Omega, qw, qy);
+    st.q = QuatT<J>(qw, J(0), qy, J(0));
     st.R = quatToRotation(st.q);
     if (!std::isfinite(st.p.squaredNorm().a) || !std::isfinite(st.M.squaredNorm().a))
       fail(SolveStatus::Diverged, "the shape left the finite numbers");
