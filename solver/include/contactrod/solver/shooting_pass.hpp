@@ -561,7 +561,8 @@ class ShootingPass {
     for (int k = 0; k < iv.substeps && ok(); ++k) {
       const bool planar = planarState(st, por);
       if (planar) {
-        evaluatePlanar(por, st.p, st.R(0, 0), st.R(0, 2), st.R(2, 0), st.R(2, 2), st.E, st.M[1], st.runs, stage_[0]);
+        evaluatePlanar(por, st.p, st.R(0, 0), st.R(0, 2), st.R(2, 0), st.R(2, 2), st.E, st.M[1], st.runs,
+                       st.span_tension, stage_[0]);
       } else {
         evaluatePoint(robot_, por, lc_, model_, st.p, st.R, st.E, st.M, st.runs, st.span_tension, stage_[0]);
       }
@@ -735,53 +736,132 @@ class ShootingPass {
   }
 
   /// A state in the body x-z plane to the bit: every out-of-plane component (value and derivatives) of the
-  /// position, the wrench and the orientation exactly zero, with only discrete cable pieces in the plane, on
-  /// a portion whose law keeps the plane. Bending is then about body y alone, the rotations of a step
-  /// commute, and the step below computes only the in-plane components (docs/model.md §7, planar steps).
+  /// position, the wrench and the orientation exactly zero, its cable pieces in the plane and its
+  /// continuously routed spans at offsets in it, on a portion whose law keeps the plane. Bending is then
+  /// about body y alone, the rotations of a step commute, and the step below computes only the in-plane
+  /// components (docs/model.md §7, planar steps).
   bool planarState(const RodState<J>& st, const Portion& por) const {
     if (!por.law.keepsPlane()) return false;
     if (!(isExactZero(st.p[1]) && isExactZero(st.E[1]) && isExactZero(st.M[0]) && isExactZero(st.M[2]) &&
           isExactZero(st.q[1]) && isExactZero(st.q[3])))
       return false;
-    for (const CableRun<J>& r : st.runs)
-      if (r.active && (r.continuous || !isExactZero(r.dir[1]) || !isExactZero(r.from[1]))) return false;
+    for (std::size_t c = 0; c < st.runs.size(); ++c) {
+      const CableRun<J>& r = st.runs[c];
+      if (!r.active) continue;
+      if (r.continuous ? robot_.cables()[c].offset.y() != 0.0 : !(isExactZero(r.dir[1]) && isExactZero(r.from[1])))
+        return false;
+    }
     return true;
   }
 
-  /// evaluatePoint of a planar state, at the point p with the rotation R = [r00 0 r02; 0 1 0; r20 0 r22]
-  /// and the moment (0, my, 0). The operations on the in-plane components are evaluatePoint's, in its
-  /// order; the terms it adds that are exactly zero are skipped, so the values are the same to the bit.
+  /// evaluatePoint of a planar state, at the point p with the rotation R = [r00 0 r02; 0 1 0; r20 0 r22],
+  /// the moment (0, my, 0) and the span tensions `tension`. The operations on the in-plane components are
+  /// evaluatePoint's, in its order (the tangents' fixed point and the capstan law of continuous spans
+  /// included); the terms it adds that are exactly zero are skipped, so the values are the same to the bit.
   void evaluatePlanar(const Portion& por, const Vec3T<J>& p, const J& r00, const J& r02, const J& r20, const J& r22,
-                      const Vec3T<J>& E, const J& My, const std::vector<CableRun<J>>& runs, StageOut<J>& out) const {
+                      const Vec3T<J>& E, const J& My, const std::vector<CableRun<J>>& runs,
+                      const std::vector<J>& tension, StageOut<J>& out) const {
     out.ok = true;
     J nx = E[0], nz = E[2], my = My;
-    for (const CableRun<J>& r : runs)
+    bool any_span = false;
+    for (const CableRun<J>& r : runs) {
+      any_span = any_span || (r.active && r.continuous);
       if (r.active && !r.continuous) {
         const J fx = r.tension * r.dir[0], fz = r.tension * r.dir[2];
         nx -= fx;
         nz -= fz;
         my -= (r.from[2] - p[2]) * fx - (r.from[0] - p[0]) * fz;  // (r.from - p) x f, its y component
       }
-    const J nbx = r00 * nx + r20 * nz, nbz = r02 * nx + r22 * nz;  // R^T n
-    J vx, vz, uy;
-    if (model_.scaled) {
-      const J& k = model_.inverse_stiffness;
-      por.law.planarStrains(J(nbx * k), J(nbz * k), J(my * k), lc_.branch, vx, vz, uy);
-    } else {
-      por.law.planarStrains(nbx, nbz, my, lc_.branch, vx, vz, uy);
     }
+    const J nbx0 = r00 * nx + r20 * nz, nbz0 = r02 * nx + r22 * nz;  // R^T n
+    J vx, vz, uy;
+    auto strainsOf = [&](const J& nbx, const J& nbz, const J& mby) {
+      if (model_.scaled) {
+        const J& k = model_.inverse_stiffness;
+        por.law.planarStrains(J(nbx * k), J(nbz * k), J(mby * k), lc_.branch, vx, vz, uy);
+      } else {
+        por.law.planarStrains(nbx, nbz, mby, lc_.branch, vx, vz, uy);
+      }
+    };
+    J nbx = nbx0, nbz = nbz0, mby = my;
+    if (any_span) planarSpans(runs, tension, nbx0, nbz0, my, strainsOf, vx, vz, uy, nbx, nbz, mby, out);
+    else strainsOf(nbx, nbz, mby);
     out.v = Vec3T<J>(vx, J(0), vz);
     out.u = Vec3T<J>(J(0), uy, J(0));
     out.n_body = Vec3T<J>(nbx, J(0), nbz);
-    out.m_body = Vec3T<J>(J(0), my, J(0));
+    out.m_body = Vec3T<J>(J(0), mby, J(0));
+  }
+
+  /// The continuous spans of evaluatePlanar: the fixed point of their body tangents t = w/|w|,
+  /// w = v + u x r (r = (r_x, 0, 0) at most: offsets in the plane), and the capstan rate of each.
+  template <typename Strains>
+  void planarSpans(const std::vector<CableRun<J>>& runs, const std::vector<J>& tension, const J& nbx0, const J& nbz0,
+                   const J& mby0, Strains& strainsOf, const J& vx, const J& vz, const J& uy, J& nbx, J& nbz, J& mby,
+                   StageOut<J>& out) const {
+    const std::size_t nc = runs.size();
+    out.tangent_body.resize(nc);
+    out.dtension.resize(nc);
+    for (std::size_t c = 0; c < nc; ++c) {
+      out.tangent_body[c] = Vec3T<J>(J(0), J(0), J(1));
+      out.dtension[c] = J(0);
+    }
+    bool derivatives = model_.scaled && hasDerivative(model_.inverse_stiffness);
+    derivatives = derivatives || hasDerivative(nbx0) || hasDerivative(nbz0) || hasDerivative(mby0);
+    for (std::size_t c = 0; c < nc; ++c)
+      derivatives = derivatives || (runs[c].active && runs[c].continuous && hasDerivative(tension[c]));
+    for (int it = 0; it < 80; ++it) {
+      nbx = nbx0;
+      nbz = nbz0;
+      mby = mby0;
+      for (std::size_t c = 0; c < nc; ++c)
+        if (runs[c].active && runs[c].continuous) {
+          const Vec3T<J> r = robot_.cables()[c].offset.template cast<J>();
+          const J fx = tension[c] * out.tangent_body[c][0], fz = tension[c] * out.tangent_body[c][2];
+          nbx -= fx;
+          nbz -= fz;
+          mby -= r[2] * fx - r[0] * fz;  // r x f, its y component
+        }
+      strainsOf(nbx, nbz, mby);
+      double change = 0.0;
+      for (std::size_t c = 0; c < nc; ++c)
+        if (runs[c].active && runs[c].continuous) {
+          const Vec3T<J> r = robot_.cables()[c].offset.template cast<J>();
+          const J wx = vx, wz = vz - uy * r[0];  // v + u x r
+          using std::sqrt;
+          const J norm = sqrt(J(wx * wx + wz * wz));
+          const J tx = wx / norm, tz = wz / norm;
+          const double ex = valueOf(tx) - valueOf(out.tangent_body[c][0]), ez = valueOf(tz) - valueOf(out.tangent_body[c][2]);
+          double d = ex * ex + ez * ez;
+          if (!(d == d)) d = 1.0;  // NaN: not converged
+          change = std::max(change, d);
+          out.tangent_body[c] = Vec3T<J>(tx, J(0), tz);
+        }
+      if (change < 1e-30 && (it > 0 || !derivatives)) break;
+      if (it == 79) out.ok = false;
+    }
+    // Capstan law along a span (evaluatePoint): |u x t| = |u_y| |t|, (u_y t_z, 0, -u_y t_x).
+    for (std::size_t c = 0; c < nc; ++c)
+      if (runs[c].active && runs[c].continuous) {
+        const J& mu = model_.friction[c];
+        if (isExactZero(mu)) continue;
+        const J a = uy * out.tangent_body[c][2], b = uy * out.tangent_body[c][0];
+        const J t2 = a * a + b * b;
+        using std::sqrt;
+        const J rate = valueOf(t2) < 1e-300 ? J(0) : sqrt(t2);
+        out.dtension[c] = (lc_.branch == Branch::Loading ? -mu : mu) * tension[c] * rate;
+      }
   }
 
   /// step() of a planar state (planarState): the same RKMK4 step on the in-plane components only. The
   /// orientation is q = (w, 0, y, 0), a stage's exp(Omega) turns about y alone, and dexp^-1 of a rotation
   /// about the axis it turns about is the identity; the operations on what is not zero are step()'s.
   void stepPlanar(RodState<J>& st, const Portion& por, double h) {
+    const std::size_t nc = st.runs.size();
     Vec3T<J>* dp = step_dp_;
     step_p0_ = st.p;
+    std::vector<J>* dT = scratch_dT_;
+    bool spans = false;
+    for (const CableRun<J>& r : st.runs) spans = spans || (r.active && r.continuous);
     const bool loaded = !(isExactZero(st.E[0]) && isExactZero(st.E[1]) && isExactZero(st.E[2]));
     auto planarDp = [](const J& r00, const J& r02, const J& r20, const J& r22, const StageOut<J>& so) {
       return Vec3T<J>(r00 * so.v[0] + r02 * so.v[2], J(0), r20 * so.v[0] + r22 * so.v[2]);  // R v
@@ -798,6 +878,7 @@ class ShootingPass {
     J dM[4], kk[4];
     dp[0] = planarDp(st.R(0, 0), st.R(0, 2), st.R(2, 0), st.R(2, 2), stage_[0]);
     if (loaded) dM[0] = momentRate(dp[0]);
+    if (spans) dT[0] = stage_[0].dtension;
     kk[0] = stage_[0].u[1];
     const double a[3] = {0.5, 0.5, 1.0};
     for (int j = 1; j < 4; ++j) {
@@ -809,15 +890,26 @@ class ShootingPass {
       const J r00 = J(1) - J(2) * yy, r02 = J(2) * wy, r20 = J(2) * (J(0) - wy);  // quatToRotation
       const Vec3T<J> pj(st.p[0] + ah * dp[j - 1][0], st.p[1], st.p[2] + ah * dp[j - 1][2]);
       const J Mj = loaded ? J(st.M[1] + ah * dM[j - 1]) : st.M[1];
-      evaluatePlanar(por, pj, r00, r02, r20, r00, st.E, Mj, st.runs, stage_[j]);
+      std::vector<J>& tj = scratch_tension_;
+      if (spans) {
+        tj = st.span_tension;
+        for (std::size_t c = 0; c < nc; ++c) tj[c] += ah * dT[j - 1][c];
+      }
+      evaluatePlanar(por, pj, r00, r02, r20, r00, st.E, Mj, st.runs, spans ? tj : st.span_tension, stage_[j]);
       dp[j] = planarDp(r00, r02, r20, r00, stage_[j]);
       if (loaded) dM[j] = momentRate(dp[j]);
+      if (spans) dT[j] = stage_[j].dtension;
       kk[j] = stage_[j].u[1];
     }
+    for (const auto& sj : stage_)
+      if (!sj.ok) return fail(SolveStatus::Diverged, "the continuous cable tangent did not converge");
     const J w(h / 6.0);
     const J Omega = w * (kk[0] + J(2) * kk[1] + J(2) * kk[2] + kk[3]);
     for (int i : {0, 2}) st.p[i] += w * (dp[0][i] + J(2) * dp[1][i] + J(2) * dp[2][i] + dp[3][i]);
     if (loaded) st.M[1] += w * (dM[0] + J(2) * dM[1] + J(2) * dM[2] + dM[3]);
+    if (spans)
+      for (std::size_t c = 0; c < nc; ++c)
+        st.span_tension[c] += w * (dT[0][c] + J(2) * dT[1][c] + J(2) * dT[2][c] + dT[3][c]);
     J qw, qy;
     turn(st.q[0], st.q[2], Omega, qw, qy);
     st.q = QuatT<J>(qw, J(0), qy, J(0));
