@@ -52,6 +52,7 @@ struct Probe {
   Vec3 tip;
   std::vector<double> forces;
   Eigen::Matrix<double, 6, 1> base;  ///< (E0, M0) of the converged solve
+  CableDirections directions;        ///< its cable pieces' directions
 };
 
 Probe solveAt(const ForwardSolver& solver, const LoadCase& lc, const WarmStart& from, const ContactSet* contacts) {
@@ -60,7 +61,7 @@ Probe solveAt(const ForwardSolver& solver, const LoadCase& lc, const WarmStart& 
   EXPECT_TRUE(sol.converged()) << sol.message;
   Eigen::Matrix<double, 6, 1> base;
   base << warm.E0, warm.M0;
-  return {sol.tip().position, sol.contact_force, base};
+  return {sol.tip().position, sol.contact_force, base, warm.directions};
 }
 
 void expectMatchesFiniteDifferences(const Robot& robot, const LoadCase& base, const Eigen::VectorXd& theta,
@@ -99,6 +100,18 @@ void expectMatchesFiniteDifferences(const Robot& robot, const LoadCase& base, co
       EXPECT_NEAR(sens.contact_force(static_cast<Eigen::Index>(i), k), fdf, 1e-5 * std::abs(fdf) + 1e-7)
           << "parameter " << k << " node " << i;
     }
+    // The pieces' directions (the predictor of a trial's pieces). A solve's direction is its accepted
+    // iterate, exact to the piece acceptance (c |g|^2 < piece_tolerance^2 rad), so each difference quotient
+    // carries up to piece_tolerance^2 / step of that on top of its truncation.
+    ASSERT_EQ(sens.directions.size(), a.directions.size());
+    const double floor = std::pow(ForwardOptions{}.piece_tolerance, 2) / steps[k];
+    for (std::size_t c = 0; c < a.directions.size(); ++c)
+      for (std::size_t g = 0; g < a.directions[c].size(); ++g) {
+        const Vec3 f = (a.directions[c][g] - b.directions[c][g]) / (2.0 * steps[k]);
+        const Vec3 d = sens.directions[c].block<3, 1>(static_cast<Eigen::Index>(3 * g), k);
+        EXPECT_LT((f - d).norm(), 1e-5 * f.norm() + floor)
+            << "parameter " << k << " piece " << g << ": fd " << f.transpose() << " ift " << d.transpose();
+      }
   }
 }
 
@@ -244,6 +257,39 @@ TEST(Sensitivity, OnTheWayIsTheSensitivityOfTheSolution) {
     EXPECT_LT(force, 1e-5);
     EXPECT_LT(base, 1e-5);
   }
+}
+
+// The trial solves of an estimate start from the first-order prediction of their equilibrium, the cable
+// pieces' directions included (TipMeasurementCost::predict): its error must be of second order in the
+// step, where starting from the last solution's directions errs at first order.
+TEST(Sensitivity, PredictedPieceDirectionsAreSecondOrder) {
+  const VsncWall wall;
+  const ForwardSolver solver(wall.robot);
+  Eigen::VectorXd theta(3), step(3);
+  theta << 3.6, 0.12, 1.05;
+  step << 2e-3, 1e-4, -1e-4;
+  WarmStart warm;
+  ASSERT_TRUE(solver.solve(withTheta(LoadCase{}, theta, false), warm, &wall.contacts).converged());
+  const Sensitivity sens = solver.sensitivity(withTheta(LoadCase{}, theta, false), warm, &wall.contacts, seedsFor(false), 3);
+  ASSERT_TRUE(sens.ok) << sens.message;
+  ASSERT_EQ(sens.directions.size(), warm.directions.size());
+  WarmStart next = warm;
+  ASSERT_TRUE(solver.solve(withTheta(LoadCase{}, theta + step, false), next, &wall.contacts).converged());
+  double first = 0.0, second = 0.0;
+  int pieces = 0;
+  for (std::size_t c = 0; c < warm.directions.size(); ++c)
+    for (std::size_t g = 0; g < warm.directions[c].size(); ++g) {
+      const Vec3 moved = sens.directions[c].block(static_cast<Eigen::Index>(3 * g), 0, 3, 3) * step;
+      if (moved.isZero()) continue;  // a continuously routed span's entry: no piece
+      ++pieces;
+      first = std::max(first, (next.directions[c][g] - warm.directions[c][g]).norm());
+      second = std::max(second, (next.directions[c][g] - warm.directions[c][g] - moved).norm());
+    }
+  std::printf("%d pieces: directions %.2e rad from the last solution's, %.2e from the prediction\n", pieces,
+              first, second);
+  EXPECT_GT(pieces, 10);
+  EXPECT_GT(first, 1e-5);
+  EXPECT_LT(second, 1e-2 * first);
 }
 
 }  // namespace

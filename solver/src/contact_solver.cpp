@@ -198,6 +198,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
   // from the derivatives at the solution by O(|R|). Otherwise the caller differentiates the solution.
   struct OnTheWay {
     Eigen::MatrixXd rows;
+    std::vector<Eigen::MatrixXd> direction_rows;  // the pieces' directions, the same columns
     std::vector<int> columns;  // the z columns, then the parameters
     int z_columns = 0;
     std::vector<char> breakpoint;  // the grid's
@@ -215,14 +216,16 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     bool planar_passes = false;
     Attempt failed;
     Eigen::MatrixXd rows;
-    if (!differentiate<NC>(lc, grid, contacts, d, zz, cols, request->seeds, rows, failed, &values, &planar_passes) ||
+    std::vector<Eigen::MatrixXd> direction_rows;
+    if (!differentiate<NC>(lc, grid, contacts, d, zz, cols, request->seeds, rows, failed, &values, &planar_passes,
+                           &direction_rows) ||
         (in_plane && !planar_passes))
       return false;  // the caller takes a value pass
     FF = std::move(values.F);
     g = std::move(values.gaps);
     d = std::move(values.directions);
     a.piece_residual = values.piece_residual;
-    pending = {std::move(rows), std::move(cols), zc, breakpoint, false};
+    pending = {std::move(rows), std::move(direction_rows), std::move(cols), zc, breakpoint, false};
     return FF.allFinite();
   };
   auto residual = [&](const Eigen::VectorXd& zz, const Eigen::VectorXd& F) {
@@ -334,7 +337,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
       // On the same grid every loaded node has a column of the way's rows: loaded nodes are breakpoints,
       // and the way differentiated every breakpoint.
       if (request && way.valid && way.breakpoint == breakpoint)
-        *sensitivity = sensitivityFromRows(way.rows, way.columns, z, request->parameters);
+        *sensitivity = sensitivityFromRows(way.rows, way.columns, z, request->parameters, &way.direction_rows);
       return a;
     }
     // The unknowns of the linear system: base and the loaded or closed nodes. Of the base, a planar state

@@ -78,10 +78,12 @@ template <int NC>
 bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, const ContactSet& contacts,
                                   const CableDirections& dirs, const Eigen::VectorXd& z,
                                   const std::vector<int>& columns, const ParameterSeeds* seeds,
-                                  Eigen::MatrixXd& rows, Attempt& a, PassValues* values, bool* planar_passes) const {
+                                  Eigen::MatrixXd& rows, Attempt& a, PassValues* values, bool* planar_passes,
+                                  std::vector<Eigen::MatrixXd>* direction_rows) const {
   const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
   const int mc = static_cast<int>(columns.size());
   rows.resize(m + 3, mc);
+  if (direction_rows) direction_rows->clear();
   bool off_plane = false;
   if (planar_passes) *planar_passes = false;
   // One differentiated pass of K slots (P local slots per piece) over columns [c0, c0 + K), then on to the
@@ -89,7 +91,7 @@ bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, 
   auto pass = [&](auto slots, auto pieces, int& c0) {
     constexpr int K = decltype(slots)::value, P = decltype(pieces)::value;
     const bool ok = differentiateChunk<NC, K, P>(lc, grid, contacts, dirs, z, columns, c0, seeds, rows, a,
-                                                 c0 == 0 ? values : nullptr, off_plane);
+                                                 c0 == 0 ? values : nullptr, off_plane, direction_rows);
     c0 += K;
     return ok;
   };
@@ -135,7 +137,8 @@ template <int NC, int K, int P>
 bool ForwardSolver::differentiateChunk(const LoadCase& lc, const ShootingGrid& grid, const ContactSet& contacts,
                                        const CableDirections& dirs, const Eigen::VectorXd& z,
                                        const std::vector<int>& columns, int c0, const ParameterSeeds* seeds,
-                                       Eigen::MatrixXd& rows, Attempt& a, PassValues* values, bool& off_plane) const {
+                                       Eigen::MatrixXd& rows, Attempt& a, PassValues* values, bool& off_plane,
+                                       std::vector<Eigen::MatrixXd>* direction_rows) const {
   using J = ceres::Jet<double, K + P * NC>;
   const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
   const int mc = static_cast<int>(columns.size());
@@ -182,6 +185,15 @@ bool ForwardSolver::differentiateChunk(const LoadCase& lc, const ShootingGrid& g
     }
     for (int i = 0; i < n; ++i) rows(6 + i, c0 + k) = gj[i].v[k] / L;
   }
+  if (direction_rows) {  // the pieces' directions, per cable, over the same columns
+    if (direction_rows->size() != pass.direction_slots.size()) {
+      direction_rows->resize(pass.direction_slots.size());
+      for (std::size_t c = 0; c < pass.direction_slots.size(); ++c)
+        (*direction_rows)[c].setZero(pass.direction_slots[c].rows(), mc);
+    }
+    for (std::size_t c = 0; c < pass.direction_slots.size(); ++c)
+      for (int k = 0; k < K && c0 + k < mc; ++k) (*direction_rows)[c].col(c0 + k) = pass.direction_slots[c].col(k);
+  }
   if (values) {
     values->F.resize(m);
     values->gaps.resize(n);
@@ -216,7 +228,7 @@ bool ForwardSolver::contactJacobian(const LoadCase& lc, const ShootingGrid& grid
   template bool ForwardSolver::differentiate<NC>(const LoadCase&, const ShootingGrid&, const ContactSet&,       \
                                                  const CableDirections&, const Eigen::VectorXd&,                \
                                                  const std::vector<int>&, const ParameterSeeds*, Eigen::MatrixXd&, \
-                                                 Attempt&, PassValues*, bool*) const;                           \
+                                                 Attempt&, PassValues*, bool*, std::vector<Eigen::MatrixXd>*) const;  \
   template bool ForwardSolver::contactJacobian<NC>(const LoadCase&, const ShootingGrid&, const ContactSet&,     \
                                                    const CableDirections&, const Eigen::VectorXd&, ContactJacobian&, \
                                                    Attempt&, PassValues*, bool*) const;

@@ -2,7 +2,8 @@
 // implicit-function theorem: with z_A the scaled base unknowns and the loaded nodes' forces, and F_A the
 // scaled tip balance and the loaded nodes' gaps, F_A(z_A, theta) = 0 along the solution, so
 //   dz_A/dtheta = -(dF_A/dz_A)^-1 dF_A/dtheta,   dp(L)/dtheta = dp/dz_A dz_A/dtheta + dp/dtheta.
-// All partial derivatives come from differentiated shooting passes (automatic, exact to rounding).
+// All partial derivatives come from differentiated shooting passes (automatic, exact to rounding); the cable
+// pieces' directions d_j follow the same way, dd_j/dtheta = dd_j/dz_A dz_A/dtheta + dd_j/dtheta.
 #include <Eigen/LU>
 
 #include "contactrod/solver/forward_solver.hpp"
@@ -38,6 +39,7 @@ Sensitivity ForwardSolver::sensitivityWith(const LoadCase& lc, const WarmStart& 
   const ShootingGrid grid = contactGrid(lc, contacts, loadedNodes(z, n));
   std::vector<int> columns;
   Eigen::MatrixXd rows;
+  std::vector<Eigen::MatrixXd> direction_rows;
   Attempt attempt;
   for (bool try_planar : {NC == 1 && planarColumns(lc, z, {}, &seeds), false}) {
     columns = try_planar ? inPlaneBase() : std::vector<int>{0, 1, 2, 3, 4, 5};
@@ -46,17 +48,18 @@ Sensitivity ForwardSolver::sensitivityWith(const LoadCase& lc, const WarmStart& 
     for (int p = 0; p < parameters; ++p) columns.push_back(m + p);
     bool planar_passes = false;
     if (!differentiate<NC>(lc, grid, contacts, solved.directions, z, columns, &seeds, rows, attempt, nullptr,
-                           &planar_passes)) {
+                           &planar_passes, &direction_rows)) {
       out.message = "differentiated pass failed: " + attempt.message;
       return out;
     }
     if (planar_passes || !try_planar) break;  // a state found off the plane takes every base column
   }
-  return sensitivityFromRows(rows, columns, z, parameters);
+  return sensitivityFromRows(rows, columns, z, parameters, &direction_rows);
 }
 
 Sensitivity ForwardSolver::sensitivityFromRows(const Eigen::MatrixXd& rows, const std::vector<int>& columns,
-                                               const Eigen::VectorXd& z, int parameters) const {
+                                               const Eigen::VectorXd& z, int parameters,
+                                               const std::vector<Eigen::MatrixXd>* direction_rows) const {
   Sensitivity out;
   const int m = static_cast<int>(z.size()), mc = static_cast<int>(columns.size()) - parameters;
   // z_A: the base columns and the loaded nodes' columns; their equations are the rows of the same indices
@@ -91,6 +94,13 @@ Sensitivity ForwardSolver::sensitivityFromRows(const Eigen::MatrixXd& rows, cons
       out.contact_force.row(c - 6) = force_scale_ * X.row(r);
     }
   }
+  // The pieces' directions: d/dtheta = partial d/dtheta + d/dz_A dz_A/dtheta, as for the tip.
+  if (direction_rows)
+    for (const Eigen::MatrixXd& D : *direction_rows) {
+      Eigen::MatrixXd S = D.middleCols(mc, parameters);
+      for (int c = 0; c < k; ++c) S += D.col(unknowns[c]) * X.row(c);
+      out.directions.push_back(std::move(S));
+    }
   out.ok = out.tip_position.allFinite() && out.contact_force.allFinite() && out.base.allFinite();
   if (!out.ok) out.message = "non-finite derivatives";
   return out;

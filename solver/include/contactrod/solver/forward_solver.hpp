@@ -58,6 +58,9 @@ struct Sensitivity {
   Eigen::MatrixXd tip_position;   ///< 3 x P: d p(L) / d theta_k
   Eigen::MatrixXd contact_force;  ///< nodes x P: d lambda_i / d theta_k, N per unit of theta_k
   Eigen::MatrixXd base;           ///< 6 x P: d(E0, M0) / d theta_k (N, N m), the base unknowns of the solve
+  /// Per cable, 3 rows per entry of the solution's CableDirections (body-frame piece directions) x P, so
+  /// that a predicted start has its pieces' directions too (TipMeasurementCost::predict); empty if unknown.
+  std::vector<Eigen::MatrixXd> directions;
 };
 
 /// A solve that will be differentiated (an estimate's trial, MODEL.md §8): the quantities to differentiate
@@ -167,14 +170,16 @@ class ForwardSolver {
   bool differentiate(const LoadCase& loads, const ShootingGrid& grid, const ContactSet& contacts,
                      const CableDirections& directions, const Eigen::VectorXd& z, const std::vector<int>& columns,
                      const ParameterSeeds* seeds, Eigen::MatrixXd& rows, Attempt& attempt,
-                     PassValues* values = nullptr, bool* planar_passes = nullptr) const;
+                     PassValues* values = nullptr, bool* planar_passes = nullptr,
+                     std::vector<Eigen::MatrixXd>* direction_rows = nullptr) const;
   /// One differentiated pass for columns[c0 .. c0 + K) (fewer at the end), with P local slots per cable
   /// piece (P = 1: planar); `off_plane` tells a planar pass that failed because a piece left the plane.
   template <int NC, int K, int P>
   bool differentiateChunk(const LoadCase& loads, const ShootingGrid& grid, const ContactSet& contacts,
                           const CableDirections& directions, const Eigen::VectorXd& z,
                           const std::vector<int>& columns, int c0, const ParameterSeeds* seeds,
-                          Eigen::MatrixXd& rows, Attempt& attempt, PassValues* values, bool& off_plane) const;
+                          Eigen::MatrixXd& rows, Attempt& attempt, PassValues* values, bool& off_plane,
+                          std::vector<Eigen::MatrixXd>* direction_rows) const;
   /// The derivatives of a planar state at z with respect to `columns` may come from a planar pass: the base
   /// plane's normal is the world y axis, no column is an out-of-plane unknown (z_1, z_3, z_5), every seeded
   /// load force is in the plane, and planar() holds (differentiation.cpp).
@@ -185,8 +190,10 @@ class ForwardSolver {
   /// The implicit-function derivatives from differentiated `rows` at a state z: `columns` are z columns (the
   /// base unknowns of the pass, and nodes) followed by the `parameters` theta columns; the unknowns and
   /// equations are the base columns and those of the nodes loaded in z.
+  /// With `direction_rows` (differentiate's, the same columns), the directions' sensitivity as well.
   Sensitivity sensitivityFromRows(const Eigen::MatrixXd& rows, const std::vector<int>& columns,
-                                  const Eigen::VectorXd& z, int parameters) const;
+                                  const Eigen::VectorXd& z, int parameters,
+                                  const std::vector<Eigen::MatrixXd>* direction_rows = nullptr) const;
   template <int NC>
   Sensitivity sensitivityWith(const LoadCase& loads, const WarmStart& solved, const ContactSet& contacts,
                               const ParameterSeeds& seeds, int parameters) const;

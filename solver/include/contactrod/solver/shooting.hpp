@@ -88,6 +88,9 @@ struct PassOutput {
   PieceTensions tensions;      ///< the tensions arriving at their guides (shape of directions)
   double piece_residual = 0.0;  ///< largest local chord mismatch before its final correction
   bool off_plane = false;       ///< a planar pass (P = 1) met a piece that left the bending plane
+  /// Of a differentiated pass (B > 0 slots): per cable, d(direction)/d(slot) of each accepted piece,
+  /// three rows per entry of `directions` (zero where no piece opened), B columns. Empty in a value pass.
+  std::vector<Eigen::MatrixXd> direction_slots;
 };
 
 /// Derivative slots of the uncertain model quantities (MODEL.md §8) in a Jacobian pass: each seeded

@@ -135,6 +135,11 @@ class ShootingPass {
     st.M = M0;
     st.runs.assign(nc, CableRun<J>{});
     st.span_tension.assign(nc, J(0));
+    if constexpr (B > 0) {
+      out_.direction_slots.resize(nc);
+      for (std::size_t c = 0; c < nc; ++c)
+        out_.direction_slots[c].setZero(static_cast<Eigen::Index>(3 * out_.directions[c].size()), B);
+    }
     if (record_) {
       record_->nodes.clear();
       std::size_t nodes = 1;
@@ -435,6 +440,9 @@ class ShootingPass {
           correctJet<B>(dj, corr);
           const Opening& o = pieces[j];
           for (int i = 0; i < 3; ++i) out_.directions[o.cable][o.guide][i] = dj[i].a;
+          if constexpr (B > 0)
+            for (int i = 0; i < 3; ++i)
+              out_.direction_slots[o.cable].row(3 * o.guide + i) = dj[i].v.template head<B>().transpose();
           out_.tensions[o.cable][o.guide] = o.tension_in.a;
           PieceChange& pc = piece_change_[change[j]];
           pc.change = out_.directions[o.cable][o.guide] - warm_dir[j];
