@@ -19,6 +19,8 @@ struct FischerBurmeister {
   double phi, d_a, d_b;
 };
 FischerBurmeister fischerBurmeister(double a, double b) {
+  // An unloaded node (a = 0, most of them): hypot(0, b) = |b| exactly, so the same values without the call.
+  if (a == 0.0 && std::abs(b) >= 1e-300) return {b - std::abs(b), 1.0, 1.0 - b / std::abs(b)};
   const double r = std::hypot(a, b);
   if (r < 1e-300) return {0.0, 1.0 - M_SQRT1_2, 1.0 - M_SQRT1_2};
   return {a + b - r, 1.0 - a / r, 1.0 - b / r};
