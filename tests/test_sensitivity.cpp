@@ -270,7 +270,8 @@ TEST(Sensitivity, PredictedPieceDirectionsAreSecondOrder) {
   step << 2e-3, 1e-4, -1e-4;
   WarmStart warm;
   ASSERT_TRUE(solver.solve(withTheta(LoadCase{}, theta, false), warm, &wall.contacts).converged());
-  const Sensitivity sens = solver.sensitivity(withTheta(LoadCase{}, theta, false), warm, &wall.contacts, seedsFor(false), 3);
+  const Sensitivity sens =
+      solver.sensitivity(withTheta(LoadCase{}, theta, false), warm, &wall.contacts, seedsFor(false), 3);
   ASSERT_TRUE(sens.ok) << sens.message;
   ASSERT_EQ(sens.directions.size(), warm.directions.size());
   WarmStart next = warm;

@@ -838,7 +838,8 @@ class ShootingPass {
           using std::sqrt;
           const J norm = sqrt(J(wx * wx + wz * wz));
           const J tx = wx / norm, tz = wz / norm;
-          const double ex = valueOf(tx) - valueOf(out.tangent_body[c][0]), ez = valueOf(tz) - valueOf(out.tangent_body[c][2]);
+          const double ex = valueOf(tx) - valueOf(out.tangent_body[c][0]);
+          const double ez = valueOf(tz) - valueOf(out.tangent_body[c][2]);
           double d = ex * ex + ez * ez;
           if (!(d == d)) d = 1.0;  // NaN: not converged
           change = std::max(change, d);
