@@ -3,6 +3,9 @@
 // derivatives against finite differences, and an unreachable tip.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdio>
+
 #include "contactrod/scenes/scene.hpp"
 #include "contactrod/solver/estimator.hpp"
 #include "contactrod/solver/tip_measurement.hpp"
@@ -391,6 +394,19 @@ TEST(EstimationSequence, PredictedStartIsOfSecondOrderAlongTheMeasuredLoads) {
   };
   ASSERT_GT(distance(b), 1e-3);
   EXPECT_LT(distance(*start), 0.05 * distance(b)) << distance(*start) << " vs " << distance(b);
+  // The cable pieces' directions too (through Sensitivity::directions).
+  auto directionDistance = [&](const WarmStart& x) {
+    double d = 0.0;
+    for (std::size_t k = 0; k < c.directions.size(); ++k)
+      for (std::size_t g = 0; g < c.directions[k].size(); ++g)
+        d = std::max(d, (x.directions[k][g] - c.directions[k][g]).norm());
+    return d;
+  };
+  ASSERT_GT(directionDistance(b), 1e-5);
+  EXPECT_LT(directionDistance(*start), 0.05 * directionDistance(b))
+      << directionDistance(*start) << " vs " << directionDistance(b);
+  std::printf("predicted start: z %.2e vs %.2e, directions %.2e vs %.2e rad\n", distance(*start), distance(b),
+              directionDistance(*start), directionDistance(b));
   // Not on a straight path of the measured loads: no prediction.
   LoadCase sideways = states[2].measured;
   sideways.base_position.x() = 20e-6;
