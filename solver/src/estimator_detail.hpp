@@ -207,16 +207,15 @@ inline std::optional<WarmStart> predictAlongSequence(const EstimatedState& a, co
   }
   // The cable pieces' directions the same way (Sensitivity::directions), so that the first pass's pieces
   // start near their own.
-  const std::vector<Eigen::MatrixXd>& sd = b.sensitivity.directions;
-  if (sd.size() == start.directions.size() && a.state.directions.size() == start.directions.size())
-    for (std::size_t c = 0; c < sd.size(); ++c) {
-      const std::size_t g_count = start.directions[c].size();
-      if (sd[c].rows() != static_cast<Eigen::Index>(3 * g_count) || a.state.directions[c].size() != g_count) continue;
-      const Eigen::VectorXd dir_along = sd[c] * (tb - ta), dir_next = sd[c] * (tc - tb);
-      for (std::size_t g = 0; g < g_count; ++g) {
+  const std::vector<Eigen::VectorXd> dir_along = directionChange(b.sensitivity, tb - ta, start.directions),
+                                     dir_next = directionChange(b.sensitivity, tc - tb, start.directions);
+  if (a.state.directions.size() == start.directions.size())
+    for (std::size_t c = 0; c < dir_next.size(); ++c) {
+      if (dir_next[c].size() == 0 || a.state.directions[c].size() != start.directions[c].size()) continue;
+      for (std::size_t g = 0; g < start.directions[c].size(); ++g) {
         const auto k = static_cast<Eigen::Index>(3 * g);
-        const Vec3 change = b.state.directions[c][g] - a.state.directions[c][g] - dir_along.segment<3>(k);
-        start.directions[c][g] += r * change + dir_next.segment<3>(k);
+        const Vec3 change = b.state.directions[c][g] - a.state.directions[c][g] - dir_along[c].segment<3>(k);
+        start.directions[c][g] += r * change + dir_next[c].segment<3>(k);
       }
     }
   return start;

@@ -106,4 +106,13 @@ Sensitivity ForwardSolver::sensitivityFromRows(const Eigen::MatrixXd& rows, cons
   return out;
 }
 
+std::vector<Eigen::VectorXd> directionChange(const Sensitivity& s, const Eigen::VectorXd& v,
+                                             const CableDirections& directions) {
+  std::vector<Eigen::VectorXd> out(directions.size());
+  if (s.directions.size() != directions.size()) return out;
+  for (std::size_t c = 0; c < directions.size(); ++c)
+    if (s.directions[c].rows() == static_cast<Eigen::Index>(3 * directions[c].size())) out[c] = s.directions[c] * v;
+  return out;
+}
+
 }  // namespace contactrod

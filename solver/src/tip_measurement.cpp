@@ -73,14 +73,11 @@ double TipMeasurementCost::predict(const double* theta, WarmStart& trial) const 
   // The cable pieces' directions too, which the contact solve's passes take as their guesses: a piece that
   // starts within O(|dtheta|^2) is accepted with a correction exact to rounding, so the first
   // differentiated pass's Newton step lands at the solution (docs/model.md §8, session 15).
-  const std::vector<Eigen::MatrixXd>& sd = last.sensitivity.directions;
-  if (sd.size() == trial.directions.size())
-    for (std::size_t c = 0; c < sd.size(); ++c) {
-      if (sd[c].rows() != static_cast<Eigen::Index>(3 * trial.directions[c].size())) continue;
-      const Eigen::VectorXd dd = sd[c] * d;
+  const std::vector<Eigen::VectorXd> moved = directionChange(last.sensitivity, d, trial.directions);
+  for (std::size_t c = 0; c < moved.size(); ++c)
+    if (moved[c].size() > 0)
       for (std::size_t g = 0; g < trial.directions[c].size(); ++g)
-        trial.directions[c][g] += dd.segment<3>(static_cast<Eigen::Index>(3 * g));
-    }
+        trial.directions[c][g] += moved[c].segment<3>(static_cast<Eigen::Index>(3 * g));
   return (last.sensitivity.tip_position * d).norm() / sigma_;
 }
 

@@ -63,6 +63,11 @@ struct Sensitivity {
   std::vector<Eigen::MatrixXd> directions;
 };
 
+/// The change S v of the cable pieces' `directions` for a change v of theta (Sensitivity::directions): per
+/// cable, 3 entries per direction; empty for a cable (or all) whose rows do not match `directions`.
+std::vector<Eigen::VectorXd> directionChange(const Sensitivity& s, const Eigen::VectorXd& v,
+                                             const CableDirections& directions);
+
 /// A solve that will be differentiated (an estimate's trial, MODEL.md §8): the quantities to differentiate
 /// with respect to. The contact solve then differentiates its last iterate before convergence instead of
 /// only evaluating it (contact_solver.cpp, "the sensitivity on the way"), which also makes its last Newton

@@ -762,6 +762,12 @@ class ShootingPass {
     return true;
   }
 
+  /// In-plane components: (x, z) of a vector in the body x-z plane and y of one normal to it, e.g. the
+  /// wrench (n_x, n_z; m_y) or the strains (v_x, v_z; u_y).
+  struct InPlane {
+    J x, z, y;
+  };
+
   /// evaluatePoint of a planar state, at the point p with the rotation R = [r00 0 r02; 0 1 0; r20 0 r22],
   /// the moment (0, my, 0) and the span tensions `tension`. The operations on the in-plane components are
   /// evaluatePoint's, in its order (the tangents' fixed point and the capstan law of continuous spans
@@ -781,31 +787,35 @@ class ShootingPass {
         my -= (r.from[2] - p[2]) * fx - (r.from[0] - p[0]) * fz;  // (r.from - p) x f, its y component
       }
     }
-    const J nbx0 = r00 * nx + r20 * nz, nbz0 = r02 * nx + r22 * nz;  // R^T n
-    J vx, vz, uy;
-    auto strainsOf = [&](const J& nbx, const J& nbz, const J& mby) {
-      if (model_.scaled) {
-        const J& k = model_.inverse_stiffness;
-        por.law.planarStrains(J(nbx * k), J(nbz * k), J(mby * k), lc_.branch, vx, vz, uy);
-      } else {
-        por.law.planarStrains(nbx, nbz, mby, lc_.branch, vx, vz, uy);
-      }
-    };
-    J nbx = nbx0, nbz = nbz0, mby = my;
-    if (any_span) planarSpans(runs, tension, nbx0, nbz0, my, strainsOf, vx, vz, uy, nbx, nbz, mby, out);
-    else strainsOf(nbx, nbz, mby);
-    out.v = Vec3T<J>(vx, J(0), vz);
-    out.u = Vec3T<J>(J(0), uy, J(0));
-    out.n_body = Vec3T<J>(nbx, J(0), nbz);
-    out.m_body = Vec3T<J>(J(0), mby, J(0));
+    const InPlane wrench{r00 * nx + r20 * nz, r02 * nx + r22 * nz, my};  // R^T n, R^T m
+    InPlane body = wrench, strains;
+    if (any_span) {
+      planarSpans(por, runs, tension, wrench, body, strains, out);
+    } else {
+      planarLaw(por, body, strains);
+    }
+    out.v = Vec3T<J>(strains.x, J(0), strains.z);
+    out.u = Vec3T<J>(J(0), strains.y, J(0));
+    out.n_body = Vec3T<J>(body.x, J(0), body.z);
+    out.m_body = Vec3T<J>(J(0), body.y, J(0));
+  }
+
+  /// The constitutive law of a planar wrench (stiffness-scaled as evaluatePoint's): strains (v_x, v_z; u_y).
+  void planarLaw(const Portion& por, const InPlane& wrench, InPlane& strains) const {
+    if (model_.scaled) {
+      const J& k = model_.inverse_stiffness;
+      por.law.planarStrains(J(wrench.x * k), J(wrench.z * k), J(wrench.y * k), lc_.branch, strains.x, strains.z,
+                            strains.y);
+    } else {
+      por.law.planarStrains(wrench.x, wrench.z, wrench.y, lc_.branch, strains.x, strains.z, strains.y);
+    }
   }
 
   /// The continuous spans of evaluatePlanar: the fixed point of their body tangents t = w/|w|,
-  /// w = v + u x r (r = (r_x, 0, 0) at most: offsets in the plane), and the capstan rate of each.
-  template <typename Strains>
-  void planarSpans(const std::vector<CableRun<J>>& runs, const std::vector<J>& tension, const J& nbx0, const J& nbz0,
-                   const J& mby0, Strains& strainsOf, const J& vx, const J& vz, const J& uy, J& nbx, J& nbz, J& mby,
-                   StageOut<J>& out) const {
+  /// w = v + u x r (r = (r_x, 0, 0) at most: offsets in the plane), which sets the body wrench `body`
+  /// (`wrench` less the spans' pull) and its `strains`, and the capstan rate of each span.
+  void planarSpans(const Portion& por, const std::vector<CableRun<J>>& runs, const std::vector<J>& tension,
+                   const InPlane& wrench, InPlane& body, InPlane& strains, StageOut<J>& out) const {
     const std::size_t nc = runs.size();
     out.tangent_body.resize(nc);
     out.dtension.resize(nc);
@@ -814,27 +824,25 @@ class ShootingPass {
       out.dtension[c] = J(0);
     }
     bool derivatives = model_.scaled && hasDerivative(model_.inverse_stiffness);
-    derivatives = derivatives || hasDerivative(nbx0) || hasDerivative(nbz0) || hasDerivative(mby0);
+    derivatives = derivatives || hasDerivative(wrench.x) || hasDerivative(wrench.z) || hasDerivative(wrench.y);
     for (std::size_t c = 0; c < nc; ++c)
       derivatives = derivatives || (runs[c].active && runs[c].continuous && hasDerivative(tension[c]));
     for (int it = 0; it < 80; ++it) {
-      nbx = nbx0;
-      nbz = nbz0;
-      mby = mby0;
+      body = wrench;
       for (std::size_t c = 0; c < nc; ++c)
         if (runs[c].active && runs[c].continuous) {
           const Vec3T<J> r = robot_.cables()[c].offset.template cast<J>();
           const J fx = tension[c] * out.tangent_body[c][0], fz = tension[c] * out.tangent_body[c][2];
-          nbx -= fx;
-          nbz -= fz;
-          mby -= r[2] * fx - r[0] * fz;  // r x f, its y component
+          body.x -= fx;
+          body.z -= fz;
+          body.y -= r[2] * fx - r[0] * fz;  // r x f, its y component
         }
-      strainsOf(nbx, nbz, mby);
+      planarLaw(por, body, strains);
       double change = 0.0;
       for (std::size_t c = 0; c < nc; ++c)
         if (runs[c].active && runs[c].continuous) {
           const Vec3T<J> r = robot_.cables()[c].offset.template cast<J>();
-          const J wx = vx, wz = vz - uy * r[0];  // v + u x r
+          const J wx = strains.x, wz = strains.z - strains.y * r[0];  // v + u x r
           using std::sqrt;
           const J norm = sqrt(J(wx * wx + wz * wz));
           const J tx = wx / norm, tz = wz / norm;
@@ -853,7 +861,7 @@ class ShootingPass {
       if (runs[c].active && runs[c].continuous) {
         const J& mu = model_.friction[c];
         if (isExactZero(mu)) continue;
-        const J a = uy * out.tangent_body[c][2], b = uy * out.tangent_body[c][0];
+        const J a = strains.y * out.tangent_body[c][2], b = strains.y * out.tangent_body[c][0];
         const J t2 = a * a + b * b;
         using std::sqrt;
         const J rate = valueOf(t2) < 1e-300 ? J(0) : sqrt(t2);
