@@ -4,6 +4,7 @@
 // space and with contacts.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "contactrod/geometry/plane_constraint.hpp"
@@ -257,6 +258,63 @@ TEST(Sensitivity, OnTheWayIsTheSensitivityOfTheSolution) {
     EXPECT_LT(force, 1e-5);
     EXPECT_LT(base, 1e-5);
   }
+}
+
+// A first-order end (SensitivityRequest::first_order_end, contact_solver.cpp): the solve stops at the Newton
+// step from its differentiated iterate, without the value pass that would confirm it. Its tip, contact
+// forces, gaps, base unknowns and sensitivity must be those of the plain solve from the same start, to the
+// solve's tolerance (1e-11 scaled: 1e-12 m at the tip, as above), and it must say that it has no shape.
+TEST(Sensitivity, FirstOrderEndIsTheSolution) {
+  const VsncWall wall;
+  const ForwardSolver solver(wall.robot);
+  const ParameterSeeds seeds = seedsFor(false);
+  Eigen::VectorXd theta(3), step(3);
+  theta << 3.6, 0.12, 1.05;
+  step << 0.02, 1e-3, -1e-3;
+  WarmStart warm;
+  ASSERT_TRUE(solver.solve(withTheta(LoadCase{}, theta, false), warm, &wall.contacts).converged());
+  const LoadCase lc = withTheta(LoadCase{}, theta + step, false);
+  WarmStart plain = warm, ended = warm;
+  const Solution a = solver.solve(lc, plain, &wall.contacts);
+  const SensitivityRequest request{&seeds, 3, false, true};
+  Sensitivity on_the_way;
+  const Solution b = solver.solve(lc, ended, &wall.contacts, &request, &on_the_way);
+  ASSERT_TRUE(a.converged()) << a.message;
+  ASSERT_TRUE(b.converged()) << b.message;
+  EXPECT_FALSE(a.first_order);
+  ASSERT_TRUE(b.first_order);
+  ASSERT_EQ(b.nodes.size(), 1u);
+  EXPECT_EQ(b.nodes[0].s, wall.robot.length());
+  EXPECT_TRUE(b.guides.empty());
+  const double tip = (a.tip().position - b.tip().position).norm();
+  EXPECT_LT(tip, 1e-12);
+  ASSERT_EQ(a.contact_force.size(), b.contact_force.size());
+  double force = 0.0, gap = 0.0;
+  int loaded = 0;
+  for (std::size_t i = 0; i < a.contact_force.size(); ++i) {
+    EXPECT_EQ(a.contact_force[i] > 0.0, b.contact_force[i] > 0.0) << "node " << i;
+    loaded += a.contact_force[i] > 0.0;
+    force = std::max(force, std::abs(a.contact_force[i] - b.contact_force[i]));
+    gap = std::max(gap, std::abs(a.contact_gap[i] - b.contact_gap[i]));
+  }
+  EXPECT_GT(loaded, 0);
+  EXPECT_LT(force, 1e-11 * solver.forceScale());
+  EXPECT_LT(gap, 1e-11 * wall.robot.length());
+  EXPECT_LT((plain.E0 - ended.E0).norm(), 1e-11 * solver.forceScale());
+  EXPECT_LT((plain.M0 - ended.M0).norm(), 1e-11 * solver.momentScale());
+  ASSERT_TRUE(on_the_way.ok) << on_the_way.message;
+  const Sensitivity at_solution = solver.sensitivity(lc, plain, &wall.contacts, seeds, 3);
+  ASSERT_TRUE(at_solution.ok) << at_solution.message;
+  const double dtip = (on_the_way.tip_position - at_solution.tip_position).norm() / at_solution.tip_position.norm();
+  std::printf("first-order end: tip %.2e m, forces %.2e N, gaps %.2e m from the plain solve; d tip %.2e relative\n",
+              tip, force, gap, dtip);
+  EXPECT_LT(dtip, 1e-5);  // the accuracy of every differentiated pass (above)
+  // The state it leaves starts the plain solve at its solution: one value pass confirms it.
+  WarmStart again = ended;
+  const Solution c = solver.solve(lc, again, &wall.contacts);
+  ASSERT_TRUE(c.converged()) << c.message;
+  EXPECT_EQ(c.iterations, 0);
+  EXPECT_LT((c.tip().position - a.tip().position).norm(), 1e-12);
 }
 
 // The trial solves of an estimate start from the first-order prediction of their equilibrium, the cable

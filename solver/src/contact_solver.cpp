@@ -113,6 +113,11 @@ constexpr double kReevaluateBelow = 1e-6;
 // The sensitivity on the way (SensitivityRequest) is differentiated at an iterate predicted below this
 // residual: its derivatives then differ from those at the solution by about as much, relatively.
 constexpr double kDifferentiateBelow = 1e-6;
+// A first-order end (SensitivityRequest::first_order_end) is taken from a differentiated iterate below this
+// residual. From an exact Jacobian the Newton step lands within C |R|^2 of the solution; measured on case 1's
+// estimation step, C = 230 (the model at the initial guess: 4.5e-8 -> 4.6e-13) and 2.7 (its trial), so that
+// below 1e-7 the end lies within about 2e-12 of the solution: inside the tolerance (1e-11).
+constexpr double kFirstOrderBelow = 1e-7;
 
 std::vector<char> ForwardSolver::loadedNodes(const Eigen::VectorXd& z, int nodes) {
   std::vector<char> loaded(static_cast<std::size_t>(nodes), 0);
@@ -204,7 +209,9 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     std::vector<int> columns;  // the z columns, then the parameters
     int z_columns = 0;
     std::vector<char> breakpoint;  // the grid's
+    Vec3 tip = Vec3::Zero();       // the tip position at the differentiated iterate
     bool valid = false;            // the rows may stand for the solution's (adoptPending)
+    bool here = false;             // differentiated at the present iterate z
   } way, pending;
   auto differentiated = [&](const Eigen::VectorXd& zz, Eigen::VectorXd& FF, std::vector<double>& g,
                             CableDirections& d) -> bool {
@@ -227,7 +234,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     g = std::move(values.gaps);
     d = std::move(values.directions);
     a.piece_residual = values.piece_residual;
-    pending = {std::move(rows), std::move(direction_rows), std::move(cols), zc, breakpoint, false};
+    pending = {std::move(rows), std::move(direction_rows), std::move(cols), zc, breakpoint, values.tip, false};
     return FF.allFinite();
   };
   auto residual = [&](const Eigen::VectorXd& zz, const Eigen::VectorXd& F) {
@@ -263,6 +270,46 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     return true;
   };
 
+  // A first-order end (SensitivityRequest::first_order_end). At an iterate whose differentiated pass is the
+  // way's (the exact Jacobian on the present grid, |R| < kFirstOrderBelow), the Josephy step dz solves the
+  // linearisation with exact complementarity, so z + dz is the solution to O(|R|^2) (Newton's quadratic
+  // convergence). It is taken without the value pass that would confirm it when the grid stays the
+  // solution's: the nodes it loads are the breakpoints, and every other node stays open in the
+  // linearisation. The tip, the gaps and the pieces' directions move by the way's rows times dz.
+  Eigen::VectorXd F;  // the smooth part at the present iterate z
+  auto firstOrderEnd = [&](const Eigen::VectorXd& dz) {
+    if (!request || !request->first_order_end || !way.valid || !way.here || a.residual >= kFirstOrderBelow ||
+        way.breakpoint != breakpoint)
+      return false;
+    const Eigen::VectorXd end = z + dz;
+    Eigen::VectorXd dzc(way.z_columns);
+    for (int c = 0; c < way.z_columns; ++c) dzc[c] = dz[way.columns[c]];
+    const Eigen::VectorXd moved = way.rows.leftCols(way.z_columns) * dzc;  // of F, then of the tip
+    for (int i = 0; i < n; ++i) {
+      const bool loaded = end[6 + i] > 0.0;
+      if (loaded != (breakpoint[i] != 0) || end[6 + i] < 0.0 || (!loaded && !(F[6 + i] + moved[6 + i] > 0.0)))
+        return false;
+    }
+    if (way.direction_rows.size() != dirs.size()) return false;
+    for (std::size_t c = 0; c < dirs.size(); ++c)
+      if (way.direction_rows[c].rows() != static_cast<Eigen::Index>(3 * dirs[c].size())) return false;
+    for (std::size_t c = 0; c < dirs.size(); ++c) {
+      const Eigen::VectorXd turned = way.direction_rows[c].leftCols(way.z_columns) * dzc;
+      for (std::size_t g = 0; g < dirs[c].size(); ++g) dirs[c][g] += turned.segment<3>(static_cast<Eigen::Index>(3 * g));
+    }
+    for (int i = 0; i < n; ++i) gaps[i] += L * moved[6 + i];
+    st.E0 = end.head<3>() * force_scale_;
+    st.M0 = end.segment<3>(3) * moment_scale_;
+    st.contact_forces.resize(n);
+    for (int i = 0; i < n; ++i) st.contact_forces[i] = end[6 + i] * force_scale_;
+    st.directions = dirs;
+    *sensitivity = sensitivityFromRows(way.rows, way.columns, end, request->parameters, &way.direction_rows);
+    a.first_order_tip = way.tip + moved.tail<3>();
+    a.converged = true;
+    a.status = SolveStatus::Converged;
+    return true;
+  };
+
   bool fresh = false;           // jac was differentiated at the present z
   bool columns_behind = false;  // F changed after the held columns were chosen (it came with them)
   // The differentiated pass at the present iterate, whose residual is `residual_norm`: its Jacobian becomes
@@ -271,13 +318,13 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
   auto adoptPending = [&](double residual_norm) {
     way = std::move(pending);
     way.valid = residual_norm < kDifferentiateBelow;
+    way.here = true;
     jac.columns.assign(way.columns.begin(), way.columns.begin() + way.z_columns);
     jac.G = way.rows.topRows(m).leftCols(way.z_columns);
     fresh = true;
     columns_behind = true;  // a closed node off the breakpoints has no column yet: differentiated next
     record_behind = true;
   };
-  Eigen::VectorXd F;
   const bool start_differentiated = request && request->predicted_start && differentiated(z, F, gaps, dirs);
   if (!start_differentiated && !evaluate(z, F, gaps, dirs, record)) return a;
 
@@ -309,6 +356,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     a.iterations = it;
     a.residual = R.lpNorm<Eigen::Infinity>();
     if (a.residual < options_.tolerance && record_behind) {  // the solution's shape, on its grid
+      if (firstOrderEnd(Eigen::VectorXd::Zero(m))) return a;  // converged already, and no shape wanted
       if (!evaluate(z, F, gaps, dirs, record)) return a;
       R = residual(z, F);
       --it;
@@ -448,8 +496,9 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     // for nine damped Fischer-Burmeister iterations (docs/model.md §6). Once only, so that the trial solves
     // of an estimation cannot wander.
     const bool relaxed = relaxed_left > 0 && fresh;
-    bool accepted =
-        josephyStep(z, F, jac, base, step_lcp) && searchAlong(step_lcp, 1, relaxed ? kRelaxedMerit : 1.0);
+    const bool josephy = josephyStep(z, F, jac, base, step_lcp);
+    if (josephy && firstOrderEnd(step_lcp)) return a;
+    bool accepted = josephy && searchAlong(step_lcp, 1, relaxed ? kRelaxedMerit : 1.0);
     if (accepted && 0.5 * Rt.squaredNorm() > merit) --relaxed_left;
     // The Newton direction is a descent direction of the merit. With a reused Jacobian only the full step
     // is tried: if it fails, the Jacobian is differentiated anew at the same iterate.
@@ -498,6 +547,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     z = trial;
     F = Ft;
     R = Rt;
+    way.here = false;
     // A node the step has opened keeps a rounding-level force (|lambda| << F_s): it is set to exactly 0, so
     // that it leaves the linear system (phi(0, g) = 0 for g > 0).
     for (int i = 0; i < n; ++i)

@@ -207,6 +207,7 @@ bool ForwardSolver::differentiateChunk(const LoadCase& lc, const ShootingGrid& g
     }
     values->directions = pass.directions;
     values->piece_residual = pass.piece_residual;
+    for (int i = 0; i < 3; ++i) values->tip[i] = PL[i].a;
   }
   return true;
 }

@@ -66,9 +66,11 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   }
   predict(m, params, theta);
   // The model at the initial guess (contact-free shape, candidate regions, contact solve), and its
-  // sensitivity when the contact solve differentiated it on the way (Ceres asks for it first).
+  // sensitivity when the contact solve differentiated it on the way (Ceres asks for it first). Ceres needs
+  // its tip and derivatives only: the solve may end to first order, without the value pass that would
+  // confirm its last Newton step and record a shape (SensitivityRequest::first_order_end).
   const ParameterSeeds seeds = params.seeds();
-  const SensitivityRequest request{&seeds, P, false};
+  const SensitivityRequest request{&seeds, P, false, true};
   Sensitivity start_sensitivity;
   Solution start = initial_.step(params.apply(theta.data()), P > 0 ? &request : nullptr, &start_sensitivity);
   if (!start.converged()) {
@@ -103,6 +105,7 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
     // The reported model at the estimate, with the candidate nodes it selects itself: the trial solve's
     // equilibrium there, which is that model when the nodes are the same (given regions), or the start of
     // its solve.
+    // A first-order start (the estimate did not move from the initial guess) is solved anew from its state.
     const LoadCase at_estimate = params.apply(theta.data());
     if (const Solution* eq = tip->equilibrium(theta.data()))
       final_solution = initial_.accept(*eq, tip->warmStart(), at_estimate, contacts);

@@ -351,14 +351,24 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm, const Contact
     if (!att.converged) return failWith(att);
     sol.residual = att.residual;
     sol.cable_consistency = att.piece_residual;
+    if (att.first_order_tip) {  // a first-order end (SensitivityRequest): no shape was recorded
+      sol.first_order = true;
+      RodNode tip;
+      tip.s = robot_.length();
+      tip.position = *att.first_order_tip;
+      sol.nodes.assign(1, tip);
+      sol.contact_force = st.contact_forces;
+      sol.contact_gap = gaps;
+    }
   }
 
-  // The converged state is the one the last value pass recorded.
   sol.status = SolveStatus::Converged;
-  sol.nodes = std::move(rec.nodes);
-  sol.guides = std::move(rec.guides);
-  sol.peak_strain = std::move(rec.peak_strain);
-  if (with_contacts) fillContacts(*contacts, st, gaps, sol);
+  if (!sol.first_order) {  // the converged state is the one the last value pass recorded
+    sol.nodes = std::move(rec.nodes);
+    sol.guides = std::move(rec.guides);
+    sol.peak_strain = std::move(rec.peak_strain);
+    if (with_contacts) fillContacts(*contacts, st, gaps, sol);
+  }
   // Base reaction (derivation in docs/model.md): the fixture balances the external loads (contacts
   // included) and the cable, which pulls the tube back along the base axis at its entry point.
   const Mat3 R0 = quatToRotation(lc.base_orientation);

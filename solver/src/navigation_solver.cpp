@@ -144,13 +144,13 @@ Solution NavigationSolver::step(const LoadCase& loads, const SensitivityRequest*
     before_loads_.reset();
   }
   last_ = loads;
-  reportWalls(sol);
+  if (!sol.first_order) reportWalls(sol);  // a first-order solution has no shape to report from
   return sol;
 }
 
 Solution NavigationSolver::accept(const Solution& solved, const WarmStart& state, const LoadCase& loads,
                                   const ContactSet& on) {
-  if (!regions_given_ || !solved.converged() || !state.valid || !warm_.valid || !on.sameNodes(contacts_) ||
+  if (!regions_given_ || !solved.converged() || solved.first_order || !state.valid || !warm_.valid || !on.sameNodes(contacts_) ||
       state.contact_forces.size() != contacts_.nodes().size()) {
     adopt(state, loads, on);
     return step(loads);

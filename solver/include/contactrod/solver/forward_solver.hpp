@@ -78,6 +78,11 @@ struct SensitivityRequest {
   /// The start is the first-order prediction of this solution (TipMeasurementCost::predict): differentiate
   /// it at once.
   bool predicted_start = false;
+  /// The solve may end at the Newton step from a differentiated iterate close to the solution, without
+  /// evaluating it (Solution::first_order, contact_solver.cpp "a first-order end"): its state is exact to
+  /// O(|R|^2), below the solve's tolerance, but it has no shape. For a solve whose shape nobody looks at:
+  /// the model at an estimate's initial guess, of which Ceres needs the tip and its derivatives only.
+  bool first_order_end = false;
 };
 
 class ForwardSolver {
@@ -120,6 +125,7 @@ class ForwardSolver {
     std::string message;
     int iterations = 0;
     double residual = 0.0, piece_residual = 0.0;
+    std::optional<Vec3> first_order_tip;  ///< a first-order end (SensitivityRequest): the tip it predicts
   };
   Attempt newton(const LoadCase& loads, const ShootingGrid& grid, WarmStart& state, PassRecord* record) const;
   template <int NC>
@@ -166,6 +172,7 @@ class ForwardSolver {
     std::vector<double> gaps;
     CableDirections directions;
     double piece_residual = 0.0;
+    Vec3 tip = Vec3::Zero();  ///< the tip position, m
   };
   /// Rows (scaled tip balance 6, gap_i / L per candidate node, tip position 3 in m) differentiated with
   /// respect to `columns`: indices < 6 + nodes are the scaled unknowns z, the others theta_(index - 6 - nodes).

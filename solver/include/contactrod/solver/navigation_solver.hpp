@@ -22,7 +22,8 @@ class NavigationSolver {
 
   /// Solve the next step of the sequence. The contact set used is contactSet() afterwards. With a
   /// `request`, the sensitivity of the solution when the contact solve differentiated it on the way
-  /// (ForwardSolver::solve); else `sensitivity->ok` is false.
+  /// (ForwardSolver::solve); else `sensitivity->ok` is false. A request with first_order_end may return a
+  /// first-order solution (Solution::first_order), whose walls are not reported.
   Solution step(const LoadCase& loads, const SensitivityRequest* request = nullptr, Sensitivity* sensitivity = nullptr);
   const ContactSet& contactSet() const { return contacts_; }
   /// The converged state of the last successful step (for the contact set contactSet()).
@@ -35,7 +36,8 @@ class NavigationSolver {
   /// The step at `loads` when `solved` (with its state) is already its converged solution on the nodes `on`,
   /// solved elsewhere (an estimate's trial solve at the estimate): taken as it is, with the walls reported as
   /// step() reports them, when `on` are the nodes the step would place (every wall has a user-given region
-  /// and the set is the present one); otherwise step() from it (adopt).
+  /// and the set is the present one); otherwise, and for a first-order `solved` (it has no shape), step()
+  /// from it (adopt).
   Solution accept(const Solution& solved, const WarmStart& state, const LoadCase& loads, const ContactSet& on);
 
  private:
