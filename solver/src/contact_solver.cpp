@@ -114,10 +114,12 @@ constexpr double kReevaluateBelow = 1e-6;
 // residual: its derivatives then differ from those at the solution by about as much, relatively.
 constexpr double kDifferentiateBelow = 1e-6;
 // A first-order end (SensitivityRequest::first_order_end) is taken from a differentiated iterate below this
-// residual. From an exact Jacobian the Newton step lands within C |R|^2 of the solution; measured on case 1's
-// estimation step, C = 230 (the model at the initial guess: 4.5e-8 -> 4.6e-13) and 2.7 (its trial), so that
-// below 1e-7 the end lies within about 2e-12 of the solution: inside the tolerance (1e-11).
-constexpr double kFirstOrderBelow = 1e-7;
+// residual, the one below which its rows are taken for the sensitivity. From an exact Jacobian the Newton
+// step lands within C |R|^2 of the solution: measured on the steps of case 1's estimation, C = 0.2 to 230
+// (4.5e-8 -> 4.6e-13 for the last model at the initial guess), so that the end lies within about 2e-10
+// (scaled) of the solution, 5e-12 m at the tip, 5e-8 of the tip's sigma. The state is Ceres's starting
+// point only; every reported solution is a full solve to the tolerance.
+constexpr double kFirstOrderBelow = 1e-6;
 
 std::vector<char> ForwardSolver::loadedNodes(const Eigen::VectorXd& z, int nodes) {
   std::vector<char> loaded(static_cast<std::size_t>(nodes), 0);
@@ -169,8 +171,11 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
   bool polished = false;  // the grid was reduced to the loaded nodes once
   int relaxed_left = 1;   // Josephy steps that may raise the merit (below)
 
-  // The record (the shape of the solution) lags behind F when F came from a differentiated pass (below).
+  // The record (the shape of the solution) lags behind F when F came from a differentiated pass (below),
+  // or from a value pass that did not record: a solve that may end to first order records no shape on
+  // the way (`running`), and only the last pass does when it does not end so.
   bool record_behind = false;
+  PassRecord* const running = request && request->first_order_end ? nullptr : record;
   bool try_planar = true;  // valuePass: planar passes until one leaves the plane
   std::vector<double> forces(n);
   // Value pass: the smooth part F and the gaps at z; false when the pass itself fails.
@@ -187,7 +192,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     }
     d = pass.directions;
     a.piece_residual = pass.piece_residual;
-    if (rec) record_behind = false;
+    record_behind = rec == nullptr;
     F.resize(m);
     for (int i = 0; i < 3; ++i) {
       F[i] = (EL[i] - lc.tip_force[i]) / force_scale_;
@@ -326,7 +331,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     record_behind = true;
   };
   const bool start_differentiated = request && request->predicted_start && differentiated(z, F, gaps, dirs);
-  if (!start_differentiated && !evaluate(z, F, gaps, dirs, record)) return a;
+  if (!start_differentiated && !evaluate(z, F, gaps, dirs, running)) return a;
 
   // A start without contact forces whose centreline lies inside a wall (a contact-free shape that has
   // swung through a corner's solid, or deep past a wall) is far from any contact equilibrium, and inside
@@ -344,10 +349,10 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
   if (start_differentiated) adoptPending(R.lpNorm<Eigen::Infinity>());
   double contraction = 1.0;  // |R| after the last accepted step over |R| before it
   // After the breakpoints changed: the grid anew, and (when asked) F and R at z on it.
-  auto regrid = [&](bool reevaluate) {
+  auto regrid = [&](bool reevaluate, PassRecord* rec) {
     grid = contactGrid(lc, contacts, breakpoint);
     if (!reevaluate) return true;
-    if (!evaluate(z, F, gaps, dirs, record)) return false;
+    if (!evaluate(z, F, gaps, dirs, rec)) return false;
     R = residual(z, F);
     return true;
   };
@@ -370,7 +375,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
       if (loaded != breakpoint) {
         breakpoint = std::move(loaded);
         keepColumns(jac, breakpoint);
-        if (!regrid(true)) return a;
+        if (!regrid(true, record)) return a;  // the solution's grid: this pass is likely the last
         fresh = false;
         --it;
         continue;
@@ -418,7 +423,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
           breakpoint[c - 6] = 1;
           refined = true;
         }
-      if (refined && !regrid(false)) return a;
+      if (refined && !regrid(false, running)) return a;
       jac.columns = cols;
       PassValues values;
       bool planar_passes = false;
@@ -474,7 +479,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
         dt = dirs;
         trial_differentiated = differentiate_next && differentiated(trial, Ft, gt, dt);
         differentiate_next = false;
-        if (!trial_differentiated && !evaluate(trial, Ft, gt, dt, record)) continue;
+        if (!trial_differentiated && !evaluate(trial, Ft, gt, dt, running)) continue;
         Rt = residual(trial, Ft);
         if (0.5 * Rt.squaredNorm() <= (1.0 - 1e-4 * alpha) * merit * allowance) return true;
       }
@@ -575,7 +580,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
         }
       if (pruned) {
         keepColumns(jac, breakpoint);
-        if (!regrid(R.lpNorm<Eigen::Infinity>() < kReevaluateBelow)) return a;
+        if (!regrid(R.lpNorm<Eigen::Infinity>() < kReevaluateBelow, running)) return a;
       }
     }
   }

@@ -79,9 +79,10 @@ struct SensitivityRequest {
   /// it at once.
   bool predicted_start = false;
   /// The solve may end at the Newton step from a differentiated iterate close to the solution, without
-  /// evaluating it (Solution::first_order, contact_solver.cpp "a first-order end"): its state is exact to
-  /// O(|R|^2), below the solve's tolerance, but it has no shape. For a solve whose shape nobody looks at:
-  /// the model at an estimate's initial guess, of which Ceres needs the tip and its derivatives only.
+  /// evaluating it (Solution::first_order, contact_solver.cpp "a first-order end"): its state lies within
+  /// C |R|^2 of the solution (2e-10 scaled at most, measured), but it has no shape, and its value passes
+  /// record none either. For a solve whose shape nobody looks at: the model at an estimate's initial guess,
+  /// of which Ceres needs the tip and its derivatives only.
   bool first_order_end = false;
 };
 

@@ -53,8 +53,8 @@ struct Solution {
   std::vector<double> contact_gap;    ///< per candidate node: g_i = d(p) - r_rod, m (>= 0 up to 1e-11 L)
   std::vector<WallContact> contacts;  ///< per wall of the ContactSet
   /// The state is the Newton step from an exact Jacobian close to the solution, not evaluated
-  /// (SensitivityRequest::first_order_end): the tip position and the contact forces and gaps are exact to
-  /// O(residual^2), but there is no shape: `nodes` holds the tip node alone, of which only s and the
+  /// (SensitivityRequest::first_order_end): the tip position and the contact forces and gaps are those of
+  /// the solution to O(residual^2), but there is no shape: `nodes` holds the tip node alone, of which only s and the
   /// position are known, and neither `guides`, `peak_strain` nor `contacts` are filled.
   bool first_order = false;
   bool converged() const { return status == SolveStatus::Converged; }
