@@ -58,6 +58,11 @@ ShootingGrid ShootingGrid::build(const Robot& robot, const LoadCase& loads, doub
     return h;
   };
   ShootingGrid grid;
+  grid.intervals.reserve(unique.size());
+  // The guides of each cable are ascending (CableRoute) and every one is a breakpoint: one merge sweep
+  // finds those at each interval's end (a scan of every guide per interval took most of the build).
+  const int nc = static_cast<int>(robot.cables().size());
+  std::vector<int> next_guide(static_cast<std::size_t>(nc), 1);
   for (std::size_t i = 0; i + 1 < unique.size(); ++i) {
     Interval iv;
     iv.s0 = unique[i];
@@ -66,10 +71,13 @@ ShootingGrid ShootingGrid::build(const Robot& robot, const LoadCase& loads, doub
     const double h = stepOf(robot.portions()[iv.portion]);
     const double steps = std::ceil((iv.s1 - iv.s0) / h - 1e-9);  // bounded: h >= L/1e6 is validated
     iv.substeps = std::max(1, static_cast<int>(std::min(steps, 1e7)));
-    for (int c = 0; c < static_cast<int>(robot.cables().size()); ++c) {
+    for (int c = 0; c < nc; ++c) {
       const CableRoute& route = robot.cables()[c];
-      for (int k = 1; k < static_cast<int>(route.guides.size()); ++k)
-        if (std::abs(route.guides[k] - iv.s1) < kTol) iv.events_at_end.push_back({Event::Type::Guide, c, k});
+      const int guides = static_cast<int>(route.guides.size());
+      int& k = next_guide[static_cast<std::size_t>(c)];
+      while (k < guides && route.guides[k] <= iv.s1 - kTol) ++k;  // passed (none: each is a breakpoint)
+      for (; k < guides && std::abs(route.guides[k] - iv.s1) < kTol; ++k)
+        iv.events_at_end.push_back({Event::Type::Guide, c, k});
       if (std::abs(route.anchor_s - iv.s1) < kTol) iv.events_at_end.push_back({Event::Type::Anchor, c, -1});
     }
     for (int j = 0; j < static_cast<int>(loads.point_loads.size()); ++j)
