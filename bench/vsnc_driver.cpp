@@ -1,15 +1,16 @@
 // Deterministic driver for instruction-count profiling (valgrind --tool=callgrind) and result checks:
 // `vsnc_driver N [COLD] [SCENE] [MAX_STEP]` solves the scene's last step (default scenes/vsnc.yaml) N times,
-// warm-started from the previous step's solution (COLD = 1: from nothing), with the scene's environment as
-// contacts when it has one (MAX_STEP in m: the integration step, default the scene's or L/48), and prints
-// the tip position of the last solve to 17 digits and its Newton iterations.
+// warm-started from the previous step's solution (COLD = 1: from nothing; COLD = 2: as `simulate` runs it,
+// a navigation step with its predictor after the steps before), with the scene's environment as contacts
+// when it has one (MAX_STEP in m: the integration step, default the scene's or L/48), and prints the tip
+// position of the last solve to 17 digits and its Newton iterations.
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
 
 #include "contactrod/scenes/scene.hpp"
-#include "contactrod/solver/forward_solver.hpp"
+#include "contactrod/solver/navigation_solver.hpp"
 
 using namespace contactrod;
 
@@ -28,12 +29,23 @@ int main(int argc, char** argv) {
   ForwardOptions options;
   options.max_step = argc > 4 ? std::atof(argv[4]) : scene.solver.max_step;
   const ForwardSolver solver(robot, options);
-  WarmStart previous;
-  solver.solve(cases[cases.size() - 2], previous, with);
   Solution sol;
-  for (int i = 0; i < n; ++i) {
-    WarmStart warm = cold ? WarmStart{} : previous;
-    sol = solver.solve(cases.back(), warm, with);
+  if (argc > 2 && std::atoi(argv[2]) == 2) {
+    ContactOptions contact;
+    contact.spacing = scene.solver.contact_spacing;
+    NavigationSolver before(robot, options, list, contact);
+    for (std::size_t i = 0; i + 1 < cases.size(); ++i) before.step(cases[i]);
+    for (int i = 0; i < n; ++i) {
+      NavigationSolver step = before;
+      sol = step.step(cases.back());
+    }
+  } else {
+    WarmStart previous;
+    solver.solve(cases[cases.size() - 2], previous, with);
+    for (int i = 0; i < n; ++i) {
+      WarmStart warm = cold ? WarmStart{} : previous;
+      sol = solver.solve(cases.back(), warm, with);
+    }
   }
   const Vec3 tip = sol.tip().position;
   std::printf("%s %.17g %.17g %.17g iters=%d\n", sol.converged() ? "ok" : "FAIL", tip.x(), tip.y(), tip.z(),

@@ -63,6 +63,42 @@ TEST(Estimation, NoiseFreeRecoveryOfOneContactForce) {
   EXPECT_GT(*est.contact_uncertainty[1].magnitude_sigma, 0.0);
 }
 
+// An estimate that stays at its initial guess: the second step of a sequence whose stiffness the first has
+// found (the prior's mean is the truth, and the tip agrees). Ceres stops at once, and the model at the
+// initial guess, which ended to first order without a shape (SensitivityRequest::first_order_end), is
+// solved anew for the report, with its shape and walls.
+TEST(Estimation, AnEstimateAtItsInitialGuessReportsAFullSolve) {
+  const WallScene ws;
+  NavigationSolver truth_solver(ws.robot, {}, ws.walls.list);
+  EstimationSetup setup;
+  setup.stiffness_scale = Prior{1.0, 0.3, 0.2, 5.0};
+  Estimator estimator(ws.robot, {}, ws.walls.list, {}, setup);
+  StepEstimate est;
+  Solution truth;
+  for (int step = 0; step < 2; ++step) {
+    LoadCase lc;
+    lc.tensions = {3.5 + 0.1 * step};
+    truth = truth_solver.step(lc);
+    ASSERT_TRUE(truth.converged()) << truth.message;
+    StepMeasurement m;
+    m.loads.tensions = lc.tensions;
+    m.tension_sigma = {0.0};
+    m.tip = truth.tip().position;
+    m.tip_sigma = 1e-6;
+    est = estimator.step(m, step);
+    ASSERT_EQ(est.status, EstimateStatus::Converged) << est.message;
+  }
+  EXPECT_EQ(est.iterations, 0);
+  EXPECT_EQ(est.forward_solves, 0);  // no trial: the reported model is not a trial's
+  EXPECT_FALSE(est.solution.first_order);
+  EXPECT_EQ(est.solution.nodes.size(), truth.nodes.size());
+  EXPECT_FALSE(est.solution.guides.empty());
+  EXPECT_LT((est.solution.tip().position - truth.tip().position).norm(), 1e-12);
+  ASSERT_EQ(est.solution.contacts.size(), truth.contacts.size());
+  for (std::size_t w = 0; w < truth.contacts.size(); ++w)
+    EXPECT_NEAR(est.solution.contacts[w].magnitude, truth.contacts[w].magnitude, 1e-9) << truth.contacts[w].id;
+}
+
 // Scaling the tension and every stiffness by the same factor scales every load of the contact equilibrium
 // with it and leaves the strains, hence the shape, unchanged: from the tip alone the two are one direction.
 // The observability says so (tip rank 1 of 2) and the priors decide between them.

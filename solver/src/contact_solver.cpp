@@ -546,8 +546,12 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     for (std::size_t c = 0; c < jac.columns.size(); ++c) dzc[c] = trial[jac.columns[c]] - z[jac.columns[c]];
     const double dz2 = dzc.squaredNorm();
     if (dz2 > 0.0 && !trial_differentiated) jac.G.noalias() += ((Ft - F) - jac.G * dzc) * (dzc.transpose() / dz2);
-    // A reused Jacobian that no longer contracts well is refreshed at the next iterate.
-    const bool slow = !trial_differentiated && Rt.lpNorm<Eigen::Infinity>() > 0.5 * a.residual;
+    // A reused Jacobian that no longer contracts well is refreshed at the next iterate: from an exact one
+    // the step contracts by about 0.05, where Broyden's updates of a reused one took 0.2 to 0.4 per pass
+    // (vsnc_wall's navigation step). Refreshing below 0.1 instead of 0.5 saves passes: case 1's warm last
+    // step 5.91 -> 5.14 M instructions, case 2's cold one 68.7 -> 36.6 M (session 16).
+    constexpr double kSlowContraction = 0.1;
+    const bool slow = !trial_differentiated && Rt.lpNorm<Eigen::Infinity>() > kSlowContraction * a.residual;
     contraction = Rt.lpNorm<Eigen::Infinity>() / a.residual;
     z = trial;
     F = Ft;

@@ -104,8 +104,8 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
     out.forward_solves += tip->forwardSolves();
     // The reported model at the estimate, with the candidate nodes it selects itself: the trial solve's
     // equilibrium there, which is that model when the nodes are the same (given regions), or the start of
-    // its solve.
-    // A first-order start (the estimate did not move from the initial guess) is solved anew from its state.
+    // its solve. A start that ended to first order (the estimate stayed at the initial guess) has no shape:
+    // accept() solves it anew from its state.
     const LoadCase at_estimate = params.apply(theta.data());
     if (const Solution* eq = tip->equilibrium(theta.data()))
       final_solution = initial_.accept(*eq, tip->warmStart(), at_estimate, contacts);
