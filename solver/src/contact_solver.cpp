@@ -546,9 +546,9 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     for (std::size_t c = 0; c < jac.columns.size(); ++c) dzc[c] = trial[jac.columns[c]] - z[jac.columns[c]];
     const double dz2 = dzc.squaredNorm();
     if (dz2 > 0.0 && !trial_differentiated) jac.G.noalias() += ((Ft - F) - jac.G * dzc) * (dzc.transpose() / dz2);
-    // A reused Jacobian that no longer contracts well is refreshed at the next iterate: from an exact one
-    // the step contracts by about 0.05, where Broyden's updates of a reused one took 0.2 to 0.4 per pass
-    // (vsnc_wall's navigation step). Refreshing below 0.1 instead of 0.5 saves passes: case 1's warm last
+    // A reused Jacobian that no longer contracts well is refreshed at the next iterate: in vsnc_wall's
+    // navigation step one step from an exact one contracted the residual by 0.05, where a reused one's
+    // Broyden steps had contracted it by 0.04 to 0.43 over eight passes. Refreshing below 0.1 instead of 0.5 saves passes: case 1's warm last
     // step 5.91 -> 5.14 M instructions, case 2's cold one 68.7 -> 36.6 M (session 16).
     constexpr double kSlowContraction = 0.1;
     const bool slow = !trial_differentiated && Rt.lpNorm<Eigen::Infinity>() > kSlowContraction * a.residual;
