@@ -16,7 +16,7 @@ using namespace contactrod;
 
 int main(int argc, char** argv) {
   const int n = std::max(1, argc > 1 ? std::atoi(argv[1]) : 20);
-  const bool cold = argc > 2 && std::atoi(argv[2]) != 0;
+  const int mode = argc > 2 ? std::atoi(argv[2]) : 0;  // 0 warm, 1 cold, 2 a navigation step
   const std::string path = argc > 3 ? argv[3] : CONTACTROD_SOURCE_DIR "/scenes/vsnc.yaml";
   const Scene scene = loadScene(path);
   const Robot robot = Robot::build(scene.robot);
@@ -30,7 +30,7 @@ int main(int argc, char** argv) {
   options.max_step = argc > 4 ? std::atof(argv[4]) : scene.solver.max_step;
   const ForwardSolver solver(robot, options);
   Solution sol;
-  if (argc > 2 && std::atoi(argv[2]) == 2) {
+  if (mode == 2) {
     ContactOptions contact;
     contact.spacing = scene.solver.contact_spacing;
     NavigationSolver before(robot, options, list, contact);
@@ -43,7 +43,7 @@ int main(int argc, char** argv) {
     WarmStart previous;
     solver.solve(cases[cases.size() - 2], previous, with);
     for (int i = 0; i < n; ++i) {
-      WarmStart warm = cold ? WarmStart{} : previous;
+      WarmStart warm = mode == 1 ? WarmStart{} : previous;
       sol = solver.solve(cases.back(), warm, with);
     }
   }

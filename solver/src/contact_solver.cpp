@@ -113,13 +113,6 @@ constexpr double kReevaluateBelow = 1e-6;
 // The sensitivity on the way (SensitivityRequest) is differentiated at an iterate predicted below this
 // residual: its derivatives then differ from those at the solution by about as much, relatively.
 constexpr double kDifferentiateBelow = 1e-6;
-// A first-order end (SensitivityRequest::first_order_end) is taken from a differentiated iterate below this
-// residual, the one below which its rows are taken for the sensitivity. From an exact Jacobian the Newton
-// step lands within C |R|^2 of the solution: measured on the steps of case 1's estimation, C = 0.2 to 230
-// (4.5e-8 -> 4.6e-13 for the last model at the initial guess), so that the end lies within about 2e-10
-// (scaled) of the solution, 5e-12 m at the tip, 5e-8 of the tip's sigma. The state is Ceres's starting
-// point only; every reported solution is a full solve to the tolerance.
-constexpr double kFirstOrderBelow = 1e-6;
 
 std::vector<char> ForwardSolver::loadedNodes(const Eigen::VectorXd& z, int nodes) {
   std::vector<char> loaded(static_cast<std::size_t>(nodes), 0);
@@ -276,15 +269,17 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
   };
 
   // A first-order end (SensitivityRequest::first_order_end). At an iterate whose differentiated pass is the
-  // way's (the exact Jacobian on the present grid, |R| < kFirstOrderBelow), the Josephy step dz solves the
-  // linearisation with exact complementarity, so z + dz is the solution to O(|R|^2) (Newton's quadratic
-  // convergence). It is taken without the value pass that would confirm it when the grid stays the
-  // solution's: the nodes it loads are the breakpoints, and every other node stays open in the
-  // linearisation. The tip, the gaps and the pieces' directions move by the way's rows times dz.
+  // way's (the exact Jacobian on the present grid, |R| < kDifferentiateBelow), the Josephy step dz solves
+  // the linearisation with exact complementarity, so z + dz lies within C |R|^2 of the solution (Newton's
+  // quadratic convergence; measured on the steps of case 1's estimation, C = 0.2 to 230, 4.5e-8 -> 4.6e-13
+  // for the last model at the initial guess: within about 2e-10 scaled, 5e-12 m at the tip). It is taken
+  // without the value pass that would confirm it when the grid stays the solution's: the nodes it loads
+  // are the breakpoints, and every other node stays open in the linearisation. The tip, the gaps and the
+  // pieces' directions move by the way's rows times dz. The state is Ceres's starting point only; every
+  // reported solution is a full solve to the tolerance.
   Eigen::VectorXd F;  // the smooth part at the present iterate z
   auto firstOrderEnd = [&](const Eigen::VectorXd& dz) {
-    if (!request || !request->first_order_end || !way.valid || !way.here || a.residual >= kFirstOrderBelow ||
-        way.breakpoint != breakpoint)
+    if (!request || !request->first_order_end || !way.valid || !way.here || way.breakpoint != breakpoint)
       return false;
     const Eigen::VectorXd end = z + dz;
     Eigen::VectorXd dzc(way.z_columns);
