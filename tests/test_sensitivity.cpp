@@ -261,9 +261,12 @@ TEST(Sensitivity, OnTheWayIsTheSensitivityOfTheSolution) {
 }
 
 // A first-order end (SensitivityRequest::first_order_end, contact_solver.cpp): the solve stops at the Newton
-// step from its differentiated iterate, without the value pass that would confirm it. Its tip, contact
-// forces, gaps, base unknowns and sensitivity must be those of the plain solve from the same start, to the
-// solve's tolerance (1e-11 scaled: 1e-12 m at the tip, as above), and it must say that it has no shape.
+// step from its differentiated iterate, without the value pass that would confirm it. The state it leaves
+// must be a solution to the solve's tolerance (1e-11 scaled): the plain solve started there takes no
+// iteration. It must say that it has no shape. Its tip, contact forces, gaps and base unknowns must be
+// those of the plain solve from the same start, to what two solutions within the tolerance may differ by:
+// the residual's 1e-11 times the inverse Jacobian's norm, a few units here (1e-10 scaled: measured 2.9e-11
+// for the forces, 3e-14 m at the tip), where the differentiated iterate itself lies 3e-6 away.
 TEST(Sensitivity, FirstOrderEndIsTheSolution) {
   const VsncWall wall;
   const ForwardSolver solver(wall.robot);
@@ -287,7 +290,7 @@ TEST(Sensitivity, FirstOrderEndIsTheSolution) {
   EXPECT_EQ(b.nodes[0].s, wall.robot.length());
   EXPECT_TRUE(b.guides.empty());
   const double tip = (a.tip().position - b.tip().position).norm();
-  EXPECT_LT(tip, 1e-12);
+  EXPECT_LT(tip, 1e-10 * wall.robot.length());
   ASSERT_EQ(a.contact_force.size(), b.contact_force.size());
   double force = 0.0, gap = 0.0;
   int loaded = 0;
@@ -298,17 +301,17 @@ TEST(Sensitivity, FirstOrderEndIsTheSolution) {
     gap = std::max(gap, std::abs(a.contact_gap[i] - b.contact_gap[i]));
   }
   EXPECT_GT(loaded, 0);
-  EXPECT_LT(force, 1e-11 * solver.forceScale());
-  EXPECT_LT(gap, 1e-11 * wall.robot.length());
-  EXPECT_LT((plain.E0 - ended.E0).norm(), 1e-11 * solver.forceScale());
-  EXPECT_LT((plain.M0 - ended.M0).norm(), 1e-11 * solver.momentScale());
+  EXPECT_LT(force, 1e-10 * solver.forceScale());
+  EXPECT_LT(gap, 1e-10 * wall.robot.length());
+  EXPECT_LT((plain.E0 - ended.E0).norm(), 1e-10 * solver.forceScale());
+  EXPECT_LT((plain.M0 - ended.M0).norm(), 1e-10 * solver.momentScale());
   ASSERT_TRUE(on_the_way.ok) << on_the_way.message;
   const Sensitivity at_solution = solver.sensitivity(lc, plain, &wall.contacts, seeds, 3);
   ASSERT_TRUE(at_solution.ok) << at_solution.message;
   const double dtip = (on_the_way.tip_position - at_solution.tip_position).norm() / at_solution.tip_position.norm();
   std::printf("first-order end: tip %.2e m, forces %.2e N, gaps %.2e m from the plain solve; d tip %.2e relative\n",
               tip, force, gap, dtip);
-  EXPECT_LT(dtip, 1e-5);  // the accuracy of every differentiated pass (above)
+  EXPECT_LT(dtip, 1e-5);  // the accuracy of every differentiated pass (above); measured 3.9e-6
   // The state it leaves starts the plain solve at its solution: one value pass confirms it.
   WarmStart again = ended;
   const Solution c = solver.solve(lc, again, &wall.contacts);

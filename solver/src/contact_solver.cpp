@@ -113,6 +113,14 @@ constexpr double kReevaluateBelow = 1e-6;
 // The sensitivity on the way (SensitivityRequest) is differentiated at an iterate predicted below this
 // residual: its derivatives then differ from those at the solution by about as much, relatively.
 constexpr double kDifferentiateBelow = 1e-6;
+// A solve that may end to first order (SensitivityRequest::first_order_end: the model at an estimate's
+// initial guess, whose tip and derivatives are only Ceres's first evaluation) takes its way below 1e-4:
+// derivatives within about 1e-4 relative, an end within C |R|^2 (firstOrderEnd below). It
+// differentiates the full step after an exact Jacobian from below kFreshReach, where Newton's step lands
+// within C |R|^2 (case 1's estimation step: 0.0151 -> 2.26e-5), instead of a value pass there and the
+// differentiated pass at the next iterate (session 17: the warm estimation step 6.49 -> 6.18 M instructions).
+constexpr double kFirstOrderWayBelow = 1e-4;
+constexpr double kFreshReach = 0.02;
 
 std::vector<char> ForwardSolver::loadedNodes(const Eigen::VectorXd& z, int nodes) {
   std::vector<char> loaded(static_cast<std::size_t>(nodes), 0);
@@ -196,9 +204,10 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
   };
   // The sensitivity on the way (SensitivityRequest). A differentiated pass over the base unknowns, the
   // breakpoint nodes and the parameters replaces the value pass of a predicted start, or of the iterate
-  // after a step that is predicted (by the contraction of the step before) to land below
-  // kDifferentiateBelow. Its values are those of the value pass; its z columns are the exact Jacobian
-  // there, so that the Newton step from it converges at once; its rows give the sensitivity of the
+  // after a step that is predicted (by the contraction of the step before) to land below the way's bound
+  // (kDifferentiateBelow, or kFirstOrderWayBelow for a first-order end). Its values are those of the value
+  // pass; its z columns are the exact Jacobian there, so that the Newton step from it converges at once;
+  // its rows give the sensitivity of the
   // solution when the solution is on the same grid (sensitivityFromRows), differing
   // from the derivatives at the solution by O(|R|). Otherwise the caller differentiates the solution.
   struct OnTheWay {
@@ -269,10 +278,11 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
   };
 
   // A first-order end (SensitivityRequest::first_order_end). At an iterate whose differentiated pass is the
-  // way's (the exact Jacobian on the present grid, |R| < kDifferentiateBelow), the Josephy step dz solves
+  // way's (the exact Jacobian on the present grid, |R| < kFirstOrderWayBelow), the Josephy step dz solves
   // the linearisation with exact complementarity, so z + dz lies within C |R|^2 of the solution (Newton's
-  // quadratic convergence; measured on the steps of case 1's estimation, C = 0.2 to 230, 4.5e-8 -> 4.6e-13
-  // for the last model at the initial guess: within about 2e-10 scaled, 5e-12 m at the tip). It is taken
+  // quadratic convergence). Measured by a value pass at z + dz in case 1's estimation (estimate_driver,
+  // session 17): 2.26e-5 -> 9.9e-11, 6.1e-6 -> 2.0e-10, 1.9e-6 -> 8.2e-12, and 1e-10 or less from the
+  // others (|R| in scaled units; 1e-10 is 3e-12 m at the tip). It is taken
   // without the value pass that would confirm it when the grid stays the solution's: the nodes it loads
   // are the breakpoints, and every other node stays open in the linearisation. The tip, the gaps and the
   // pieces' directions move by the way's rows times dz. The state is Ceres's starting point only; every
@@ -313,11 +323,13 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
   bool fresh = false;           // jac was differentiated at the present z
   bool columns_behind = false;  // F changed after the held columns were chosen (it came with them)
   // The differentiated pass at the present iterate, whose residual is `residual_norm`: its Jacobian becomes
-  // the solve's, and its rows the way's when the iterate lies within kDifferentiateBelow of the solution
+  // the solve's, and its rows the way's when the iterate lies within the way's bound of the solution
   // (a predicted start may not: a long step of the estimate's trust region).
+  const bool first_order = request && request->first_order_end;
+  const double way_below = first_order ? kFirstOrderWayBelow : kDifferentiateBelow;
   auto adoptPending = [&](double residual_norm) {
     way = std::move(pending);
-    way.valid = residual_norm < kDifferentiateBelow;
+    way.valid = residual_norm < way_below;
     way.here = true;
     jac.columns.assign(way.columns.begin(), way.columns.begin() + way.z_columns);
     jac.G = way.rows.topRows(m).leftCols(way.z_columns);
@@ -463,8 +475,8 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     std::vector<double> gt;
     CableDirections dt;
     // The full step's iterate is differentiated once (the sensitivity on the way) when it is predicted
-    // below kDifferentiateBelow, and the present Jacobian is not exact (after an exact one the step converges).
-    bool differentiate_next = request && !way.valid && !fresh && contraction * a.residual < kDifferentiateBelow;
+    // below the way's bound, and the present Jacobian is not exact (after an exact one the step converges).
+    bool differentiate_next = request && !way.valid && !fresh && contraction * a.residual < way_below;
     bool trial_differentiated = false;
     auto searchAlong = [&](const Eigen::VectorXd& step, int tries, double allowance = 1.0) {
       if (!step.allFinite()) return false;
@@ -498,6 +510,14 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     const bool relaxed = relaxed_left > 0 && fresh;
     const bool josephy = josephyStep(z, F, jac, base, step_lcp);
     if (josephy && firstOrderEnd(step_lcp)) return a;
+    // After an exact Jacobian, a first-order end's Josephy step from below kFreshReach lands within its way
+    // (above): its iterate is differentiated, when the step keeps the grid (loads exactly the breakpoints),
+    // so that the end follows from there.
+    if (josephy && first_order && fresh && !way.valid && a.residual < kFreshReach) {
+      bool same_grid = true;
+      for (int i = 0; i < n; ++i) same_grid = same_grid && ((z[6 + i] + step_lcp[6 + i] > 0.0) == (breakpoint[i] != 0));
+      differentiate_next = same_grid;
+    }
     bool accepted = josephy && searchAlong(step_lcp, 1, relaxed ? kRelaxedMerit : 1.0);
     if (accepted && 0.5 * Rt.squaredNorm() > merit) --relaxed_left;
     // The Newton direction is a descent direction of the merit. With a reused Jacobian only the full step
