@@ -615,8 +615,8 @@ TEST(ContactGrid, OpenNodeGapsFromTheDenseOutputMatchGapsAtBreakpoints) {
   const ShootingGrid dense = ShootingGrid::build(*w.robot, lc, options.max_step, w.contacts.get(), &none);
   std::size_t inner = 0, events = 0;
   for (const ShootingGrid::Interval& iv : dense.intervals) {
-    inner += iv.inner_nodes.size();
-    for (const ShootingGrid::Event& e : iv.events_at_end) events += e.type == ShootingGrid::Event::Type::Contact;
+    inner += dense.innerNodes(iv).size();
+    for (const ShootingGrid::Event& e : dense.eventsAtEnd(iv)) events += e.type == ShootingGrid::Event::Type::Contact;
   }
   EXPECT_EQ(inner, static_cast<std::size_t>(n));
   EXPECT_EQ(events, 0u);

@@ -59,10 +59,19 @@ ShootingGrid ShootingGrid::build(const Robot& robot, const LoadCase& loads, doub
   };
   ShootingGrid grid;
   grid.intervals.reserve(unique.size());
+  std::size_t event_count = loads.point_loads.size() + static_cast<std::size_t>(n_nodes);
+  for (const CableRoute& c : robot.cables()) event_count += c.guides.size() + 1;
+  grid.events.reserve(event_count);
+  grid.inner_nodes.reserve(static_cast<std::size_t>(n_nodes));
   // The guides of each cable are ascending (CableRoute) and every one is a breakpoint: one merge sweep
-  // finds those at each interval's end (a scan of every guide per interval took most of the build).
+  // finds those at each interval's end (a scan of every guide per interval took most of the build). The
+  // candidate nodes, in increasing s, are swept alongside: a node belongs to the first interval that
+  // ends at or past it (the last one past L).
   const int nc = static_cast<int>(robot.cables().size());
   std::vector<int> next_guide(static_cast<std::size_t>(nc), 1);
+  const std::vector<int> no_nodes;
+  const std::vector<int>& by_s = contacts ? contacts->sOrder() : no_nodes;
+  std::size_t next_node = 0;
   for (std::size_t i = 0; i + 1 < unique.size(); ++i) {
     Interval iv;
     iv.s0 = unique[i];
@@ -71,43 +80,36 @@ ShootingGrid ShootingGrid::build(const Robot& robot, const LoadCase& loads, doub
     const double h = stepOf(robot.portions()[iv.portion]);
     const double steps = std::ceil((iv.s1 - iv.s0) / h - 1e-9);  // bounded: h >= L/1e6 is validated
     iv.substeps = std::max(1, static_cast<int>(std::min(steps, 1e7)));
+    iv.events_begin = static_cast<int>(grid.events.size());
+    iv.inner_begin = static_cast<int>(grid.inner_nodes.size());
     for (int c = 0; c < nc; ++c) {
       const CableRoute& route = robot.cables()[c];
       const int guides = static_cast<int>(route.guides.size());
       int& k = next_guide[static_cast<std::size_t>(c)];
       while (k < guides && route.guides[k] <= iv.s1 - kTol) ++k;  // passed (none: each is a breakpoint)
       for (; k < guides && std::abs(route.guides[k] - iv.s1) < kTol; ++k)
-        iv.events_at_end.push_back({Event::Type::Guide, c, k});
-      if (std::abs(route.anchor_s - iv.s1) < kTol) iv.events_at_end.push_back({Event::Type::Anchor, c, -1});
+        grid.events.push_back({Event::Type::Guide, c, k});
+      if (std::abs(route.anchor_s - iv.s1) < kTol) grid.events.push_back({Event::Type::Anchor, c, -1});
     }
     for (int j = 0; j < static_cast<int>(loads.point_loads.size()); ++j)
       if (std::abs(loads.point_loads[j].s - iv.s1) < kTol)
-        iv.events_at_end.push_back({Event::Type::PointLoad, -1, j});
-    grid.intervals.push_back(std::move(iv));
-  }
-  // Nodes in increasing s: one sweep (twice: the first counts each interval's inner nodes, so that the
-  // second fills vectors of the right size).
-  if (n_nodes == 0) return grid;
-  std::vector<int> inner(grid.intervals.size(), 0);
-  std::size_t i = 0;
-  for (int j : contacts->sOrder()) {
-    const double s = std::min(contacts->nodes()[j].s, L);
-    while (i + 1 < grid.intervals.size() && grid.intervals[i].s1 < s - kTol) ++i;
-    if (!isBreak(j)) ++inner[i];
-  }
-  for (std::size_t k = 0; k < grid.intervals.size(); ++k) grid.intervals[k].inner_nodes.reserve(inner[k]);
-  i = 0;
-  for (int j : contacts->sOrder()) {
-    const double s = std::min(contacts->nodes()[j].s, L);
-    while (i + 1 < grid.intervals.size() && grid.intervals[i].s1 < s - kTol) ++i;
-    Interval& iv = grid.intervals[i];
-    if (isBreak(j)) {
-      iv.events_at_end.push_back({Event::Type::Contact, -1, j});
-      continue;
+        grid.events.push_back({Event::Type::PointLoad, -1, j});
+    const bool last = i + 2 == unique.size();
+    for (; next_node < by_s.size(); ++next_node) {
+      const int j = by_s[next_node];
+      const double s = std::min(contacts->nodes()[j].s, L);
+      if (!last && iv.s1 < s - kTol) break;  // beyond this interval
+      if (isBreak(j)) {
+        grid.events.push_back({Event::Type::Contact, -1, j});
+        continue;
+      }
+      const double hs = (iv.s1 - iv.s0) / iv.substeps, x = (s - iv.s0) / hs;
+      const int k = std::clamp(static_cast<int>(std::floor(x)), 0, iv.substeps - 1);
+      grid.inner_nodes.push_back({j, k, std::clamp(x - k, 0.0, 1.0)});
     }
-    const double h = (iv.s1 - iv.s0) / iv.substeps, x = (s - iv.s0) / h;
-    const int k = std::clamp(static_cast<int>(std::floor(x)), 0, iv.substeps - 1);
-    iv.inner_nodes.push_back({j, k, std::clamp(x - k, 0.0, 1.0)});
+    iv.events_end = static_cast<int>(grid.events.size());
+    iv.inner_end = static_cast<int>(grid.inner_nodes.size());
+    grid.intervals.push_back(iv);
   }
   return grid;
 }

@@ -47,14 +47,33 @@ struct ShootingGrid {
     int substep = 0;
     double theta = 1.0;  ///< in [0, 1]
   };
+  /// The events or inner nodes of one interval: a range of the grid's flat arrays (one allocation for
+  /// all of them, not two per interval: a contact solve builds several grids).
+  template <typename T>
+  struct Slice {
+    const T* first = nullptr;
+    const T* last = nullptr;
+    const T* begin() const { return first; }
+    const T* end() const { return last; }
+    std::size_t size() const { return static_cast<std::size_t>(last - first); }
+  };
   struct Interval {
     double s0 = 0.0, s1 = 0.0;
     int portion = 0;
     int substeps = 1;
-    std::vector<Event> events_at_end;
-    std::vector<InnerNode> inner_nodes;  ///< by increasing s
+    int events_begin = 0, events_end = 0;  ///< its events at s1, in `events`
+    int inner_begin = 0, inner_end = 0;    ///< its inner nodes by increasing s, in `inner_nodes`
   };
   std::vector<Interval> intervals;
+  std::vector<Event> events;           ///< interval by interval
+  std::vector<InnerNode> inner_nodes;  ///< interval by interval, by increasing s
+
+  Slice<Event> eventsAtEnd(const Interval& iv) const {
+    return {events.data() + iv.events_begin, events.data() + iv.events_end};
+  }
+  Slice<InnerNode> innerNodes(const Interval& iv) const {
+    return {inner_nodes.data() + iv.inner_begin, inner_nodes.data() + iv.inner_end};
+  }
 
   /// max_step is the integration step of the softest portion (m); stiffer portions take longer steps in
   /// proportion to their bending stiffness, at most L/8. A candidate node of `contacts` is a breakpoint

@@ -582,14 +582,14 @@ class ShootingPass {
       } else {
         step(st, por, h);
       }
-      for (const ShootingGrid::InnerNode& in : iv.inner_nodes)
+      for (const ShootingGrid::InnerNode& in : grid_.innerNodes(iv))
         if (in.substep == k && ok()) innerGap(in, h);
     }
     if (!ok()) return;
     for (std::size_t c = 0; c < st.runs.size(); ++c)
       if (st.runs[c].active && st.runs[c].continuous) st.runs[c].tension = st.span_tension[c];
     recordEndNode(st, iv.s1, iv.portion);  // the node at the end of the interval, still on this portion
-    for (const ShootingGrid::Event& ev : iv.events_at_end) {
+    for (const ShootingGrid::Event& ev : grid_.eventsAtEnd(iv)) {
       if (ev.type == ShootingGrid::Event::Type::Contact) {
         applyContact(st, ev.index);
         continue;
