@@ -22,7 +22,9 @@ void BM_EstimationStepWarm(benchmark::State& state) {
   Estimator prepared(c.robot, {}, c.list, c.contact, c.setup);
   for (int i = 0; i < kStep; ++i) prepared.step(c.steps[i], i);
   for (auto _ : state) {
+    state.PauseTiming();  // a copy of the prepared estimator per iteration: the harness, not the step
     Estimator e = prepared;
+    state.ResumeTiming();
     const StepEstimate est = e.step(c.steps[kStep], kStep);
     benchmark::DoNotOptimize(est.cost);
     state.counters["forward_solves"] = est.forward_solves;

@@ -178,7 +178,9 @@ void BM_VsncWallNavigationStep(benchmark::State& state) {
   NavigationSolver before(robot, ForwardOptions{}, list);
   for (std::size_t i = 0; i + 1 < cases.size(); ++i) before.step(cases[i]);
   for (auto _ : state) {
+    state.PauseTiming();  // a copy of the prepared sequence per iteration: the harness, not the step
     NavigationSolver solver = before;
+    state.ResumeTiming();
     Solution sol = solver.step(cases.back());
     if (!sol.converged()) state.SkipWithError("did not converge");
     benchmark::DoNotOptimize(sol);
