@@ -121,6 +121,14 @@ constexpr double kDifferentiateBelow = 1e-6;
 // differentiated pass at the next iterate (session 17: the warm estimation step 6.49 -> 6.18 M instructions).
 constexpr double kFirstOrderWayBelow = 1e-4;
 constexpr double kFreshReach = 0.02;
+// A value pass records the shape (the solution's, if the solve ends there) only when its step is predicted
+// to land within kRecordWithin times the tolerance: by the contraction of the step before, or after an
+// exact Jacobian by Newton's C |R|^2 (C = 0.1 to 6 measured on vsnc_wall and case 1: kNewtonConstant). A
+// pass that ends the solve without a record is followed by a recording pass at the same iterate
+// (record_behind), which the margin of 100 keeps rare: none in the simulated scenes and case 1's and case
+// 2's estimation (session 17). vsnc_wall's warm last step records once instead of five times.
+constexpr double kRecordWithin = 100.0;
+constexpr double kNewtonConstant = 10.0;
 
 std::vector<char> ForwardSolver::loadedNodes(const Eigen::VectorXd& z, int nodes) {
   std::vector<char> loaded(static_cast<std::size_t>(nodes), 0);
@@ -174,7 +182,8 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
 
   // The record (the shape of the solution) lags behind F when F came from a differentiated pass (below),
   // or from a value pass that did not record: a solve that may end to first order records no shape on
-  // the way (`running`), and only the last pass does when it does not end so.
+  // the way (`running`), and only the last pass does when it does not end so; the others record in the
+  // passes predicted to end the solve (kRecordWithin).
   bool record_behind = false;
   PassRecord* const running = request && request->first_order_end ? nullptr : record;
   bool try_planar = true;  // valuePass: planar passes until one leaves the plane
@@ -478,6 +487,8 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     // below the way's bound, and the present Jacobian is not exact (after an exact one the step converges).
     bool differentiate_next = request && !way.valid && !fresh && contraction * a.residual < way_below;
     bool trial_differentiated = false;
+    const double landing = fresh ? kNewtonConstant * a.residual * a.residual : contraction * a.residual;
+    const bool record_trial = landing < kRecordWithin * options_.tolerance;
     auto searchAlong = [&](const Eigen::VectorXd& step, int tries, double allowance = 1.0) {
       if (!step.allFinite()) return false;
       double alpha = 1.0;
@@ -486,7 +497,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
         dt = dirs;
         trial_differentiated = differentiate_next && differentiated(trial, Ft, gt, dt);
         differentiate_next = false;
-        if (!trial_differentiated && !evaluate(trial, Ft, gt, dt, running)) continue;
+        if (!trial_differentiated && !evaluate(trial, Ft, gt, dt, record_trial ? running : nullptr)) continue;
         Rt = residual(trial, Ft);
         if (0.5 * Rt.squaredNorm() <= (1.0 - 1e-4 * alpha) * merit * allowance) return true;
       }
