@@ -261,36 +261,42 @@ TEST(Sensitivity, OnTheWayIsTheSensitivityOfTheSolution) {
 }
 
 // A first-order end (SensitivityRequest::first_order_end, contact_solver.cpp): the solve stops at the Newton
-// step from its differentiated iterate, without the value pass that would confirm it. The state it leaves
-// must be a solution to the solve's tolerance (1e-11 scaled): the plain solve started there takes no
-// iteration. It must say that it has no shape. Its tip, contact forces, gaps and base unknowns must be
-// those of the plain solve from the same start, to what two solutions within the tolerance may differ by:
-// the residual's 1e-11 times the inverse Jacobian's norm, a few units here (1e-10 scaled: measured 2.9e-11
-// for the forces, 3e-14 m at the tip), where the differentiated iterate itself lies 3e-6 away.
-TEST(Sensitivity, FirstOrderEndIsTheSolution) {
-  const VsncWall wall;
-  const ForwardSolver solver(wall.robot);
+// step from its differentiated iterate (its way, |R| < 1e-4), without the value pass that would confirm it.
+// The steps: vsnc_wall from 3.6 N by 0.02 N, 0.2 N and 0.4 N (a node closes: refined Jacobians first);
+// case 1's last step, and its sixth at friction 0.05 (the way differentiated at the Newton step from an
+// exact Jacobian, kFreshReach). Their ways lay at 3.2e-6, 1.5e-5, 1.9e-7, 1.8e-5 and 7.7e-6.
+// - The state it leaves must lie within C |R_way|^2 of the solution, in Newton's quadratic basin: the plain
+//   solve started there takes at most one iteration (one after the 0.2 N step and case 1's last, none
+//   after the others).
+// - It must say that it has no shape.
+// - Its tip and gaps must be those of the plain solve from the same start to 1e-12 m and 1e-11 L
+//   (measured 1.7e-13 m and 1.1e-13 m at most).
+// - Its contact forces and base unknowns must be too, to what two solutions near the tolerance may differ
+//   by: their residuals times the inverse Jacobian's norm. Measured 1e-11 to 8e-10 scaled; bound 1e-8. An
+//   end without its Newton step would be off by about its way's residual, and fail.
+// - Its sensitivity is differentiated at the way, so it lies within about the way's residual of the
+//   solution's: 1e-4 relative (measured 3.9e-6 to 2.2e-5).
+void expectFirstOrderEnd(const Robot& robot, const ContactSet& contacts, const LoadCase& from, const LoadCase& lc,
+                         const char* what) {
+  SCOPED_TRACE(what);
+  const ForwardSolver solver(robot);
   const ParameterSeeds seeds = seedsFor(false);
-  Eigen::VectorXd theta(3), step(3);
-  theta << 3.6, 0.12, 1.05;
-  step << 0.02, 1e-3, -1e-3;
   WarmStart warm;
-  ASSERT_TRUE(solver.solve(withTheta(LoadCase{}, theta, false), warm, &wall.contacts).converged());
-  const LoadCase lc = withTheta(LoadCase{}, theta + step, false);
+  ASSERT_TRUE(solver.solve(from, warm, &contacts).converged());
   WarmStart plain = warm, ended = warm;
-  const Solution a = solver.solve(lc, plain, &wall.contacts);
+  const Solution a = solver.solve(lc, plain, &contacts);
   const SensitivityRequest request{&seeds, 3, false, true};
   Sensitivity on_the_way;
-  const Solution b = solver.solve(lc, ended, &wall.contacts, &request, &on_the_way);
+  const Solution b = solver.solve(lc, ended, &contacts, &request, &on_the_way);
   ASSERT_TRUE(a.converged()) << a.message;
   ASSERT_TRUE(b.converged()) << b.message;
   EXPECT_FALSE(a.first_order);
   ASSERT_TRUE(b.first_order);
   ASSERT_EQ(b.nodes.size(), 1u);
-  EXPECT_EQ(b.nodes[0].s, wall.robot.length());
+  EXPECT_EQ(b.nodes[0].s, robot.length());
   EXPECT_TRUE(b.guides.empty());
   const double tip = (a.tip().position - b.tip().position).norm();
-  EXPECT_LT(tip, 1e-10 * wall.robot.length());
+  EXPECT_LT(tip, 1e-12);
   ASSERT_EQ(a.contact_force.size(), b.contact_force.size());
   double force = 0.0, gap = 0.0;
   int loaded = 0;
@@ -301,23 +307,48 @@ TEST(Sensitivity, FirstOrderEndIsTheSolution) {
     gap = std::max(gap, std::abs(a.contact_gap[i] - b.contact_gap[i]));
   }
   EXPECT_GT(loaded, 0);
-  EXPECT_LT(force, 1e-10 * solver.forceScale());
-  EXPECT_LT(gap, 1e-10 * wall.robot.length());
-  EXPECT_LT((plain.E0 - ended.E0).norm(), 1e-10 * solver.forceScale());
-  EXPECT_LT((plain.M0 - ended.M0).norm(), 1e-10 * solver.momentScale());
+  EXPECT_LT(force, 1e-8 * solver.forceScale());
+  EXPECT_LT(gap, 1e-11 * robot.length());
+  EXPECT_LT((plain.E0 - ended.E0).norm(), 1e-8 * solver.forceScale());
+  EXPECT_LT((plain.M0 - ended.M0).norm(), 1e-8 * solver.momentScale());
   ASSERT_TRUE(on_the_way.ok) << on_the_way.message;
-  const Sensitivity at_solution = solver.sensitivity(lc, plain, &wall.contacts, seeds, 3);
+  const Sensitivity at_solution = solver.sensitivity(lc, plain, &contacts, seeds, 3);
   ASSERT_TRUE(at_solution.ok) << at_solution.message;
   const double dtip = (on_the_way.tip_position - at_solution.tip_position).norm() / at_solution.tip_position.norm();
-  std::printf("first-order end: tip %.2e m, forces %.2e N, gaps %.2e m from the plain solve; d tip %.2e relative\n",
-              tip, force, gap, dtip);
-  EXPECT_LT(dtip, 1e-5);  // the accuracy of every differentiated pass (above); measured 3.9e-6
-  // The state it leaves starts the plain solve at its solution: one value pass confirms it.
+  std::printf("first-order end, %s: tip %.2e m, forces %.2e F_s, gaps %.2e m from the plain solve; d tip %.2e "
+              "relative\n", what, tip, force / solver.forceScale(), gap, dtip);
+  EXPECT_LT(dtip, 1e-4);
+  // The state it leaves starts the plain solve in its quadratic basin: one Newton step at most.
   WarmStart again = ended;
-  const Solution c = solver.solve(lc, again, &wall.contacts);
+  const Solution c = solver.solve(lc, again, &contacts);
   ASSERT_TRUE(c.converged()) << c.message;
-  EXPECT_EQ(c.iterations, 0);
+  EXPECT_LE(c.iterations, 1);
   EXPECT_LT((c.tip().position - a.tip().position).norm(), 1e-12);
+}
+
+TEST(Sensitivity, FirstOrderEndIsTheSolution) {
+  const VsncWall wall;
+  Eigen::VectorXd theta(3), small(3), step(3);
+  theta << 3.6, 0.12, 1.05;
+  small << 0.02, 1e-3, -1e-3;
+  const LoadCase from = withTheta(LoadCase{}, theta, false);
+  expectFirstOrderEnd(wall.robot, wall.contacts, from, withTheta(LoadCase{}, theta + small, false), "vsnc_wall +0.02 N");
+  step << 0.2, 0.0, 0.0;
+  expectFirstOrderEnd(wall.robot, wall.contacts, from, withTheta(LoadCase{}, theta + step, false), "vsnc_wall +0.2 N");
+  step << 0.4, 0.0, 0.0;
+  expectFirstOrderEnd(wall.robot, wall.contacts, from, withTheta(LoadCase{}, theta + step, false), "vsnc_wall +0.4 N");
+  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/case1_point_plane.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  const std::vector<std::unique_ptr<WallConstraint>> walls = makeConstraints(scene.environment);
+  const ContactSet contacts(robot, VsncWall::pointers(walls), scene.solver.contact_spacing);
+  std::vector<LoadCase> cases = loadCases(scene);
+  for (LoadCase& lc : cases) {
+    lc.friction = 0.1;
+    lc.stiffness_scale = 1.0;
+  }
+  expectFirstOrderEnd(robot, contacts, cases[cases.size() - 2], cases.back(), "case 1, last step");
+  for (LoadCase& lc : cases) lc.friction = 0.05;
+  expectFirstOrderEnd(robot, contacts, cases[4], cases[5], "case 1, sixth step, friction 0.05");
 }
 
 // The trial solves of an estimate start from the first-order prediction of their equilibrium, the cable

@@ -126,7 +126,7 @@ constexpr double kFreshReach = 0.02;
 // exact Jacobian by Newton's C |R|^2 (C = 0.1 to 6 measured on vsnc_wall and case 1: kNewtonConstant). A
 // pass that ends the solve without a record is followed by a recording pass at the same iterate
 // (record_behind), which the margin of 100 keeps rare: none in the simulated scenes and case 1's and case
-// 2's estimation (session 17). vsnc_wall's warm last step records once instead of five times.
+// 2's estimation (session 17). vsnc_wall's warm last step records in two of its six value passes.
 constexpr double kRecordWithin = 100.0;
 constexpr double kNewtonConstant = 10.0;
 
@@ -216,9 +216,9 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
   // after a step that is predicted (by the contraction of the step before) to land below the way's bound
   // (kDifferentiateBelow, or kFirstOrderWayBelow for a first-order end). Its values are those of the value
   // pass; its z columns are the exact Jacobian there, so that the Newton step from it converges at once;
-  // its rows give the sensitivity of the
-  // solution when the solution is on the same grid (sensitivityFromRows), differing
-  // from the derivatives at the solution by O(|R|). Otherwise the caller differentiates the solution.
+  // its rows give the sensitivity of the solution when the solution is on the same grid
+  // (sensitivityFromRows), differing from the derivatives at the solution by O(|R|). Otherwise the caller
+  // differentiates the solution.
   struct OnTheWay {
     Eigen::MatrixXd rows;
     std::vector<Eigen::MatrixXd> direction_rows;  // the pieces' directions, the same columns
