@@ -185,7 +185,8 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
   // the way (`running`), and only the last pass does when it does not end so; the others record in the
   // passes predicted to end the solve (kRecordWithin).
   bool record_behind = false;
-  PassRecord* const running = request && request->first_order_end ? nullptr : record;
+  const bool first_order = request && request->first_order_end;
+  PassRecord* const running = first_order ? nullptr : record;
   bool try_planar = true;  // valuePass: planar passes until one leaves the plane
   std::vector<double> forces(n);
   // Value pass: the smooth part F and the gaps at z; false when the pass itself fails.
@@ -297,18 +298,21 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
   // pieces' directions move by the way's rows times dz. The state is Ceres's starting point only; every
   // reported solution is a full solve to the tolerance.
   Eigen::VectorXd F;  // the smooth part at the present iterate z
+  // The step dz keeps the grid: the nodes it loads are exactly the breakpoints.
+  auto loadsTheBreakpoints = [&](const Eigen::VectorXd& dz) {
+    for (int i = 0; i < n; ++i)
+      if ((z[6 + i] + dz[6 + i] > 0.0) != (breakpoint[i] != 0)) return false;
+    return true;
+  };
   auto firstOrderEnd = [&](const Eigen::VectorXd& dz) {
-    if (!request || !request->first_order_end || !way.valid || !way.here || way.breakpoint != breakpoint)
+    if (!first_order || !way.valid || !way.here || way.breakpoint != breakpoint || !loadsTheBreakpoints(dz))
       return false;
     const Eigen::VectorXd end = z + dz;
     Eigen::VectorXd dzc(way.z_columns);
     for (int c = 0; c < way.z_columns; ++c) dzc[c] = dz[way.columns[c]];
     const Eigen::VectorXd moved = way.rows.leftCols(way.z_columns) * dzc;  // of F, then of the tip
-    for (int i = 0; i < n; ++i) {
-      const bool loaded = end[6 + i] > 0.0;
-      if (loaded != (breakpoint[i] != 0) || end[6 + i] < 0.0 || (!loaded && !(F[6 + i] + moved[6 + i] > 0.0)))
-        return false;
-    }
+    for (int i = 0; i < n; ++i)  // no force below zero, and the open nodes stay open
+      if (end[6 + i] < 0.0 || (!(end[6 + i] > 0.0) && !(F[6 + i] + moved[6 + i] > 0.0))) return false;
     if (way.direction_rows.size() != dirs.size()) return false;
     for (std::size_t c = 0; c < dirs.size(); ++c)
       if (way.direction_rows[c].rows() != static_cast<Eigen::Index>(3 * dirs[c].size())) return false;
@@ -334,7 +338,6 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
   // The differentiated pass at the present iterate, whose residual is `residual_norm`: its Jacobian becomes
   // the solve's, and its rows the way's when the iterate lies within the way's bound of the solution
   // (a predicted start may not: a long step of the estimate's trust region).
-  const bool first_order = request && request->first_order_end;
   const double way_below = first_order ? kFirstOrderWayBelow : kDifferentiateBelow;
   auto adoptPending = [&](double residual_norm) {
     way = std::move(pending);
@@ -524,11 +527,8 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     // After an exact Jacobian, a first-order end's Josephy step from below kFreshReach lands within its way
     // (above): its iterate is differentiated, when the step keeps the grid (loads exactly the breakpoints),
     // so that the end follows from there.
-    if (josephy && first_order && fresh && !way.valid && a.residual < kFreshReach) {
-      bool same_grid = true;
-      for (int i = 0; i < n; ++i) same_grid = same_grid && ((z[6 + i] + step_lcp[6 + i] > 0.0) == (breakpoint[i] != 0));
-      differentiate_next = same_grid;
-    }
+    if (josephy && first_order && fresh && !way.valid && a.residual < kFreshReach)
+      differentiate_next = loadsTheBreakpoints(step_lcp);
     bool accepted = josephy && searchAlong(step_lcp, 1, relaxed ? kRelaxedMerit : 1.0);
     if (accepted && 0.5 * Rt.squaredNorm() > merit) --relaxed_left;
     // The Newton direction is a descent direction of the merit. With a reused Jacobian only the full step
@@ -574,8 +574,9 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     if (dz2 > 0.0 && !trial_differentiated) jac.G.noalias() += ((Ft - F) - jac.G * dzc) * (dzc.transpose() / dz2);
     // A reused Jacobian that no longer contracts well is refreshed at the next iterate: in vsnc_wall's
     // navigation step one step from an exact one contracted the residual by 0.05, where a reused one's
-    // Broyden steps had contracted it by 0.04 to 0.43 over eight passes. Refreshing below 0.1 instead of 0.5 saves passes: case 1's warm last
-    // step 5.91 -> 5.14 M instructions, case 2's cold one 68.7 -> 36.6 M (session 16).
+    // Broyden steps had contracted it by 0.04 to 0.43 over eight passes. Refreshing below 0.1 instead of
+    // 0.5 saves passes: case 1's warm last step 5.91 -> 5.14 M instructions, case 2's cold one 68.7 ->
+    // 36.6 M (session 16; 0.15 and 0.2 gained nothing in session 17).
     constexpr double kSlowContraction = 0.1;
     const bool slow = !trial_differentiated && Rt.lpNorm<Eigen::Infinity>() > kSlowContraction * a.residual;
     contraction = Rt.lpNorm<Eigen::Infinity>() / a.residual;
