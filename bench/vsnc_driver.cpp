@@ -1,8 +1,9 @@
 // Deterministic driver for instruction-count profiling (valgrind --tool=callgrind) and result checks:
-// `vsnc_driver N [COLD] [SCENE] [MAX_STEP]` solves the scene's last step (default scenes/vsnc.yaml) N times,
-// warm-started from the previous step's solution (COLD = 1: from nothing; COLD = 2: as `simulate` runs it,
+// `vsnc_driver N [COLD] [SCENE] [MAX_STEP] [STEP]` solves the scene's step STEP (from 0; default and -1: the
+// last; scenes/vsnc.yaml by default) N times, warm-started from the previous step's solution (COLD = 1: from nothing; COLD = 2: as `simulate` runs it,
 // a navigation step with its predictor after the steps before), with the scene's environment as contacts
-// when it has one (MAX_STEP in m: the integration step, default the scene's or L/48), and prints the tip
+// when it has one (MAX_STEP in m: the integration step, 0 or default the scene's or L/48; STEP 4 of
+// case1_point_plane.yaml is BM_CaseOneTwoContacts's step), and prints the tip
 // position of the last solve to 17 digits and its Newton iterations.
 #include <algorithm>
 #include <cstdio>
@@ -20,14 +21,16 @@ int main(int argc, char** argv) {
   const std::string path = argc > 3 ? argv[3] : CONTACTROD_SOURCE_DIR "/scenes/vsnc.yaml";
   const Scene scene = loadScene(path);
   const Robot robot = Robot::build(scene.robot);
-  const std::vector<LoadCase> cases = loadCases(scene);
+  std::vector<LoadCase> cases = loadCases(scene);
+  const int last = argc > 5 ? std::atoi(argv[5]) : -1;
+  if (last >= 1 && last < static_cast<int>(cases.size())) cases.resize(static_cast<std::size_t>(last) + 1);
   const auto walls = makeConstraints(scene.environment);
   std::vector<const WallConstraint*> list;
   for (const auto& w : walls) list.push_back(w.get());
   const ContactSet contacts(robot, list, scene.solver.contact_spacing);
   const ContactSet* with = list.empty() ? nullptr : &contacts;
   ForwardOptions options;
-  options.max_step = argc > 4 ? std::atof(argv[4]) : scene.solver.max_step;
+  options.max_step = argc > 4 && std::atof(argv[4]) > 0.0 ? std::atof(argv[4]) : scene.solver.max_step;
   const ForwardSolver solver(robot, options);
   Solution sol;
   if (mode == 2) {

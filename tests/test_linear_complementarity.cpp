@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/LU>
+#include <cstdio>
 #include <random>
 
 #include "contactrod/solver/linear_complementarity.hpp"
@@ -69,6 +70,30 @@ TEST(MixedComplementarity, AgreesWithEnumerationOfEveryActiveSet) {
     nontrivial += step.pivots > 0;
   }
   EXPECT_GT(nontrivial, 50);  // the set changed in many of them: the pivoting itself is exercised
+}
+
+TEST(MixedComplementarity, SolvesProblemsOfAColdContactSolvesSize) {
+  // A cold contact solve of case 1 starts with 41 penetrating nodes and three in-plane base unknowns. Too
+  // many pairs to enumerate: the conditions themselves are the reference (an SPD M has one solution).
+  std::mt19937 rng(11);
+  std::normal_distribution<double> n(0.0, 1.0);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  int solved = 0, pivoted = 0;
+  for (int trial = 0; trial < 40; ++trial) {
+    const int f = 3, p = 41, k = f + p;
+    const Eigen::MatrixXd M = randomSpd(k, rng);
+    Eigen::VectorXd q(k), a(p);
+    for (int i = 0; i < k; ++i) q[i] = n(rng);
+    for (int j = 0; j < p; ++j) a[j] = u(rng) < 0.5 ? 0.0 : u(rng);
+    const MixedComplementarityStep step = solveMixedComplementarity(M, q, a, f);
+    if (!step.solved) continue;
+    ++solved;
+    pivoted += step.pivots > 0;
+    EXPECT_TRUE(solves(M, q, a, f, step.x, 1e-9)) << "trial " << trial;
+  }
+  EXPECT_GT(solved, 30) << solved;
+  std::printf("  %d of 40 solved\n", solved);
+  EXPECT_EQ(pivoted, solved);  // none is solved by its first guess
 }
 
 TEST(MixedComplementarity, MovesAForceToTheNeighbourInOnePivot) {

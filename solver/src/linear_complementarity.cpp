@@ -17,25 +17,36 @@ MixedComplementarityStep solveMixedComplementarity(const Eigen::MatrixXd& M, con
   std::vector<char> closed(static_cast<std::size_t>(p));
   for (int j = 0; j < p; ++j) closed[static_cast<std::size_t>(j)] = a[j] > q[f + j];
   std::vector<std::vector<char>> seen;
-  Eigen::MatrixXd S(k, k);
-  Eigen::VectorXd rhs(k);
+  std::vector<int> unknown;  // the rows and columns of the square system: the free ones, then the closed pairs
+  unknown.reserve(static_cast<std::size_t>(k));
+  out.x.resize(k);
   for (int pivot = 0; pivot <= 4 * p + 4; ++pivot) {
     if (std::find(seen.begin(), seen.end(), closed) != seen.end()) return out;  // cycling
     seen.push_back(closed);
-    // The square system of this guess: the free rows and closed pairs' rows vanish; open pairs have w = 0.
-    for (int r = 0; r < k; ++r) {
-      if (r < f || closed[static_cast<std::size_t>(r - f)]) {
-        S.row(r) = M.row(r);
-        rhs[r] = -q[r];
-      } else {
-        S.row(r).setZero();
-        S(r, r) = 1.0;
-        rhs[r] = -a[r - f];
-      }
+    // The system of this guess. An open pair has w = 0: its v = -a is known and moves to the right-hand
+    // side. The free rows and the closed pairs' rows (h = 0) are the square system in the free and closed
+    // unknowns, which is all that is factorised: in a cold contact solve most of the 40-odd pairs are
+    // open, and the full k x k system with identity rows cost a third of the solve (docs/model.md §8).
+    unknown.clear();
+    for (int r = 0; r < k; ++r)
+      if (r < f || closed[static_cast<std::size_t>(r - f)]) unknown.push_back(r);
+      else out.x[r] = -a[r - f];
+    const int n = static_cast<int>(unknown.size());
+    Eigen::MatrixXd S(n, n);
+    Eigen::VectorXd rhs(n);
+    for (int i = 0; i < n; ++i) {
+      const int r = unknown[static_cast<std::size_t>(i)];
+      rhs[i] = -q[r];
+      for (int c = f; c < k; ++c)
+        if (!closed[static_cast<std::size_t>(c - f)]) rhs[i] -= M(r, c) * out.x[c];
+      for (int j = 0; j < n; ++j) S(i, j) = M(r, unknown[static_cast<std::size_t>(j)]);
     }
-    const Eigen::FullPivLU<Eigen::MatrixXd> lu(S);
-    if (!lu.isInvertible()) return out;
-    out.x = lu.solve(rhs);
+    if (n > 0) {
+      const Eigen::FullPivLU<Eigen::MatrixXd> lu(S);
+      if (!lu.isInvertible()) return out;
+      const Eigen::VectorXd y = lu.solve(rhs);
+      for (int i = 0; i < n; ++i) out.x[unknown[static_cast<std::size_t>(i)]] = y[i];
+    }
     const Eigen::VectorXd r = q + M * out.x;
     bool changed = false;
     for (int j = 0; j < p; ++j) {
