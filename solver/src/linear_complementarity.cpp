@@ -20,20 +20,21 @@ MixedComplementarityStep solveMixedComplementarity(const Eigen::MatrixXd& M, con
   std::vector<int> unknown;  // the rows and columns of the square system: the free ones, then the closed pairs
   unknown.reserve(static_cast<std::size_t>(k));
   out.x.resize(k);
+  Eigen::MatrixXd S(k, k);  // its top-left n x n block is the system of the present guess
+  Eigen::VectorXd rhs(k);
   for (int pivot = 0; pivot <= 4 * p + 4; ++pivot) {
     if (std::find(seen.begin(), seen.end(), closed) != seen.end()) return out;  // cycling
     seen.push_back(closed);
     // The system of this guess. An open pair has w = 0: its v = -a is known and moves to the right-hand
     // side. The free rows and the closed pairs' rows (h = 0) are the square system in the free and closed
     // unknowns, which is all that is factorised: in a cold contact solve most of the 40-odd pairs are
-    // open, and the full k x k system with identity rows cost a third of the solve (docs/model.md §8).
+    // open, and the full k x k system with identity rows took a third to a half of the cold solves
+    // (docs/model.md §8, session 18).
     unknown.clear();
     for (int r = 0; r < k; ++r)
       if (r < f || closed[static_cast<std::size_t>(r - f)]) unknown.push_back(r);
       else out.x[r] = -a[r - f];
     const int n = static_cast<int>(unknown.size());
-    Eigen::MatrixXd S(n, n);
-    Eigen::VectorXd rhs(n);
     for (int i = 0; i < n; ++i) {
       const int r = unknown[static_cast<std::size_t>(i)];
       rhs[i] = -q[r];
@@ -42,9 +43,9 @@ MixedComplementarityStep solveMixedComplementarity(const Eigen::MatrixXd& M, con
       for (int j = 0; j < n; ++j) S(i, j) = M(r, unknown[static_cast<std::size_t>(j)]);
     }
     if (n > 0) {
-      const Eigen::FullPivLU<Eigen::MatrixXd> lu(S);
+      const Eigen::FullPivLU<Eigen::MatrixXd> lu(S.topLeftCorner(n, n));
       if (!lu.isInvertible()) return out;
-      const Eigen::VectorXd y = lu.solve(rhs);
+      const Eigen::VectorXd y = lu.solve(rhs.head(n));
       for (int i = 0; i < n; ++i) out.x[unknown[static_cast<std::size_t>(i)]] = y[i];
     }
     const Eigen::VectorXd r = q + M * out.x;
