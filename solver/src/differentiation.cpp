@@ -1,4 +1,4 @@
-// Differentiated shooting passes (docs/model.md §5, §8): the Jacobian columns of the contact solve and of
+// Differentiated shooting passes (docs/model.md §5, §7): the Jacobian columns of the contact solve and of
 // an estimate's sensitivities, from passes whose Jet slots carry d/d(column) beside the local cable-piece
 // slots. Automatic derivatives of the same pass as the values, exact to rounding.
 #include <algorithm>
@@ -34,7 +34,7 @@ ParameterSeeds remapSeeds(const ParameterSeeds& seeds, const std::vector<int>& p
 // a column of z seeds its unknown, a parameter column the model quantity (ParameterSeeds, slot remapped).
 // Eight, not six: the usual contact Jacobian holds the six base unknowns and one or two loaded or closed
 // nodes, which then takes one pass instead of two; a pass with eight slots costs about 1.2 of one with six
-// (docs/model.md §8). For a single-cable robot, 9 to 16 columns (an estimate's sensitivity: base, loaded
+// (docs/development-log.md, Part A). For a single-cable robot, 9 to 16 columns (an estimate's sensitivity: base, loaded
 // nodes and the uncertain quantities; a contact spread over several nodes) take one pass, which costs
 // less than two of eight: of twelve slots for 9 to 12 columns (an estimate's sensitivity with one or two
 // loaded nodes and three quantities), of sixteen for 13 to 16 (a Jet operation costs about its slot count;

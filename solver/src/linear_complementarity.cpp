@@ -29,7 +29,7 @@ MixedComplementarityStep solveMixedComplementarity(const Eigen::MatrixXd& M, con
     // side. The free rows and the closed pairs' rows (h = 0) are the square system in the free and closed
     // unknowns, which is all that is factorised: in a cold contact solve most of the 40-odd pairs are
     // open, and the full k x k system with identity rows took a third to a half of the cold solves
-    // (docs/model.md §8, session 18).
+    // (docs/development-log.md, session 18).
     unknown.clear();
     for (int r = 0; r < k; ++r)
       if (r < f || closed[static_cast<std::size_t>(r - f)]) unknown.push_back(r);

@@ -72,7 +72,7 @@ double TipMeasurementCost::predict(const double* theta, WarmStart& trial) const 
     if (trial.contact_forces[i] > 0.0) trial.contact_forces[i] = std::max(0.0, trial.contact_forces[i] + dlambda[i]);
   // The cable pieces' directions too, which the contact solve's passes take as their guesses: a piece that
   // starts within O(|dtheta|^2) is accepted with a correction exact to rounding, so the first
-  // differentiated pass's Newton step lands at the solution (docs/model.md §8, session 15).
+  // differentiated pass's Newton step lands at the solution (docs/model.md §7, the sensitivity on the way).
   const std::vector<Eigen::VectorXd> moved = directionChange(last.sensitivity, d, trial.directions);
   for (std::size_t c = 0; c < moved.size(); ++c)
     if (moved[c].size() > 0)
