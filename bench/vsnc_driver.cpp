@@ -1,10 +1,11 @@
 // Deterministic driver for instruction-count profiling (valgrind --tool=callgrind) and result checks:
-// `vsnc_driver N [COLD] [SCENE] [MAX_STEP] [STEP]` solves the scene's step STEP (from 0; default and -1: the
-// last; scenes/vsnc.yaml by default) N times, warm-started from the previous step's solution (COLD = 1: from nothing; COLD = 2: as `simulate` runs it,
-// a navigation step with its predictor after the steps before), with the scene's environment as contacts
-// when it has one (MAX_STEP in m: the integration step, 0 or default the scene's or L/48; STEP 4 of
-// case1_point_plane.yaml is BM_CaseOneTwoContacts's step), and prints the tip
-// position of the last solve to 17 digits and its Newton iterations.
+// `vsnc_driver N [COLD] [SCENE] [MAX_STEP] [STEP]` solves one step of the scene (default scenes/vsnc.yaml)
+// N times: the last, or STEP (counted from 0, at least 1). It is warm-started from the solution of the
+// step before (COLD = 1: from nothing; COLD = 2: as `simulate` runs it, a navigation step with its
+// predictor after the steps before), with the scene's environment as contacts when it has one. MAX_STEP
+// is the integration step in m (0 or none: the scene's, or L/48). STEP 4 of case1_point_plane.yaml is
+// BM_CaseOneTwoContacts's step. It prints the tip position of the last solve to 17 digits and its Newton
+// iterations.
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
