@@ -31,7 +31,8 @@ int main(int argc, char** argv) {
   const ContactSet contacts(robot, list, scene.solver.contact_spacing);
   const ContactSet* with = list.empty() ? nullptr : &contacts;
   ForwardOptions options;
-  options.max_step = argc > 4 && std::atof(argv[4]) > 0.0 ? std::atof(argv[4]) : scene.solver.max_step;
+  const double max_step = argc > 4 ? std::atof(argv[4]) : 0.0;
+  options.max_step = max_step > 0.0 ? max_step : scene.solver.max_step;
   const ForwardSolver solver(robot, options);
   Solution sol;
   if (mode == 2) {

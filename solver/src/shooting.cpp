@@ -95,6 +95,7 @@ ShootingGrid ShootingGrid::build(const Robot& robot, const LoadCase& loads, doub
       if (std::abs(loads.point_loads[j].s - iv.s1) < kTol)
         grid.events.push_back({Event::Type::PointLoad, -1, j});
     const bool last = i + 2 == unique.size();
+    const double hs = (iv.s1 - iv.s0) / iv.substeps;  // the interval's substep, for the inner nodes' places
     for (; next_node < by_s.size(); ++next_node) {
       const int j = by_s[next_node];
       const double s = std::min(contacts->nodes()[j].s, L);
@@ -103,7 +104,7 @@ ShootingGrid ShootingGrid::build(const Robot& robot, const LoadCase& loads, doub
         grid.events.push_back({Event::Type::Contact, -1, j});
         continue;
       }
-      const double hs = (iv.s1 - iv.s0) / iv.substeps, x = (s - iv.s0) / hs;
+      const double x = (s - iv.s0) / hs;
       const int k = std::clamp(static_cast<int>(std::floor(x)), 0, iv.substeps - 1);
       grid.inner_nodes.push_back({j, k, std::clamp(x - k, 0.0, 1.0)});
     }
