@@ -632,6 +632,74 @@ TEST(ContactGrid, OpenNodeGapsFromTheDenseOutputMatchGapsAtBreakpoints) {
   EXPECT_LT(worst, 1e-7);
 }
 
+TEST(ContactGrid, APassResumedAtACheckpointHasTheFullPassesDerivatives) {
+  // The Jacobian passes over contact-node columns alone start at the last unit of cable pieces before their
+  // first node (PassCheckpoint, differentiation.cpp): before it their derivative slots are exactly zero.
+  // At case 1's fifth step (corner and wall pushing), eight node columns from s = 0.8 L on: the pass
+  // resumed at a checkpoint that another pass (seeded with the base unknowns) took must give the values and
+  // derivatives of the pass from the base, and it must start well past the base for the test to mean
+  // anything. A checkpoint taken past a node's force would lose that node's column.
+  const WallScene w = loadWallScene("case1_point_plane.yaml");
+  const LoadCase& lc = w.loads[4];
+  const ForwardOptions options;
+  const ForwardSolver solver(*w.robot, options);
+  WarmStart st;
+  ASSERT_TRUE(solver.solve(lc, st, w.contacts.get()).converged());
+  const double L = w.robot->length();
+  const int n = static_cast<int>(w.contacts->nodes().size());
+  std::vector<int> columns;  // the first eight nodes past 0.8 L, by s
+  for (int i : w.contacts->sOrder())
+    if (w.contacts->nodes()[i].s > 0.8 * L && columns.size() < 8) columns.push_back(i);
+  ASSERT_EQ(columns.size(), 8u);
+  const ShootingGrid grid = ShootingGrid::build(*w.robot, lc, L / 48.0, w.contacts.get());
+  using V = ceres::Jet<double, 10>;  // 8 column slots and 2 local slots of the one cable's pieces
+  struct Out {
+    std::vector<V> gaps;
+    Vec3T<V> EL, ML, PL;
+  };
+  auto pass = [&](bool seed_nodes, std::vector<detail::PassCheckpoint>* take, const detail::PassCheckpoint* resume) {
+    std::vector<V> forces(n);
+    for (int i = 0; i < n; ++i) forces[i] = V(st.contact_forces[i]);
+    Vec3T<V> E0 = st.E0.cast<V>(), M0 = st.M0.cast<V>();
+    for (int k = 0; k < 8; ++k) {
+      if (seed_nodes) forces[columns[k]].v[k] = 1.0;
+      else if (k < 3) E0[k].v[k] = 1.0;
+      else if (k < 6) M0[k - 3].v[k] = 1.0;
+    }
+    Out o;
+    const PassOutput po = shootWithContacts<8, 10>(*w.robot, grid, lc, st.directions, *w.contacts, forces, o.gaps,
+                                                   E0, M0, o.EL, o.ML, nullptr, options.piece_tolerance, nullptr,
+                                                   &o.PL, take, resume);
+    EXPECT_TRUE(po.ok) << po.message;
+    return o;
+  };
+  std::vector<detail::PassCheckpoint> checkpoints(1);
+  checkpoints[0].before_s = w.contacts->nodes()[columns[0]].s;
+  pass(false, &checkpoints, nullptr);
+  ASSERT_TRUE(checkpoints[0].taken);
+  EXPECT_GT(grid.intervals[checkpoints[0].cursor].s0, 0.7 * L);
+  EXPECT_LT(grid.intervals[checkpoints[0].cursor].s0, checkpoints[0].before_s);
+  const Out full = pass(true, nullptr, nullptr), resumed = pass(true, nullptr, &checkpoints[0]);
+  double largest = 0.0, worst = 0.0;
+  auto compare = [&](const V& a, const V& b) {
+    EXPECT_EQ(a.a, b.a);
+    for (int k = 0; k < 8; ++k) {
+      largest = std::max(largest, std::abs(a.v[k]));
+      worst = std::max(worst, std::abs(a.v[k] - b.v[k]));
+    }
+  };
+  for (int i = 0; i < 3; ++i) {
+    compare(full.EL[i], resumed.EL[i]);
+    compare(full.ML[i], resumed.ML[i]);
+    compare(full.PL[i], resumed.PL[i]);
+  }
+  for (int i : columns) compare(full.gaps[i], resumed.gaps[i]);
+  std::printf("  resumed at s = %.3f L: largest derivative %.3e, largest difference %.1e\n",
+              grid.intervals[checkpoints[0].cursor].s0 / L, largest, worst);
+  EXPECT_GT(largest, 1e-6);
+  EXPECT_LE(worst, 1e-12 * largest);
+}
+
 TEST(ContactGrid, ContactScenesOnTheDefaultGridAreCloseToAFineGrid) {
   // The default grid against one 32 times finer (in every portion's step), at the last step of the two
   // contact scenes of the reference robot: tip within 0.1 um, wall forces within 1e-4 relative. Without

@@ -3,6 +3,7 @@
 // slots. Automatic derivatives of the same pass as the values, exact to rounding.
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <type_traits>
 
 #include "contactrod/solver/forward_solver.hpp"
@@ -82,54 +83,99 @@ bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, 
                                   std::vector<Eigen::MatrixXd>* direction_rows) const {
   const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
   const int mc = static_cast<int>(columns.size());
-  rows.resize(m + 3, mc);
+  // The passes take the columns that act from the base (the base unknowns, the parameters) first, then the
+  // contact nodes in increasing s: a pass whose columns are all nodes farther along than a unit start of
+  // the first pass starts there (PassCheckpoint), since its derivative slots are exactly zero before its
+  // first node. A cold contact solve's Jacobian has dozens of node columns, often far along the rod
+  // (case 1's fifth step: 44 nodes at s > 0.74 L).
+  auto isNode = [&](int c) { return c >= 6 && c < m; };
+  std::vector<int> order(static_cast<std::size_t>(mc));
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int x, int y) {
+    const int cx = columns[x], cy = columns[y];
+    if (isNode(cx) != isNode(cy)) return !isNode(cx);
+    return isNode(cx) && contacts.nodes()[cx - 6].s < contacts.nodes()[cy - 6].s;
+  });
+  std::vector<int> cols(static_cast<std::size_t>(mc));
+  for (int k = 0; k < mc; ++k) cols[k] = columns[order[k]];
+  Eigen::MatrixXd sorted_rows(m + 3, mc);
+  sorted_rows.setZero();
   if (direction_rows) direction_rows->clear();
   bool off_plane = false;
   if (planar_passes) *planar_passes = false;
-  // One differentiated pass of K slots (P local slots per piece) over columns [c0, c0 + K), then on to the
-  // next chunk.
-  auto pass = [&](auto slots, auto pieces, int& c0) {
+  std::vector<detail::PassCheckpoint> checkpoints;
+  // One differentiated pass of K slots (P local slots per piece) over cols [c0, c0 + K), then on to the
+  // next chunk; the first pass takes the checkpoints of the others.
+  auto pass = [&](auto slots, auto pieces, int& c0, std::size_t chunk) {
     constexpr int K = decltype(slots)::value, P = decltype(pieces)::value;
-    const bool ok = differentiateChunk<NC, K, P>(lc, grid, contacts, dirs, z, columns, c0, seeds, rows, a,
-                                                 c0 == 0 ? values : nullptr, off_plane, direction_rows);
+    const detail::PassCheckpoint* resume =
+        chunk > 0 && checkpoints[chunk].taken ? &checkpoints[chunk] : nullptr;
+    const bool ok = differentiateChunk<NC, K, P>(lc, grid, contacts, dirs, z, cols, c0, seeds, sorted_rows, a,
+                                                 c0 == 0 ? values : nullptr, off_plane, direction_rows,
+                                                 chunk == 0 && checkpoints.size() > 1 ? &checkpoints : nullptr,
+                                                 resume);
     c0 += K;
     return ok;
   };
   // Every column in passes of P local slots per piece: of `mid` slots for more than `small` columns left,
-  // of kWideJacobianChunk for more than `mid`, else of `small`.
-  auto chunks = [&](auto pieces, auto small, auto mid) {
-    constexpr int kSmall = decltype(small)::value, kMid = decltype(mid)::value;
-    for (int c0 = 0; c0 < mc;) {
+  // of `wide` for more than `mid`, else of `small`.
+  auto chunks = [&](auto pieces, auto small, auto mid, auto wide) {
+    constexpr int kSmall = decltype(small)::value, kMid = decltype(mid)::value, kWide = decltype(wide)::value;
+    auto width = [&](int left) { return left > kMid ? kWide : left > kSmall ? kMid : kSmall; };
+    std::size_t count = 0;
+    for (int c0 = 0; c0 < mc; c0 += width(mc - c0)) ++count;
+    checkpoints.clear();
+    checkpoints.resize(count);
+    std::size_t chunk = 0;
+    for (int c0 = 0; c0 < mc; c0 += width(mc - c0), ++chunk) {
+      detail::PassCheckpoint& cp = checkpoints[chunk];
+      cp.before_s = -1.0;  // never taken: a pass with a base or parameter column starts at the base
+      if (std::all_of(cols.begin() + c0, cols.begin() + std::min(mc, c0 + width(mc - c0)), isNode))
+        cp.before_s = contacts.nodes()[cols[c0] - 6].s;
+    }
+    chunk = 0;
+    for (int c0 = 0; c0 < mc; ++chunk) {
       const int left = mc - c0;
       bool ok = true;
       if (left > kMid) {
-        ok = pass(std::integral_constant<int, kWideJacobianChunk>{}, pieces, c0);
+        ok = pass(wide, pieces, c0, chunk);
       } else if (left > kSmall) {
-        ok = pass(mid, pieces, c0);
+        ok = pass(mid, pieces, c0, chunk);
       } else {
-        ok = pass(small, pieces, c0);
+        ok = pass(small, pieces, c0, chunk);
       }
       if (!ok) return false;
     }
     return true;
   };
+  // The rows in the caller's column order.
+  auto unsort = [&](bool ok) {
+    if (!ok) return false;
+    rows.resize(m + 3, mc);
+    for (int k = 0; k < mc; ++k) rows.col(order[k]) = sorted_rows.col(k);
+    if (direction_rows)
+      for (Eigen::MatrixXd& d : *direction_rows) {
+        const Eigen::MatrixXd s = d;
+        for (int k = 0; k < mc; ++k) d.col(order[k]) = s.col(k);
+      }
+    return true;
+  };
   using Planar = std::integral_constant<int, 1>;
   using General = std::integral_constant<int, 2>;
   using Eight = std::integral_constant<int, kJacobianChunk>;
+  using Wide = std::integral_constant<int, kWideJacobianChunk>;
   if constexpr (NC == 1) {
     if (planarColumns(lc, z, columns, seeds)) {
       const bool ok = chunks(Planar{}, std::integral_constant<int, kPlanarJacobianChunk>{},
-                             std::integral_constant<int, kPlanarMidJacobianChunk>{});
+                             std::integral_constant<int, kPlanarMidJacobianChunk>{}, Wide{});
       if (ok && planar_passes) *planar_passes = true;
-      if (ok) return true;
+      if (ok) return unsort(true);
       if (!off_plane) return false;
       a = Attempt{};  // the state is not planar after all: the general passes below
     }
-    return chunks(General{}, Eight{}, std::integral_constant<int, kMidJacobianChunk>{});
+    return unsort(chunks(General{}, Eight{}, std::integral_constant<int, kMidJacobianChunk>{}, Wide{}));
   } else {
-    for (int c0 = 0; c0 < mc;)
-      if (!pass(Eight{}, General{}, c0)) return false;
-    return true;
+    return unsort(chunks(General{}, Eight{}, Eight{}, Eight{}));
   }
 }
 
@@ -138,7 +184,9 @@ bool ForwardSolver::differentiateChunk(const LoadCase& lc, const ShootingGrid& g
                                        const CableDirections& dirs, const Eigen::VectorXd& z,
                                        const std::vector<int>& columns, int c0, const ParameterSeeds* seeds,
                                        Eigen::MatrixXd& rows, Attempt& a, PassValues* values, bool& off_plane,
-                                       std::vector<Eigen::MatrixXd>* direction_rows) const {
+                                       std::vector<Eigen::MatrixXd>* direction_rows,
+                                       std::vector<detail::PassCheckpoint>* take,
+                                       const detail::PassCheckpoint* resume) const {
   using J = ceres::Jet<double, K + P * NC>;
   const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
   const int mc = static_cast<int>(columns.size());
@@ -170,7 +218,7 @@ bool ForwardSolver::differentiateChunk(const LoadCase& lc, const ShootingGrid& g
   for (int i = 0; i < n; ++i) forces[i] = seed(6 + i, force_scale_);
   const PassOutput pass = shootWithContacts<K, K + P * NC, P>(robot_, grid, lc, dirs, contacts, forces, gj, E0, M0,
                                                               EL, ML, nullptr, options_.piece_tolerance,
-                                                              seeds ? &chunk : nullptr, &PL);
+                                                              seeds ? &chunk : nullptr, &PL, take, resume);
   if (!pass.ok) {
     a.status = pass.failure;
     a.message = pass.message;

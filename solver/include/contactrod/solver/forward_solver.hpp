@@ -192,7 +192,9 @@ class ForwardSolver {
                           const CableDirections& directions, const Eigen::VectorXd& z,
                           const std::vector<int>& columns, int c0, const ParameterSeeds* seeds,
                           Eigen::MatrixXd& rows, Attempt& attempt, PassValues* values, bool& off_plane,
-                          std::vector<Eigen::MatrixXd>* direction_rows) const;
+                          std::vector<Eigen::MatrixXd>* direction_rows,
+                          std::vector<detail::PassCheckpoint>* take = nullptr,
+                          const detail::PassCheckpoint* resume = nullptr) const;
   /// The derivatives of a planar state at z with respect to `columns` may come from a planar pass: the base
   /// plane's normal is the world y axis, no column is an out-of-plane unknown (z_1, z_3, z_5), every seeded
   /// load force is in the plane, and planar() holds (differentiation.cpp).

@@ -21,6 +21,52 @@ struct RodState {
   std::vector<T> span_tension;
 };
 
+/// The last accepted piece of a kind in a cable-only stretch: its tension and direction in this pass
+/// and in the warm start (tensionGuess).
+struct LastPiece {
+  bool valid = false;
+  double tension = 0.0;
+  Vec3 dir = Vec3::Zero();
+  double warm_tension = 0.0;
+  Vec3 warm_dir = Vec3::Zero();
+};
+/// Per cable and kind of portion (kind and bending stiffness) the piece starts in: how much the last
+/// accepted such piece moved from its warm-start direction (the predictor of solvePieces).
+struct PieceChange {
+  int cable = 0;
+  Portion::Kind kind = Portion::Kind::Plain;
+  Vec3 stiffness = Vec3::Zero();
+  Vec3 change = Vec3::Zero();
+  bool valid = false;
+  double curvature = -1.0;  ///< largest g_(k+1) / g_k^2 of a full Newton step seen (acceptsMismatch), or -1
+  LastPiece last;
+};
+
+/// A piece direction's opening at a guide in values (PassCheckpoint): the cable, the guide, its incoming
+/// direction and tension.
+struct OpeningValue {
+  int cable = 0, guide = 0;
+  Vec3 t_in = Vec3::Zero();
+  double tension_in = 0.0;
+};
+
+/// The state of a differentiated pass where a unit of pieces is about to open, in values, so that a pass
+/// over columns that act only farther along (contact forces at later nodes) can start there: up to that
+/// point its derivative slots are exactly zero, and its values are those of the pass that took it
+/// (differentiation.cpp). Taken at the last unit start before `before_s`.
+struct PassCheckpoint {
+  double before_s = 0.0;
+  bool taken = false;
+  std::size_t cursor = 0;  ///< the next grid interval
+  int portion = 0;
+  RodState<double> state;
+  std::vector<OpeningValue> opens;
+  CableDirections directions;
+  PieceTensions tensions;
+  double piece_residual = 0.0;
+  std::vector<PieceChange> piece_change;
+};
+
 /// Small fixed-capacity matrices of the local piece problems (at most 4 cables: 8 local unknowns), so
 /// that the hot loop allocates nothing.
 using LocalVector = Eigen::Matrix<double, Eigen::Dynamic, 1, 0, 8, 1>;
@@ -158,8 +204,12 @@ class ShootingPass {
       opens.push_back({static_cast<int>(c), 0, Vec3T<J>(st.R.col(2)), tension});
     }
     std::size_t cursor = 0;
+    if (resume_) resume(st, opens, cursor);
     while (ok()) {
-      while (ok() && !opens.empty()) openAll(st, opens, cursor);
+      while (ok() && !opens.empty()) {
+        if (take_) takeCheckpoints(st, opens, cursor);
+        openAll(st, opens, cursor);
+      }
       if (!ok() || cursor >= grid_.intervals.size()) break;
       integrateInterval(st, cursor++, nullptr, opens);
     }
@@ -172,6 +222,12 @@ class ShootingPass {
     tip_position_ = st.p;
     return out_;
   }
+
+  /// Checkpoints to take (each at the last unit start before its before_s), or null.
+  void setCheckpoints(std::vector<PassCheckpoint>* take) { take_ = take; }
+  /// Start at a checkpoint instead of the base (a pass without a record whose derivative slots are all
+  /// zero before it), or at the base (null).
+  void setResume(const PassCheckpoint* resume) { resume_ = resume; }
 
   /// p(L) of the last execute().
   const Vec3T<J>& tipPosition() const { return tip_position_; }
@@ -190,6 +246,73 @@ class ShootingPass {
   };
 
   bool ok() const { return out_.ok; }
+
+  void takeCheckpoints(const RodState<J>& st, const std::vector<Opening>& opens, std::size_t cursor) {
+    if (cursor >= grid_.intervals.size()) return;
+    for (PassCheckpoint& cp : *take_) {
+      if (!(grid_.intervals[cursor].s0 < cp.before_s)) continue;
+      cp.taken = true;
+      cp.cursor = cursor;
+      cp.portion = current_portion_;
+      valuesOf(st, cp.state);
+      cp.opens.resize(opens.size());
+      for (std::size_t k = 0; k < opens.size(); ++k)
+        cp.opens[k] = {opens[k].cable, opens[k].guide, valuesOf(opens[k].t_in), opens[k].tension_in.a};
+      cp.directions = out_.directions;
+      cp.tensions = out_.tensions;
+      cp.piece_residual = out_.piece_residual;
+      cp.piece_change = piece_change_;
+    }
+  }
+  void resume(RodState<J>& st, std::vector<Opening>& opens, std::size_t& cursor) {
+    const PassCheckpoint& cp = *resume_;
+    cursor = cp.cursor;
+    current_portion_ = cp.portion;
+    const RodState<double>& v = cp.state;
+    st.p = v.p.template cast<J>();
+    st.E = v.E.template cast<J>();
+    st.M = v.M.template cast<J>();
+    st.q = v.q.template cast<J>();
+    st.R = v.R.template cast<J>();
+    st.runs.resize(v.runs.size());
+    for (std::size_t c = 0; c < v.runs.size(); ++c) {
+      const CableRun<double>& r = v.runs[c];
+      st.runs[c] = {r.active, r.continuous, r.guide, r.from.template cast<J>(), r.dir.template cast<J>(),
+                    r.frame.template cast<J>(), J(r.tension)};
+    }
+    st.span_tension.resize(v.span_tension.size());
+    for (std::size_t c = 0; c < v.span_tension.size(); ++c) st.span_tension[c] = J(v.span_tension[c]);
+    opens.clear();
+    for (const OpeningValue& o : cp.opens) opens.push_back({o.cable, o.guide, o.t_in.template cast<J>(), J(o.tension_in)});
+    out_.directions = cp.directions;
+    out_.tensions = cp.tensions;
+    out_.piece_residual = cp.piece_residual;
+    piece_change_ = cp.piece_change;
+  }
+  static Vec3 valuesOf(const Vec3T<J>& x) { return {x[0].a, x[1].a, x[2].a}; }
+  static void valuesOf(const RodState<J>& st, RodState<double>& v) {
+    v.p = valuesOf(st.p);
+    v.E = valuesOf(st.E);
+    v.M = valuesOf(st.M);
+    v.q = QuatT<double>(st.q[0].a, st.q[1].a, st.q[2].a, st.q[3].a);
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) v.R(i, j) = st.R(i, j).a;
+    v.runs.resize(st.runs.size());
+    for (std::size_t c = 0; c < st.runs.size(); ++c) {
+      const CableRun<J>& r = st.runs[c];
+      CableRun<double>& d = v.runs[c];
+      d.active = r.active;
+      d.continuous = r.continuous;
+      d.guide = r.guide;
+      d.from = valuesOf(r.from);
+      d.dir = valuesOf(r.dir);
+      for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) d.frame(i, j) = r.frame(i, j).a;
+      d.tension = r.tension.a;
+    }
+    v.span_tension.resize(st.span_tension.size());
+    for (std::size_t c = 0; c < st.span_tension.size(); ++c) v.span_tension[c] = st.span_tension[c].a;
+  }
 
   static void seed(J& x, int slot, double derivative) {
     if (slot >= 0 && slot < B) x.v[slot] += derivative;
@@ -1145,6 +1268,8 @@ class ShootingPass {
   PassRecord* record_;
   double piece_tol_;
   const ParameterSeeds* seeds_;
+  std::vector<PassCheckpoint>* take_ = nullptr;
+  const PassCheckpoint* resume_ = nullptr;
   PassModel<J> model_;
   Vec3T<J> tip_position_;
   PassOutput out_;
@@ -1178,26 +1303,6 @@ class ShootingPass {
   std::vector<std::size_t> change_;
   std::vector<std::pair<Vec3, Vec3>> basis_, best_basis_;
   std::vector<std::pair<int, PendingGuide>> pending_guides_;
-  /// The last accepted piece of a kind in a cable-only stretch: its tension and direction in this pass
-  /// and in the warm start (tensionGuess).
-  struct LastPiece {
-    bool valid = false;
-    double tension = 0.0;
-    Vec3 dir = Vec3::Zero();
-    double warm_tension = 0.0;
-    Vec3 warm_dir = Vec3::Zero();
-  };
-  /// Per cable and kind of portion (kind and bending stiffness) the piece starts in: how much the last
-  /// accepted such piece moved from its warm-start direction (the predictor of solvePieces).
-  struct PieceChange {
-    int cable = 0;
-    Portion::Kind kind = Portion::Kind::Plain;
-    Vec3 stiffness = Vec3::Zero();
-    Vec3 change = Vec3::Zero();
-    bool valid = false;
-    double curvature = -1.0;  ///< largest g_(k+1) / g_k^2 of a full Newton step seen (acceptsMismatch), or -1
-    LastPiece last;
-  };
   std::vector<PieceChange> piece_change_;  // a handful of entries: linear search
   const PieceTensions* guess_tensions_ = nullptr;
 
@@ -1291,10 +1396,14 @@ PassOutput shootWithContacts(const Robot& robot, const ShootingGrid& grid, const
                              const Vec3T<ceres::Jet<double, N>>& M0, Vec3T<ceres::Jet<double, N>>& E_tip,
                              Vec3T<ceres::Jet<double, N>>& M_tip, PassRecord* record, double piece_tolerance,
                              const ParameterSeeds* seeds = nullptr,
-                             Vec3T<ceres::Jet<double, N>>* tip_position = nullptr) {
+                             Vec3T<ceres::Jet<double, N>>* tip_position = nullptr,
+                             std::vector<detail::PassCheckpoint>* take = nullptr,
+                             const detail::PassCheckpoint* resume = nullptr) {
   detail::ShootingPass<B, N, P> pass(robot, grid, lc, guesses, record, piece_tolerance, seeds);
   gaps.assign(contacts.nodes().size(), ceres::Jet<double, N>(0.0));
   pass.setContacts(&contacts, &forces, &gaps);
+  pass.setCheckpoints(take);
+  pass.setResume(resume);
   PassOutput out = pass.execute(E0, M0, E_tip, M_tip);
   if (tip_position) *tip_position = pass.tipPosition();
   return out;
