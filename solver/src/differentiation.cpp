@@ -89,17 +89,26 @@ bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, 
   // first node. A cold contact solve's Jacobian has dozens of node columns, often far along the rod
   // (case 1's fifth step: 44 nodes at s > 0.74 L).
   auto isNode = [&](int c) { return c >= 6 && c < m; };
-  std::vector<int> order(static_cast<std::size_t>(mc));
-  std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(), [&](int x, int y) {
-    const int cx = columns[x], cy = columns[y];
-    if (isNode(cx) != isNode(cy)) return !isNode(cx);
-    return isNode(cx) && contacts.nodes()[cx - 6].s < contacts.nodes()[cy - 6].s;
-  });
-  std::vector<int> cols(static_cast<std::size_t>(mc));
-  for (int k = 0; k < mc; ++k) cols[k] = columns[order[k]];
-  Eigen::MatrixXd sorted_rows(m + 3, mc);
-  sorted_rows.setZero();
+  // Up to one chunk's columns (16) take one pass from the base, in the caller's order.
+  const bool sorted = mc > kWideJacobianChunk;
+  std::vector<int> order, sorted_columns;
+  Eigen::MatrixXd sorted_rows;
+  if (sorted) {
+    order.resize(static_cast<std::size_t>(mc));
+    std::iota(order.begin(), order.end(), 0);
+    std::stable_sort(order.begin(), order.end(), [&](int x, int y) {
+      const int cx = columns[x], cy = columns[y];
+      if (isNode(cx) != isNode(cy)) return !isNode(cx);
+      return isNode(cx) && contacts.nodes()[cx - 6].s < contacts.nodes()[cy - 6].s;
+    });
+    sorted_columns.resize(static_cast<std::size_t>(mc));
+    for (int k = 0; k < mc; ++k) sorted_columns[k] = columns[order[k]];
+    sorted_rows.resize(m + 3, mc);
+  } else {
+    rows.resize(m + 3, mc);
+  }
+  const std::vector<int>& cols = sorted ? sorted_columns : columns;
+  Eigen::MatrixXd& pass_rows = sorted ? sorted_rows : rows;
   if (direction_rows) direction_rows->clear();
   bool off_plane = false;
   if (planar_passes) *planar_passes = false;
@@ -110,7 +119,7 @@ bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, 
     constexpr int K = decltype(slots)::value, P = decltype(pieces)::value;
     const detail::PassCheckpoint* resume =
         chunk > 0 && checkpoints[chunk].taken ? &checkpoints[chunk] : nullptr;
-    const bool ok = differentiateChunk<NC, K, P>(lc, grid, contacts, dirs, z, cols, c0, seeds, sorted_rows, a,
+    const bool ok = differentiateChunk<NC, K, P>(lc, grid, contacts, dirs, z, cols, c0, seeds, pass_rows, a,
                                                  c0 == 0 ? values : nullptr, off_plane, direction_rows,
                                                  chunk == 0 && checkpoints.size() > 1 ? &checkpoints : nullptr,
                                                  resume);
@@ -150,7 +159,7 @@ bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, 
   };
   // The rows in the caller's column order.
   auto unsort = [&](bool ok) {
-    if (!ok) return false;
+    if (!ok || !sorted) return ok;
     rows.resize(m + 3, mc);
     for (int k = 0; k < mc; ++k) rows.col(order[k]) = sorted_rows.col(k);
     if (direction_rows)
