@@ -96,6 +96,68 @@ TEST(MixedComplementarity, SolvesProblemsOfAColdContactSolvesSize) {
   EXPECT_EQ(pivoted, solved);  // none is solved by its first guess
 }
 
+/// A cold contact solve's LCP, in the shape of case 1's fifth step: 29 nodes on a corner at 0.74-0.82 L and
+/// 15 on a wall at 0.95-1.0 L of a cantilever, the wall's normal at `angle` to the corner's, all starting
+/// unloaded and penetrating most near the corner, and three free unknowns. The gaps' compliance is the
+/// Euler-Bernoulli cantilever's, min(s_i, s_j)^2 (3 max - min) / 6 times n_i . n_j: symmetric, positive
+/// definite and ill-conditioned, as neighbouring nodes respond nearly alike. A skew part (friction makes the
+/// linearisation unsymmetric) and the free unknowns' skew coupling keep the symmetric part positive
+/// definite, so M is a P-matrix and the problem has one solution.
+struct ColdContactProblem {
+  Eigen::MatrixXd M;
+  Eigen::VectorXd q, a;
+  static constexpr int f = 3, p = 44;
+};
+ColdContactProblem coldContactProblem(std::mt19937& rng) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  const int f = ColdContactProblem::f, p = ColdContactProblem::p, k = f + p;
+  const double angle = 3.0 * u(rng), skew = 0.3 * u(rng), depth = u(rng);
+  Eigen::VectorXd s(p);
+  Eigen::MatrixXd normal(p, 2);
+  for (int i = 0; i < p; ++i) {
+    const bool wall = i >= 29;
+    s[i] = wall ? 0.95 + 0.05 * (i - 29) / 15.0 : 0.74 + 0.08 * i / 29.0;
+    normal.row(i) << (wall ? std::cos(angle) : 1.0), (wall ? std::sin(angle) : 0.0);
+  }
+  ColdContactProblem c;
+  c.M = Eigen::MatrixXd::Identity(k, k);
+  for (int i = 0; i < p; ++i)
+    for (int j = 0; j < p; ++j) {
+      const double lo = std::min(s[i], s[j]), hi = std::max(s[i], s[j]);
+      c.M(f + i, f + j) = lo * lo * (3.0 * hi - lo) / 6.0 * normal.row(i).dot(normal.row(j)) +
+                          skew * (s[i] - s[j]) * lo * lo + (i == j ? 1e-6 : 0.0);
+    }
+  for (int i = 0; i < f; ++i)
+    for (int j = 0; j < p; ++j) {
+      const double coupling = 0.1 * n(rng);
+      c.M(i, f + j) = coupling;
+      c.M(f + j, i) = -coupling;
+    }
+  c.q.resize(k);
+  for (int i = 0; i < f; ++i) c.q[i] = 0.1 * n(rng);
+  for (int i = 0; i < p; ++i) c.q[f + i] = -depth * (1.0 - 5.0 * std::abs(s[i] - 0.78)) + 0.01 * n(rng);
+  c.a = Eigen::VectorXd::Zero(p);
+  return c;
+}
+
+TEST(MixedComplementarity, SolvesColdContactProblemsWherePivotingAllAtOnceFails) {
+  // Flipping every violated pair at once cycles on some of these problems (as in three iterations of case
+  // 1's cold fifth step); from there Lemke's method finds the active set, which ends for P-matrices. Every
+  // problem is solved.
+  std::mt19937 rng(5);
+  int lemke = 0;
+  for (int trial = 0; trial < 100; ++trial) {
+    const ColdContactProblem c = coldContactProblem(rng);
+    const MixedComplementarityStep step = solveMixedComplementarity(c.M, c.q, c.a, c.f);
+    ASSERT_TRUE(step.solved) << "trial " << trial << ", " << step.pivots << " pivots";
+    EXPECT_TRUE(solves(c.M, c.q, c.a, c.f, step.x, 1e-9)) << "trial " << trial;
+    lemke += step.lemke;
+  }
+  std::printf("  100 of 100 solved, %d of them from Lemke's active set\n", lemke);
+  EXPECT_GT(lemke, 10);  // the problems do exercise it
+}
+
 TEST(MixedComplementarity, MovesAForceToTheNeighbourInOnePivot) {
   // Two neighbouring nodes on one obstacle: node 0 holds the force, node 1 has closed (negative gap). Held both
   // at g = 0, node 0 would pull (negative force), so the solution opens it and loads node 1.

@@ -1,4 +1,5 @@
-// Primal-dual active-set pivoting for the small mixed LCP of a Josephy-Newton step (linear_complementarity.hpp).
+// Primal-dual active-set pivoting for the small mixed LCP of a Josephy-Newton step (linear_complementarity.hpp),
+// with Lemke's method to find the active set where the pivoting cycles.
 #include "contactrod/solver/linear_complementarity.hpp"
 
 #include <Eigen/LU>
@@ -6,6 +7,79 @@
 #include <vector>
 
 namespace contactrod {
+namespace {
+
+enum class Pivoting { Solved, Stopped, Singular };
+
+/// Lemke's complementary pivoting (Cottle, Pang & Stone, The Linear Complementarity Problem, 1992, §4.4) on
+/// the pairs of the mixed LCP, after the free unknowns are eliminated: with v = w - a,
+///   h = qh + S w,   S = M_pp - M_pf M_ff^-1 M_fp,   qh = q_p - M_pf M_ff^-1 q_f - S a.
+/// Find w >= 0, h >= 0, w.h = 0. The artificial variable z0 with covering vector 1 makes h = qh + z0 >= 0
+/// feasible; each pivot brings in the complement of the variable that left, until z0 leaves. It ends for
+/// P-matrices (a rod's linearised contact compliance), each pivot a rank-one update of the p x 2p tableau.
+/// Returns the closed pairs (w basic) of the solution it finds, or an empty vector (a ray, a singular
+/// M_ff, or too many pivots).
+std::vector<char> lemkeClosedPairs(const Eigen::MatrixXd& M, const Eigen::VectorXd& q, const Eigen::VectorXd& a,
+                                   int f) {
+  const int k = static_cast<int>(M.cols()), p = k - f;
+  Eigen::MatrixXd S = M.bottomRightCorner(p, p);
+  Eigen::VectorXd qh = q.tail(p);
+  if (f > 0) {
+    const Eigen::FullPivLU<Eigen::MatrixXd> lu(M.topLeftCorner(f, f));
+    if (!lu.isInvertible()) return {};
+    S -= M.bottomLeftCorner(p, f) * lu.solve(M.topRightCorner(f, p));
+    qh -= M.bottomLeftCorner(p, f) * lu.solve(q.head(f));
+  }
+  qh -= S * a;
+  std::vector<char> closed(static_cast<std::size_t>(p), 0);
+  int r = 0;
+  qh.minCoeff(&r);
+  if (!(qh[r] < 0.0)) return closed;  // w = 0 solves it: every pair open
+  // Tableau rows I h - S w - 1 z0 = qh; columns w_0..w_(p-1), h_0..h_(p-1), z0, then the right-hand side.
+  const int z0 = 2 * p, rhs = 2 * p + 1;
+  Eigen::MatrixXd T(p, 2 * p + 2);
+  T.leftCols(p) = -S;
+  T.middleCols(p, p).setIdentity();
+  T.col(z0).setConstant(-1.0);
+  T.col(rhs) = qh;
+  std::vector<int> basic(static_cast<std::size_t>(p));
+  for (int i = 0; i < p; ++i) basic[static_cast<std::size_t>(i)] = p + i;
+  auto pivot = [&](int row, int col) {
+    T.row(row) /= T(row, col);
+    for (int i = 0; i < p; ++i)
+      if (i != row && T(i, col) != 0.0) T.row(i) -= T(i, col) * T.row(row);
+    const int left = basic[static_cast<std::size_t>(row)];
+    basic[static_cast<std::size_t>(row)] = col;
+    return left;
+  };
+  const double tol = 1e-12 * std::max(1.0, S.lpNorm<Eigen::Infinity>());
+  int entering = pivot(r, z0);  // z0 in, h_r out: its complement w_r enters next
+  entering = entering - p;
+  for (int step = 0; step < 10 * p + 10; ++step) {
+    int row = -1;
+    double best = 0.0;
+    for (int i = 0; i < p; ++i) {  // ratio test; on a tie z0 leaves, which ends the method
+      const double t = T(i, entering);
+      if (!(t > tol)) continue;
+      const double ratio = T(i, rhs) / t;
+      if (row < 0 || ratio < best - tol || (ratio <= best + tol && basic[static_cast<std::size_t>(i)] == z0)) {
+        row = i;
+        best = ratio;
+      }
+    }
+    if (row < 0) return {};  // a ray: no solution found this way
+    const int left = pivot(row, entering);
+    if (left == z0) {
+      for (int i = 0; i < p; ++i)
+        if (basic[static_cast<std::size_t>(i)] < p) closed[static_cast<std::size_t>(basic[static_cast<std::size_t>(i)])] = 1;
+      return closed;
+    }
+    entering = left < p ? left + p : left - p;  // the complement of the variable that left
+  }
+  return {};
+}
+
+}  // namespace
 
 MixedComplementarityStep solveMixedComplementarity(const Eigen::MatrixXd& M, const Eigen::VectorXd& q,
                                                    const Eigen::VectorXd& a, int free_count) {
@@ -22,45 +96,61 @@ MixedComplementarityStep solveMixedComplementarity(const Eigen::MatrixXd& M, con
   out.x.resize(k);
   Eigen::MatrixXd S(k, k);  // its top-left n x n block is the system of the present guess
   Eigen::VectorXd rhs(k);
-  for (int pivot = 0; pivot <= 4 * p + 4; ++pivot) {
-    if (std::find(seen.begin(), seen.end(), closed) != seen.end()) return out;  // cycling
-    seen.push_back(closed);
-    // The system of this guess. An open pair has w = 0: its v = -a is known and moves to the right-hand
-    // side. The free rows and the closed pairs' rows (h = 0) are the square system in the free and closed
-    // unknowns, which is all that is factorised: in a cold contact solve most of the 40-odd pairs are
-    // open, and the full k x k system with identity rows took a third to a half of the cold solves
-    // (docs/development-log.md, session 18).
-    unknown.clear();
-    for (int r = 0; r < k; ++r)
-      if (r < f || closed[static_cast<std::size_t>(r - f)]) unknown.push_back(r);
-      else out.x[r] = -a[r - f];
-    const int n = static_cast<int>(unknown.size());
-    for (int i = 0; i < n; ++i) {
-      const int r = unknown[static_cast<std::size_t>(i)];
-      rhs[i] = -q[r];
-      for (int c = f; c < k; ++c)
-        if (!closed[static_cast<std::size_t>(c - f)]) rhs[i] -= M(r, c) * out.x[c];
-      for (int j = 0; j < n; ++j) S(i, j) = M(r, unknown[static_cast<std::size_t>(j)]);
+  // Pivoting from the guess in `closed`: Solved, Stopped (a guess came back, or 4p + 4 pivots), Singular.
+  auto pivoting = [&]() {
+    seen.clear();
+    for (int pivot = 0; pivot <= 4 * p + 4; ++pivot) {
+      if (std::find(seen.begin(), seen.end(), closed) != seen.end()) return Pivoting::Stopped;  // cycling
+      seen.push_back(closed);
+      // The system of this guess. An open pair has w = 0: its v = -a is known and moves to the right-hand
+      // side. The free rows and the closed pairs' rows (h = 0) are the square system in the free and closed
+      // unknowns, which is all that is factorised: in a cold contact solve most of the 40-odd pairs are
+      // open, and the full k x k system with identity rows took a third to a half of the cold solves
+      // (docs/development-log.md, session 18).
+      unknown.clear();
+      for (int r = 0; r < k; ++r)
+        if (r < f || closed[static_cast<std::size_t>(r - f)]) unknown.push_back(r);
+        else out.x[r] = -a[r - f];
+      const int n = static_cast<int>(unknown.size());
+      for (int i = 0; i < n; ++i) {
+        const int r = unknown[static_cast<std::size_t>(i)];
+        rhs[i] = -q[r];
+        for (int c = f; c < k; ++c)
+          if (!closed[static_cast<std::size_t>(c - f)]) rhs[i] -= M(r, c) * out.x[c];
+        for (int j = 0; j < n; ++j) S(i, j) = M(r, unknown[static_cast<std::size_t>(j)]);
+      }
+      if (n > 0) {
+        const Eigen::FullPivLU<Eigen::MatrixXd> lu(S.topLeftCorner(n, n));
+        if (!lu.isInvertible()) return Pivoting::Singular;
+        const Eigen::VectorXd y = lu.solve(rhs.head(n));
+        for (int i = 0; i < n; ++i) out.x[unknown[static_cast<std::size_t>(i)]] = y[i];
+      }
+      const Eigen::VectorXd r = q + M * out.x;
+      bool changed = false;
+      for (int j = 0; j < p; ++j) {
+        char& c = closed[static_cast<std::size_t>(j)];
+        if (c && a[j] + out.x[f + j] < -eps) c = 0, changed = true;
+        else if (!c && r[f + j] < -eps) c = 1, changed = true;
+      }
+      if (!changed) return Pivoting::Solved;
+      ++out.pivots;
     }
-    if (n > 0) {
-      const Eigen::FullPivLU<Eigen::MatrixXd> lu(S.topLeftCorner(n, n));
-      if (!lu.isInvertible()) return out;
-      const Eigen::VectorXd y = lu.solve(rhs.head(n));
-      for (int i = 0; i < n; ++i) out.x[unknown[static_cast<std::size_t>(i)]] = y[i];
+    return Pivoting::Stopped;
+  };
+  Pivoting result = pivoting();
+  // Far from a solution (a cold contact solve, 40-odd pairs) flipping every violated pair at once can
+  // cycle: case 1's cold fifth step did after 20 pivots over 44 pairs in three of its iterations, and took
+  // six 47-column Jacobians instead of three (docs/development-log.md, session 19). Lemke's method finds
+  // the active set there; the pivoting above then solves its system, which checks it.
+  if (result == Pivoting::Stopped) {
+    std::vector<char> lemke = lemkeClosedPairs(M, q, a, f);
+    if (!lemke.empty()) {
+      out.lemke = true;
+      closed = std::move(lemke);
+      result = pivoting();
     }
-    const Eigen::VectorXd r = q + M * out.x;
-    bool changed = false;
-    for (int j = 0; j < p; ++j) {
-      char& c = closed[static_cast<std::size_t>(j)];
-      if (c && a[j] + out.x[f + j] < -eps) c = 0, changed = true;
-      else if (!c && r[f + j] < -eps) c = 1, changed = true;
-    }
-    if (!changed) {
-      out.solved = out.x.allFinite();
-      return out;
-    }
-    ++out.pivots;
   }
+  out.solved = result == Pivoting::Solved && out.x.allFinite();
   return out;
 }
 
