@@ -78,7 +78,7 @@ TEST(MixedComplementarity, SolvesProblemsOfAColdContactSolvesSize) {
   std::mt19937 rng(11);
   std::normal_distribution<double> n(0.0, 1.0);
   std::uniform_real_distribution<double> u(0.0, 1.0);
-  int solved = 0, pivoted = 0;
+  int solved = 0, from_lemke = 0;
   for (int trial = 0; trial < 40; ++trial) {
     const int f = 3, p = 41, k = f + p;
     const Eigen::MatrixXd M = randomSpd(k, rng);
@@ -88,36 +88,36 @@ TEST(MixedComplementarity, SolvesProblemsOfAColdContactSolvesSize) {
     const MixedComplementarityStep step = solveMixedComplementarity(M, q, a, f);
     if (!step.solved) continue;
     ++solved;
-    pivoted += step.pivots > 0;
+    from_lemke += step.lemke;
     EXPECT_TRUE(solves(M, q, a, f, step.x, 1e-9)) << "trial " << trial;
   }
-  EXPECT_GT(solved, 30) << solved;
+  EXPECT_EQ(solved, 40);  // an SPD M has one solution
   std::printf("  %d of 40 solved\n", solved);
-  EXPECT_EQ(pivoted, solved);  // none is solved by its first guess
+  EXPECT_EQ(from_lemke, solved);  // 41 pairs: each starts from Lemke's active set
 }
 
-/// A cold contact solve's LCP, in the shape of case 1's fifth step: 29 nodes on a corner at 0.74-0.82 L and
-/// 15 on a wall at 0.95-1.0 L of a cantilever, the wall's normal at `angle` to the corner's, all starting
-/// unloaded and penetrating most near the corner, and three free unknowns. The gaps' compliance is the
-/// Euler-Bernoulli cantilever's, min(s_i, s_j)^2 (3 max - min) / 6 times n_i . n_j: symmetric, positive
-/// definite and ill-conditioned, as neighbouring nodes respond nearly alike. A skew part (friction makes the
-/// linearisation unsymmetric) and the free unknowns' skew coupling keep the symmetric part positive
-/// definite, so M is a P-matrix and the problem has one solution.
+/// A cold contact solve's LCP, in the shape of case 1's fifth step: `p` nodes, the first `corner` of them on
+/// a corner at 0.74-0.82 L of a cantilever and the others on a wall at 0.95-1.0 L whose normal is at
+/// `angle` to the corner's, all starting unloaded and penetrating most near the corner, and three free
+/// unknowns. The gaps' compliance is the Euler-Bernoulli cantilever's, min(s_i, s_j)^2 (3 max - min) / 6
+/// times n_i . n_j: symmetric, positive definite and ill-conditioned, as neighbouring nodes respond nearly
+/// alike. A skew part (friction makes the linearisation unsymmetric) and the free unknowns' skew coupling
+/// keep the symmetric part positive definite, so M is a P-matrix and the problem has one solution.
 struct ColdContactProblem {
   Eigen::MatrixXd M;
   Eigen::VectorXd q, a;
-  static constexpr int f = 3, p = 44;
+  static constexpr int f = 3;
 };
-ColdContactProblem coldContactProblem(std::mt19937& rng) {
+ColdContactProblem coldContactProblem(int p, int corner, std::mt19937& rng) {
   std::normal_distribution<double> n(0.0, 1.0);
   std::uniform_real_distribution<double> u(0.0, 1.0);
-  const int f = ColdContactProblem::f, p = ColdContactProblem::p, k = f + p;
+  const int f = ColdContactProblem::f, k = f + p;
   const double angle = 3.0 * u(rng), skew = 0.3 * u(rng), depth = u(rng);
   Eigen::VectorXd s(p);
   Eigen::MatrixXd normal(p, 2);
   for (int i = 0; i < p; ++i) {
-    const bool wall = i >= 29;
-    s[i] = wall ? 0.95 + 0.05 * (i - 29) / 15.0 : 0.74 + 0.08 * i / 29.0;
+    const bool wall = i >= corner;
+    s[i] = wall ? 0.95 + 0.05 * (i - corner) / (p - corner) : 0.74 + 0.08 * i / corner;
     normal.row(i) << (wall ? std::cos(angle) : 1.0), (wall ? std::sin(angle) : 0.0);
   }
   ColdContactProblem c;
@@ -141,21 +141,32 @@ ColdContactProblem coldContactProblem(std::mt19937& rng) {
   return c;
 }
 
-TEST(MixedComplementarity, SolvesColdContactProblemsWherePivotingAllAtOnceFails) {
-  // Flipping every violated pair at once cycles on some of these problems (as in three iterations of case
-  // 1's cold fifth step); from there Lemke's method finds the active set, which ends for P-matrices. Every
-  // problem is solved.
+/// Solves 100 such problems; returns how many started from Lemke's active set.
+int solveColdContactProblems(int p, int corner) {
   std::mt19937 rng(5);
   int lemke = 0;
   for (int trial = 0; trial < 100; ++trial) {
-    const ColdContactProblem c = coldContactProblem(rng);
+    const ColdContactProblem c = coldContactProblem(p, corner, rng);
     const MixedComplementarityStep step = solveMixedComplementarity(c.M, c.q, c.a, c.f);
-    ASSERT_TRUE(step.solved) << "trial " << trial << ", " << step.pivots << " pivots";
-    EXPECT_TRUE(solves(c.M, c.q, c.a, c.f, step.x, 1e-9)) << "trial " << trial;
+    EXPECT_TRUE(step.solved) << "p = " << p << ", trial " << trial << ", " << step.pivots << " pivots";
+    if (step.solved) {
+      EXPECT_TRUE(solves(c.M, c.q, c.a, c.f, step.x, 1e-9)) << "p = " << p << ", trial " << trial;
+    }
     lemke += step.lemke;
   }
-  std::printf("  100 of 100 solved, %d of them from Lemke's active set\n", lemke);
-  EXPECT_GT(lemke, 10);  // the problems do exercise it
+  return lemke;
+}
+
+TEST(MixedComplementarity, SolvesColdContactProblemsWherePivotingAllAtOnceFails) {
+  // Flipping every violated pair at once cycles (or runs out of pivots) on some of these problems, as in
+  // three iterations of case 1's cold fifth step: of twelve pairs, in 17 of 100 here. From there Lemke's
+  // method finds the active set (it ends for P-matrices). Problems of 44 pairs (the fifth step's) start from
+  // it at once; flipping all at once, 81 of 100 of them cycled or ran out of pivots. Every problem is solved.
+  const int small = solveColdContactProblems(12, 8), large = solveColdContactProblems(44, 29);
+  std::printf("  every problem solved; from Lemke's active set: %d of 100 of 12 pairs, %d of 100 of 44\n", small,
+              large);
+  EXPECT_GT(small, 5);  // the small problems do exercise the fallback
+  EXPECT_EQ(large, 100);
 }
 
 TEST(MixedComplementarity, MovesAForceToTheNeighbourInOnePivot) {

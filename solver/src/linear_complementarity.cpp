@@ -37,7 +37,8 @@ std::vector<char> lemkeClosedPairs(const Eigen::MatrixXd& M, const Eigen::Vector
   if (!(qh[r] < 0.0)) return closed;  // w = 0 solves it: every pair open
   // Tableau rows I h - S w - 1 z0 = qh; columns w_0..w_(p-1), h_0..h_(p-1), z0, then the right-hand side.
   const int z0 = 2 * p, rhs = 2 * p + 1;
-  Eigen::MatrixXd T(p, 2 * p + 2);
+  // Row-major: a pivot is p row operations.
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> T(p, 2 * p + 2);
   T.leftCols(p) = -S;
   T.middleCols(p, p).setIdentity();
   T.col(z0).setConstant(-1.0);
@@ -137,12 +138,25 @@ MixedComplementarityStep solveMixedComplementarity(const Eigen::MatrixXd& M, con
     }
     return Pivoting::Stopped;
   };
+  // A large problem (a cold solve's, every penetrating node closed) starts from Lemke's active set: a
+  // Lemke pivot is a rank-one update of its tableau, a pivot above a factorisation, and from a start of
+  // 40-odd closed pairs the pivoting above took 10–16 of them (cold solves of case 1 and case 2 by 1.0
+  // and 1.4 M instructions fewer, session 19; the same results to the digits the drivers print).
+  constexpr int kLemkeFirst = 16;
+  const bool lemke_first = p >= kLemkeFirst;
+  if (lemke_first) {
+    std::vector<char> lemke = lemkeClosedPairs(M, q, a, f);
+    if (!lemke.empty()) {
+      out.lemke = true;
+      closed = std::move(lemke);
+    }
+  }
   Pivoting result = pivoting();
   // Far from a solution (a cold contact solve, 40-odd pairs) flipping every violated pair at once can
   // cycle: case 1's cold fifth step did after 20 pivots over 44 pairs in three of its iterations, and took
   // six 47-column Jacobians instead of three (docs/development-log.md, session 19). Lemke's method finds
   // the active set there; the pivoting above then solves its system, which checks it.
-  if (result == Pivoting::Stopped) {
+  if (result == Pivoting::Stopped && !lemke_first) {
     std::vector<char> lemke = lemkeClosedPairs(M, q, a, f);
     if (!lemke.empty()) {
       out.lemke = true;

@@ -16,16 +16,17 @@ struct MixedComplementarityStep {
   bool solved = false;
   Eigen::VectorXd x;
   int pivots = 0;      ///< active-set changes taken
-  bool lemke = false;  ///< the pivoting cycled, and Lemke's method found the active set it started again from
+  bool lemke = false;  ///< the pivoting started from Lemke's active set (16 pairs or more, or after a cycle)
 };
 
 /// Solves the mixed LCP by primal-dual active-set pivoting (a pair is closed, h = 0, or open, w = 0): each
 /// pivot solves the square linear system of the guessed set, opens the closed pairs whose w came out negative
 /// and closes the open pairs whose h came out negative. Exact, in finitely many pivots, when M's pair block is
 /// a well-conditioned P-matrix near the solution, as a rod pressed against a wall gives. Far from it (a cold
-/// contact solve, 40-odd pairs) flipping every violated pair at once can cycle: then Lemke's complementary
-/// pivoting on the pairs (the free unknowns eliminated; it ends for P-matrices) finds the active set, and
-/// the pivoting starts again from it, which solves its system and checks it. `solved` is false when neither
+/// contact solve, 40-odd pairs) flipping every violated pair at once can cycle. Lemke's complementary
+/// pivoting on the pairs (the free unknowns eliminated; it ends for P-matrices) then finds the active set,
+/// and the pivoting starts again from it, which solves its system and checks it; a problem of 16 pairs or
+/// more starts from Lemke's active set at once. `solved` is false when neither
 /// finds a solution, or the system of a guessed set is singular (the caller then takes another step). The
 /// starting guess closes the pairs with a_j > q_j (the min function's choice of the present iterate).
 MixedComplementarityStep solveMixedComplementarity(const Eigen::MatrixXd& M, const Eigen::VectorXd& q,
