@@ -89,7 +89,7 @@ bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, 
   // first node. A cold contact solve's Jacobian has dozens of node columns, often far along the rod
   // (case 1's fifth step: 44 nodes at s > 0.74 L).
   auto isNode = [&](int c) { return c >= 6 && c < m; };
-  // Up to one chunk's columns (16) take one pass from the base, in the caller's order.
+  // Up to 16 columns (one pass of a single-cable robot) keep the caller's order.
   const bool sorted = mc > kWideJacobianChunk;
   std::vector<int> order, sorted_columns;
   Eigen::MatrixXd sorted_rows;

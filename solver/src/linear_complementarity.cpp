@@ -140,8 +140,8 @@ MixedComplementarityStep solveMixedComplementarity(const Eigen::MatrixXd& M, con
   };
   // A large problem (a cold solve's, every penetrating node closed) starts from Lemke's active set: a
   // Lemke pivot is a rank-one update of its tableau, a pivot above a factorisation, and from a start of
-  // 40-odd closed pairs the pivoting above took 10–16 of them (cold solves of case 1 and case 2 by 1.0
-  // and 1.4 M instructions fewer, session 19; the same results to the digits the drivers print).
+  // 40-odd closed pairs the pivoting above took 10–16 of them (the cold last steps of case 1 and case 2
+  // by 1.3 and 1.5 M instructions fewer, session 19; the same results to the digits the drivers print).
   constexpr int kLemkeFirst = 16;
   const bool lemke_first = p >= kLemkeFirst;
   if (lemke_first) {
