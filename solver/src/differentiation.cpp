@@ -144,15 +144,10 @@ bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, 
     }
     chunk = 0;
     for (int c0 = 0; c0 < mc; ++chunk) {
-      const int left = mc - c0;
-      bool ok = true;
-      if (left > kMid) {
-        ok = pass(wide, pieces, c0, chunk);
-      } else if (left > kSmall) {
-        ok = pass(mid, pieces, c0, chunk);
-      } else {
-        ok = pass(small, pieces, c0, chunk);
-      }
+      const int slots = width(mc - c0);
+      const bool ok = slots == kWide  ? pass(wide, pieces, c0, chunk)
+                      : slots == kMid ? pass(mid, pieces, c0, chunk)
+                                      : pass(small, pieces, c0, chunk);
       if (!ok) return false;
     }
     return true;

@@ -54,8 +54,7 @@ std::vector<char> lemkeClosedPairs(const Eigen::MatrixXd& M, const Eigen::Vector
     return left;
   };
   const double tol = 1e-12 * std::max(1.0, S.lpNorm<Eigen::Infinity>());
-  int entering = pivot(r, z0);  // z0 in, h_r out: its complement w_r enters next
-  entering = entering - p;
+  int entering = pivot(r, z0) - p;  // z0 in, h_r out: its complement w_r enters next
   for (int step = 0; step < 10 * p + 10; ++step) {
     int row = -1;
     double best = 0.0;
@@ -142,28 +141,22 @@ MixedComplementarityStep solveMixedComplementarity(const Eigen::MatrixXd& M, con
   // Lemke pivot is a rank-one update of its tableau, a pivot above a factorisation, and from a start of
   // 40-odd closed pairs the pivoting above took 10–16 of them (the cold last steps of case 1 and case 2
   // by 1.3 and 1.5 M instructions fewer, session 19; the same results to the digits the drivers print).
+  auto startFromLemke = [&]() {
+    std::vector<char> lemke = lemkeClosedPairs(M, q, a, f);
+    if (lemke.empty()) return false;
+    out.lemke = true;
+    closed = std::move(lemke);
+    return true;
+  };
   constexpr int kLemkeFirst = 16;
   const bool lemke_first = p >= kLemkeFirst;
-  if (lemke_first) {
-    std::vector<char> lemke = lemkeClosedPairs(M, q, a, f);
-    if (!lemke.empty()) {
-      out.lemke = true;
-      closed = std::move(lemke);
-    }
-  }
+  if (lemke_first) startFromLemke();
   Pivoting result = pivoting();
   // Far from a solution (a cold contact solve, 40-odd pairs) flipping every violated pair at once can
   // cycle: case 1's cold fifth step did after 20 pivots over 44 pairs in three of its iterations, and took
   // six 47-column Jacobians instead of three (docs/development-log.md, session 19). Lemke's method finds
   // the active set there; the pivoting above then solves its system, which checks it.
-  if (result == Pivoting::Stopped && !lemke_first) {
-    std::vector<char> lemke = lemkeClosedPairs(M, q, a, f);
-    if (!lemke.empty()) {
-      out.lemke = true;
-      closed = std::move(lemke);
-      result = pivoting();
-    }
-  }
+  if (result == Pivoting::Stopped && !lemke_first && startFromLemke()) result = pivoting();
   out.solved = result == Pivoting::Solved && out.x.allFinite();
   return out;
 }

@@ -254,10 +254,10 @@ class ShootingPass {
       cp.taken = true;
       cp.cursor = cursor;
       cp.portion = current_portion_;
-      valuesOf(st, cp.state);
+      stateValues(st, cp.state);
       cp.opens.resize(opens.size());
       for (std::size_t k = 0; k < opens.size(); ++k)
-        cp.opens[k] = {opens[k].cable, opens[k].guide, valuesOf(opens[k].t_in), opens[k].tension_in.a};
+        cp.opens[k] = {opens[k].cable, opens[k].guide, values(opens[k].t_in), opens[k].tension_in.a};
       cp.directions = out_.directions;
       cp.tensions = out_.tensions;
       cp.piece_residual = out_.piece_residual;
@@ -289,11 +289,11 @@ class ShootingPass {
     out_.piece_residual = cp.piece_residual;
     piece_change_ = cp.piece_change;
   }
-  static Vec3 valuesOf(const Vec3T<J>& x) { return {x[0].a, x[1].a, x[2].a}; }
-  static void valuesOf(const RodState<J>& st, RodState<double>& v) {
-    v.p = valuesOf(st.p);
-    v.E = valuesOf(st.E);
-    v.M = valuesOf(st.M);
+  /// The value parts of a state (PassCheckpoint).
+  static void stateValues(const RodState<J>& st, RodState<double>& v) {
+    v.p = values(st.p);
+    v.E = values(st.E);
+    v.M = values(st.M);
     v.q = QuatT<double>(st.q[0].a, st.q[1].a, st.q[2].a, st.q[3].a);
     for (int i = 0; i < 3; ++i)
       for (int j = 0; j < 3; ++j) v.R(i, j) = st.R(i, j).a;
@@ -304,8 +304,8 @@ class ShootingPass {
       d.active = r.active;
       d.continuous = r.continuous;
       d.guide = r.guide;
-      d.from = valuesOf(r.from);
-      d.dir = valuesOf(r.dir);
+      d.from = values(r.from);
+      d.dir = values(r.dir);
       for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j) d.frame(i, j) = r.frame(i, j).a;
       d.tension = r.tension.a;
