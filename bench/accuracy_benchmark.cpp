@@ -5,9 +5,10 @@
 // the mean metrics per scene over the seeds and writes them to OUTDIR/accuracy.json.
 //
 //   build/bench/accuracy_benchmark [--seeds 20] [--first-seed 1] [--sequential] [--stiffness-scale 0.9]
-//                                  [-o out/accuracy] [SCENE ...]
+//                                  [--blocks DIR] [-o out/accuracy] [SCENE ...]
 //
 // SCENE is case1, case2 or exp1 (default: all three). Every run's files stay in OUTDIR/SCENE/seedK/.
+// --blocks names another directory of estimation blocks (SCENE.estimation.yaml), to study other priors.
 // --stiffness-scale sets the truth's scale (the benchmark's is 0.9; 1.1 is the other "10 % off nominal",
 // under which case 1 also reaches the wall: docs/estimation.md).
 #include <cstdio>
@@ -115,6 +116,7 @@ int main(int argc, char** argv) {
   double stiffness_scale = 0.9;
   bool joint = true;
   std::string out = "out/accuracy";
+  std::string blocks = std::string(CONTACTROD_SOURCE_DIR) + "/bench/accuracy";
   std::vector<std::string> names;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -123,25 +125,27 @@ int main(int argc, char** argv) {
     else if (a == "--sequential") joint = false;
     else if (a == "--stiffness-scale" && i + 1 < argc) stiffness_scale = std::atof(argv[++i]);
     else if ((a == "-o" || a == "--out") && i + 1 < argc) out = argv[++i];
+    else if (a == "--blocks" && i + 1 < argc) blocks = argv[++i];
     else if (a == "case1" || a == "case2" || a == "exp1") names.push_back(a);
     else {
       std::fprintf(stderr,
                    "usage: accuracy_benchmark [--seeds N] [--first-seed K] [--sequential] [--stiffness-scale K] "
-                   "[-o DIR] [case1|case2|exp1 ...]\n");
+                   "[--blocks DIR] [-o DIR] [case1|case2|exp1 ...]\n");
       return 2;
     }
   }
   if (seeds < 1 || first_seed < 1 || !(stiffness_scale > 0.0)) return 2;
   if (names.empty()) names = {"case1", "case2", "exp1"};
   const std::string src = CONTACTROD_SOURCE_DIR;
-  const std::vector<Case> all = {{"case1", src + "/scenes/case1_point_plane.yaml", src + "/bench/accuracy/case1.estimation.yaml"},
-                                 {"case2", src + "/scenes/case2_curved_plane.yaml", src + "/bench/accuracy/case2.estimation.yaml"},
-                                 {"exp1", src + "/scenes/exp1_point_loads.yaml", src + "/bench/accuracy/exp1.estimation.yaml"}};
+  const std::vector<Case> all = {{"case1", src + "/scenes/case1_point_plane.yaml", blocks + "/case1.estimation.yaml"},
+                                 {"case2", src + "/scenes/case2_curved_plane.yaml", blocks + "/case2.estimation.yaml"},
+                                 {"exp1", src + "/scenes/exp1_point_loads.yaml", blocks + "/exp1.estimation.yaml"}};
   nlohmann::json doc = {{"format", "contactrod-accuracy"},
                         {"truth", {{"friction", 0.05}, {"stiffness_scale", stiffness_scale}, {"tip_noise", 1e-4}}},
                         {"seeds", seeds},
                         {"first_seed", first_seed},
                         {"joint", joint},
+                        {"blocks", blocks},
                         {"scenes", nlohmann::json::array()}};
   std::printf("%-6s %5s %6s %9s %10s %14s %14s %14s %16s %12s\n", "scene", "seeds", "steps", "converged", "ill-posed",
               "shape mean mm", "force mean mN", "force sigma mN", "location mean mm", "time/step s");

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <optional>
 
 #include "contactrod/scenes/scene.hpp"
 #include "contactrod/solver/estimator.hpp"
@@ -521,6 +522,103 @@ namespace {
 // stiffness scale are shared by every step, the tensions measured at their true values and trusted (tension
 // and stiffness scale are one direction for the shape, so the tension's sigma sets how well the stiffness
 // scale can be known: with 0.05 N its prior would pull it 1.3e-3 towards 1).
+// The reported 1-sigma is the width of the objective (issue 4 item 3: honest about uncertainty). Near its
+// minimum the objective chi^2 (tips and priors, twice Ceres's cost) of a Gaussian posterior rises by 1 when
+// one quantity is held one marginal sigma away from its estimate and every other is estimated anew: the
+// profile of chi^2 (Press et al., Numerical Recipes, 3rd ed., 15.6.5). Checked on a joint estimate of
+// three free-space steps with noisy tips, for both sequence constants and for one step's own tension; the
+// mean of the two sides cancels the profile's cubic term. Measured: friction 1.014 / 0.835, stiffness
+// scale 0.931 / 0.967, tension 1.004 / 0.972. The Gauss-Newton covariance (J^T J)^-1 leaves out the
+// residuals' curvature, which with noisy tips makes the sigmas of the constants a few per cent narrow; a
+// covariance scaled by the cost's factor 1/2 would read 0.5 or 2, one without the priors more than 1.
+TEST(EstimationUncertainty, JointSigmasAreTheWidthOfTheChiSquareProfile) {
+  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  const ForwardSolver truth_solver(robot);
+  const double tip_sigma = 1e-4, tension_sigma = 0.05;
+  const std::vector<double> tensions = {1.5, 2.2, 2.9};
+  const Vec3 noise[3] = {{0.8e-4, -0.4e-4, -0.6e-4}, {-0.5e-4, 0.7e-4, 0.9e-4}, {1.1e-4, 0.2e-4, -0.3e-4}};
+  std::vector<StepMeasurement> measured;
+  for (std::size_t i = 0; i < tensions.size(); ++i) {
+    LoadCase lc;
+    lc.tensions = {tensions[i]};
+    lc.friction = 0.05;
+    lc.stiffness_scale = 0.9;
+    const Solution sol = truth_solver.solve(lc);
+    ASSERT_TRUE(sol.converged()) << sol.message;
+    StepMeasurement m;
+    m.loads.tensions = {tensions[i]};
+    m.tension_sigma = {tension_sigma};
+    m.tip = sol.tip().position + noise[i];
+    m.tip_sigma = tip_sigma;
+    measured.push_back(m);
+  }
+  const Prior friction{0.15, 0.1, 0.0, 0.9}, stiffness{1.0, 0.1, 0.2, 5.0};
+  auto sq = [](double x) { return x * x; };
+  // chi^2 of an estimate under the full objective's priors, whichever quantities it held fixed.
+  auto chiSquare = [&](const std::vector<StepEstimate>& est) {
+    double c = sq((*est[0].loads.friction - friction.mean) / friction.sigma) +
+               sq((est[0].loads.stiffness_scale - stiffness.mean) / stiffness.sigma);
+    for (std::size_t i = 0; i < est.size(); ++i)
+      c += est[i].tip_residual.squaredNorm() / sq(tip_sigma) +
+           sq((est[i].loads.tensions[0] - measured[i].loads.tensions[0]) / tension_sigma);
+    return c;
+  };
+  // The joint estimate with the friction and the stiffness scale as priors or held at given values.
+  auto estimate = [&](std::optional<double> mu, std::optional<double> kappa, const std::vector<StepMeasurement>& ms) {
+    EstimationSetup setup;
+    setup.joint = true;
+    std::vector<StepMeasurement> held = ms;
+    if (mu) {
+      for (StepMeasurement& m : held) m.loads.friction = *mu;
+    } else {
+      setup.friction = friction;
+    }
+    if (kappa) {
+      for (StepMeasurement& m : held) m.loads.stiffness_scale = *kappa;
+    } else {
+      setup.stiffness_scale = stiffness;
+    }
+    Estimator estimator(robot, {}, {}, {}, setup);
+    std::vector<StepEstimate> est = estimator.sequence(held);
+    for (const StepEstimate& e : est) EXPECT_EQ(e.status, EstimateStatus::Converged) << e.message;
+    return est;
+  };
+  auto sigmaOf = [](const StepEstimate& e, const std::string& name) {
+    for (const EstimatedQuantity& q : e.quantities)
+      if (q.name == name && q.sigma) return *q.sigma;
+    ADD_FAILURE() << "no sigma for " << name;
+    return 0.0;
+  };
+  const std::vector<StepEstimate> best = estimate(std::nullopt, std::nullopt, measured);
+  ASSERT_EQ(best.size(), 3u);
+  const double chi2 = chiSquare(best), mu = *best[0].loads.friction, kappa = best[0].loads.stiffness_scale;
+  const double s_mu = sigmaOf(best[0], "friction"), s_kappa = sigmaOf(best[0], "stiffness_scale");
+  const double tension = best[1].loads.tensions[0], s_tension = sigmaOf(best[1], "tension[0]");
+  std::printf("  estimate: friction %.4f +- %.4f, stiffness scale %.4f +- %.4f, tension[1] %.4f +- %.4f N, "
+              "chi2 %.4f\n", mu, s_mu, kappa, s_kappa, tension, s_tension, chi2);
+  ASSERT_GT(mu - s_mu, friction.lower);  // both sides of the profile inside the bounds
+  double rise[3][2];
+  for (int side = 0; side < 2; ++side) {
+    const double sign = side == 0 ? -1.0 : 1.0;
+    rise[0][side] = chiSquare(estimate(mu + sign * s_mu, std::nullopt, measured)) - chi2;
+    rise[1][side] = chiSquare(estimate(std::nullopt, kappa + sign * s_kappa, measured)) - chi2;
+    // Step 1's tension held at its estimate +- sigma: measured there exactly, its prior term added back.
+    std::vector<StepMeasurement> held = measured;
+    held[1].loads.tensions = {tension + sign * s_tension};
+    held[1].tension_sigma = {0.0};
+    std::vector<StepEstimate> est = estimate(std::nullopt, std::nullopt, held);
+    est[1].loads.tensions = held[1].loads.tensions;
+    rise[2][side] = chiSquare(est) - chi2;
+  }
+  const char* names[3] = {"friction", "stiffness scale", "tension[1]"};
+  for (int q = 0; q < 3; ++q) {
+    std::printf("  %s held at -1 / +1 sigma: chi2 rises by %.4f / %.4f\n", names[q], rise[q][0], rise[q][1]);
+    EXPECT_NEAR(0.5 * (rise[q][0] + rise[q][1]), 1.0, 0.1) << names[q];
+    for (double r : rise[q]) EXPECT_NEAR(r, 1.0, 0.25) << names[q];
+  }
+}
+
 TEST(EstimationSequence, JointEstimateRecoversTheSequenceConstants) {
   const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc.yaml");
   const Robot robot = Robot::build(scene.robot);
