@@ -19,6 +19,7 @@ struct SynthArgs {
   std::vector<std::string> truths;
   std::string estimation;
   double tip_noise = 0.0;
+  double tension_noise = 0.0;
   std::uint64_t seed = 1;
   bool keep_point_loads = false;
   double max_step = 0.0;
@@ -42,6 +43,7 @@ bool parseTruth(const std::string& text, SyntheticTruth& truth) {
 int runSynth(const SynthArgs& args) {
   SyntheticTruth truth;
   truth.tip_noise = args.tip_noise;
+  truth.tension_noise = args.tension_noise;
   truth.seed = args.seed;
   truth.keep_point_loads = args.keep_point_loads;
   for (const std::string& t : args.truths)
@@ -105,7 +107,8 @@ Command addSynthCommand(CLI::App& app) {
       "Write a synthetic ground truth for an estimation study: the forward model of every step of\n"
       "SCENE with the true values given by --true (OUTDIR/truth/result.json, as simulate writes it),\n"
       "and the matching estimation scene OUTDIR/estimate.yaml whose steps carry the true tip plus\n"
-      "Gaussian noise of --tip-noise per axis. The estimation block (priors, free loads) is the\n"
+      "Gaussian noise of --tip-noise per axis, and its measured tensions with the Gaussian noise of\n"
+      "--tension-noise (then also the block's tension_sigma). The estimation block (priors, free loads) is the\n"
       "one of --estimation, else the scene's, else the defaults. When it declares free loads, the steps' point loads are left out of\n"
       "estimate.yaml (the free loads stand for them) unless --keep-point-loads.\n"
       "Then: contactrod estimate OUTDIR/estimate.yaml -o EST; contactrod compare EST/result.json\n"
@@ -120,7 +123,13 @@ Command addSynthCommand(CLI::App& app) {
                   "scene's own");
   cmd->add_option("--tip-noise", args->tip_noise, "Sigma of the tip noise per axis, m (default 0: exact tips)")
       ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--seed", args->seed, "Seed of the noise (default 1); the same seed gives the same tips");
+  cmd->add_option("--tension-noise", args->tension_noise,
+                  "Sigma of the noise of each measured tension, N (default 0: the true tensions); it becomes\n"
+                  "the estimation block's tension_sigma")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--seed", args->seed,
+                  "Seed of the noise (default 1); the same seed gives the same tips, with or without\n"
+                  "tension noise");
   cmd->add_flag("--keep-point-loads", args->keep_point_loads,
                 "Keep the steps' point loads in estimate.yaml as known loads");
   cmd->add_option("--max-step", args->max_step, "Integration step of the softest portion, m (as simulate)")

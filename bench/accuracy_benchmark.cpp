@@ -5,10 +5,12 @@
 // the mean metrics per scene over the seeds and writes them to OUTDIR/accuracy.json.
 //
 //   build/bench/accuracy_benchmark [--seeds 20] [--first-seed 1] [--sequential] [--stiffness-scale 0.9]
-//                                  [--blocks DIR] [-o out/accuracy] [SCENE ...]
+//                                  [--tension-noise 0] [--blocks DIR] [-o out/accuracy] [SCENE ...]
 //
 // SCENE is case1, case2 or exp1 (default: all three). Every run's files stay in OUTDIR/SCENE/seedK/.
 // --blocks names another directory of estimation blocks (SCENE.estimation.yaml), to study other priors.
+// --tension-noise adds Gaussian noise of that sigma (N) to the measured tensions and makes it their
+// tension_sigma (the benchmark's tensions are exact: issue 4 item 5 names tip noise only).
 // --stiffness-scale sets the truth's scale (the benchmark's is 0.9; 1.1 is the other "10 % off nominal",
 // under which case 1 also reaches the wall: docs/estimation.md).
 #include <cstdio>
@@ -46,13 +48,14 @@ std::vector<const WallConstraint*> pointers(const std::vector<std::unique_ptr<Wa
 }
 
 /// One scene over all seeds.
-Tally runCase(const Case& c, int first_seed, int seeds, bool joint, double stiffness_scale,
+Tally runCase(const Case& c, int first_seed, int seeds, bool joint, double stiffness_scale, double tension_noise,
               const std::string& out_dir) {
   Tally t;
   SyntheticTruth truth;
   truth.friction = 0.05;
   truth.stiffness_scale = stiffness_scale;
   truth.tip_noise = 1e-4;
+  truth.tension_noise = tension_noise;
   const Scene scene = loadSceneWithEstimation(c.scene, c.block);
   const Robot robot = Robot::build(scene.robot);
   const auto walls = makeConstraints(scene.environment);
@@ -113,7 +116,7 @@ Tally runCase(const Case& c, int first_seed, int seeds, bool joint, double stiff
 
 int main(int argc, char** argv) {
   int seeds = 20, first_seed = 1;
-  double stiffness_scale = 0.9;
+  double stiffness_scale = 0.9, tension_noise = 0.0;
   bool joint = true;
   std::string out = "out/accuracy";
   std::string blocks = std::string(CONTACTROD_SOURCE_DIR) + "/bench/accuracy";
@@ -126,22 +129,23 @@ int main(int argc, char** argv) {
     else if (a == "--stiffness-scale" && i + 1 < argc) stiffness_scale = std::atof(argv[++i]);
     else if ((a == "-o" || a == "--out") && i + 1 < argc) out = argv[++i];
     else if (a == "--blocks" && i + 1 < argc) blocks = argv[++i];
+    else if (a == "--tension-noise" && i + 1 < argc) tension_noise = std::atof(argv[++i]);
     else if (a == "case1" || a == "case2" || a == "exp1") names.push_back(a);
     else {
       std::fprintf(stderr,
                    "usage: accuracy_benchmark [--seeds N] [--first-seed K] [--sequential] [--stiffness-scale K] "
-                   "[--blocks DIR] [-o DIR] [case1|case2|exp1 ...]\n");
+                   "[--tension-noise SIGMA] [--blocks DIR] [-o DIR] [case1|case2|exp1 ...]\n");
       return 2;
     }
   }
-  if (seeds < 1 || first_seed < 1 || !(stiffness_scale > 0.0)) return 2;
+  if (seeds < 1 || first_seed < 1 || !(stiffness_scale > 0.0) || !(tension_noise >= 0.0)) return 2;
   if (names.empty()) names = {"case1", "case2", "exp1"};
   const std::string src = CONTACTROD_SOURCE_DIR;
   const std::vector<Case> all = {{"case1", src + "/scenes/case1_point_plane.yaml", blocks + "/case1.estimation.yaml"},
                                  {"case2", src + "/scenes/case2_curved_plane.yaml", blocks + "/case2.estimation.yaml"},
                                  {"exp1", src + "/scenes/exp1_point_loads.yaml", blocks + "/exp1.estimation.yaml"}};
   nlohmann::json doc = {{"format", "contactrod-accuracy"},
-                        {"truth", {{"friction", 0.05}, {"stiffness_scale", stiffness_scale}, {"tip_noise", 1e-4}}},
+                        {"truth", {{"friction", 0.05}, {"stiffness_scale", stiffness_scale}, {"tip_noise", 1e-4}, {"tension_noise", tension_noise}}},
                         {"seeds", seeds},
                         {"first_seed", first_seed},
                         {"joint", joint},
@@ -152,7 +156,7 @@ int main(int argc, char** argv) {
   try {
     for (const Case& c : all) {
       if (std::find(names.begin(), names.end(), c.name) == names.end()) continue;
-      const Tally t = runCase(c, first_seed, seeds, joint, stiffness_scale, out);
+      const Tally t = runCase(c, first_seed, seeds, joint, stiffness_scale, tension_noise, out);
       const double shape = t.shape / t.runs, force = t.with_force ? t.force / t.with_force : 0.0,
                    location = t.with_location ? t.location / t.with_location : 0.0,
                    force_sigma = t.with_sigma ? t.force_sigma / t.with_sigma : 0.0;

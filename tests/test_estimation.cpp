@@ -4,10 +4,12 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <optional>
 
 #include "contactrod/scenes/scene.hpp"
+#include "contactrod/scenes/synthetic.hpp"
 #include "contactrod/solver/estimator.hpp"
 #include "contactrod/solver/tip_measurement.hpp"
 #include "../solver/src/estimator_detail.hpp"  // the convergence tests of the estimate
@@ -616,6 +618,52 @@ TEST(EstimationUncertainty, JointSigmasAreTheWidthOfTheChiSquareProfile) {
     std::printf("  %s held at -1 / +1 sigma: chi2 rises by %.4f / %.4f\n", names[q], rise[q][0], rise[q][1]);
     EXPECT_NEAR(0.5 * (rise[q][0] + rise[q][1]), 1.0, 0.1) << names[q];
     for (double r : rise[q]) EXPECT_NEAR(r, 1.0, 0.25) << names[q];
+  }
+}
+
+// Synthetic measured tensions (`synth --tension-noise`): Gaussian with the given sigma, drawn from a stream
+// of their own, so that a seed's tips are the same with or without them, and their sigma becomes the
+// estimation block's tension_sigma.
+TEST(Synthetic, NoisyTensionsHaveTheirSigmaAndLeaveTheTipsAlone) {
+  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
+  const double sigma = 0.02;
+  double sum = 0.0, sum2 = 0.0;
+  int count = 0;
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    const std::vector<std::vector<double>> measured = noisyTensions(scene, sigma, seed);
+    ASSERT_EQ(measured.size(), scene.steps.size());
+    EXPECT_EQ(measured, noisyTensions(scene, sigma, seed));  // deterministic
+    for (std::size_t i = 0; i < measured.size(); ++i) {
+      const double e = measured[i][0] - scene.steps[i].tensions[0];
+      EXPECT_NE(e, 0.0);
+      sum += e;
+      sum2 += e * e;
+      ++count;
+    }
+  }
+  const double mean = sum / count, sd = std::sqrt(sum2 / count - mean * mean);
+  std::printf("  %d draws: mean %.4f N, sd %.4f N (sigma %.4f N)\n", count, mean, sd, sigma);
+  EXPECT_LT(std::abs(mean), 4.0 * sigma / std::sqrt(count));
+  EXPECT_NEAR(sd, sigma, 0.2 * sigma);  // 160 draws: the sd of a sample sd is 5.6 %
+  EXPECT_EQ(noisyTensions(scene, 0.0, 3)[2], scene.steps[2].tensions);
+
+  std::vector<Vec3> tips;
+  for (std::size_t i = 0; i < scene.steps.size(); ++i) tips.push_back(Vec3(4e-3, 0.0, 22e-3 + 1e-4 * static_cast<double>(i)));
+  SyntheticTruth exact, noisy;
+  exact.tip_noise = noisy.tip_noise = 1e-4;
+  exact.seed = noisy.seed = 5;
+  noisy.tension_noise = sigma;
+  const std::vector<Vec3> measured_tips = noisyTips(tips, 1e-4, 5);
+  const Scene a = parseScene(estimationSceneYaml(scene, measured_tips, exact), "exact.yaml");
+  const Scene b = parseScene(estimationSceneYaml(scene, measured_tips, noisy), "noisy.yaml");
+  const std::vector<std::vector<double>> drawn = noisyTensions(scene, sigma, 5);
+  ASSERT_TRUE(a.estimation && b.estimation);
+  EXPECT_EQ(b.estimation->tension_sigma, sigma);
+  EXPECT_NE(a.estimation->tension_sigma, sigma);
+  for (std::size_t i = 0; i < scene.steps.size(); ++i) {
+    EXPECT_EQ(*a.steps[i].tip, *b.steps[i].tip);
+    EXPECT_EQ(a.steps[i].tensions, scene.steps[i].tensions);
+    EXPECT_EQ(b.steps[i].tensions, drawn[i]);
   }
 }
 

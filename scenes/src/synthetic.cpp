@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -62,6 +63,20 @@ std::vector<Vec3> noisyTips(const std::vector<Vec3>& truth, double sigma, std::u
   return out;
 }
 
+std::vector<std::vector<double>> noisyTensions(const Scene& scene, double sigma, std::uint64_t seed) {
+  // Its own stream: the tips' draws (noisyTips, seeded with `seed` alone) stay as they were.
+  constexpr std::uint64_t kTensionStream = 0x74656e73696f6e00ULL;  // "tension"
+  std::mt19937_64 engine(seed ^ kTensionStream);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  std::vector<std::vector<double>> out;
+  for (const StepDescription& st : scene.steps) {
+    out.push_back(st.tensions);
+    if (sigma > 0.0)
+      for (double& t : out.back()) t = std::max(0.0, t + sigma * normal(engine));
+  }
+  return out;
+}
+
 namespace {
 
 YAML::Node sequence(const Eigen::Ref<const Eigen::VectorXd>& v) {
@@ -71,11 +86,11 @@ YAML::Node sequence(const Eigen::Ref<const Eigen::VectorXd>& v) {
   return n;
 }
 
-YAML::Node stepNode(const StepDescription& st, const Vec3& tip, bool keep_loads) {
+YAML::Node stepNode(const StepDescription& st, const std::vector<double>& tensions, const Vec3& tip, bool keep_loads) {
   YAML::Node n;
   n["label"] = st.label;
   YAML::Node t(YAML::NodeType::Sequence);
-  for (double x : st.tensions) t.push_back(x);
+  for (double x : tensions) t.push_back(x);
   t.SetStyle(YAML::EmitterStyle::Flow);
   n["tension"] = t;
   if (st.insertion != 0.0) n["insertion"] = st.insertion;
@@ -107,10 +122,13 @@ std::string estimationSceneYaml(const Scene& scene, const std::vector<Vec3>& tip
   const bool keep_loads = truth.keep_point_loads || !free_loads;
   // Known loads that free loads stand for leave the scene defaults too.
   if (!keep_loads && root["loads"] && root["loads"]["point_loads"]) root["loads"].remove("point_loads");
+  const std::vector<std::vector<double>> tensions = noisyTensions(scene, truth.tension_noise, truth.seed);
   YAML::Node steps(YAML::NodeType::Sequence);
-  for (std::size_t i = 0; i < scene.steps.size(); ++i) steps.push_back(stepNode(scene.steps[i], tips[i], keep_loads));
+  for (std::size_t i = 0; i < scene.steps.size(); ++i)
+    steps.push_back(stepNode(scene.steps[i], tensions[i], tips[i], keep_loads));
   root["steps"] = steps;
   if (!root["estimation"]) root["estimation"] = YAML::Node(YAML::NodeType::Map);
+  if (truth.tension_noise > 0.0) root["estimation"]["tension_sigma"] = truth.tension_noise;
   if (truth.tip_noise > 0.0) {
     root["estimation"]["tip_sigma"] = truth.tip_noise;
   } else if (!root["estimation"]["tip_sigma"]) {
@@ -132,7 +150,9 @@ std::string estimationSceneYaml(const Scene& scene, const std::vector<Vec3>& tip
   text << "# Estimation scene written by contactrod synth from " << scene.source_path << "\n"
        << "# truth: friction " << (truth.friction ? std::to_string(*truth.friction) : std::string("as the scene"))
        << ", stiffness_scale " << (truth.stiffness_scale ? std::to_string(*truth.stiffness_scale) : std::string("1"))
-       << "; tip noise sigma " << truth.tip_noise << " m per axis, seed " << truth.seed << "\n"
+       << "; tip noise sigma " << truth.tip_noise << " m per axis"
+       << (truth.tension_noise > 0.0 ? ", tension noise sigma " + std::to_string(truth.tension_noise) + " N" : std::string())
+       << ", seed " << truth.seed << "\n"
        << (keep_loads ? "" : "# the steps' point loads are left to the free loads of the estimation block\n")
        << out.c_str() << "\n";
   return text.str();

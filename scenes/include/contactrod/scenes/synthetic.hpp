@@ -1,7 +1,7 @@
 #pragma once
 // Synthetic truth for estimation studies (`contactrod synth`, MODEL.md §8): the forward model of a scene
 // with "true" values of its uncertain quantities, and the matching estimation scene whose steps carry the
-// true tips plus Gaussian noise.
+// true tips (and, if asked, the true tensions) plus Gaussian noise.
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -15,6 +15,7 @@ struct SyntheticTruth {
   std::optional<double> friction;         ///< true friction coefficient of every cable (empty: the scene's)
   std::optional<double> stiffness_scale;  ///< true stiffness scale (empty: 1)
   double tip_noise = 0.0;                 ///< sigma of the Gaussian tip noise per axis, m
+  double tension_noise = 0.0;             ///< sigma of the Gaussian noise of each measured tension, N
   std::uint64_t seed = 1;
   /// Keep the steps' point loads in the estimation scene as known loads. By default they are dropped when
   /// the estimation block declares free loads: those stand for them.
@@ -32,8 +33,15 @@ std::vector<LoadCase> trueLoadCases(const Scene& scene, const SyntheticTruth& tr
 /// seed gives the same tips).
 std::vector<Vec3> noisyTips(const std::vector<Vec3>& truth, double sigma, std::uint64_t seed);
 
+/// The steps' tensions as a sensor with Gaussian noise N(0, sigma^2) per cable measures them (clamped at 0),
+/// from a Mersenne Twister of its own (seeded with `seed` and a fixed tag), so that the tips of a seed are
+/// the same with or without tension noise.
+std::vector<std::vector<double>> noisyTensions(const Scene& scene, double sigma, std::uint64_t seed);
+
 /// The estimation scene (YAML text): the scene file `scene.source_path` with explicit steps that carry the
-/// measured tips and tip_sigma = the noise sigma (or, without noise, the estimation block's or 0.1 mm), an
+/// measured tips and tip_sigma = the noise sigma (or, without noise, the estimation block's or 0.1 mm), the
+/// tensions of noisyTensions() with tension_sigma = truth.tension_noise when that is positive (else the true
+/// tensions and the block's tension_sigma), an
 /// estimation block (the scene's, or the defaults), mesh files as absolute paths, and a header comment that
 /// records the truth. Throws SceneError when the scene file cannot be read again.
 /// `block_path`, when not empty, supplies the estimation block as in loadSceneWithEstimation().
