@@ -622,10 +622,11 @@ TEST(EstimationUncertainty, JointSigmasAreTheWidthOfTheChiSquareProfile) {
 }
 
 // Synthetic measured tensions (`synth --tension-noise`): Gaussian with the given sigma, drawn from a stream
-// of their own, so that a seed's tips are the same with or without them, and their sigma becomes the
-// estimation block's tension_sigma.
+// of their own, so that a seed's tips are the same with or without them; their sigma becomes the
+// estimation block's tension_sigma, and every step keeps the true path's hysteresis branch (a noisy
+// tension that falls would otherwise make a held step unloading).
 TEST(Synthetic, NoisyTensionsHaveTheirSigmaAndLeaveTheTipsAlone) {
-  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc_wall.yaml");
+  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/case1_point_plane.yaml");  // 4.2 N held from step 2
   const double sigma = 0.02;
   double sum = 0.0, sum2 = 0.0;
   int count = 0;
@@ -644,7 +645,7 @@ TEST(Synthetic, NoisyTensionsHaveTheirSigmaAndLeaveTheTipsAlone) {
   const double mean = sum / count, sd = std::sqrt(sum2 / count - mean * mean);
   std::printf("  %d draws: mean %.4f N, sd %.4f N (sigma %.4f N)\n", count, mean, sd, sigma);
   EXPECT_LT(std::abs(mean), 4.0 * sigma / std::sqrt(count));
-  EXPECT_NEAR(sd, sigma, 0.2 * sigma);  // 160 draws: the sd of a sample sd is 5.6 %
+  EXPECT_NEAR(sd, sigma, 0.2 * sigma);  // 140 draws: the sd of a sample sd is 6 %
   EXPECT_EQ(noisyTensions(scene, 0.0, 3)[2], scene.steps[2].tensions);
 
   std::vector<Vec3> tips;
@@ -657,6 +658,12 @@ TEST(Synthetic, NoisyTensionsHaveTheirSigmaAndLeaveTheTipsAlone) {
   const Scene a = parseScene(estimationSceneYaml(scene, measured_tips, exact), "exact.yaml");
   const Scene b = parseScene(estimationSceneYaml(scene, measured_tips, noisy), "noisy.yaml");
   const std::vector<std::vector<double>> drawn = noisyTensions(scene, sigma, 5);
+  const std::vector<LoadCase> true_cases = loadCases(scene), cases = loadCases(b);
+  ASSERT_EQ(cases.size(), true_cases.size());
+  bool falls = false;  // some measured tension falls where the true one does not
+  for (std::size_t i = 1; i < drawn.size(); ++i)
+    falls = falls || (drawn[i][0] < drawn[i - 1][0] && true_cases[i].branch == Branch::Loading);
+  EXPECT_TRUE(falls);
   ASSERT_TRUE(a.estimation && b.estimation);
   EXPECT_EQ(b.estimation->tension_sigma, sigma);
   EXPECT_NE(a.estimation->tension_sigma, sigma);
@@ -664,6 +671,7 @@ TEST(Synthetic, NoisyTensionsHaveTheirSigmaAndLeaveTheTipsAlone) {
     EXPECT_EQ(*a.steps[i].tip, *b.steps[i].tip);
     EXPECT_EQ(a.steps[i].tensions, scene.steps[i].tensions);
     EXPECT_EQ(b.steps[i].tensions, drawn[i]);
+    EXPECT_EQ(cases[i].branch, true_cases[i].branch) << "step " << i;
   }
 }
 

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <random>
 #include <sstream>
 
@@ -86,7 +87,8 @@ YAML::Node sequence(const Eigen::Ref<const Eigen::VectorXd>& v) {
   return n;
 }
 
-YAML::Node stepNode(const StepDescription& st, const std::vector<double>& tensions, const Vec3& tip, bool keep_loads) {
+YAML::Node stepNode(const StepDescription& st, const std::vector<double>& tensions, const Vec3& tip, bool keep_loads,
+                    std::optional<Branch> branch) {
   YAML::Node n;
   n["label"] = st.label;
   YAML::Node t(YAML::NodeType::Sequence);
@@ -107,7 +109,7 @@ YAML::Node stepNode(const StepDescription& st, const std::vector<double>& tensio
       loads.push_back(l);
     }
   if (st.point_loads || !keep_loads) n["point_loads"] = loads;
-  if (st.branch) n["branch"] = *st.branch == Branch::Loading ? "loading" : "unloading";
+  if (branch) n["branch"] = *branch == Branch::Loading ? "loading" : "unloading";
   n["tip"] = sequence(tip);
   if (st.tip_sigma) n["tip_sigma"] = *st.tip_sigma;
   return n;
@@ -123,9 +125,15 @@ std::string estimationSceneYaml(const Scene& scene, const std::vector<Vec3>& tip
   // Known loads that free loads stand for leave the scene defaults too.
   if (!keep_loads && root["loads"] && root["loads"]["point_loads"]) root["loads"].remove("point_loads");
   const std::vector<std::vector<double>> tensions = noisyTensions(scene, truth.tension_noise, truth.seed);
+  // Noisy tensions do not rise and fall as the true ones do, and a step without a `branch` takes its
+  // hysteresis branch from that (scene-format.md): each step then states the true path's branch, which is
+  // the direction the cable was driven in, a command and not a measurement.
+  const std::vector<LoadCase> cases = loadCases(scene);
   YAML::Node steps(YAML::NodeType::Sequence);
-  for (std::size_t i = 0; i < scene.steps.size(); ++i)
-    steps.push_back(stepNode(scene.steps[i], tensions[i], tips[i], keep_loads));
+  for (std::size_t i = 0; i < scene.steps.size(); ++i) {
+    const std::optional<Branch> branch = truth.tension_noise > 0.0 ? std::optional<Branch>(cases[i].branch) : scene.steps[i].branch;
+    steps.push_back(stepNode(scene.steps[i], tensions[i], tips[i], keep_loads, branch));
+  }
   root["steps"] = steps;
   if (!root["estimation"]) root["estimation"] = YAML::Node(YAML::NodeType::Map);
   if (truth.tension_noise > 0.0) root["estimation"]["tension_sigma"] = truth.tension_noise;

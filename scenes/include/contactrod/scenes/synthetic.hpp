@@ -40,8 +40,9 @@ std::vector<std::vector<double>> noisyTensions(const Scene& scene, double sigma,
 
 /// The estimation scene (YAML text): the scene file `scene.source_path` with explicit steps that carry the
 /// measured tips and tip_sigma = the noise sigma (or, without noise, the estimation block's or 0.1 mm), the
-/// tensions of noisyTensions() with tension_sigma = truth.tension_noise when that is positive (else the true
-/// tensions and the block's tension_sigma), an
+/// tensions of noisyTensions() with tension_sigma = truth.tension_noise and every step's hysteresis branch
+/// as the true tensions give it when that is positive (else the true tensions and the block's
+/// tension_sigma), an
 /// estimation block (the scene's, or the defaults), mesh files as absolute paths, and a header comment that
 /// records the truth. Throws SceneError when the scene file cannot be read again.
 /// `block_path`, when not empty, supplies the estimation block as in loadSceneWithEstimation().
