@@ -39,12 +39,12 @@ std::vector<Vec3> noisyTips(const std::vector<Vec3>& truth, double sigma, std::u
 std::vector<std::vector<double>> noisyTensions(const Scene& scene, double sigma, std::uint64_t seed);
 
 /// The estimation scene (YAML text): the scene file `scene.source_path` with explicit steps that carry the
-/// measured tips and tip_sigma = the noise sigma (or, without noise, the estimation block's or 0.1 mm), the
-/// tensions of noisyTensions() with tension_sigma = truth.tension_noise and every step's hysteresis branch
-/// as the true tensions give it when that is positive (else the true tensions and the block's
-/// tension_sigma), an
+/// measured tips and tip_sigma = the noise sigma (or, without noise, the estimation block's or 0.1 mm), an
 /// estimation block (the scene's, or the defaults), mesh files as absolute paths, and a header comment that
-/// records the truth. Throws SceneError when the scene file cannot be read again.
+/// records the truth. With truth.tension_noise > 0 the steps carry the tensions of noisyTensions(), the
+/// block's tension_sigma is that noise, and every step states the hysteresis branch its true tensions give
+/// (a noisy held tension that reads lower would otherwise make it unloading); else the true tensions.
+/// Throws SceneError when the scene file cannot be read again.
 /// `block_path`, when not empty, supplies the estimation block as in loadSceneWithEstimation().
 std::string estimationSceneYaml(const Scene& scene, const std::vector<Vec3>& measured_tips, const SyntheticTruth& truth,
                                 const std::string& block_path = "");
