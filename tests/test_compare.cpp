@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <map>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -110,6 +111,43 @@ TEST(Compare, ForceOnOnlyOneSideCountsWithoutLocation) {
   EXPECT_EQ(c.comparable_steps, 1);
   EXPECT_NE(comparisonTable(c).find("not compared"), std::string::npos);
   EXPECT_EQ(json::parse(comparisonJson(c, "a", "b"))["overall"]["comparable_steps"], 1);
+}
+
+// The estimate's own sigma (magnitude_std) turns each force error into z = (|F_est| - |F_true|) / sigma, and
+// their rms says whether the sigmas are the errors' spread (docs/metrics.md). A wall without a sigma (null)
+// or with sigma 0 (no contact in the estimate) has no z.
+TEST(Compare, ForceErrorsInUnitsOfTheEstimatesSigma) {
+  const double L = 0.026;
+  auto straight = [](double s) { return Eigen::Vector3d(0.0, 0.0, s); };
+  auto zero = [](double) { return 0.0; };
+  StepSpec truth{grid(L, 10), straight, zero, {{"corner", {0.30, 0.02}}, {"wall", {0.10, 0.026}}, {"roof", {0.05, 0.01}}}};
+  StepSpec est{grid(L, 10), straight, zero, {{"corner", {0.33, 0.02}}, {"wall", {0.06, 0.026}}, {"roof", {0.0, 0.0}}}};
+  const std::string est_path = writeResult("z_est", L, {est, est});
+  json doc = json::parse(std::ifstream(est_path));
+  const std::map<std::string, json> sigma = {{"corner", 0.02}, {"wall", 0.04}, {"roof", 0.0}};
+  for (json& c : doc["steps"][0]["contacts"]) c["magnitude_std"] = sigma.at(c["constraint"].get<std::string>());
+  for (json& c : doc["steps"][1]["contacts"]) c["magnitude_std"] = nullptr;
+  std::ofstream(est_path) << doc.dump();
+  const Comparison c = compareResultFiles(est_path, writeResult("z_truth", L, {truth, truth}));
+  ASSERT_EQ(c.steps.size(), 2u);
+  std::map<std::string, const ContactComparison*> by;
+  for (const ContactComparison& cc : c.steps[0].contacts) by[cc.constraint] = &cc;
+  ASSERT_TRUE(by.at("corner")->magnitude_z && by.at("wall")->magnitude_z);
+  EXPECT_NEAR(*by.at("corner")->magnitude_z, 1.5, 1e-12);
+  EXPECT_NEAR(*by.at("wall")->magnitude_z, -1.0, 1e-12);
+  EXPECT_FALSE(by.at("roof")->magnitude_z);  // sigma 0: no contact in the estimate
+  for (const ContactComparison& cc : c.steps[1].contacts) EXPECT_FALSE(cc.magnitude_z) << cc.constraint;
+  EXPECT_EQ(c.z_compared, 2);
+  ASSERT_TRUE(c.force_z_rms);
+  EXPECT_NEAR(*c.force_z_rms, std::sqrt((1.5 * 1.5 + 1.0) / 2.0), 1e-12);
+  EXPECT_NE(comparisonTable(c).find("+1.50"), std::string::npos);
+  const json out = json::parse(comparisonJson(c, "a", "b"));
+  EXPECT_NEAR(out["overall"]["force_z_rms"].get<double>(), *c.force_z_rms, 1e-15);
+  EXPECT_EQ(out["overall"]["z_compared"], 2);
+  // Without any sigma there is no calibration to report.
+  const Comparison none = compareResultFiles(writeResult("z_none", L, {est}), writeResult("z_truth1", L, {truth}));
+  EXPECT_FALSE(none.force_z_rms);
+  EXPECT_TRUE(json::parse(comparisonJson(none, "a", "b"))["overall"]["force_z_rms"].is_null());
 }
 
 TEST(Compare, BadFilesAreClearErrors) {

@@ -113,6 +113,7 @@ Eigen::Vector3d pointAt(const Centreline& c, double s) {
 struct ContactReading {
   double magnitude = 0.0;
   std::optional<double> location;
+  std::optional<double> magnitude_std;  ///< an estimate's 1-sigma (null or absent: none)
   std::optional<std::pair<double, double>> interval;  ///< a free load's candidate interval (estimates)
 };
 
@@ -127,6 +128,8 @@ std::map<std::string, ContactReading> readContacts(const Reader& r, const json& 
     ContactReading c;
     c.magnitude = r.number(list[i], "magnitude", at);
     if (list[i].contains("location") && !list[i]["location"].is_null()) c.location = r.number(list[i], "location", at);
+    if (list[i].contains("magnitude_std") && !list[i]["magnitude_std"].is_null())
+      c.magnitude_std = r.number(list[i], "magnitude_std", at);
     if (list[i].value("kind", std::string()) == "free_load") {
       const json& iv = r.array(list[i], "interval", at);
       if (iv.size() != 2 || !iv[0].is_number() || !iv[1].is_number()) r.fail(at + "interval", "expected [s_min, s_max]");
@@ -157,7 +160,7 @@ void addTrueLoads(const Reader& r, const json& step, const std::string& where,
       const double ds = c.location ? std::abs(*c.location - s) : 0.5 * (c.interval->second - c.interval->first);
       if (ds < best_ds) best_ds = ds, best = id;
     }
-    if (!best.empty()) truth[best] = ContactReading{std::sqrt(f2), s, std::nullopt};
+    if (!best.empty()) truth[best] = ContactReading{std::sqrt(f2), s, std::nullopt, std::nullopt};
   }
 }
 
@@ -176,7 +179,7 @@ Comparison compareResultFiles(const std::string& estimate_path, const std::strin
     throw ResultReadError("the robots differ in length (" + std::to_string(L_est) + " m and " +
                           std::to_string(L_tru) + " m)");
   Comparison out;
-  double shape_sum = 0.0, force_sum = 0.0, location_sum = 0.0;
+  double shape_sum = 0.0, force_sum = 0.0, location_sum = 0.0, z2_sum = 0.0;
   for (std::size_t i = 0; i < es.size(); ++i) {
     const std::string where = "steps[" + std::to_string(i) + "].";
     StepComparison sc;
@@ -205,13 +208,21 @@ Comparison compareResultFiles(const std::string& estimate_path, const std::strin
       if (!loaded) continue;
       ContactComparison cc;
       cc.constraint = id;
-      if (auto it = ec.find(id); it != ec.end()) cc.magnitude_estimate = it->second.magnitude;
+      if (auto it = ec.find(id); it != ec.end()) {
+        cc.magnitude_estimate = it->second.magnitude;
+        cc.magnitude_std = it->second.magnitude_std;
+      }
       if (auto it = tc.find(id); it != tc.end()) cc.magnitude_truth = it->second.magnitude;
       cc.magnitude_error = std::abs(cc.magnitude_estimate - cc.magnitude_truth);
       if (loaded == 3 && ec.at(id).location && tc.at(id).location)
         cc.location_error = std::abs(*ec.at(id).location - *tc.at(id).location);
       force_sum += cc.magnitude_error;
       ++out.contacts_compared;
+      if (cc.magnitude_std && *cc.magnitude_std > 0.0) {
+        cc.magnitude_z = (cc.magnitude_estimate - cc.magnitude_truth) / *cc.magnitude_std;
+        z2_sum += *cc.magnitude_z * *cc.magnitude_z;
+        ++out.z_compared;
+      }
       if (cc.location_error) {
         location_sum += *cc.location_error;
         ++out.locations_compared;
@@ -227,14 +238,15 @@ Comparison compareResultFiles(const std::string& estimate_path, const std::strin
   if (out.comparable_steps) out.shape_error_mean = shape_sum / out.comparable_steps;
   if (out.contacts_compared) out.force_error_mean = force_sum / out.contacts_compared;
   if (out.locations_compared) out.location_error_mean = location_sum / out.locations_compared;
+  if (out.z_compared) out.force_z_rms = std::sqrt(z2_sum / out.z_compared);
   return out;
 }
 
 std::string comparisonTable(const Comparison& c) {
   std::ostringstream os;
   char line[256];
-  std::snprintf(line, sizeof line, "%5s  %14s  %13s  %-16s  %11s  %11s\n", "step", "shape mean mm", "shape max mm",
-                "contact", "|dF| mN", "|ds| mm");
+  std::snprintf(line, sizeof line, "%5s  %14s  %13s  %-16s  %11s  %11s  %8s\n", "step", "shape mean mm", "shape max mm",
+                "contact", "|dF| mN", "|ds| mm", "dF/sigma");
   os << line;
   for (const StepComparison& s : c.steps) {
     if (!s.comparable) {
@@ -250,7 +262,10 @@ std::string comparisonTable(const Comparison& c) {
       if (k > 0) os << std::string(36, ' ');
       char loc[32] = "-";
       if (cc.location_error) std::snprintf(loc, sizeof loc, "%.4f", *cc.location_error * 1e3);
-      std::snprintf(line, sizeof line, "  %-16s  %11.3f  %11s\n", cc.constraint.c_str(), cc.magnitude_error * 1e3, loc);
+      char z[32] = "-";
+      if (cc.magnitude_z) std::snprintf(z, sizeof z, "%+.2f", *cc.magnitude_z);
+      std::snprintf(line, sizeof line, "  %-16s  %11.3f  %11s  %8s\n", cc.constraint.c_str(), cc.magnitude_error * 1e3,
+                    loc, z);
       os << line;
     }
   }
@@ -259,6 +274,13 @@ std::string comparisonTable(const Comparison& c) {
                 c.comparable_steps, c.shape_error_mean * 1e3, c.shape_error_max * 1e3, c.force_error_mean * 1e3,
                 c.contacts_compared, c.location_error_mean * 1e3, c.locations_compared);
   os << line;
+  if (c.force_z_rms) {
+    std::snprintf(line, sizeof line,
+                  "force error over the estimate's own sigma: rms %.3f over %d contacts (1: the sigmas are the "
+                  "errors' spread)\n",
+                  *c.force_z_rms, c.z_compared);
+    os << line;
+  }
   return os.str();
 }
 
@@ -277,7 +299,9 @@ std::string comparisonJson(const Comparison& c, const std::string& estimate_path
                             {"magnitude_estimate", cc.magnitude_estimate},
                             {"magnitude_truth", cc.magnitude_truth},
                             {"magnitude_error", cc.magnitude_error},
-                            {"location_error", cc.location_error ? json(*cc.location_error) : json(nullptr)}});
+                            {"location_error", cc.location_error ? json(*cc.location_error) : json(nullptr)},
+                            {"magnitude_std", cc.magnitude_std ? json(*cc.magnitude_std) : json(nullptr)},
+                            {"magnitude_z", cc.magnitude_z ? json(*cc.magnitude_z) : json(nullptr)}});
       j["contacts"] = contacts;
     }
     steps.push_back(j);
@@ -295,7 +319,9 @@ std::string comparisonJson(const Comparison& c, const std::string& estimate_path
                       {"force_error_mean", c.force_error_mean},
                       {"contacts_compared", c.contacts_compared},
                       {"location_error_mean", c.location_error_mean},
-                      {"locations_compared", c.locations_compared}}}};
+                      {"locations_compared", c.locations_compared},
+                      {"force_z_rms", c.force_z_rms ? json(*c.force_z_rms) : json(nullptr)},
+                      {"z_compared", c.z_compared}}}};
   return doc.dump() + "\n";
 }
 

@@ -1,7 +1,8 @@
 #pragma once
 // The paper's accuracy metrics (MODEL.md §8) between an estimate and a ground truth, both result files
 // (docs/result-format.md): shape error |p_est(s) - p_true(s)| at matched arc lengths (mean and max), force
-// magnitude error ||F_est| - |F_true|| and location error |s_est - s_true| per contact, per step and overall.
+// magnitude error ||F_est| - |F_true|| and location error |s_est - s_true| per contact, per step and overall;
+// and, where the estimate reports its own sigma, the force error in units of it.
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -21,6 +22,8 @@ struct ContactComparison {
   double magnitude_truth = 0.0;           ///< N
   double magnitude_error = 0.0;           ///< ||F_est| - |F_true||, N
   std::optional<double> location_error;   ///< |s_est - s_true|, m; only when both carry force
+  std::optional<double> magnitude_std;    ///< the estimate's own 1-sigma of |F| (magnitude_std), N
+  std::optional<double> magnitude_z;      ///< (|F_est| - |F_true|) / magnitude_std, when that is > 0
 };
 
 struct StepComparison {
@@ -39,6 +42,10 @@ struct Comparison {
   double force_error_mean = 0.0;      ///< mean over compared contacts, N
   double location_error_mean = 0.0;   ///< mean over contacts with a location in both, m
   int contacts_compared = 0, locations_compared = 0;
+  /// Calibration of the estimate's sigmas: the rms of magnitude_z over the contacts that have one (about 1
+  /// when the sigmas are the spread of the errors, below 1 when they are wider), and how many those are.
+  std::optional<double> force_z_rms;
+  int z_compared = 0;
 };
 
 /// Compares two result files step by step (the same number of steps, the same robot length and walls).
