@@ -15,8 +15,9 @@
 // --truth-from-priors draws each seed's friction and stiffness scale from the block's priors (within their
 // bounds) and noises the tensions by the block's tension_sigma (or --tension-noise): truths the estimate's
 // own model of the uncertainty describes, so that its sigmas should be the errors' spread. The last column,
-// "force z rms", is the rms of (|F_est| - |F_true|) / sigma over the loaded walls of converged steps: 1
-// when the reported sigmas are the spread of the errors, below 1 when they are wider.
+// "force z rms", is the rms of (|F_est| - |F_true|) / sigma over the loaded walls and free loads that
+// `contactrod compare` gives a z (docs/metrics.md): 1 when the reported sigmas are the spread of the
+// errors, below 1 when they are wider.
 // --stiffness-scale sets the truth's scale (the benchmark's is 0.9; 1.1 is the other "10 % off nominal",
 // under which case 1 also reaches the wall: docs/estimation.md).
 #include <cstdio>
@@ -88,18 +89,9 @@ std::vector<StepResult> solveTruth(const Scene& scene, const Robot& robot, const
   return steps;
 }
 
-/// The calibration of one converged step: every wall loaded in the estimate or the truth, and the
-/// sequence constants (the first step's, which the joint estimate shares), in units of their sigma.
-void tallyCalibration(const StepEstimate& e, const Solution& truth, const SyntheticTruth& true_values, bool first,
-                      Tally& t) {
-  for (std::size_t w = 0; w < e.contact_uncertainty.size() && w < truth.contacts.size(); ++w) {
-    const std::optional<double>& sigma = e.contact_uncertainty[w].magnitude_sigma;
-    const double estimate = e.solution.contacts[w].magnitude, actual = truth.contacts[w].magnitude;
-    if (!sigma || !(*sigma > 0.0) || !(estimate > 0.0 || actual > 0.0)) continue;
-    t.force_z2 += std::pow((estimate - actual) / *sigma, 2);
-    ++t.with_force_z;
-  }
-  if (!first) return;
+/// The calibration of the sequence constants (the first step's, which the joint estimate shares): their
+/// errors in units of their sigma. The forces' come from the comparison (compareResultFiles).
+void tallyConstants(const StepEstimate& e, const SyntheticTruth& true_values, Tally& t) {
   for (const EstimatedQuantity& q : e.quantities) {
     if (!q.sigma || !(*q.sigma > 0.0)) continue;
     if (q.name == "friction" && true_values.friction) {
@@ -173,7 +165,7 @@ Tally runCase(const Case& c, const Study& study, const std::string& out_dir) {
             t.force_sigma += *e->contact_uncertainty[w].magnitude_sigma, ++t.with_sigma;
         for (const FreeLoadEstimate& f : e->free_loads)
           if (f.magnitude_sigma && f.magnitude > 0.0) t.force_sigma += *f.magnitude_sigma, ++t.with_sigma;
-        tallyCalibration(*e, truth_steps[i].solution, truth, i == 0, t);
+        if (i == 0) tallyConstants(*e, truth, t);
       }
       else if (e->status == EstimateStatus::IllPosed) ++t.ill_posed;
       else ++t.other;
@@ -185,6 +177,7 @@ Tally runCase(const Case& c, const Study& study, const std::string& out_dir) {
     t.shape += cmp.shape_error_mean;
     if (cmp.contacts_compared) t.force += cmp.force_error_mean, ++t.with_force;
     if (cmp.locations_compared) t.location += cmp.location_error_mean, ++t.with_location;
+    if (cmp.force_z_rms) t.force_z2 += *cmp.force_z_rms * *cmp.force_z_rms * cmp.z_compared, t.with_force_z += cmp.z_compared;
     std::fprintf(stderr, "%s seed %2d: shape %.4f mm, force %.2f mN, location %.3f mm\n", c.name.c_str(), seed,
                  cmp.shape_error_mean * 1e3, cmp.force_error_mean * 1e3, cmp.location_error_mean * 1e3);
   }
@@ -253,7 +246,7 @@ int main(int argc, char** argv) {
       const double shape = t.shape / runs, force = t.with_force ? t.force / t.with_force : 0.0,
                    location = t.with_location ? t.location / t.with_location : 0.0,
                    force_sigma = t.with_sigma ? t.force_sigma / t.with_sigma : 0.0;
-      char z[32] = "-";  // no wall carries force with a sigma (exp 1's free loads are not counted)
+      char z[32] = "-";  // no contact carries force with a sigma
       if (t.with_force_z > 0) std::snprintf(z, sizeof z, "%.3f", rms(t.force_z2, t.with_force_z));
       std::printf("%-6s %5d %6d %9d %10d %14.4f %14.2f %14.2f %16.4f %12.3f %12s\n", c.name.c_str(), t.runs,
                   t.steps, t.converged, t.ill_posed, shape * 1e3, force * 1e3, force_sigma * 1e3, location * 1e3,

@@ -141,9 +141,12 @@ BENCHMARK_CAPTURE(BM_VsncWallContact, cold, false)->Unit(benchmark::kMillisecond
 BENCHMARK_CAPTURE(BM_VsncWallContact, warm, true)->Unit(benchmark::kMillisecond);
 
 /// Issue 3's case: two active constraints. Case 1's fifth step (scenes/case1_point_plane.yaml), where the
-/// corner and the wall both push (about 133 and 161 mN), warm-started from the fourth step's solution or cold
-/// (contact-free shape first, the paper's procedure).
-void BM_CaseOneTwoContacts(benchmark::State& state, bool warm_start) {
+/// corner and the wall both push (about 133 and 161 mN), cold (contact-free shape first, the paper's
+/// procedure), warm-started from the fourth step's solution, or from the equilibrium 10 um of insertion
+/// before the step (0.24 mm, reached from the fourth): a real-time loop's increment (10 mm/s at 1 kHz),
+/// where the fourth step is a whole scene step (0.1 mm) away. `tracking` is not the issue's benchmark.
+enum class Start { Cold, Warm, Tracking };
+void BM_CaseOneTwoContacts(benchmark::State& state, Start start) {
   static const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/case1_point_plane.yaml");
   static const Robot robot = Robot::build(scene.robot);
   static const std::vector<std::unique_ptr<WallConstraint>> walls = makeConstraints(scene.environment);
@@ -154,9 +157,14 @@ void BM_CaseOneTwoContacts(benchmark::State& state, bool warm_start) {
   const ContactSet contacts(robot, list, scene.solver.contact_spacing);
   WarmStart previous;
   for (int i = 0; i < 4; ++i) solver.solve(cases[static_cast<std::size_t>(i)], previous, &contacts);
+  if (start == Start::Tracking) {
+    LoadCase near = cases[4];
+    near.base_position = cases[3].base_position + 0.9 * (cases[4].base_position - cases[3].base_position);
+    if (!solver.solve(near, previous, &contacts).converged()) state.SkipWithError("the start did not converge");
+  }
   int active = 0;
   for (auto _ : state) {
-    WarmStart warm = warm_start ? previous : WarmStart{};
+    WarmStart warm = start == Start::Cold ? WarmStart{} : previous;
     Solution sol = solver.solve(cases[4], warm, &contacts);
     if (!sol.converged()) state.SkipWithError("did not converge");
     active = 0;
@@ -165,38 +173,9 @@ void BM_CaseOneTwoContacts(benchmark::State& state, bool warm_start) {
   }
   state.counters["active_constraints"] = active;
 }
-BENCHMARK_CAPTURE(BM_CaseOneTwoContacts, cold, false)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_CaseOneTwoContacts, warm, true)->Unit(benchmark::kMillisecond);
-
-// The same step warm-started from 10 um of insertion before it (the equilibrium at 0.24 mm, reached from
-// the fourth step): a real-time loop's increment (10 mm/s at 1 kHz), where the warm start above is a whole
-// scene step (0.1 mm) away. Not the issue's benchmark; a figure for tracking.
-void BM_CaseOneTwoContactsTracking(benchmark::State& state) {
-  static const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/case1_point_plane.yaml");
-  static const Robot robot = Robot::build(scene.robot);
-  static const std::vector<std::unique_ptr<WallConstraint>> walls = makeConstraints(scene.environment);
-  std::vector<const WallConstraint*> list;
-  for (const auto& w : walls) list.push_back(w.get());
-  const std::vector<LoadCase> cases = loadCases(scene);
-  const ForwardSolver solver(robot);
-  const ContactSet contacts(robot, list, scene.solver.contact_spacing);
-  WarmStart previous;
-  for (int i = 0; i < 4; ++i) solver.solve(cases[static_cast<std::size_t>(i)], previous, &contacts);
-  LoadCase near = cases[4];
-  near.base_position = cases[3].base_position + 0.9 * (cases[4].base_position - cases[3].base_position);
-  if (!solver.solve(near, previous, &contacts).converged()) state.SkipWithError("the start did not converge");
-  int active = 0;
-  for (auto _ : state) {
-    WarmStart warm = previous;
-    Solution sol = solver.solve(cases[4], warm, &contacts);
-    if (!sol.converged()) state.SkipWithError("did not converge");
-    active = 0;
-    for (const WallContact& c : sol.contacts) active += c.magnitude > 0.0;
-    benchmark::DoNotOptimize(sol);
-  }
-  state.counters["active_constraints"] = active;
-}
-BENCHMARK(BM_CaseOneTwoContactsTracking)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_CaseOneTwoContacts, cold, Start::Cold)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_CaseOneTwoContacts, warm, Start::Warm)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_CaseOneTwoContacts, tracking, Start::Tracking)->Unit(benchmark::kMillisecond);
 
 // One navigation step as simulate runs it (contact-free shape, candidate nodes, predictor, contact solve),
 // the last of the vsnc_wall ramp after the others.
