@@ -56,13 +56,14 @@ void printProgress(std::size_t i, std::size_t n, const std::string& label, const
   if (e.status != EstimateStatus::Converged && !e.message.empty()) std::fprintf(stderr, "          %s\n", e.message.c_str());
 }
 
-// The joint problem may have more than one minimum (docs/estimation.md, accuracy): when its two starts
-// end apart, the user is told both, and which one the steps report.
+// The joint problem may have more than one minimum (docs/estimation.md, accuracy): when its starts end
+// apart, the user is told where each went, and which one the steps report.
 void reportJointStarts(const std::vector<Estimator::JointStart>& starts) {
   if (starts.size() < 2) return;
   bool apart = false;
-  for (std::size_t k = 0; k < starts[0].end.size(); ++k)
-    apart = apart || std::abs(starts[0].end[k] - starts[1].end[k]) > 1e-6 * std::max(1.0, std::abs(starts[0].end[k]));
+  for (const Estimator::JointStart& s : starts)
+    for (std::size_t k = 0; k < s.end.size() && k < starts[0].end.size(); ++k)
+      apart = apart || std::abs(s.end[k] - starts[0].end[k]) > 1e-6 * std::max(1.0, std::abs(starts[0].end[k]));
   if (!apart) return;
   std::string text = "contactrod: the joint problem has more than one minimum:";
   for (const Estimator::JointStart& s : starts) {
@@ -148,9 +149,10 @@ Command addEstimateCommand(CLI::App& app) {
       ->check(finitePositive());
   cmd->add_flag("--joint", args->joint,
                 "Estimate the sequence constants (friction, stiffness scale) from all steps together after\n"
-                "the sequential pass (as estimation.joint: true), solved from the sequential estimates and from\n"
-                "the priors' means; the lower cost is kept, and both are printed when they differ. The steps are\n"
-                "then reported at the end");
+                "the sequential pass (as estimation.joint: true), solved from the sequential estimates, from\n"
+                "the priors' means and from one sigma either side of the better of those along the direction\n"
+                "the tips leave open; the lowest cost is kept, and all are printed when they differ. The steps\n"
+                "are then reported at the end");
   cmd->add_flag("-q,--quiet", args->quiet, "No progress lines and no summary");
   cmd->add_flag("--no-timing", args->no_timing, "Write solve times as 0 (byte-identical reruns)");
   cmd->add_flag("--render", args->render, "Also render every step into OUTDIR/render/ (as contactrod render)");

@@ -707,14 +707,20 @@ TEST(EstimationSequence, JointEstimateRecoversTheSequenceConstants) {
     EXPECT_NEAR(e.loads.stiffness_scale, 0.9, 1e-5);
     EXPECT_LT(e.tip_residual.norm(), 1e-10);
   }
-  // Solved from the sequential estimates and from the priors' means, the kept solution is the one of lower
-  // cost, and the steps report its constants; here both starts reach the same exact solution.
+  // Solved from the sequential estimates, from the priors' means, and from one sigma either side of the
+  // better of those two along the major axis of its constants' covariance, the kept solution is the one of
+  // lowest cost, and the steps report its constants; here every start reaches the same exact solution.
   const auto& starts = estimator.jointStarts();
-  ASSERT_EQ(starts.size(), 2u);
+  ASSERT_EQ(starts.size(), 4u);
   EXPECT_EQ(starts[1].start, (std::vector<double>{0.15, 1.0}));
-  const int kept = starts[0].kept ? 0 : 1;
-  EXPECT_TRUE(starts[kept].kept && !starts[1 - kept].kept);
-  EXPECT_LE(starts[kept].cost, starts[1 - kept].cost);
+  const auto& better = starts[0].cost <= starts[1].cost ? starts[0] : starts[1];
+  EXPECT_NE(starts[2].start, starts[3].start);
+  for (int k = 0; k < 2; ++k) EXPECT_NEAR(0.5 * (starts[2].start[k] + starts[3].start[k]), better.end[k], 1e-12);
+  int kept = -1, count = 0;
+  for (std::size_t i = 0; i < starts.size(); ++i)
+    if (starts[i].kept) kept = static_cast<int>(i), ++count;
+  ASSERT_EQ(count, 1);
+  for (const auto& s : starts) EXPECT_LE(starts[kept].cost, s.cost) << s.from;
   EXPECT_EQ(*est[0].loads.friction, starts[kept].end[0]);
   EXPECT_EQ(est[0].loads.stiffness_scale, starts[kept].end[1]);
   for (const auto& s : starts) {

@@ -2,7 +2,11 @@
 // are one parameter block shared by every step's tip residual, each step keeps its own block (tension,
 // free loads). The normal equations are sparse (an arrow: the constants couple to every step, the steps
 // not to each other); at the sizes of a navigation run Ceres' dense QR is the fastest way through them.
+#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 
 #include "contactrod/solver/estimator.hpp"
 #include "contactrod/solver/tip_measurement.hpp"
@@ -81,6 +85,34 @@ std::vector<StepEstimate> Estimator::sequence(const std::vector<StepMeasurement>
   if (!setup_.joint) return seq;
   return joint(measurements, std::move(seq));
 }
+
+namespace {
+
+/// The Gauss-Newton covariance of the sequence constants (the first block, `shared`) at the present point of
+/// a joint problem: the constants' block of (J^T J)^+ over the constants and every used step's own block,
+/// by SVD (a step whose own quantities the tips cannot determine leaves a null direction, which the
+/// pseudo-inverse drops). Empty when the problem cannot be evaluated.
+Eigen::MatrixXd sharedCovariance(ceres::Problem& problem, std::vector<double>& shared,
+                                 std::vector<std::vector<double>>& local, const std::vector<bool>& used,
+                                 const std::vector<Layout>& layouts) {
+  ceres::Problem::EvaluateOptions eo;
+  eo.parameter_blocks.push_back(shared.data());
+  for (std::size_t i = 0; i < local.size(); ++i)
+    if (used[i] && layouts[i].locals > 0) eo.parameter_blocks.push_back(local[i].data());
+  double cost = 0.0;
+  const Eigen::MatrixXd J = denseJacobian(problem, &cost, eo);
+  if (!J.allFinite() || J.cols() < static_cast<Eigen::Index>(shared.size())) return {};
+  const Eigen::JacobiSVD<Eigen::MatrixXd> svd(J, Eigen::ComputeThinV);
+  const Eigen::VectorXd& sv = svd.singularValues();
+  Eigen::VectorXd inv2 = Eigen::VectorXd::Zero(sv.size());
+  for (Eigen::Index k = 0; k < sv.size(); ++k)
+    if (sv[k] > 1e-10 * sv[0]) inv2[k] = 1.0 / (sv[k] * sv[k]);
+  const Eigen::Index S = static_cast<Eigen::Index>(shared.size());
+  const Eigen::MatrixXd Vs = svd.matrixV().topRows(S);
+  return Vs * inv2.asDiagonal() * Vs.transpose();
+}
+
+}  // namespace
 
 std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& ms, std::vector<StepEstimate> seq) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -187,6 +219,34 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
           (!best->summary.IsSolutionUsable() || other->summary.final_cost < best->summary.final_cost)) {
         best = std::move(other);
         kept = 1;
+      }
+    }
+  }
+  // Along the direction the tips leave open (a softer robot with more friction: docs/estimation.md) the
+  // joint problem's minima lie close together: case 2's seeds 5 and 18 (session 19) ended 0.2-0.3 sigma
+  // from a lower one. The solve also starts one sigma either way along the major axis of the kept
+  // solution's covariance of the constants, and keeps the lowest cost of all.
+  if (S > 0 && best->summary.IsSolutionUsable()) {
+    const Eigen::MatrixXd css = sharedCovariance(best->problem, best->shared, best->local, used, layouts);
+    if (css.allFinite() && css.rows() == S) {
+      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(css);
+      const double major = eig.eigenvalues()[S - 1];
+      if (major > 0.0) {
+        const Eigen::VectorXd axis = std::sqrt(major) * eig.eigenvectors().col(S - 1);
+        for (double sign : {-1.0, 1.0}) {
+          std::vector<double> start(S);
+          for (int k = 0; k < S; ++k) {
+            const Prior& prior = *(shared_kinds[k] == Kind::Friction ? setup_.friction : setup_.stiffness_scale);
+            start[k] = std::clamp(best->shared[k] + sign * axis[k], prior.lower, prior.upper);
+          }
+          std::unique_ptr<Run> other = solveFrom(start);
+          record(sign < 0 ? "start one sigma along the open direction (-)" : "start one sigma along the open direction (+)", start,
+                 *other);
+          if (other->summary.IsSolutionUsable() && other->summary.final_cost < best->summary.final_cost) {
+            best = std::move(other);
+            kept = joint_starts_.size() - 1;
+          }
+        }
       }
     }
   }
