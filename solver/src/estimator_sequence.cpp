@@ -224,8 +224,8 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
   }
   // Along the direction the tips leave open (a softer robot with more friction: docs/estimation.md) the
   // joint problem's minima lie close together: case 2's seeds 5 and 18 (session 19) ended 0.2-0.3 sigma
-  // from a lower one. The solve also starts one sigma either way along the major axis of the kept
-  // solution's covariance of the constants, and keeps the lowest cost of all.
+  // from a lower one. The solve also starts one sigma either way from the better of the first two, along
+  // the major axis of its covariance of the constants, and keeps the lowest cost of all.
   if (S > 0 && best->summary.IsSolutionUsable()) {
     const Eigen::MatrixXd css = sharedCovariance(best->problem, best->shared, best->local, used, layouts);
     if (css.allFinite() && css.rows() == S) {
@@ -233,15 +233,17 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
       const double major = eig.eigenvalues()[S - 1];
       if (major > 0.0) {
         const Eigen::VectorXd axis = std::sqrt(major) * eig.eigenvectors().col(S - 1);
+        const std::vector<double> centre = best->shared;  // both sides of the same point
         for (double sign : {-1.0, 1.0}) {
           std::vector<double> start(S);
           for (int k = 0; k < S; ++k) {
             const Prior& prior = *(shared_kinds[k] == Kind::Friction ? setup_.friction : setup_.stiffness_scale);
-            start[k] = std::clamp(best->shared[k] + sign * axis[k], prior.lower, prior.upper);
+            start[k] = std::clamp(centre[k] + sign * axis[k], prior.lower, prior.upper);
           }
           std::unique_ptr<Run> other = solveFrom(start);
-          record(sign < 0 ? "start one sigma along the open direction (-)" : "start one sigma along the open direction (+)", start,
-                 *other);
+          record(sign < 0 ? "start one sigma along the open direction (-)"
+                          : "start one sigma along the open direction (+)",
+                 start, *other);
           if (other->summary.IsSolutionUsable() && other->summary.final_cost < best->summary.final_cost) {
             best = std::move(other);
             kept = joint_starts_.size() - 1;
