@@ -149,10 +149,10 @@ Command addEstimateCommand(CLI::App& app) {
       ->check(finitePositive());
   cmd->add_flag("--joint", args->joint,
                 "Estimate the sequence constants (friction, stiffness scale) from all steps together after\n"
-                "the sequential pass (as estimation.joint: true), solved from the sequential estimates, from\n"
-                "the priors' means and from one sigma either side of the better of those along the direction\n"
-                "the tips leave open; the lowest cost is kept, and all are printed when they differ. The steps\n"
-                "are then reported at the end");
+                "the sequential pass (as estimation.joint: true), solved from the sequential estimates and from\n"
+                "the priors' means (with estimation.joint_search also from one sigma either side of the better\n"
+                "along the direction the tips leave open); the lowest cost is kept, and all are printed when\n"
+                "they differ. The steps are then reported at the end");
   cmd->add_flag("-q,--quiet", args->quiet, "No progress lines and no summary");
   cmd->add_flag("--no-timing", args->no_timing, "Write solve times as 0 (byte-identical reruns)");
   cmd->add_flag("--render", args->render, "Also render every step into OUTDIR/render/ (as contactrod render)");

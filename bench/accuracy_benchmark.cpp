@@ -5,7 +5,7 @@
 // the mean metrics per scene over the seeds and writes them to OUTDIR/accuracy.json.
 //
 //   build/bench/accuracy_benchmark [--seeds 20] [--first-seed 1] [--sequential] [--stiffness-scale 0.9]
-//                                  [--tension-noise 0] [--truth-from-priors] [--blocks DIR]
+//                                  [--tension-noise 0] [--truth-from-priors] [--joint-search] [--blocks DIR]
 //                                  [-o out/accuracy] [SCENE ...]
 //
 // SCENE is case1, case2 or exp1 (default: all three). Every run's files stay in OUTDIR/SCENE/seedK/.
@@ -18,6 +18,7 @@
 // "force z rms", is the rms of (|F_est| - |F_true|) / sigma over the loaded walls and free loads that
 // `contactrod compare` gives a z (docs/metrics.md): 1 when the reported sigmas are the spread of the
 // errors, below 1 when they are wider.
+// --joint-search sets the estimation's joint_search (two more starts of the joint problem).
 // --stiffness-scale sets the truth's scale (the benchmark's is 0.9; 1.1 is the other "10 % off nominal",
 // under which case 1 also reaches the wall: docs/estimation.md).
 #include <cstdio>
@@ -59,6 +60,7 @@ struct Study {
   bool joint = true;
   double stiffness_scale = 0.9, tension_noise = 0.0;
   bool from_priors = false;  ///< each seed's truth drawn from the block's priors
+  bool joint_search = false;  ///< EstimationSetup::joint_search
 };
 
 std::vector<const WallConstraint*> pointers(const std::vector<std::unique_ptr<WallConstraint>>& walls) {
@@ -149,6 +151,7 @@ Tally runCase(const Case& c, const Study& study, const std::string& out_dir) {
     const Scene est_scene = loadScene(dir + "/estimate.yaml");
     EstimationSetup setup = est_scene.estimation->setup;
     setup.joint = study.joint;
+    setup.joint_search = setup.joint_search || study.joint_search;
     Estimator estimator(robot, options, pointers(walls), contact, setup);
     std::vector<StepEstimate> estimates = estimator.sequence(loadMeasurements(est_scene));
     std::vector<StepResult> steps;
@@ -203,11 +206,13 @@ int main(int argc, char** argv) {
     else if (a == "--blocks" && i + 1 < argc) blocks = argv[++i];
     else if (a == "--tension-noise" && i + 1 < argc) study.tension_noise = std::atof(argv[++i]);
     else if (a == "--truth-from-priors") study.from_priors = true;
+    else if (a == "--joint-search") study.joint_search = true;
     else if (a == "case1" || a == "case2" || a == "exp1") names.push_back(a);
     else {
       std::fprintf(stderr,
                    "usage: accuracy_benchmark [--seeds N] [--first-seed K] [--sequential] [--stiffness-scale K] "
-                   "[--tension-noise SIGMA] [--truth-from-priors] [--blocks DIR] [-o DIR] [case1|case2|exp1 ...]\n");
+                   "[--tension-noise SIGMA] [--truth-from-priors] [--joint-search] [--blocks DIR] [-o DIR] "
+                   "[case1|case2|exp1 ...]\n");
       return 2;
     }
   }
@@ -233,6 +238,7 @@ int main(int argc, char** argv) {
                         {"seeds", study.seeds},
                         {"first_seed", study.first_seed},
                         {"joint", study.joint},
+                        {"joint_search", study.joint_search},
                         {"blocks", blocks},
                         {"scenes", nlohmann::json::array()}};
   std::printf("%-6s %5s %6s %9s %10s %14s %14s %14s %16s %12s %12s\n", "scene", "seeds", "steps", "converged",

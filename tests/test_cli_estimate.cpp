@@ -67,20 +67,18 @@ TEST_F(CliEstimate, JointEstimateRecordsItsStarts) {
   const json doc = json::parse(readFile(dir / "est/result.json"));
   ASSERT_TRUE(doc.contains("joint"));
   const json& starts = doc["joint"]["starts"];
-  ASSERT_EQ(starts.size(), 4u);
+  ASSERT_EQ(starts.size(), 2u);  // two more with estimation.joint_search (EstimationSequence tests)
   EXPECT_EQ(starts[0]["from"], "sequential estimates");
   EXPECT_EQ(starts[1]["from"], "priors' means");
   EXPECT_EQ(starts[1]["start"]["friction"], 0.15);  // vsnc.yaml's cable friction: the prior's mean
-  EXPECT_EQ(starts[2]["from"], "start one sigma along the open direction (-)");
-  EXPECT_EQ(starts[3]["from"], "start one sigma along the open direction (+)");
   int kept = -1;
-  for (int k = 0; k < 4; ++k)
+  for (int k = 0; k < 2; ++k)
     if (starts[k]["kept"].get<bool>()) {
       EXPECT_EQ(kept, -1) << "two starts kept";
       kept = k;
     }
   ASSERT_GE(kept, 0);
-  for (int k = 0; k < 4; ++k) {
+  for (int k = 0; k < 2; ++k) {
     if (starts[k]["cost"].is_number()) {
       EXPECT_LE(starts[kept]["cost"].get<double>(), starts[k]["cost"].get<double>()) << starts[k]["from"];
     }

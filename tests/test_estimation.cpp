@@ -675,6 +675,38 @@ TEST(Synthetic, NoisyTensionsHaveTheirSigmaAndLeaveTheTipsAlone) {
   }
 }
 
+// The contact equilibria at given quantities need not be unique, and a warm start follows the branch of the
+// step before. In this prior-drawn case 1 sequence (tests/data, from accuracy_benchmark --truth-from-priors,
+// seed 18) the last step's sequential estimate is inconsistent: warm-started along the sequence its model
+// rests on the wall alone, more than 5 sigma from the tip. The joint estimate starts that step's model from
+// the contact-free shape instead (StepEstimate::restarted), and reaches its tip (0.25 mm, 2.5 sigma); the
+// other steps keep their warm starts. (The data shows this with session 20's solver; a change that made
+// the sequential step consistent would need other data here.)
+TEST(EstimationSequence, AJointStepWhoseSequentialEstimateWasInconsistentStartsFromTheContactFreeShape) {
+  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/tests/data/case1_prior_draw_seed18.estimate.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  const Walls walls(scene);
+  ContactOptions contact;
+  contact.spacing = scene.solver.contact_spacing;
+  ForwardOptions options;
+  options.max_step = scene.solver.max_step;
+  ASSERT_TRUE(scene.estimation);
+  EstimationSetup setup = scene.estimation->setup;
+  const std::vector<StepMeasurement> ms = loadMeasurements(scene);
+  ASSERT_EQ(ms.size(), 7u);
+  setup.joint = true;  // its sequential pass leaves the last step inconsistent (0.658 mm): restarted says so
+  const std::vector<StepEstimate> joint = Estimator(robot, options, walls.list, contact, setup).sequence(ms);
+  ASSERT_EQ(joint.size(), 7u);
+  for (std::size_t i = 0; i < 6; ++i) {
+    EXPECT_EQ(joint[i].status, EstimateStatus::Converged) << "step " << i << ": " << joint[i].message;
+    EXPECT_FALSE(joint[i].restarted) << "step " << i;
+  }
+  EXPECT_TRUE(joint[6].restarted);
+  EXPECT_EQ(joint[6].status, EstimateStatus::Converged) << joint[6].message;
+  std::printf("  last step: %.3f mm from the tip\n", joint[6].tip_residual.norm() * 1e3);
+  EXPECT_LT(joint[6].tip_residual.norm(), 3.0 * joint[6].tip_sigma);
+}
+
 TEST(EstimationSequence, JointEstimateRecoversTheSequenceConstants) {
   const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc.yaml");
   const Robot robot = Robot::build(scene.robot);
@@ -698,6 +730,7 @@ TEST(EstimationSequence, JointEstimateRecoversTheSequenceConstants) {
   setup.friction = Prior{0.15, 0.1, 0.0, 0.9};
   setup.stiffness_scale = Prior{1.0, 0.1, 0.2, 5.0};
   setup.joint = true;
+  setup.joint_search = true;
   Estimator estimator(robot, {}, {}, {}, setup);
   const std::vector<StepEstimate> est = estimator.sequence(ms);
   ASSERT_EQ(est.size(), 3u);
@@ -707,9 +740,10 @@ TEST(EstimationSequence, JointEstimateRecoversTheSequenceConstants) {
     EXPECT_NEAR(e.loads.stiffness_scale, 0.9, 1e-5);
     EXPECT_LT(e.tip_residual.norm(), 1e-10);
   }
-  // Solved from the sequential estimates, from the priors' means, and from one sigma either side of the
-  // better of those two along the major axis of its constants' covariance, the kept solution is the one of
-  // lowest cost, and the steps report its constants; here every start reaches the same exact solution.
+  // Solved from the sequential estimates, from the priors' means, and (joint_search) from one sigma either
+  // side of the better of those two along the major axis of its constants' covariance, the kept solution is
+  // the one of lowest cost, and the steps report its constants; here every start reaches the same exact
+  // solution. Without joint_search only the first two are solved.
   const auto& starts = estimator.jointStarts();
   ASSERT_EQ(starts.size(), 4u);
   EXPECT_EQ(starts[1].start, (std::vector<double>{0.15, 1.0}));
@@ -727,6 +761,10 @@ TEST(EstimationSequence, JointEstimateRecoversTheSequenceConstants) {
     EXPECT_TRUE(s.usable);
     EXPECT_NEAR(s.end[0], 0.05, 1e-4) << s.from;
   }
+  setup.joint_search = false;
+  Estimator two(robot, {}, {}, {}, setup);
+  two.sequence(ms);
+  EXPECT_EQ(two.jointStarts().size(), 2u);
 }
 
 }  // namespace

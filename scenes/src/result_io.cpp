@@ -67,6 +67,7 @@ json estimateJson(const StepEstimate& e, bool timing) {
           {"message", e.message},
           {"iterations", e.iterations},
           {"forward_solves", e.forward_solves},
+          {"restarted", e.restarted},
           {"time_s", timing ? e.time_s : 0.0},
           {"cost", e.cost},
           {"quantities", q},

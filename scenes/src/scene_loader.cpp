@@ -656,7 +656,7 @@ FreeLoad parseFreeLoad(const Field& f, double length, std::size_t steps) {
 
 EstimationDescription parseEstimation(const Field& f, const RobotDescription& robot, std::size_t steps) {
   f.checkKeys({"tip_sigma", "tension_sigma", "friction", "stiffness_scale", "free_loads", "carry_posterior", "joint",
-               "max_iterations"},
+               "joint_search", "max_iterations"},
               "the estimation block");
   EstimationDescription e;
   if (auto v = f.optional("tip_sigma")) e.tip_sigma = v->positive();
@@ -675,6 +675,7 @@ EstimationDescription parseEstimation(const Field& f, const RobotDescription& ro
     for (const Field& item : v->items()) e.setup.free_loads.push_back(parseFreeLoad(item, totalLength(robot), steps));
   if (auto v = f.optional("carry_posterior")) e.setup.carry_posterior = v->boolean();
   if (auto v = f.optional("joint")) e.setup.joint = v->boolean();
+  if (auto v = f.optional("joint_search")) e.setup.joint_search = v->boolean();
   if (auto v = f.optional("max_iterations")) {
     e.setup.max_iterations = v->integer();
     if (e.setup.max_iterations < 1 || e.setup.max_iterations > 1000) v->fail("must be in [1, 1000]");

@@ -128,7 +128,19 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
   std::vector<double> shared(S);
   for (int s = 0; s < S; ++s) shared[s] = (shared_kinds[s] == Kind::Friction ? setup_.friction : setup_.stiffness_scale)->mean;
   std::vector<ContactSet> sets(n);
-  NavigationSolver path(robot_, options_, walls_, contact_);  // the candidate nodes of each step at its estimate
+  // The candidate nodes of each step at its estimate, along the sequence. The contact equilibria at given
+  // quantities need not be unique (a rod on a corner and a wall can also rest on the wall alone), and a
+  // warm start follows the branch of the step before. A step whose sequential estimate came out
+  // inconsistent was on a branch from which no estimate reached its tip: its model here starts from the
+  // contact-free shape, the paper's procedure (docs/estimation.md: case 1's prior-drawn seed 18, 6.6
+  // sigma from the step before, 2.5 sigma from the contact-free shape at the joint estimate).
+  std::vector<char> restart(n, 0);
+  for (int i = 0; i < n; ++i) restart[i] = seq[i].status == EstimateStatus::Inconsistent;
+  std::optional<NavigationSolver> path;
+  auto pathFor = [&](std::optional<NavigationSolver>& p, int i) -> NavigationSolver& {
+    if (!p || restart[i]) p.emplace(robot_, options_, walls_, contact_);
+    return *p;
+  };
   std::vector<WarmStart> warms(n);
   std::vector<bool> used(n, false);
   for (int i = 0; i < n; ++i) {
@@ -143,10 +155,11 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
       if (layouts[i].local_of[k] >= 0) local[i][layouts[i].local_of[k]] = theta[k];
       if (layouts[i].shared_of[k] >= 0 && seq[i].status == EstimateStatus::Converged) shared[layouts[i].shared_of[k]] = theta[k];
     }
-    const Solution sol = path.step(params[i]->apply(theta.data()));
+    NavigationSolver& walk = pathFor(path, i);
+    const Solution sol = walk.step(params[i]->apply(theta.data()));
     used[i] = sol.converged() && seq[i].status != EstimateStatus::Failed;
-    sets[i] = path.contactSet();
-    warms[i] = path.warmStart();
+    sets[i] = walk.contactSet();
+    warms[i] = walk.warmStart();
   }
   const int first = static_cast<int>(std::find(used.begin(), used.end(), true) - used.begin());
   if (first >= n) return seq;
@@ -224,9 +237,11 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
   }
   // Along the direction the tips leave open (a softer robot with more friction: docs/estimation.md) the
   // joint problem's minima lie close together: case 2's seeds 5 and 18 (session 19) ended 0.2-0.3 sigma
-  // from a lower one. The solve also starts one sigma either way from the better of the first two, along
-  // the major axis of its covariance of the constants, and keeps the lowest cost of all.
-  if (S > 0 && best->summary.IsSolutionUsable()) {
+  // from a lower one. With joint_search the solve also starts one sigma either way from the better of the
+  // first two, along the major axis of its covariance of the constants, and keeps the lowest cost of all.
+  // Off by default: the minima it finds are 0.07-0.24 lower in chi^2/2, which the data cannot tell apart,
+  // and a start there can take 20 times as long as the others (session 20).
+  if (setup_.joint_search && S > 0 && best->summary.IsSolutionUsable()) {
     const Eigen::MatrixXd css = sharedCovariance(best->problem, best->shared, best->local, used, layouts);
     if (css.allFinite() && css.rows() == S) {
       const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(css);
@@ -314,7 +329,7 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
   if (have_cov && S > 0) covariance.GetCovarianceBlock(constants.data(), constants.data(), css.data());
 
   // Each step reported at the joint estimate, with its own covariance block.
-  NavigationSolver final_path(robot_, options_, walls_, contact_);
+  std::optional<NavigationSolver> final_path;
   for (int i = 0; i < n; ++i) {
     if (!used[i]) continue;
     const UncertainParameters& p = *params[i];
@@ -325,7 +340,9 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
     out.tip_sigma = ms[i].tip_sigma;
     out.iterations = static_cast<int>(summary.iterations.size()) - 1;
     out.loads = p.apply(theta.data());
-    out.solution = final_path.step(out.loads);
+    NavigationSolver& walk = pathFor(final_path, i);
+    out.solution = walk.step(out.loads);
+    out.restarted = restart[i] != 0;
     if (!out.solution.converged()) {
       out.status = EstimateStatus::Failed;
       out.message = "the model fails at the joint estimate: " + out.solution.message;
@@ -352,7 +369,7 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
     for (int k = 0; k < P; ++k)
       if (lay.local_of[k] >= 0 && std::count(fixed[i].begin(), fixed[i].end(), lay.local_of[k])) fixed_entries.push_back(k);
     out.observability = seen[i];
-    report(out, p, theta, cov, have_cov && !ill[i], fixed_entries, final_path.contactSet(), final_path.warmStart(),
+    report(out, p, theta, cov, have_cov && !ill[i], fixed_entries, walk.contactSet(), walk.warmStart(),
            ill[i], not_converged);
     out.forward_solves = seq[i].forward_solves;
     out.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / n;

@@ -41,6 +41,10 @@ struct EstimationSetup {
   bool carry_posterior = true;
   /// Estimate the sequence constants from all steps together after the sequential pass (Estimator::sequence).
   bool joint = false;
+  /// Also start the joint problem one sigma either side of its better first solution along the direction
+  /// the tips leave open (Estimator::sequence). It finds lower minima that the data cannot tell apart,
+  /// at up to several times the joint solve's time; off by default.
+  bool joint_search = false;
   int max_iterations = 50;               ///< trust-region iterations per step
   double inconsistent_sigmas = 5.0;      ///< a tip residual beyond this many sigma: the model cannot reach it
 };
@@ -110,6 +114,10 @@ struct StepEstimate {
   double cost = 0.0;   ///< 1/2 sum of squared whitened residuals at the estimate
   int iterations = 0;  ///< trust-region iterations
   int forward_solves = 0;
+  /// In a joint estimate: the step's model was solved from the contact-free shape, not warm-started from
+  /// the step before, because its sequential estimate came out inconsistent (a branch of equilibria from
+  /// which no estimate reached the tip).
+  bool restarted = false;
   double time_s = 0.0;
 };
 
