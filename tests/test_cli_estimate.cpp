@@ -91,6 +91,19 @@ TEST_F(CliEstimate, JointEstimateRecordsItsStarts) {
   // A sequential estimate writes no `joint`.
   ASSERT_EQ(run({"estimate", (dir / "syn/estimate.yaml").string(), "-o", (dir / "seq").string(), "-q"}).code, 0);
   EXPECT_FALSE(json::parse(readFile(dir / "seq/result.json")).contains("joint"));
+  // estimation.joint_search: two more starts, one sigma either side along the direction the tips leave open.
+  std::string text = readFile(dir / "syn/estimate.yaml");
+  const std::size_t at = text.find("\nestimation:\n");
+  ASSERT_NE(at, std::string::npos);
+  text.insert(at + 13, "  joint_search: true\n");
+  const fs::path searched = write("searched.yaml", text);
+  const CliRun w = run({"estimate", searched.string(), "--joint", "-o", (dir / "search").string(), "-q"});
+  ASSERT_EQ(w.code, 0) << w.err;
+  const json searched_doc = json::parse(readFile(dir / "search/result.json"));
+  const json& four = searched_doc["joint"]["starts"];
+  ASSERT_EQ(four.size(), 4u);
+  EXPECT_EQ(four[2]["from"], "start one sigma along the open direction (-)");
+  EXPECT_EQ(four[3]["from"], "start one sigma along the open direction (+)");
 }
 
 // estimate --render draws every step (with the measured tip; the force plot with its 1-sigma band needs
