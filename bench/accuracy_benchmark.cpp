@@ -70,7 +70,7 @@ std::vector<const WallConstraint*> pointers(const std::vector<std::unique_ptr<Wa
 }
 
 /// A draw from the prior N(mean, sigma^2) restricted to its bounds (by rejection: the estimator's prior is
-/// that Gaussian within the same bounds). Bounds that hold almost none of it give their nearer end.
+/// that Gaussian within the same bounds). Bounds that hold almost none of it give the mean clamped into them.
 double drawFrom(const Prior& prior, std::mt19937_64& engine) {
   std::normal_distribution<double> normal(prior.mean, prior.sigma);
   for (int tries = 0; tries < 10000; ++tries) {

@@ -93,9 +93,10 @@ TEST_F(CliEstimate, JointEstimateRecordsItsStarts) {
   EXPECT_FALSE(json::parse(readFile(dir / "seq/result.json")).contains("joint"));
   // estimation.joint_search: two more starts, one sigma either side along the direction the tips leave open.
   std::string text = readFile(dir / "syn/estimate.yaml");
-  const std::size_t at = text.find("\nestimation:\n");
+  const std::string block = "\nestimation:\n";
+  const std::size_t at = text.find(block);
   ASSERT_NE(at, std::string::npos);
-  text.insert(at + 13, "  joint_search: true\n");
+  text.insert(at + block.size(), "  joint_search: true\n");
   const fs::path searched = write("searched.yaml", text);
   const CliRun w = run({"estimate", searched.string(), "--joint", "-o", (dir / "search").string(), "-q"});
   ASSERT_EQ(w.code, 0) << w.err;

@@ -128,10 +128,11 @@ std::string estimationSceneYaml(const Scene& scene, const std::vector<Vec3>& tip
   // Noisy tensions do not rise and fall as the true ones do, and a step without a `branch` takes its
   // hysteresis branch from that (scene-format.md): each step then states the true path's branch, which is
   // the direction the cable was driven in, a command and not a measurement.
-  const std::vector<LoadCase> cases = loadCases(scene);
+  const bool noisy = truth.tension_noise > 0.0;
+  const std::vector<LoadCase> cases = noisy ? loadCases(scene) : std::vector<LoadCase>{};
   YAML::Node steps(YAML::NodeType::Sequence);
   for (std::size_t i = 0; i < scene.steps.size(); ++i) {
-    const std::optional<Branch> branch = truth.tension_noise > 0.0 ? std::optional<Branch>(cases[i].branch) : scene.steps[i].branch;
+    const std::optional<Branch> branch = noisy ? std::optional<Branch>(cases[i].branch) : scene.steps[i].branch;
     steps.push_back(stepNode(scene.steps[i], tensions[i], tips[i], keep_loads, branch));
   }
   root["steps"] = steps;
