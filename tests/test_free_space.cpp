@@ -350,6 +350,23 @@ TEST(CableRouting, DiscreteCablesMustShareTheirGuides) {
   }
 }
 
+TEST(RobotBuild, SizesThatOverflowTheBendingTableAreTheScenesError) {
+  // A finite but absurd size (1e300 m: every fibre's moment overflows) passes each field's own check; the
+  // tabulated law cannot be built, and that is a bad input naming the section, not an internal error.
+  RobotDescription d = vsnc(niti(), 0.15);
+  d.sections[1].name = "A";
+  d.sections[1].outer_diameter = 1e300;
+  try {
+    Robot::build(d);
+    ADD_FAILURE() << "accepted a section of 1e300 m";
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("section 'A'"), std::string::npos) << what;
+    EXPECT_NE(what.find("cannot be tabulated"), std::string::npos) << what;
+  }
+  EXPECT_NO_THROW(Robot::build(vsnc(niti(), 0.15)));
+}
+
 TEST(WarmStart, SequenceSolvesAgreeWithColdSolves) {
   const Robot robot = Robot::build(vsnc(niti(), 0.15));
   const ForwardSolver solver(robot);

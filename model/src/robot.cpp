@@ -43,12 +43,14 @@ SectionLaw elasticLaw(const SectionProperties& g, const MaterialDescription& m, 
 
 /// Tabulated bending law about body y: superelastic portions (MODEL.md §4) and every cut portion, whose
 /// notch closes at kappa_c (NotchClosure). Plain linear portions keep the closed form EI kappa.
+/// A valid section and material give a strictly increasing M(kappa); a table that is not (moments that
+/// overflow the doubles, from sizes or stresses many orders of magnitude off SI) is the scene's error.
 void attachBendingTable(SectionLaw& law, const SectionProperties& g, const SectionProperties& tube,
-                        const MaterialDescription& m, int section, TableCache& cache) {
+                        const MaterialDescription& m, const SectionDescription& sd, int section, TableCache& cache) {
   const bool superelastic = m.kind == MaterialDescription::Kind::Superelastic;
   if (!superelastic && !g.cut) return;
   auto& entry = cache.tables[{section, g.cut}];
-  if (!entry.first) {
+  if (!entry.first) try {
     const double E = youngsModulus(m);
     std::optional<NotchClosure> closure;
     if (g.cut) closure = NotchClosure{1.0 / (g.outer_radius - g.centroid.x()), E * tube.I_yy};
@@ -56,6 +58,11 @@ void attachBendingTable(SectionLaw& law, const SectionProperties& g, const Secti
     entry.first = std::make_shared<MomentCurvatureTable>(superelastic ? StressStrainCurve(m.loading) : linear, g, closure);
     entry.second =
         std::make_shared<MomentCurvatureTable>(superelastic ? StressStrainCurve(m.unloading) : linear, g, closure);
+  } catch (const std::logic_error& e) {
+    cache.tables.erase({section, g.cut});
+    throw sectionError(sd, section,
+                       std::string("its bending moment cannot be tabulated (") + e.what() +
+                           "): the moments overflow; are the dimensions in m and the stresses in Pa?");
   }
   law.bending_loading = entry.first;
   law.bending_unloading = entry.second;
@@ -159,7 +166,7 @@ Robot Robot::build(const RobotDescription& d) {
       const double ro = sd.outer_diameter / 2, ri = sd.inner_diameter / 2;
       const SectionProperties tube = tubeSection(ro, ri);
       SectionLaw tube_law = elasticLaw(tube, mat, sd.inextensible);
-      attachBendingTable(tube_law, tube, tube, mat, i, cache);
+      attachBendingTable(tube_law, tube, tube, mat, sd, i, cache);
       if (sd.kind == SectionDescription::Kind::Tube) {
         if (!(sd.length > 0.0)) throw sectionError(sd, i, "length must be > 0");
         add(Portion::Kind::Plain, sd.length, tube, tube_law, -1);
@@ -175,7 +182,7 @@ Robot Robot::build(const RobotDescription& d) {
           throw sectionError(sd, i, "length is shorter than offset + count * (height + spacing)");
         const SectionProperties cut = notchedSection(ro, ri, sd.notch_depth);
         SectionLaw cut_law = elasticLaw(cut, mat, sd.inextensible);
-        attachBendingTable(cut_law, cut, tube, mat, i, cache);
+        attachBendingTable(cut_law, cut, tube, mat, sd, i, cache);
         add(Portion::Kind::Plain, sd.notch_offset, tube, tube_law, -1);
         // Portion III of a notch and portion I of the next have the same uncut section: they form one
         // uncut link of length c between two cuts (c/2 before the first cut and after the last).
