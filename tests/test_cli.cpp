@@ -702,6 +702,20 @@ TEST(CliSolve, CablesWithDifferentGuidesAreBadInput) {
   EXPECT_TRUE(entries(out).empty()) << describe(entries(out));
 }
 
+TEST(CliSolve, SizesThatOverflowTheBendingLawAreBadInput) {
+  // 1e300 m passes the field's own checks (finite, positive, larger than the bore and the notch); the
+  // moments of its bending table overflow. A bad input naming the file and the section, not an internal error.
+  TempDir tmp;
+  writeFile(tmp / "huge.yaml", replaceOnce(kSmallScene, "outer_diameter: 1.8e-3", "outer_diameter: 1e300"));
+  const fs::path out = tmp / "out";
+  const CliRun r = runCli({"simulate", (tmp / "huge.yaml").string(), "-o", out.string()}, tmp.path());
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find((tmp / "huge.yaml").string()), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("section 'notched'"), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
+  EXPECT_TRUE(entries(out).empty()) << describe(entries(out));
+}
+
 TEST(CliSolve, FrictionLockOnUnloadingExitsThreeAndMarksTheStep) {
   TempDir tmp;
   writeFile(tmp / "lock.yaml", kFrictionLockScene);
