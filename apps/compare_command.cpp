@@ -47,7 +47,7 @@ Command addCompareCommand(CLI::App& app) {
       "Prints a table in mm and mN; -o writes the same numbers as JSON in SI units.");
   compare->add_option("estimate", args->estimate, "Result file of the estimate (or any run), or the folder that holds it as result.json")->required();
   compare->add_option("truth", args->truth, "Result file of the ground truth, or its folder (synth's OUTDIR/truth)")->required();
-  compare->add_option("-o,--out", args->out, "Also write the metrics as JSON to this file (written atomically)");
+  compare->add_option("-o,--out", args->out, "Also write the metrics as JSON to this file (written atomically; its folder is created if missing)");
   compare->add_flag("-q,--quiet", args->quiet, "Do not print the table");
   return {compare, [args] { return runCompare(*args); }};
 }

@@ -1,18 +1,16 @@
 // `contactrod constraints`: fit point, plane, sphere, cylinder and quadric constraints to a vessel mesh and write them as a
 // scene `environment:` block (docs/meshes.md).
-#include <unistd.h>
-
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <memory>
 #include <sstream>
 
 #include "cli_common.hpp"
 #include "contactrod/meshes/extraction.hpp"
 #include "contactrod/meshes/triangle_mesh.hpp"
+#include "contactrod/scenes/result_io.hpp"
 
 namespace contactrod::cli {
 namespace {
@@ -104,26 +102,10 @@ int runConstraints(const ConstraintsArgs& args) {
   }
   const std::string text = environmentYaml(fitted, header);
 
-  // Atomic: a temporary file beside the target, then rename.
-  const std::filesystem::path target(args.out);
-  const std::filesystem::path tmp = target.string() + ".tmp" + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary);
-    out << text;
-    out.close();
-    if (!out) {
-      std::error_code ignored;
-      std::filesystem::remove(tmp, ignored);
-      std::fprintf(stderr, "contactrod: cannot write %s\n", args.out.c_str());
-      return kExitInternal;
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, target, ec);
-  if (ec) {
-    std::error_code ignored;
-    std::filesystem::remove(tmp, ignored);
-    std::fprintf(stderr, "contactrod: cannot write %s: %s\n", args.out.c_str(), ec.message().c_str());
+  try {
+    writeFileAtomically(args.out, text);
+  } catch (const ResultWriteError& e) {
+    std::fprintf(stderr, "contactrod: %s\n", e.what());
     return kExitInternal;
   }
   if (!args.quiet) {
@@ -151,7 +133,7 @@ Command addConstraintsCommand(CLI::App& app) {
       "an `environment:` block (SI) for a scene; each entry has a comment with its fit residual and source\n"
       "region. See docs/meshes.md. Exit status 2 for a mesh that cannot be used (the reason is printed).");
   cmd->add_option("mesh", args->mesh, "Mesh file: .stl, .obj, .ply, .off or .vtp")->required();
-  cmd->add_option("-o,--out", args->out, "Output YAML file (written atomically)")->required();
+  cmd->add_option("-o,--out", args->out, "Output YAML file (written atomically; its folder is created if missing)")->required();
   cmd->add_option("--scale", args->scale, "File units to metres (default 0.001: the file is in mm)")->capture_default_str()
       ->check(finitePositive());
   cmd->add_option("--roi", args->roi,

@@ -50,9 +50,14 @@ TEST_F(CliEstimate, SynthThenEstimateRecoversTheTruthAndReportsSigmas) {
     for (const json& q : est["quantities"]) EXPECT_TRUE(q["sigma"].is_number()) << q["name"];
     EXPECT_EQ(est["observability"]["rank"], est["observability"]["parameters"]);
   }
-  const CliRun c = run({"compare", (dir / "est/result.json").string(), (dir / "syn/truth/result.json").string()});
+  // -o into a folder that does not exist yet: created, as the commands' output folders are.
+  const CliRun c = run({"compare", (dir / "est/result.json").string(), (dir / "syn/truth/result.json").string(), "-o",
+                        (dir / "metrics/new/compare.json").string()});
   ASSERT_EQ(c.code, 0) << c.err;
   EXPECT_NE(c.out.find("overall"), std::string::npos);
+  const json metrics = json::parse(readFile(dir / "metrics/new/compare.json"));
+  EXPECT_TRUE(metrics.contains("overall"));
+  EXPECT_EQ(std::distance(fs::directory_iterator(dir / "metrics/new"), fs::directory_iterator()), 1);
 }
 
 // estimate --joint writes where the joint problem went from each of its starts (docs/result-format.md,

@@ -110,8 +110,13 @@ TEST_F(ConstraintsCli, BadInputsExitWithStatusTwoAndWriteNothing) {
   EXPECT_EQ(run("constraints " + path("a.stl") + " --scale -1 -o " + path("x.yaml")), 2);
   EXPECT_EQ(run("constraints " + path("a.stl")), 2);  // -o is required
   EXPECT_FALSE(fs::exists(path("x.yaml")));
-  // An output folder that does not exist: I/O error, status 1.
-  EXPECT_EQ(run("constraints " + path("a.stl") + " -o " + path("no/such/dir/x.yaml")), 1);
+  // An output folder that cannot be made (a file is in its way): I/O error, status 1, nothing written.
+  std::ofstream(path("plain_file")) << "x\n";
+  EXPECT_EQ(run("constraints " + path("a.stl") + " -o " + path("plain_file/x.yaml")), 1);
+  EXPECT_NE(err_.find("plain_file"), std::string::npos) << err_;
+  // One that does not exist yet is created, as every command's output folder is.
+  EXPECT_EQ(run("constraints " + path("a.stl") + " -o " + path("new/dir/x.yaml")), 0) << err_;
+  EXPECT_TRUE(fs::exists(path("new/dir/x.yaml")));
 }
 
 TEST_F(ConstraintsCli, HelpExplains) {

@@ -4,7 +4,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -235,14 +237,18 @@ json environmentJson(const std::vector<ConstraintDescription>& walls) {
 std::filesystem::path writeTemporary(const std::filesystem::path& path, const std::string& text) {
   const std::filesystem::path tmp = path.string() + ".tmp" + std::to_string(::getpid());
   std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-  if (!out) throw ResultWriteError("cannot write " + tmp.string());
+  if (!out) {
+    const std::string why = std::strerror(errno);
+    throw ResultWriteError("cannot write " + path.string() + " (its temporary " + tmp.filename().string() + ": " + why + ")");
+  }
   out << text;
   out.flush();
   if (!out) {
     out.close();
     std::error_code ignored;
     std::filesystem::remove(tmp, ignored);
-    throw ResultWriteError("cannot write " + tmp.string() + " (disk full?)");
+    throw ResultWriteError("cannot write " + path.string() + " (its temporary " + tmp.filename().string() +
+                           " could not be completed: disk full?)");
   }
   return tmp;
 }
@@ -285,8 +291,14 @@ void commitFiles(const std::vector<std::pair<std::filesystem::path, std::filesys
 
 void writeFileAtomically(const std::string& path, const std::string& text) {
   const std::filesystem::path target(path);
-  const std::filesystem::path tmp = writeTemporary(target, text);
   std::error_code ec;
+  // Its folder is created if missing, as the commands' output folders are.
+  if (target.has_parent_path() && !std::filesystem::is_directory(target.parent_path(), ec)) {
+    std::filesystem::create_directories(target.parent_path(), ec);
+    if (ec) throw ResultWriteError("cannot create the folder " + target.parent_path().string() + " for " + path + ": " +
+                                   ec.message());
+  }
+  const std::filesystem::path tmp = writeTemporary(target, text);
   std::filesystem::rename(tmp, target, ec);
   if (ec) {
     std::error_code ignored;

@@ -46,8 +46,8 @@ std::string shapeCsv(const std::vector<StepResult>& steps);
 void writeResultFiles(const std::string& dir, const RunInfo& info, const Scene& scene, const Robot& robot,
                       const std::vector<StepResult>& steps);
 
-/// Write one text file atomically: a temporary beside it, renamed into place; on failure nothing changes.
-/// Throws ResultWriteError.
+/// Write one text file atomically: a temporary beside it, renamed into place; on failure nothing changes
+/// (a missing folder of `path` is created first). Throws ResultWriteError.
 void writeFileAtomically(const std::string& path, const std::string& text);
 
 /// The result file that a path names: the path itself, or PATH/result.json when PATH is a folder (the
