@@ -138,8 +138,9 @@ Command addEstimateCommand(CLI::App& app) {
       "tension, plus any free point loads) to the tip, with the contact equilibrium solved exactly\n"
       "for every trial. Each step reports its estimate with 1-sigma, the tip residual, the\n"
       "observability and a status: converged, ill_posed (the measurements and priors cannot\n"
-      "determine some quantity), inconsistent (the tip is out of the model's reach), not_converged\n"
-      "or failed. Writes OUTDIR/result.json and OUTDIR/shape.csv (docs/result-format.md).\n"
+      "determine some quantity), inconsistent (the tip is out of the model's reach, or reached only\n"
+      "with a tension, friction or stiffness more than 5 sigma from its measurement or prior),\n"
+      "not_converged or failed. Writes OUTDIR/result.json and OUTDIR/shape.csv (docs/result-format.md).\n"
       "Exit status 3 when a step failed or did not converge; ill-posed and inconsistent steps are\n"
       "results (exit 0) and are counted in the summary line.");
   cmd->add_option("scene", args->scene, "Estimation scene (YAML) with measured tips, e.g. one written by synth")

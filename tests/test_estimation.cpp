@@ -707,6 +707,51 @@ TEST(EstimationSequence, AJointStepWhoseSequentialEstimateWasInconsistentStartsF
   EXPECT_LT(joint[6].tip_residual.norm(), 3.0 * joint[6].tip_sigma);
 }
 
+// A wrong tension reading (0.05 N for 2.2 N) in the middle of a sequence. The tip is still reached, by a
+// tension many sigma above the reading and a stiffness at its bound: no result, but a contradiction of the
+// measurements, which the status says (MODEL.md §8, honest status). The next step starts from the last
+// consistent estimate, not from the contradiction. (Found by mutating a scene: a tension of 0 in case 1
+// took 4 min, estimated "converged" at 14.7 sigma from the reading, and dragged the later steps along.)
+TEST(EstimationSequence, AStepReachedOnlyFarFromItsMeasuredTensionIsInconsistent) {
+  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  const ForwardSolver truth_solver(robot);
+  std::vector<StepMeasurement> ms;
+  for (double T : {1.5, 2.2, 2.9}) {
+    LoadCase lc;
+    lc.tensions = {T};
+    lc.friction = 0.05;
+    lc.stiffness_scale = 0.9;
+    const Solution sol = truth_solver.solve(lc);
+    ASSERT_TRUE(sol.converged());
+    StepMeasurement m;
+    m.loads.tensions = {T};
+    m.tension_sigma = {0.05};
+    m.tip = sol.tip().position;
+    m.tip_sigma = 1e-5;
+    ms.push_back(m);
+  }
+  ms[1].loads.tensions = {0.05};  // the reading of the middle step is wrong
+  EstimationSetup setup;
+  setup.friction = Prior{0.15, 0.1, 0.0, 0.9};
+  setup.stiffness_scale = Prior{1.0, 0.1, 0.2, 5.0};
+  Estimator estimator(robot, {}, {}, {}, setup);
+  const std::vector<StepEstimate> est = estimator.sequence(ms);
+  ASSERT_EQ(est.size(), 3u);
+  EXPECT_EQ(est[0].status, EstimateStatus::Converged) << est[0].message;
+  EXPECT_EQ(est[1].status, EstimateStatus::Inconsistent) << toString(est[1].status) << ": " << est[1].message;
+  EXPECT_LT(est[1].tipResidualSigmas(), setup.inconsistent_sigmas);  // the tip itself was reached
+  EXPECT_TRUE(est[1].priorConflict(setup.inconsistent_sigmas));
+  // Both quantities that make up for the reading are named: the tension and the stiffness scale, whose
+  // prior is the first step's posterior (carry_posterior).
+  EXPECT_NE(est[1].message.find("tension[0] = "), std::string::npos) << est[1].message;
+  EXPECT_NE(est[1].message.find("sigma from its measured 0.05"), std::string::npos) << est[1].message;
+  EXPECT_NE(est[1].message.find("stiffness_scale = "), std::string::npos) << est[1].message;
+  ASSERT_EQ(est[2].status, EstimateStatus::Converged) << est[2].message;
+  EXPECT_NEAR(est[2].loads.tensions[0], 2.9, 0.05);
+  EXPECT_NEAR(est[2].loads.stiffness_scale, 0.9, 0.05);
+}
+
 TEST(EstimationSequence, JointEstimateRecoversTheSequenceConstants) {
   const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc.yaml");
   const Robot robot = Robot::build(scene.robot);

@@ -150,7 +150,9 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
          converged(summary) ? std::string() : summary.message, &known);
   remember(m, params, theta, known);
   if (out.status == EstimateStatus::Converged && setup_.carry_posterior) carryPosterior(out);
-  if (out.status != EstimateStatus::NotConverged) last_ = out.quantities;
+  // The next step starts from this one's quantities, unless they contradict its measurements.
+  if (out.status != EstimateStatus::NotConverged && !out.priorConflict(setup_.inconsistent_sigmas))
+    last_ = out.quantities;
   out.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;
 }
@@ -305,6 +307,18 @@ void Estimator::report(StepEstimate& out, const UncertainParameters& params, con
 
   // Status.
   const double residual_sigmas = out.tip_residual.norm() / out.tip_sigma;
+  // The quantities of a measured or prior value (tension, friction, stiffness scale) farther from it than
+  // the bound, in its prior sigma, farthest first. Free loads' magnitude priors are the regularisation of
+  // MODEL.md §8, not a belief.
+  std::vector<std::pair<double, int>> conflicts;
+  for (int k = 0; k < P; ++k) {
+    const auto& e = params.entries()[k];
+    if (!e.prior || !(e.prior->sigma > 0.0)) continue;
+    if (e.kind != Kind::Tension && e.kind != Kind::Friction && e.kind != Kind::StiffnessScale) continue;
+    const double z = std::abs(theta[k] - e.prior->mean) / e.prior->sigma;
+    if (z > setup_.inconsistent_sigmas) conflicts.emplace_back(z, k);
+  }
+  std::sort(conflicts.rbegin(), conflicts.rend());
   if (ill_posed) {  // first: an ill-posed problem need not converge, and that is not the news
     out.status = EstimateStatus::IllPosed;
     out.message = "the tip and the priors determine only " + std::to_string(out.observability.rank) + " of " +
@@ -322,6 +336,21 @@ void Estimator::report(StepEstimate& out, const UncertainParameters& params, con
     std::snprintf(buf, sizeof buf, "the model cannot reach the measured tip: residual %.3g mm = %.1f sigma",
                   out.tip_residual.norm() * 1e3, residual_sigmas);
     out.message = buf;
+  } else if (!conflicts.empty()) {
+    // The tip is reached, but only by quantities far from their measurements or priors: the measurements
+    // contradict each other (a wrong tension reading, a wrong scene), and the estimate is no result.
+    out.status = EstimateStatus::Inconsistent;
+    out.message = "the tip is reached only with ";
+    for (std::size_t c = 0; c < conflicts.size(); ++c) {
+      const auto& e = params.entries()[conflicts[c].second];
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "%s%s = %.4g (%.1f sigma from its %s %.4g, sigma %.3g)",
+                    c == 0 ? "" : c + 1 == conflicts.size() ? " and " : ", ", e.name.c_str(),
+                    theta[conflicts[c].second], conflicts[c].first, e.kind == Kind::Tension ? "measured" : "prior",
+                    e.prior->mean, e.prior->sigma);
+      out.message += buf;
+    }
+    out.message += ": the measurements and the priors contradict each other";
   } else {
     out.status = EstimateStatus::Converged;
   }

@@ -135,7 +135,8 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
   // contact-free shape, the paper's procedure (docs/estimation.md: case 1's prior-drawn seed 18, 6.6
   // sigma from the step before, 2.5 sigma from the contact-free shape at the joint estimate).
   std::vector<char> restart(n, 0);
-  for (int i = 0; i < n; ++i) restart[i] = seq[i].status == EstimateStatus::Inconsistent;
+  for (int i = 0; i < n; ++i)
+    restart[i] = seq[i].status == EstimateStatus::Inconsistent && !seq[i].priorConflict(setup_.inconsistent_sigmas);
   std::optional<NavigationSolver> path;
   auto pathFor = [&](std::optional<NavigationSolver>& p, int i) -> NavigationSolver& {
     if (!p || restart[i]) p.emplace(robot_, options_, walls_, contact_);

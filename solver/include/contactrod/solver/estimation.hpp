@@ -46,7 +46,10 @@ struct EstimationSetup {
   /// at up to several times the joint solve's time; off by default.
   bool joint_search = false;
   int max_iterations = 50;               ///< trust-region iterations per step
-  double inconsistent_sigmas = 5.0;      ///< a tip residual beyond this many sigma: the model cannot reach it
+  /// A tip residual beyond this many sigma: the model cannot reach the tip. A tension, friction or stiffness
+  /// scale this many prior sigma from its prior: the tip is reached only against the measured tension or
+  /// the priors (a conflict of the measurements; free loads' magnitude priors are regularisers, not counted).
+  double inconsistent_sigmas = 5.0;
 };
 
 /// One step's measurements: the loads as measured (tensions, base pose, known loads) and the tip.
@@ -119,6 +122,13 @@ struct StepEstimate {
   /// which no estimate reached the tip).
   bool restarted = false;
   double time_s = 0.0;
+
+  /// The tip residual in units of the tip's sigma.
+  double tipResidualSigmas() const { return tip_sigma > 0.0 ? tip_residual.norm() / tip_sigma : 0.0; }
+  /// Inconsistent because a quantity lies too many sigma from its prior, while the tip was reached.
+  bool priorConflict(double inconsistent_sigmas) const {
+    return status == EstimateStatus::Inconsistent && !(tipResidualSigmas() > inconsistent_sigmas);
+  }
 };
 
 }  // namespace contactrod
