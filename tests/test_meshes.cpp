@@ -238,6 +238,13 @@ TEST(MeshImport, EveryBrokenInputGivesAClearError) {
   TriangleMesh nan = flat;
   nan.vertices[0].x() = std::nan("");
   expectMeshError([&] { repairMesh(nan, "nan"); }, "NaN");
+  // One vertex thrown far away (a flipped exponent byte in a binary STL): without the check the weld tolerance,
+  // a fraction of the bounding box, welds the whole vessel into a point ("every triangle is degenerate").
+  TriangleMesh stray = toMetres(tessellatedCylinder(2.0, 20.0, 24, 0.5));
+  ASSERT_GT(stray.vertices.size(), 100u);
+  EXPECT_NO_THROW(repairMesh(stray, "cylinder"));
+  stray.vertices[17].z() = 5e20;
+  expectMeshError([&] { repairMesh(stray, "stray"); }, "vertex 17 at");
 }
 
 TEST(MeshImport, InwardAndOutwardFilesGiveTheSameSurface) {

@@ -11,8 +11,12 @@
 #include <CGAL/Surface_mesh.h>
 #include <CGAL/boost/graph/helpers.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <iterator>
+#include <string>
+#include <vector>
 
 #include "contactrod/meshes/triangle_mesh.hpp"
 
@@ -45,6 +49,39 @@ TriangleMesh toTriangleMesh(const Mesh& m) {
   return out;
 }
 
+/// A stray vertex (an exporter's garbage, a flipped byte of a binary STL) far from the rest sets the bounding
+/// box, and with it the weld tolerance (a fraction of its diagonal): the whole vessel would weld into a point
+/// and be reported as degenerate. It is named instead. The bulk is the box between the 1st and 99th
+/// percentiles of each coordinate; a vertex more than 100 times its diagonal outside it is stray.
+void rejectStrayVertices(const TriangleMesh& mesh, const std::string& name) {
+  const std::size_t n = mesh.vertices.size();
+  if (n < 100) return;  // too few vertices for percentiles
+  Eigen::Vector3d lo, hi;
+  std::vector<double> c(n);
+  const std::size_t k = n / 100;
+  for (int a = 0; a < 3; ++a) {
+    for (std::size_t i = 0; i < n; ++i) c[i] = mesh.vertices[i][a];
+    std::nth_element(c.begin(), c.begin() + static_cast<std::ptrdiff_t>(k), c.end());
+    lo[a] = c[k];
+    std::nth_element(c.begin(), c.begin() + static_cast<std::ptrdiff_t>(n - 1 - k), c.end());
+    hi[a] = c[n - 1 - k];
+  }
+  const double bulk = (hi - lo).norm();
+  if (!(bulk > 0.0)) return;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d& v = mesh.vertices[i];
+    const double outside = (v - hi).cwiseMax(lo - v).cwiseMax(0.0).norm();
+    if (outside > 100.0 * bulk) {
+      char buf[240];
+      std::snprintf(buf, sizeof buf,
+                    "vertex %zu at (%.4g, %.4g, %.4g) lies %.3g m outside the bulk of the mesh (%.3g m across): "
+                    "a stray vertex; remove it, or crop the mesh",
+                    i, v.x(), v.y(), v.z(), outside, bulk);
+      throw MeshError(name, buf);
+    }
+  }
+}
+
 }  // namespace
 
 RepairedMesh repairMesh(const TriangleMesh& input, const std::string& name, double weld_tolerance,
@@ -56,6 +93,7 @@ RepairedMesh repairMesh(const TriangleMesh& input, const std::string& name, doub
   if (input.triangles.empty()) throw MeshError(name, "the mesh has no triangles");
   for (const auto& v : input.vertices)
     if (!v.allFinite()) throw MeshError(name, "a vertex has a NaN or infinite coordinate");
+  rejectStrayVertices(input, name);
   const double diag = input.diagonal();
   if (!(diag > 0.0) || !std::isfinite(diag)) throw MeshError(name, "the mesh has zero extent");
 
