@@ -707,14 +707,9 @@ TEST(EstimationSequence, AJointStepWhoseSequentialEstimateWasInconsistentStartsF
   EXPECT_LT(joint[6].tip_residual.norm(), 3.0 * joint[6].tip_sigma);
 }
 
-// A wrong tension reading (0.05 N for 2.2 N) in the middle of a sequence. The tip is still reached, by a
-// tension many sigma above the reading and a stiffness at its bound: no result, but a contradiction of the
-// measurements, which the status says (MODEL.md §8, honest status). The next step starts from the last
-// consistent estimate, not from the contradiction. (Found by mutating a scene: a tension of 0 in case 1
-// took 4 min, estimated "converged" at 14.7 sigma from the reading, and dragged the later steps along.)
-TEST(EstimationSequence, AStepReachedOnlyFarFromItsMeasuredTensionIsInconsistent) {
-  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc.yaml");
-  const Robot robot = Robot::build(scene.robot);
+/// Three free-space steps of vsnc.yaml (1.5, 2.2, 2.9 N) whose truth has friction 0.05 and stiffness scale
+/// 0.9, measured exactly (tips and tensions) with the given sigmas.
+std::vector<StepMeasurement> freeSpaceSequence(const Robot& robot, double tension_sigma, double tip_sigma) {
   const ForwardSolver truth_solver(robot);
   std::vector<StepMeasurement> ms;
   for (double T : {1.5, 2.2, 2.9}) {
@@ -723,14 +718,26 @@ TEST(EstimationSequence, AStepReachedOnlyFarFromItsMeasuredTensionIsInconsistent
     lc.friction = 0.05;
     lc.stiffness_scale = 0.9;
     const Solution sol = truth_solver.solve(lc);
-    ASSERT_TRUE(sol.converged());
+    EXPECT_TRUE(sol.converged()) << T;
     StepMeasurement m;
     m.loads.tensions = {T};
-    m.tension_sigma = {0.05};
+    m.tension_sigma = {tension_sigma};
     m.tip = sol.tip().position;
-    m.tip_sigma = 1e-5;
+    m.tip_sigma = tip_sigma;
     ms.push_back(m);
   }
+  return ms;
+}
+
+// A wrong tension reading (0.05 N for 2.2 N) in the middle of a sequence. The tip is still reached, by a
+// tension many sigma above the reading and a stiffness at its bound: no result, but a contradiction of the
+// measurements, which the status says (MODEL.md §8, honest status). The next step starts from the last
+// consistent estimate, not from the contradiction. (Found by mutating a scene: a tension of 0 in case 1
+// took 4 min, estimated "converged" at 14.7 sigma from the reading, and dragged the later steps along.)
+TEST(EstimationSequence, AStepReachedOnlyFarFromItsMeasuredTensionIsInconsistent) {
+  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  std::vector<StepMeasurement> ms = freeSpaceSequence(robot, 0.05, 1e-5);
   ms[1].loads.tensions = {0.05};  // the reading of the middle step is wrong
   EstimationSetup setup;
   setup.friction = Prior{0.15, 0.1, 0.0, 0.9};
@@ -755,22 +762,7 @@ TEST(EstimationSequence, AStepReachedOnlyFarFromItsMeasuredTensionIsInconsistent
 TEST(EstimationSequence, JointEstimateRecoversTheSequenceConstants) {
   const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc.yaml");
   const Robot robot = Robot::build(scene.robot);
-  const ForwardSolver truth_solver(robot);
-  std::vector<StepMeasurement> ms;
-  for (double T : {1.5, 2.2, 2.9}) {
-    LoadCase lc;
-    lc.tensions = {T};
-    lc.friction = 0.05;
-    lc.stiffness_scale = 0.9;
-    const Solution sol = truth_solver.solve(lc);
-    ASSERT_TRUE(sol.converged());
-    StepMeasurement m;
-    m.loads.tensions = {T};
-    m.tension_sigma = {1e-4};
-    m.tip = sol.tip().position;
-    m.tip_sigma = 1e-9;
-    ms.push_back(m);
-  }
+  std::vector<StepMeasurement> ms = freeSpaceSequence(robot, 1e-4, 1e-9);
   EstimationSetup setup;
   setup.friction = Prior{0.15, 0.1, 0.0, 0.9};
   setup.stiffness_scale = Prior{1.0, 0.1, 0.2, 5.0};
