@@ -20,6 +20,7 @@ struct SynthArgs {
   std::string estimation;
   double tip_noise = 0.0;
   double tension_noise = 0.0;
+  double tip_direction_noise = -1.0;  // < 0: no tip directions
   std::uint64_t seed = 1;
   bool keep_point_loads = false;
   double max_step = 0.0;
@@ -44,6 +45,7 @@ int runSynth(const SynthArgs& args) {
   SyntheticTruth truth;
   truth.tip_noise = args.tip_noise;
   truth.tension_noise = args.tension_noise;
+  if (args.tip_direction_noise >= 0.0) truth.tip_direction_noise = args.tip_direction_noise;
   truth.seed = args.seed;
   truth.keep_point_loads = args.keep_point_loads;
   for (const std::string& t : args.truths)
@@ -80,8 +82,13 @@ int runSynth(const SynthArgs& args) {
     results.push_back(std::move(st));
   }
   const std::vector<Vec3> measured = noisyTips(tips, args.tip_noise, args.seed);
+  std::vector<Vec3> directions;  // the true tips' tangents, noised, when asked for
+  if (truth.tip_direction_noise) {
+    for (const StepResult& st : results) directions.push_back(quatToRotation(st.solution.tip().quaternion).col(2));
+    directions = noisyDirections(directions, *truth.tip_direction_noise, args.seed);
+  }
   try {
-    const std::string yaml = estimationSceneYaml(scene, measured, truth, args.estimation);
+    const std::string yaml = estimationSceneYaml(scene, measured, truth, args.estimation, directions);
     RunInfo info{"synth", args.scene, false};
     writeResultFiles(args.out + "/truth", info, scene, *setup.robot, results);
     writeFileAtomically(args.out + "/estimate.yaml", yaml);
@@ -126,6 +133,11 @@ Command addSynthCommand(CLI::App& app) {
   cmd->add_option("--tension-noise", args->tension_noise,
                   "Sigma of the noise of each measured tension, N (default 0: the true tensions); it becomes\n"
                   "the estimation block's tension_sigma")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--tip-direction-noise", args->tip_direction_noise,
+                  "Also measure the tip direction (the tip's tangent, as a 5-DOF EM sensor's axis): each step\n"
+                  "gets tip_direction with Gaussian noise of this sigma per component, rad (0: exact), and it\n"
+                  "becomes the estimation block's tip_direction_sigma (1e-3 rad for exact directions)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--seed", args->seed,
                   "Seed of the noise (default 1); the same seed gives the same tips, with or without\n"

@@ -5,13 +5,16 @@
 // the mean metrics per scene over the seeds and writes them to OUTDIR/accuracy.json.
 //
 //   build/bench/accuracy_benchmark [--seeds 20] [--first-seed 1] [--sequential] [--stiffness-scale 0.9]
-//                                  [--tension-noise 0] [--truth-from-priors] [--joint-search] [--blocks DIR]
-//                                  [-o out/accuracy] [SCENE ...]
+//                                  [--tension-noise 0] [--tip-direction-noise RAD] [--truth-from-priors]
+//                                  [--joint-search] [--blocks DIR] [-o out/accuracy] [SCENE ...]
 //
 // SCENE is case1, case2 or exp1 (default: all three). Every run's files stay in OUTDIR/SCENE/seedK/.
 // --blocks names another directory of estimation blocks (SCENE.estimation.yaml), to study other priors.
 // --tension-noise adds Gaussian noise of that sigma (N) to the measured tensions and makes it their
 // tension_sigma (the benchmark's tensions are exact: issue 4 item 5 names tip noise only).
+// --tip-direction-noise also measures each tip's direction (its tangent, as a 5-DOF EM sensor's axis) with
+// Gaussian noise of that sigma per component (rad; 0: exact, weighted with 1e-3 rad): a study of what more
+// information per step gives (not the issue's benchmark, which measures the tip position alone).
 // --truth-from-priors draws each seed's friction and stiffness scale from the block's priors (within their
 // bounds) and noises the tensions by the block's tension_sigma (or --tension-noise): truths the estimate's
 // own model of the uncertainty describes, so that its sigmas should be the errors' spread. The last column,
@@ -59,6 +62,7 @@ struct Study {
   int first_seed = 1, seeds = 20;
   bool joint = true;
   double stiffness_scale = 0.9, tension_noise = 0.0;
+  double tip_direction_noise = -1.0;  // >= 0: the tip direction is measured too, with this sigma (rad)
   bool from_priors = false;  ///< each seed's truth drawn from the block's priors
   bool joint_search = false;  ///< EstimationSetup::joint_search
 };
@@ -114,6 +118,7 @@ Tally runCase(const Case& c, const Study& study, const std::string& out_dir) {
   truth.stiffness_scale = study.stiffness_scale;
   truth.tip_noise = 1e-4;
   truth.tension_noise = study.tension_noise;
+  if (study.tip_direction_noise >= 0.0) truth.tip_direction_noise = study.tip_direction_noise;
   const Scene scene = loadSceneWithEstimation(c.scene, c.block);
   const Robot robot = Robot::build(scene.robot);
   const auto walls = makeConstraints(scene.environment);
@@ -147,7 +152,13 @@ Tally runCase(const Case& c, const Study& study, const std::string& out_dir) {
     }
     const std::string dir = out_dir + "/" + c.name + "/seed" + std::to_string(seed);
     writeResultFiles(dir + "/truth", {"synth", c.scene, false}, scene, robot, truth_steps);
-    writeFileAtomically(dir + "/estimate.yaml", estimationSceneYaml(scene, noisyTips(tips, truth.tip_noise, truth.seed), truth, c.block));
+    std::vector<Vec3> directions;  // --tip-direction-noise
+    if (truth.tip_direction_noise) {
+      for (const StepResult& st : truth_steps) directions.push_back(quatToRotation(st.solution.tip().quaternion).col(2));
+      directions = noisyDirections(directions, *truth.tip_direction_noise, truth.seed);
+    }
+    writeFileAtomically(dir + "/estimate.yaml", estimationSceneYaml(scene, noisyTips(tips, truth.tip_noise, truth.seed),
+                                                                    truth, c.block, directions));
     const Scene est_scene = loadScene(dir + "/estimate.yaml");
     EstimationSetup setup = est_scene.estimation->setup;
     setup.joint = study.joint;
@@ -205,13 +216,15 @@ int main(int argc, char** argv) {
     else if ((a == "-o" || a == "--out") && i + 1 < argc) out = argv[++i];
     else if (a == "--blocks" && i + 1 < argc) blocks = argv[++i];
     else if (a == "--tension-noise" && i + 1 < argc) study.tension_noise = std::atof(argv[++i]);
+    else if (a == "--tip-direction-noise" && i + 1 < argc) study.tip_direction_noise = std::atof(argv[++i]);
     else if (a == "--truth-from-priors") study.from_priors = true;
     else if (a == "--joint-search") study.joint_search = true;
     else if (a == "case1" || a == "case2" || a == "exp1") names.push_back(a);
     else {
       std::fprintf(stderr,
                    "usage: accuracy_benchmark [--seeds N] [--first-seed K] [--sequential] [--stiffness-scale K] "
-                   "[--tension-noise SIGMA] [--truth-from-priors] [--joint-search] [--blocks DIR] [-o DIR] "
+                   "[--tension-noise SIGMA] [--tip-direction-noise RAD] [--truth-from-priors] [--joint-search] "
+                   "[--blocks DIR] [-o DIR] "
                    "[case1|case2|exp1 ...]\n");
       return 2;
     }
@@ -227,6 +240,7 @@ int main(int argc, char** argv) {
                                  {"case2", src + "/scenes/case2_curved_plane.yaml", blocks + "/case2.estimation.yaml"},
                                  {"exp1", src + "/scenes/exp1_point_loads.yaml", blocks + "/exp1.estimation.yaml"}};
   nlohmann::json truth = {{"tip_noise", 1e-4}, {"tension_noise", study.tension_noise}};
+  if (study.tip_direction_noise >= 0.0) truth["tip_direction_noise"] = study.tip_direction_noise;
   if (study.from_priors) {
     truth["from_priors"] = true;
   } else {

@@ -154,6 +154,47 @@ TEST_F(CliEstimate, AStepWithoutTipNamesTheStep) {
   EXPECT_NE(e.err.find("broken.yaml:"), std::string::npos) << e.err;
 }
 
+// synth --tip-direction-noise writes each step's measured tip direction and the block's sigma; estimate
+// fits it and reports it; a zero direction or a missing sigma is refused naming the field.
+TEST_F(CliEstimate, TipDirectionsAreWrittenFittedAndValidated) {
+  ASSERT_EQ(run({"synth", kScene, "--true", "stiffness_scale=0.95", "--tip-noise", "1e-5", "--tip-direction-noise",
+                 "0.002", "--seed", "3", "-o", (dir / "syn").string(), "-q"})
+                .code,
+            0);
+  const std::string yaml = readFile(dir / "syn/estimate.yaml");
+  std::size_t steps = 0;
+  for (std::size_t at = yaml.find("tip_direction:"); at != std::string::npos; at = yaml.find("tip_direction:", at + 1))
+    ++steps;
+  EXPECT_GT(steps, 0u);
+  EXPECT_NE(yaml.find("tip_direction_sigma: 0.002"), std::string::npos);
+  const CliRun e = run({"estimate", (dir / "syn/estimate.yaml").string(), "-o", (dir / "est").string(), "-q"});
+  ASSERT_EQ(e.code, 0) << e.err;
+  const json doc = json::parse(readFile(dir / "est/result.json"));
+  ASSERT_EQ(doc["steps"].size(), steps);
+  for (const json& step : doc["steps"]) {
+    const json& est = step["estimate"];
+    EXPECT_EQ(est["status"], "converged") << est["message"];
+    ASSERT_TRUE(est["measured_tip_direction"].is_array());
+    EXPECT_EQ(est["tip_direction_sigma"], 0.002);
+    EXPECT_LT(est["tip_direction_residual"].get<double>(), 5 * 0.002);
+  }
+  // A zero vector, and a direction without any sigma.
+  std::string zero = yaml;
+  const std::size_t at = zero.find("tip_direction: [");
+  zero.replace(at, zero.find(']', at) - at + 1, "tip_direction: [0, 0, 0]");
+  write("zero.yaml", zero);
+  const CliRun z = run({"estimate", (dir / "zero.yaml").string(), "-o", (dir / "z").string()});
+  EXPECT_EQ(z.code, 2) << z.err;
+  EXPECT_NE(z.err.find("tip_direction"), std::string::npos) << z.err;
+  std::string unweighted = yaml;
+  unweighted.erase(unweighted.find("tip_direction_sigma: 0.002"), std::string("tip_direction_sigma: 0.002").size());
+  write("unweighted.yaml", unweighted);
+  const CliRun u = run({"estimate", (dir / "unweighted.yaml").string(), "-o", (dir / "u").string()});
+  EXPECT_EQ(u.code, 2) << u.err;
+  EXPECT_NE(u.err.find("steps[0].tip_direction_sigma"), std::string::npos) << u.err;
+  EXPECT_FALSE(fs::exists(dir / "z") || fs::exists(dir / "u"));
+}
+
 TEST_F(CliEstimate, BadTruthAndBadEstimationBlocksAreRejected) {
   EXPECT_EQ(run({"synth", kScene, "--true", "colour=3", "-o", (dir / "x").string()}).code, 2);
   EXPECT_EQ(run({"synth", kScene, "--true", "friction=-1", "-o", (dir / "x").string()}).code, 2);

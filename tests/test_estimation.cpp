@@ -251,10 +251,14 @@ TEST(EstimationResiduals, TipResidualDerivativesMatchFiniteDifferences) {
   tight.tolerance = 1e-13;
   const ForwardSolver solver(robot, tight);
   TipMeasurementCost cost(solver, &contacts, params, m.tip, m.tip_sigma, nav.warmStart());
+  // The tip's direction too (a 5-DOF sensor's axis), 0.01 rad: three more residuals, from the tip tangent's
+  // derivative rows of the same passes.
+  cost.measureDirection(Vec3(0.6, 0.1, -0.8), 0.01);
+  ASSERT_EQ(cost.num_residuals(), 6);
   // Central differences of full re-solves, steps of 1e-5 of each quantity's scale.
   const double scale[] = {3.6, 1.0, 1.0, 1.0, 1.0, 1.0, 1e-2};
   const double* blocks[] = {theta.data()};
-  double residual[3], jacobian[3 * 7];
+  double residual[6], jacobian[6 * 7];
   double* jacobians[] = {jacobian};
   ASSERT_TRUE(cost.Evaluate(blocks, residual, jacobians));
   for (int k = 0; k < 7; ++k) {
@@ -262,17 +266,21 @@ TEST(EstimationResiduals, TipResidualDerivativesMatchFiniteDifferences) {
     std::vector<double> up = theta, down = theta;
     up[k] += h;
     down[k] -= h;
-    double r_up[3], r_down[3];
+    double r_up[6], r_down[6];
     const double* b_up[] = {up.data()};
     const double* b_down[] = {down.data()};
     ASSERT_TRUE(cost.Evaluate(b_up, r_up, nullptr) && cost.Evaluate(b_down, r_down, nullptr));
-    Vec3 fd, ad;
-    for (int i = 0; i < 3; ++i) {
-      fd[i] = (r_up[i] - r_down[i]) / (2.0 * h);
-      ad[i] = jacobian[i * 7 + k];
+    for (int block = 0; block < 2; ++block) {  // the tip position's rows, then the direction's
+      Vec3 fd, ad;
+      for (int i = 0; i < 3; ++i) {
+        fd[i] = (r_up[3 * block + i] - r_down[3 * block + i]) / (2.0 * h);
+        ad[i] = jacobian[(3 * block + i) * 7 + k];
+      }
+      EXPECT_LT((fd - ad).norm(), 1e-5 * fd.norm() + 1e-6)
+          << params.entries()[k].name << (block ? " (direction)" : " (position)") << ": fd " << fd.transpose()
+          << " analytic " << ad.transpose();
+      EXPECT_GT(ad.norm(), 0.0) << params.entries()[k].name << " block " << block;
     }
-    EXPECT_LT((fd - ad).norm(), 1e-5 * fd.norm() + 1e-6) << params.entries()[k].name << ": fd " << fd.transpose()
-                                                         << " analytic " << ad.transpose();
   }
 }
 
@@ -708,8 +716,10 @@ TEST(EstimationSequence, AJointStepWhoseSequentialEstimateWasInconsistentStartsF
 }
 
 /// Three free-space steps of vsnc.yaml (1.5, 2.2, 2.9 N) whose truth has friction 0.05 and stiffness scale
-/// 0.9, measured exactly (tips and tensions) with the given sigmas.
-std::vector<StepMeasurement> freeSpaceSequence(const Robot& robot, double tension_sigma, double tip_sigma) {
+/// 0.9, measured exactly (tips and tensions) with the given sigmas; with direction_sigma > 0 the tips'
+/// tangents too.
+std::vector<StepMeasurement> freeSpaceSequence(const Robot& robot, double tension_sigma, double tip_sigma,
+                                               double direction_sigma = 0.0) {
   const ForwardSolver truth_solver(robot);
   std::vector<StepMeasurement> ms;
   for (double T : {1.5, 2.2, 2.9}) {
@@ -724,9 +734,52 @@ std::vector<StepMeasurement> freeSpaceSequence(const Robot& robot, double tensio
     m.tension_sigma = {tension_sigma};
     m.tip = sol.tip().position;
     m.tip_sigma = tip_sigma;
+    if (direction_sigma > 0.0) {
+      m.tip_direction = quatToRotation(sol.tip().quaternion).col(2);
+      m.tip_direction_sigma = direction_sigma;
+    }
     ms.push_back(m);
   }
   return ms;
+}
+
+// The tip's direction (a 5-DOF sensor's axis) adds what the position leaves open: friction and stiffness
+// scale of three free-space steps with the tip at 0.1 mm, with and without the tangent at 0.005 rad (about
+// an EM sensor's orientation accuracy). Both recover the truth within their sigmas; the direction shrinks
+// the sigmas. (In case 1's accuracy study it takes the force error from 18 to 5 mN: docs/estimation.md.)
+TEST(EstimationSequence, AMeasuredTipDirectionNarrowsTheSequenceConstants) {
+  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/scenes/vsnc.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  EstimationSetup setup;
+  setup.friction = Prior{0.15, 0.1, 0.0, 0.9};
+  setup.stiffness_scale = Prior{1.0, 0.1, 0.2, 5.0};
+  setup.joint = true;
+  auto sigmaOf = [](const StepEstimate& e, const std::string& name) {
+    for (const EstimatedQuantity& q : e.quantities)
+      if (q.name == name && q.sigma) return *q.sigma;
+    return -1.0;
+  };
+  std::vector<StepEstimate> est[2];
+  for (int with = 0; with < 2; ++with) {
+    Estimator estimator(robot, {}, {}, {}, setup);
+    est[with] = estimator.sequence(freeSpaceSequence(robot, 0.05, 1e-4, with ? 0.005 : 0.0));
+    ASSERT_EQ(est[with].size(), 3u);
+    for (const StepEstimate& e : est[with]) {
+      ASSERT_EQ(e.status, EstimateStatus::Converged) << e.message;
+      EXPECT_EQ(e.tip_direction_residual.has_value(), with == 1);
+      EXPECT_NEAR(*e.loads.friction, 0.05, 3.0 * sigmaOf(e, "friction"));
+      EXPECT_NEAR(e.loads.stiffness_scale, 0.9, 3.0 * sigmaOf(e, "stiffness_scale"));
+    }
+    if (with) {
+      EXPECT_LT(*est[with][1].tip_direction_residual, 0.01);  // the directions are reached
+    }
+  }
+  for (const char* name : {"friction", "stiffness_scale"}) {
+    const double without = sigmaOf(est[0][1], name), with = sigmaOf(est[1][1], name);
+    ASSERT_GT(without, 0.0) << name;
+    ASSERT_GT(with, 0.0) << name;
+    EXPECT_LT(with, 0.8 * without) << name << ": sigma " << with << " with the direction, " << without << " without";
+  }
 }
 
 // A wrong tension reading (0.05 N for 2.2 N) in the middle of a sequence. The tip is still reached, by a

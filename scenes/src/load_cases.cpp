@@ -56,6 +56,15 @@ std::vector<StepMeasurement> loadMeasurements(const Scene& scene) {
                        "missing: give tip_sigma in the step or in the estimation block");
     m.tip_sigma = *sigma;
     m.tension_sigma = st.tension_sigma.value_or(std::vector<double>(st.tensions.size(), scene.estimation->tension_sigma));
+    if (st.tip_direction) {
+      const std::optional<double> dsigma =
+          st.tip_direction_sigma ? st.tip_direction_sigma : scene.estimation->tip_direction_sigma;
+      if (!dsigma)
+        throw SceneError(file, st.line, st.column, field + ".tip_direction_sigma",
+                         "missing: give tip_direction_sigma (rad) in the step or in the estimation block");
+      m.tip_direction = st.tip_direction;
+      m.tip_direction_sigma = *dsigma;
+    }
     out.push_back(m);
   }
   return out;

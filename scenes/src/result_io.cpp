@@ -81,7 +81,10 @@ json estimateJson(const StepEstimate& e, bool timing) {
           {"measured_tip", vec(e.measured_tip)},
           {"tip_sigma", e.tip_sigma},
           {"tip_residual", vec(e.tip_residual)},
-          {"tip_residual_norm", e.tip_residual.norm()}};
+          {"tip_residual_norm", e.tip_residual.norm()},
+          {"measured_tip_direction", e.measured_tip_direction ? vec(*e.measured_tip_direction) : json(nullptr)},
+          {"tip_direction_sigma", e.measured_tip_direction ? json(e.tip_direction_sigma) : json(nullptr)},
+          {"tip_direction_residual", optionalNumber(e.tip_direction_residual)}};
 }
 
 /// A free load of an estimate as a contacts[] entry (kind free_load), so that readers draw and compare it

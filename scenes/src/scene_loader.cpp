@@ -531,7 +531,7 @@ std::vector<double> parseSigmas(const Field& f, std::size_t cables) {
 
 StepDescription parseStep(const Field& f, const RobotDescription& robot, std::size_t index) {
   f.checkKeys({"label", "tension", "insertion", "rotation", "tip_force", "tip_moment", "point_loads", "branch", "tip",
-               "tip_sigma", "tension_sigma"},
+               "tip_sigma", "tension_sigma", "tip_direction", "tip_direction_sigma"},
               "a step");
   StepDescription step;
   step.line = f.line();
@@ -555,6 +555,12 @@ StepDescription parseStep(const Field& f, const RobotDescription& robot, std::si
   if (auto v = f.optional("tip")) step.tip = v->vector<3>();
   if (auto v = f.optional("tip_sigma")) step.tip_sigma = v->positive();
   if (auto v = f.optional("tension_sigma")) step.tension_sigma = parseSigmas(*v, cables);
+  if (auto v = f.optional("tip_direction")) {
+    const Vec3 d = v->vector<3>();
+    if (!(d.norm() > 0.0)) v->fail("must be a nonzero vector (the measured tip tangent; normalised on load)");
+    step.tip_direction = d.normalized();
+  }
+  if (auto v = f.optional("tip_direction_sigma")) step.tip_direction_sigma = v->positive();
   return step;
 }
 
@@ -655,11 +661,12 @@ FreeLoad parseFreeLoad(const Field& f, double length, std::size_t steps) {
 }
 
 EstimationDescription parseEstimation(const Field& f, const RobotDescription& robot, std::size_t steps) {
-  f.checkKeys({"tip_sigma", "tension_sigma", "friction", "stiffness_scale", "free_loads", "carry_posterior", "joint",
+  f.checkKeys({"tip_sigma", "tension_sigma", "tip_direction_sigma", "friction", "stiffness_scale", "free_loads", "carry_posterior", "joint",
                "joint_search", "max_iterations"},
               "the estimation block");
   EstimationDescription e;
   if (auto v = f.optional("tip_sigma")) e.tip_sigma = v->positive();
+  if (auto v = f.optional("tip_direction_sigma")) e.tip_direction_sigma = v->positive();
   if (auto v = f.optional("tension_sigma")) e.tension_sigma = v->nonNegative();
   e.setup.tension_uncertain = e.tension_sigma > 0.0;
   // Defaults (MODEL.md §8): the friction coefficient around the cables' own, a stiffness scale around 1.

@@ -64,6 +64,19 @@ std::vector<Vec3> noisyTips(const std::vector<Vec3>& truth, double sigma, std::u
   return out;
 }
 
+std::vector<Vec3> noisyDirections(const std::vector<Vec3>& truth, double sigma, std::uint64_t seed) {
+  constexpr std::uint64_t kDirectionStream = 0x6469726563740000ULL;  // "direct"
+  std::mt19937_64 engine(seed ^ kDirectionStream);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  std::vector<Vec3> out;
+  for (const Vec3& t : truth) {
+    Vec3 n;
+    for (int i = 0; i < 3; ++i) n[i] = normal(engine);
+    out.push_back((t + sigma * n).normalized());
+  }
+  return out;
+}
+
 std::vector<std::vector<double>> noisyTensions(const Scene& scene, double sigma, std::uint64_t seed) {
   // Its own stream: the tips' draws (noisyTips, seeded with `seed` alone) stay as they were.
   constexpr std::uint64_t kTensionStream = 0x74656e73696f6e00ULL;  // "tension"
@@ -88,7 +101,7 @@ YAML::Node sequence(const Eigen::Ref<const Eigen::VectorXd>& v) {
 }
 
 YAML::Node stepNode(const StepDescription& st, const std::vector<double>& tensions, const Vec3& tip, bool keep_loads,
-                    std::optional<Branch> branch) {
+                    std::optional<Branch> branch, const Vec3* direction) {
   YAML::Node n;
   n["label"] = st.label;
   YAML::Node t(YAML::NodeType::Sequence);
@@ -112,13 +125,14 @@ YAML::Node stepNode(const StepDescription& st, const std::vector<double>& tensio
   if (branch) n["branch"] = *branch == Branch::Loading ? "loading" : "unloading";
   n["tip"] = sequence(tip);
   if (st.tip_sigma) n["tip_sigma"] = *st.tip_sigma;
+  if (direction) n["tip_direction"] = sequence(*direction);
   return n;
 }
 
 }  // namespace
 
 std::string estimationSceneYaml(const Scene& scene, const std::vector<Vec3>& tips, const SyntheticTruth& truth,
-                                const std::string& block_path) {
+                                const std::string& block_path, const std::vector<Vec3>& directions) {
   YAML::Node root = mergedScene(scene.source_path, block_path);
   const bool free_loads = scene.estimation && !scene.estimation->setup.free_loads.empty();
   const bool keep_loads = truth.keep_point_loads || !free_loads;
@@ -133,11 +147,15 @@ std::string estimationSceneYaml(const Scene& scene, const std::vector<Vec3>& tip
   YAML::Node steps(YAML::NodeType::Sequence);
   for (std::size_t i = 0; i < scene.steps.size(); ++i) {
     const std::optional<Branch> branch = noisy ? std::optional<Branch>(cases[i].branch) : scene.steps[i].branch;
-    steps.push_back(stepNode(scene.steps[i], tensions[i], tips[i], keep_loads, branch));
+    steps.push_back(stepNode(scene.steps[i], tensions[i], tips[i], keep_loads, branch,
+                             i < directions.size() ? &directions[i] : nullptr));
   }
   root["steps"] = steps;
   if (!root["estimation"]) root["estimation"] = YAML::Node(YAML::NodeType::Map);
   if (truth.tension_noise > 0.0) root["estimation"]["tension_sigma"] = truth.tension_noise;
+  if (!directions.empty())  // exact directions still need a weight: 1e-3 rad
+    root["estimation"]["tip_direction_sigma"] =
+        truth.tip_direction_noise && *truth.tip_direction_noise > 0.0 ? *truth.tip_direction_noise : 1e-3;
   if (truth.tip_noise > 0.0) {
     root["estimation"]["tip_sigma"] = truth.tip_noise;
   } else if (!root["estimation"]["tip_sigma"]) {
@@ -161,6 +179,9 @@ std::string estimationSceneYaml(const Scene& scene, const std::vector<Vec3>& tip
        << ", stiffness_scale " << (truth.stiffness_scale ? std::to_string(*truth.stiffness_scale) : std::string("1"))
        << "; tip noise sigma " << truth.tip_noise << " m per axis"
        << (truth.tension_noise > 0.0 ? ", tension noise sigma " + std::to_string(truth.tension_noise) + " N" : std::string())
+       << (directions.empty() ? std::string()
+                              : ", tip direction noise sigma " + std::to_string(truth.tip_direction_noise.value_or(0.0)) +
+                                    " rad per component")
        << ", seed " << truth.seed << "\n"
        << (keep_loads ? "" : "# the steps' point loads are left to the free loads of the estimation block\n")
        << out.c_str() << "\n";

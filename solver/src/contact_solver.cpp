@@ -310,7 +310,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     const Eigen::VectorXd end = z + dz;
     Eigen::VectorXd dzc(way.z_columns);
     for (int c = 0; c < way.z_columns; ++c) dzc[c] = dz[way.columns[c]];
-    const Eigen::VectorXd moved = way.rows.leftCols(way.z_columns) * dzc;  // of F, then of the tip
+    const Eigen::VectorXd moved = way.rows.leftCols(way.z_columns) * dzc;  // of F, the tip, its tangent
     for (int i = 0; i < n; ++i)  // no force below zero, and the open nodes stay open
       if (end[6 + i] < 0.0 || (!(end[6 + i] > 0.0) && !(F[6 + i] + moved[6 + i] > 0.0))) return false;
     if (way.direction_rows.size() != dirs.size()) return false;
@@ -327,7 +327,7 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     for (int i = 0; i < n; ++i) st.contact_forces[i] = end[6 + i] * force_scale_;
     st.directions = dirs;
     *sensitivity = sensitivityFromRows(way.rows, way.columns, end, request->parameters, &way.direction_rows);
-    a.first_order_tip = way.tip + moved.tail<3>();
+    a.first_order_tip = way.tip + moved.segment<3>(m);
     a.converged = true;
     a.status = SolveStatus::Converged;
     return true;

@@ -103,9 +103,9 @@ bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, 
     });
     sorted_columns.resize(static_cast<std::size_t>(mc));
     for (int k = 0; k < mc; ++k) sorted_columns[k] = columns[order[k]];
-    sorted_rows.resize(m + 3, mc);
+    sorted_rows.resize(m + 6, mc);
   } else {
-    rows.resize(m + 3, mc);
+    rows.resize(m + 6, mc);
   }
   const std::vector<int>& cols = sorted ? sorted_columns : columns;
   Eigen::MatrixXd& pass_rows = sorted ? sorted_rows : rows;
@@ -155,7 +155,7 @@ bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, 
   // The rows in the caller's column order.
   auto unsort = [&](bool ok) {
     if (!ok || !sorted) return ok;
-    rows.resize(m + 3, mc);
+    rows.resize(m + 6, mc);
     for (int k = 0; k < mc; ++k) rows.col(order[k]) = sorted_rows.col(k);
     if (direction_rows)
       for (Eigen::MatrixXd& d : *direction_rows) {
@@ -213,7 +213,7 @@ bool ForwardSolver::differentiateChunk(const LoadCase& lc, const ShootingGrid& g
     if (slot[index] >= 0) x.v[slot[index]] = scale;
     return x;
   };
-  Vec3T<J> E0, M0, EL, ML, PL;
+  Vec3T<J> E0, M0, EL, ML, PL, AL;
   std::vector<J> forces(n), gj;
   for (int i = 0; i < 3; ++i) {
     E0[i] = seed(i, force_scale_);
@@ -222,7 +222,7 @@ bool ForwardSolver::differentiateChunk(const LoadCase& lc, const ShootingGrid& g
   for (int i = 0; i < n; ++i) forces[i] = seed(6 + i, force_scale_);
   const PassOutput pass = shootWithContacts<K, K + P * NC, P>(robot_, grid, lc, dirs, contacts, forces, gj, E0, M0,
                                                               EL, ML, nullptr, options_.piece_tolerance,
-                                                              seeds ? &chunk : nullptr, &PL, take, resume);
+                                                              seeds ? &chunk : nullptr, &PL, take, resume, &AL);
   if (!pass.ok) {
     a.status = pass.failure;
     a.message = pass.message;
@@ -234,6 +234,7 @@ bool ForwardSolver::differentiateChunk(const LoadCase& lc, const ShootingGrid& g
       rows(i, c0 + k) = EL[i].v[k] / force_scale_;
       rows(3 + i, c0 + k) = ML[i].v[k] / moment_scale_;
       rows(m + i, c0 + k) = PL[i].v[k];
+      rows(m + 3 + i, c0 + k) = AL[i].v[k];
     }
     for (int i = 0; i < n; ++i) rows(6 + i, c0 + k) = gj[i].v[k] / L;
   }
@@ -272,7 +273,7 @@ bool ForwardSolver::contactJacobian(const LoadCase& lc, const ShootingGrid& grid
   Eigen::MatrixXd rows;
   if (!differentiate<NC>(lc, grid, contacts, dirs, z, jac.columns, nullptr, rows, a, values, planar_passes))
     return false;
-  jac.G = rows.topRows(rows.rows() - 3);
+  jac.G = rows.topRows(rows.rows() - 6);  // F only, without the tip's position and tangent rows
   return true;
 }
 

@@ -54,6 +54,8 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   StepEstimate out;
   out.measured_tip = m.tip;
   out.tip_sigma = m.tip_sigma;
+  out.measured_tip_direction = m.tip_direction;
+  out.tip_direction_sigma = m.tip_direction_sigma;
   const UncertainParameters params(setup_, friction_, stiffness_, m, index);
   const int P = params.size();
   std::vector<double> theta = params.initial();
@@ -70,7 +72,8 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   // its tip and derivatives only: the solve may end to first order, without the value pass that would
   // confirm its last Newton step and record a shape (SensitivityRequest::first_order_end).
   const ParameterSeeds seeds = params.seeds();
-  const SensitivityRequest request{&seeds, P, false, true};
+  // (A measured tip direction needs the tip's orientation, which a first-order end does not hold.)
+  const SensitivityRequest request{&seeds, P, false, !m.tip_direction};
   Sensitivity start_sensitivity;
   Solution start = initial_.step(params.apply(theta.data()), P > 0 ? &request : nullptr, &start_sensitivity);
   if (!start.converged()) {
@@ -126,6 +129,7 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
     problem = stepProblem(params, m, contacts, theta, final_solution, Sensitivity{}, &tip);
   }
   out.tip_residual = final_solution.tip().position - m.tip;
+  out.tip_direction_residual = tipDirectionResidual(final_solution, m);
 
   // Observability: the whitened Jacobian at the estimate.
   const std::vector<int> fixed = undeterminedCoordinates(params, theta);
@@ -133,7 +137,7 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   for (int k = 0; k < P; ++k)
     if (std::find(fixed.begin(), fixed.end(), k) == fixed.end()) kept.push_back(k);
   const Eigen::MatrixXd J = denseJacobian(*problem, &out.cost);
-  out.observability = observe(J, kept);
+  out.observability = observe(J, kept, tip->num_residuals());
   const bool ill_posed = out.observability.rank < out.observability.parameters;
 
   // Covariance of theta (Gauss-Newton, ceres::Covariance), undetermined coordinates held fixed.
@@ -196,6 +200,7 @@ std::unique_ptr<ceres::Problem> Estimator::stepProblem(const UncertainParameters
                                                        TipMeasurementCost** tip) const {
   auto problem = std::make_unique<ceres::Problem>();
   *tip = new TipMeasurementCost(solver_, &contacts, params, m.tip, m.tip_sigma, initial_.warmStart());
+  if (m.tip_direction) (*tip)->measureDirection(*m.tip_direction, m.tip_direction_sigma);
   // The model's solution at theta, which the navigation solver has just found on these nodes.
   (*tip)->remember(theta.data(), at_theta, at_theta_sensitivity);
   problem->AddResidualBlock(*tip, nullptr, theta.data());
@@ -330,6 +335,13 @@ void Estimator::report(StepEstimate& out, const UncertainParameters& params, con
     std::snprintf(buf, sizeof buf, " (tip residual %.3g mm = %.1f sigma)", out.tip_residual.norm() * 1e3,
                   residual_sigmas);
     out.message = not_converged + buf;
+  } else if (out.tipDirectionResidualSigmas() > setup_.inconsistent_sigmas &&
+             !(residual_sigmas > setup_.inconsistent_sigmas)) {
+    out.status = EstimateStatus::Inconsistent;
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "the model cannot reach the measured tip direction: %.3g deg = %.1f sigma",
+                  *out.tip_direction_residual * 180.0 / M_PI, out.tipDirectionResidualSigmas());
+    out.message = buf;
   } else if (residual_sigmas > setup_.inconsistent_sigmas) {
     out.status = EstimateStatus::Inconsistent;
     char buf[160];

@@ -60,9 +60,17 @@ inline std::vector<int> undeterminedCoordinates(const UncertainParameters& param
   return out;
 }
 
+/// The angle between a solution's tip tangent and the measured one (rad); none when not measured.
+inline std::optional<double> tipDirectionResidual(const Solution& sol, const StepMeasurement& m) {
+  if (!m.tip_direction) return std::nullopt;
+  const Vec3 t = quatToRotation(sol.tip().quaternion).col(2);
+  const Vec3 d = m.tip_direction->normalized();
+  return std::atan2(t.cross(d).norm(), t.dot(d));
+}
+
 /// Rank and condition of the whitened Jacobian (rows: tip, then priors) of the determined coordinates, with
 /// unit-norm columns so that the answer does not depend on units.
-inline Observability observe(const Eigen::MatrixXd& J, const std::vector<int>& kept) {
+inline Observability observe(const Eigen::MatrixXd& J, const std::vector<int>& kept, int tip_rows = 3) {
   Observability o;
   o.parameters = static_cast<int>(kept.size());
   if (kept.empty()) return o;
@@ -83,7 +91,7 @@ inline Observability observe(const Eigen::MatrixXd& J, const std::vector<int>& k
     return r;
   };
   o.rank = rankOf(A, &o.condition);
-  o.tip_rank = rankOf(A.topRows(3), nullptr);
+  o.tip_rank = rankOf(A.topRows(tip_rows), nullptr);
   return o;
 }
 

@@ -41,7 +41,7 @@ class SequenceTipCost : public ceres::CostFunction {
  public:
   SequenceTipCost(std::unique_ptr<TipMeasurementCost> tip, Layout layout, int shared)
       : tip_(std::move(tip)), layout_(std::move(layout)), shared_(shared) {
-    set_num_residuals(3);
+    set_num_residuals(tip_->num_residuals());
     if (shared_ > 0) mutable_parameter_block_sizes()->push_back(shared_);
     if (layout_.locals > 0) mutable_parameter_block_sizes()->push_back(layout_.locals);
   }
@@ -49,17 +49,17 @@ class SequenceTipCost : public ceres::CostFunction {
     const double* shared = shared_ > 0 ? parameters[0] : nullptr;
     const double* local = layout_.locals > 0 ? parameters[shared_ > 0 ? 1 : 0] : nullptr;
     layout_.assemble(shared, local, theta_);
-    const int P = static_cast<int>(theta_.size());
-    std::vector<double> full(3 * static_cast<std::size_t>(P));
+    const int P = static_cast<int>(theta_.size()), R = num_residuals();
+    std::vector<double> full(static_cast<std::size_t>(R * P));
     double* full_jacobians[] = {full.data()};
     const double* blocks[] = {theta_.data()};
     if (!tip_->Evaluate(blocks, residuals, jacobians ? full_jacobians : nullptr)) return false;
     if (!jacobians) return true;
     double* js = shared_ > 0 ? jacobians[0] : nullptr;
     double* jl = layout_.locals > 0 ? jacobians[shared_ > 0 ? 1 : 0] : nullptr;
-    if (js) std::fill(js, js + 3 * shared_, 0.0);
-    if (jl) std::fill(jl, jl + 3 * layout_.locals, 0.0);
-    for (int i = 0; i < 3; ++i)
+    if (js) std::fill(js, js + R * shared_, 0.0);
+    if (jl) std::fill(jl, jl + R * layout_.locals, 0.0);
+    for (int i = 0; i < R; ++i)
       for (int k = 0; k < P; ++k) {
         const double d = full[static_cast<std::size_t>(i * P + k)];
         if (layout_.shared_of[k] >= 0 && js) js[i * shared_ + layout_.shared_of[k]] = d;
@@ -181,6 +181,7 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
     for (int i = 0; i < n; ++i) {
       if (!used[i]) continue;
       auto tip = std::make_unique<TipMeasurementCost>(solver, &sets[i], *params[i], ms[i].tip, ms[i].tip_sigma, warms[i]);
+      if (ms[i].tip_direction) tip->measureDirection(*ms[i].tip_direction, ms[i].tip_direction_sigma);
       std::vector<double*> blocks;
       if (S > 0) blocks.push_back(run->shared.data());
       if (layouts[i].locals > 0) blocks.push_back(run->local[i].data());
@@ -302,6 +303,27 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
     }
   double cost = 0.0;
   const Eigen::MatrixXd J = denseJacobian(problem, &cost, eo);
+  // The rows of each step's tip residuals (the problem's blocks in the order they were added, which is the
+  // order of J's rows; solveFrom adds the used steps' tip costs in step order): a step's tip_rank is that
+  // of its own rows.
+  std::vector<int> tip_row(n, -1), tip_rows(n, 0);
+  {
+    std::vector<ceres::ResidualBlockId> blocks;
+    problem.GetResidualBlocks(&blocks);
+    int row = 0, step = 0;
+    for (ceres::ResidualBlockId b : blocks) {
+      const ceres::CostFunction* c = problem.GetCostFunctionForResidualBlock(b);
+      if (dynamic_cast<const SequenceTipCost*>(c)) {
+        while (step < n && !used[step]) ++step;
+        if (step < n) {
+          tip_row[step] = row;
+          tip_rows[step] = c->num_residuals();
+          ++step;
+        }
+      }
+      row += c->num_residuals();
+    }
+  }
   std::vector<Observability> seen(n);
   std::vector<bool> ill(n, false);
   for (int i = 0; i < n; ++i) {
@@ -309,7 +331,13 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
     std::vector<int> cols;
     for (int c = 0; c < S; ++c) cols.push_back(c);
     for (int c = 0; c < width[i]; ++c) cols.push_back(offset[i] + c);
-    seen[i] = observe(J, cols);
+    // The step's tip rows first (observe takes the top ones as the tip's); a row order changes no rank.
+    Eigen::MatrixXd Ji = J;
+    if (tip_row[i] > 0) {
+      Ji.topRows(tip_rows[i]) = J.middleRows(tip_row[i], tip_rows[i]);
+      Ji.middleRows(tip_rows[i], tip_row[i]) = J.topRows(tip_row[i]);
+    }
+    seen[i] = observe(Ji, cols, tip_rows[i] > 0 ? tip_rows[i] : 3);
     ill[i] = seen[i].rank < seen[i].parameters;
     if (ill[i] && layouts[i].locals > 0) problem.SetParameterBlockConstant(own[i].data());
   }
@@ -339,6 +367,8 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
     StepEstimate out;
     out.measured_tip = ms[i].tip;
     out.tip_sigma = ms[i].tip_sigma;
+    out.measured_tip_direction = ms[i].tip_direction;
+    out.tip_direction_sigma = ms[i].tip_direction_sigma;
     out.iterations = static_cast<int>(summary.iterations.size()) - 1;
     out.loads = p.apply(theta.data());
     NavigationSolver& walk = pathFor(final_path, i);
@@ -351,6 +381,7 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
       continue;
     }
     out.tip_residual = out.solution.tip().position - ms[i].tip;
+    out.tip_direction_residual = tipDirectionResidual(out.solution, ms[i]);
     const int L = lay.locals, P = p.size();
     RowMajor cll = RowMajor::Zero(L, L), csl = RowMajor::Zero(S, L);
     if (have_cov && !ill[i] && L > 0) {

@@ -68,19 +68,24 @@ Sensitivity ForwardSolver::sensitivityFromRows(const Eigen::MatrixXd& rows, cons
   for (int c = 0; c < mc; ++c)
     if (columns[c] < 6 || z[columns[c]] > 0.0) unknowns.push_back(c);
   const int k = static_cast<int>(unknowns.size());
-  Eigen::MatrixXd A(k, k), B(k, parameters), P(3, k);
+  Eigen::MatrixXd A(k, k), B(k, parameters), P(3, k), T(3, k);
   for (int r = 0; r < k; ++r) {
     for (int c = 0; c < k; ++c) A(r, c) = rows(columns[unknowns[r]], unknowns[c]);
     B.row(r) = rows.row(columns[unknowns[r]]).segment(mc, parameters);
   }
-  for (int c = 0; c < k; ++c) P.col(c) = rows.bottomRows(3).col(unknowns[c]);
+  // Below F (m rows): the tip position (3) and the tip's tangent (3).
+  for (int c = 0; c < k; ++c) {
+    P.col(c) = rows.middleRows(m, 3).col(unknowns[c]);
+    T.col(c) = rows.middleRows(m + 3, 3).col(unknowns[c]);
+  }
   const Eigen::FullPivLU<Eigen::MatrixXd> lu(A);
   if (lu.rank() < k) {
     out.message = "the equilibrium is singular (rank " + std::to_string(lu.rank()) + " of " + std::to_string(k) + ")";
     return out;
   }
   const Eigen::MatrixXd X = -lu.solve(B);
-  out.tip_position = rows.bottomRows(3).middleCols(mc, parameters) + P * X;
+  out.tip_position = rows.middleRows(m, 3).middleCols(mc, parameters) + P * X;
+  out.tip_axis = rows.middleRows(m + 3, 3).middleCols(mc, parameters) + T * X;
   const int n = m - 6;
   out.contact_force = Eigen::MatrixXd::Zero(n, parameters);
   out.base = Eigen::MatrixXd::Zero(6, parameters);
@@ -101,7 +106,8 @@ Sensitivity ForwardSolver::sensitivityFromRows(const Eigen::MatrixXd& rows, cons
       for (int c = 0; c < k; ++c) S += D.col(unknowns[c]) * X.row(c);
       out.directions.push_back(std::move(S));
     }
-  out.ok = out.tip_position.allFinite() && out.contact_force.allFinite() && out.base.allFinite();
+  out.ok = out.tip_position.allFinite() && out.tip_axis.allFinite() && out.contact_force.allFinite() &&
+           out.base.allFinite();
   if (!out.ok) out.message = "non-finite derivatives";
   return out;
 }

@@ -19,6 +19,12 @@ TipMeasurementCost::TipMeasurementCost(const ForwardSolver& solver, const Contac
   entries_[current_].warm = warm;
 }
 
+void TipMeasurementCost::measureDirection(const Vec3& direction, double sigma) {
+  direction_ = direction.normalized();
+  direction_sigma_ = sigma;
+  set_num_residuals(6);
+}
+
 void TipMeasurementCost::remember(const double* theta, const Solution& solution, const Sensitivity& sensitivity) {
   if (!solution.converged()) return;
   Entry& e = entries_[current_];
@@ -98,12 +104,22 @@ bool TipMeasurementCost::Evaluate(double const* const* parameters, double* resid
   if (!sol) return false;  // Ceres rejects the step and shrinks its trust region
   const Vec3 r = (sol->tip().position - measured_) / sigma_;
   std::copy(r.data(), r.data() + 3, residuals);
+  if (direction_) {
+    // A first-order end (SensitivityRequest::first_order_end) holds no orientation: the estimator asks
+    // for none when the direction is measured.
+    if (sol->first_order) return false;
+    const Vec3 rt = (quatToRotation(sol->tip().quaternion).col(2) - *direction_) / direction_sigma_;
+    std::copy(rt.data(), rt.data() + 3, residuals + 3);
+  }
   if (jacobians && jacobians[0]) {
     const Sensitivity sens = sensitivity(theta);
     if (!sens.ok) return false;
     const int P = parameters_.size();
     for (int i = 0; i < 3; ++i)
       for (int k = 0; k < P; ++k) jacobians[0][i * P + k] = sens.tip_position(i, k) / sigma_;  // row-major
+    if (direction_)
+      for (int i = 0; i < 3; ++i)
+        for (int k = 0; k < P; ++k) jacobians[0][(3 + i) * P + k] = sens.tip_axis(i, k) / direction_sigma_;
   }
   return true;
 }

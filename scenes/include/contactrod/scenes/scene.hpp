@@ -25,6 +25,8 @@ struct StepDescription {
   std::optional<Vec3> tip;                           ///< measured tip position, world, m
   std::optional<double> tip_sigma;                   ///< m; empty: estimation.tip_sigma
   std::optional<std::vector<double>> tension_sigma;  ///< N per cable; empty: estimation.tension_sigma
+  std::optional<Vec3> tip_direction;                 ///< measured tip tangent, world, unit (normalised on load)
+  std::optional<double> tip_direction_sigma;         ///< rad; empty: estimation.tip_direction_sigma
   int line = 0, column = 0;                          ///< where the step is in the file (for errors)
 };
 
@@ -34,6 +36,7 @@ struct EstimationDescription {
   EstimationSetup setup;
   std::optional<double> tip_sigma;  ///< m
   double tension_sigma = 0.05;      ///< N, every cable
+  std::optional<double> tip_direction_sigma;  ///< rad, for the steps that give tip_direction
 };
 
 /// Numerical settings a scene may set (all optional).

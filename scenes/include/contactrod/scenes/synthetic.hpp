@@ -16,6 +16,10 @@ struct SyntheticTruth {
   std::optional<double> stiffness_scale;  ///< true stiffness scale (empty: 1)
   double tip_noise = 0.0;                 ///< sigma of the Gaussian tip noise per axis, m
   double tension_noise = 0.0;             ///< sigma of the Gaussian noise of each measured tension, N
+  /// Set: the steps also carry the measured tip direction (the tip's tangent, as a 5-DOF sensor's axis)
+  /// with Gaussian noise of this sigma per component, rad (noisyDirections), and it is the block's
+  /// tip_direction_sigma (1e-3 rad for exact directions).
+  std::optional<double> tip_direction_noise;
   std::uint64_t seed = 1;
   /// Keep the steps' point loads in the estimation scene as known loads. By default they are dropped when
   /// the estimation block declares free loads: those stand for them.
@@ -38,6 +42,10 @@ std::vector<Vec3> noisyTips(const std::vector<Vec3>& truth, double sigma, std::u
 /// the same with or without tension noise.
 std::vector<std::vector<double>> noisyTensions(const Scene& scene, double sigma, std::uint64_t seed);
 
+/// The unit vectors truth[i] + n_i, n_i ~ N(0, sigma^2 I), normalised, from a Mersenne Twister of their own
+/// (seeded with `seed` and a fixed tag): the tips and tensions of a seed stay the same.
+std::vector<Vec3> noisyDirections(const std::vector<Vec3>& truth, double sigma, std::uint64_t seed);
+
 /// The estimation scene (YAML text): the scene file `scene.source_path` with explicit steps that carry the
 /// measured tips and tip_sigma = the noise sigma (or, without noise, the estimation block's or 0.1 mm), an
 /// estimation block (the scene's, or the defaults), mesh files as absolute paths, and a header comment that
@@ -46,7 +54,9 @@ std::vector<std::vector<double>> noisyTensions(const Scene& scene, double sigma,
 /// (a noisy held tension that reads lower would otherwise make it unloading); else the true tensions.
 /// Throws SceneError when the scene file cannot be read again.
 /// `block_path`, when not empty, supplies the estimation block as in loadSceneWithEstimation().
+/// `measured_directions`, when not empty (one per step), are written as the steps' tip_direction.
 std::string estimationSceneYaml(const Scene& scene, const std::vector<Vec3>& measured_tips, const SyntheticTruth& truth,
-                                const std::string& block_path = "");
+                                const std::string& block_path = "",
+                                const std::vector<Vec3>& measured_directions = {});
 
 }  // namespace contactrod

@@ -58,6 +58,10 @@ struct StepMeasurement {
   Vec3 tip = Vec3::Zero();            ///< measured tip position, world, m
   double tip_sigma = 0.0;             ///< m, > 0
   std::vector<double> tension_sigma;  ///< per cable, N (0 = known exactly)
+  /// The measured tip tangent (unit, world), e.g. the axis of a 5-DOF electromagnetic sensor at the tip,
+  /// with its sigma in rad per component (MODEL.md §8, optional tip orientation); none: not measured.
+  std::optional<Vec3> tip_direction;
+  double tip_direction_sigma = 0.0;
 };
 
 enum class EstimateStatus {
@@ -113,6 +117,9 @@ struct StepEstimate {
   Vec3 measured_tip = Vec3::Zero();
   double tip_sigma = 0.0;
   Vec3 tip_residual = Vec3::Zero();  ///< estimated minus measured tip, m
+  std::optional<Vec3> measured_tip_direction;  ///< when measured (StepMeasurement::tip_direction)
+  double tip_direction_sigma = 0.0;             ///< rad
+  std::optional<double> tip_direction_residual; ///< angle between the estimated and measured tip tangents, rad
   Observability observability;
   double cost = 0.0;   ///< 1/2 sum of squared whitened residuals at the estimate
   int iterations = 0;  ///< trust-region iterations
@@ -125,9 +132,14 @@ struct StepEstimate {
 
   /// The tip residual in units of the tip's sigma.
   double tipResidualSigmas() const { return tip_sigma > 0.0 ? tip_residual.norm() / tip_sigma : 0.0; }
+  /// The tip direction's residual in units of its sigma (0 when not measured).
+  double tipDirectionResidualSigmas() const {
+    return tip_direction_residual && tip_direction_sigma > 0.0 ? *tip_direction_residual / tip_direction_sigma : 0.0;
+  }
   /// Inconsistent because a quantity lies too many sigma from its prior, while the tip was reached.
   bool priorConflict(double inconsistent_sigmas) const {
-    return status == EstimateStatus::Inconsistent && !(tipResidualSigmas() > inconsistent_sigmas);
+    return status == EstimateStatus::Inconsistent && !(tipResidualSigmas() > inconsistent_sigmas) &&
+           !(tipDirectionResidualSigmas() > inconsistent_sigmas);
   }
 };
 

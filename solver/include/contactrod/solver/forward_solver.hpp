@@ -56,6 +56,7 @@ struct Sensitivity {
   bool ok = false;
   std::string message;
   Eigen::MatrixXd tip_position;   ///< 3 x P: d p(L) / d theta_k
+  Eigen::MatrixXd tip_axis;       ///< 3 x P: d t(L) / d theta_k, t = R(L) e_z the tip's tangent
   Eigen::MatrixXd contact_force;  ///< nodes x P: d lambda_i / d theta_k, N per unit of theta_k
   Eigen::MatrixXd base;           ///< 6 x P: d(E0, M0) / d theta_k (N, N m), the base unknowns of the solve
   /// Per cable, 3 rows per entry of the solution's CableDirections (body-frame piece directions) x P, so
@@ -175,7 +176,7 @@ class ForwardSolver {
     double piece_residual = 0.0;
     Vec3 tip = Vec3::Zero();  ///< the tip position, m
   };
-  /// Rows (scaled tip balance 6, gap_i / L per candidate node, tip position 3 in m) differentiated with
+  /// Rows (scaled tip balance 6, gap_i / L per candidate node, tip position 3 in m, tip tangent 3) differentiated with
   /// respect to `columns`: indices < 6 + nodes are the scaled unknowns z, the others theta_(index - 6 - nodes).
   /// By planar passes where planarColumns() allows (`planar_passes` tells whether they ran: a state whose
   /// contact forces leave the plane is found by them and differentiated by the general ones).

@@ -220,6 +220,10 @@ class ShootingPass {
     E_tip = st.E;
     M_tip = st.M;
     tip_position_ = st.p;
+    // The tip's tangent t = R(q) e_z, from the quaternion (the solution's tip orientation is q's).
+    const QuatT<J>& q = st.q;
+    tip_axis_ = Vec3T<J>(J(2.0) * (q[1] * q[3] + q[0] * q[2]), J(2.0) * (q[2] * q[3] - q[0] * q[1]),
+                         J(1.0) - J(2.0) * (q[1] * q[1] + q[2] * q[2]));
     return out_;
   }
 
@@ -231,6 +235,8 @@ class ShootingPass {
 
   /// p(L) of the last execute().
   const Vec3T<J>& tipPosition() const { return tip_position_; }
+  /// The tip's tangent R(L) e_z of the last execute().
+  const Vec3T<J>& tipAxis() const { return tip_axis_; }
 
  private:
   /// A guide reached by the shooting: the cable's incoming direction and tension there.
@@ -1271,7 +1277,7 @@ class ShootingPass {
   std::vector<PassCheckpoint>* take_ = nullptr;
   const PassCheckpoint* resume_ = nullptr;
   PassModel<J> model_;
-  Vec3T<J> tip_position_;
+  Vec3T<J> tip_position_, tip_axis_;
   PassOutput out_;
   int current_portion_ = 0;
   bool in_unit_ = false;
@@ -1387,7 +1393,8 @@ PassOutput shoot(const Robot& robot, const ShootingGrid& grid, const LoadCase& l
 }
 
 /// The same pass with contact forces at the candidate nodes of `contacts`; `gaps` receives their gaps.
-/// With `seeds`, uncertain model quantities carry derivatives in their slots; `tip_position` receives p(L).
+/// With `seeds`, uncertain model quantities carry derivatives in their slots; `tip_position` receives p(L),
+/// `tip_axis` the tip's tangent R(L) e_z.
 template <int B, int N, int P = 2>
 PassOutput shootWithContacts(const Robot& robot, const ShootingGrid& grid, const LoadCase& lc,
                              const CableDirections& guesses, const ContactSet& contacts,
@@ -1398,7 +1405,8 @@ PassOutput shootWithContacts(const Robot& robot, const ShootingGrid& grid, const
                              const ParameterSeeds* seeds = nullptr,
                              Vec3T<ceres::Jet<double, N>>* tip_position = nullptr,
                              std::vector<detail::PassCheckpoint>* take = nullptr,
-                             const detail::PassCheckpoint* resume = nullptr) {
+                             const detail::PassCheckpoint* resume = nullptr,
+                             Vec3T<ceres::Jet<double, N>>* tip_axis = nullptr) {
   detail::ShootingPass<B, N, P> pass(robot, grid, lc, guesses, record, piece_tolerance, seeds);
   gaps.assign(contacts.nodes().size(), ceres::Jet<double, N>(0.0));
   pass.setContacts(&contacts, &forces, &gaps);
@@ -1406,6 +1414,7 @@ PassOutput shootWithContacts(const Robot& robot, const ShootingGrid& grid, const
   pass.setResume(resume);
   PassOutput out = pass.execute(E0, M0, E_tip, M_tip);
   if (tip_position) *tip_position = pass.tipPosition();
+  if (tip_axis) *tip_axis = pass.tipAxis();
   return out;
 }
 

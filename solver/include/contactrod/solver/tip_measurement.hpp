@@ -1,12 +1,16 @@
 #pragma once
 // The tip-position measurement of an estimate (MODEL.md §8) as a Ceres cost function:
 //   r(theta) = (p(L; theta) - p_measured) / sigma,
+// and, when the tip's direction is measured too (a 5-DOF sensor's axis), three more residuals
+//   r_t(theta) = (t(L; theta) - t_measured) / sigma_t,   t = R(L) e_z,
+// whose component along t_measured is of second order in the angle: in effect two, the angle's.
 // with p(L; theta) the tip of the exact contact equilibrium at theta (complementarity exact in the inner
 // solve) and dr/dtheta its implicit-function derivative (ForwardSolver::sensitivity): automatic
 // derivatives of the shooting pass, no numeric differentiation.
 #include <ceres/cost_function.h>
 
 #include <algorithm>
+#include <optional>
 #include <vector>
 
 #include "contactrod/solver/forward_solver.hpp"
@@ -19,6 +23,8 @@ class TipMeasurementCost : public ceres::CostFunction {
   /// `warm` is the converged state the first solve starts from; `contacts` may be null (free space).
   TipMeasurementCost(const ForwardSolver& solver, const ContactSet* contacts, const UncertainParameters& parameters,
                      const Vec3& measured, double sigma, const WarmStart& warm);
+  /// Also measure the tip's tangent (unit, world) with sigma in rad: six residuals instead of three.
+  void measureDirection(const Vec3& direction, double sigma);
 
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
@@ -41,6 +47,8 @@ class TipMeasurementCost : public ceres::CostFunction {
   ParameterSeeds seeds_;  ///< parameters_.seeds()
   Vec3 measured_;
   double sigma_;
+  std::optional<Vec3> direction_;  ///< measureDirection
+  double direction_sigma_ = 0.0;
   /// One remembered equilibrium and, once asked for, its derivatives.
   struct Entry {
     std::vector<double> theta;
