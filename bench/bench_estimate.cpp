@@ -33,6 +33,31 @@ void BM_EstimationStepWarm(benchmark::State& state) {
 }
 BENCHMARK(BM_EstimationStepWarm)->Unit(benchmark::kMillisecond)->Iterations(3);
 
+// The same warm step with every step's tip direction measured too (0.005 rad, about a 5-DOF EM sensor's):
+// six residuals per step, and no first-order end of the model at the initial guess.
+void BM_EstimationStepWarmWithDirection(benchmark::State& state) {
+  const CaseOne& c = caseOne();
+  if (c.truth_contacts[kStep] != 2) state.SkipWithError("the truth of the benchmarked step has not two contacts");
+  std::vector<StepMeasurement> steps = c.steps;
+  for (std::size_t i = 0; i < steps.size(); ++i) {
+    steps[i].tip_direction = c.truth_tangents[i];
+    steps[i].tip_direction_sigma = 0.005;
+  }
+  Estimator prepared(c.robot, {}, c.list, c.contact, c.setup);
+  for (int i = 0; i < kStep; ++i) prepared.step(steps[i], i);
+  for (auto _ : state) {
+    state.PauseTiming();
+    Estimator e = prepared;
+    state.ResumeTiming();
+    const StepEstimate est = e.step(steps[kStep], kStep);
+    if (est.status != EstimateStatus::Converged) state.SkipWithError("the step did not converge");
+    benchmark::DoNotOptimize(est.cost);
+    state.counters["forward_solves"] = est.forward_solves;
+    state.counters["iterations"] = est.iterations;
+  }
+}
+BENCHMARK(BM_EstimationStepWarmWithDirection)->Unit(benchmark::kMillisecond)->Iterations(3);
+
 void BM_EstimationStepCold(benchmark::State& state) {
   const CaseOne& c = caseOne();
   if (c.truth_contacts[kStep] != 2) state.SkipWithError("the truth of the benchmarked step has not two contacts");

@@ -20,6 +20,7 @@ struct CaseOne {
   EstimationSetup setup;
   std::vector<StepMeasurement> steps;
   std::vector<int> truth_contacts;  ///< walls that push in the truth, per step
+  std::vector<Vec3> truth_tangents; ///< the true tips' tangents (a measured tip direction), per step
   CaseOne() {
     for (const auto& w : walls) list.push_back(w.get());
     contact.spacing = scene.solver.contact_spacing;
@@ -38,6 +39,7 @@ struct CaseOne {
       int loaded = 0;
       for (const WallContact& wc : sol.contacts) loaded += wc.magnitude > 0.0;
       truth_contacts.push_back(loaded);
+      truth_tangents.push_back(quatToRotation(sol.tip().quaternion).col(2));
       m.tip_sigma = 1e-4;
       steps.push_back(m);
     }
