@@ -132,7 +132,8 @@ Command addEstimateCommand(CLI::App& app) {
   auto args = std::make_shared<EstimateArgs>();
   CLI::App* cmd = app.add_subcommand(
       "estimate",
-      "Estimate the shape and the contact forces of every step from its measured tip position\n"
+      "Estimate the shape and the contact forces of every step from its measured tip position, and its\n"
+      "tip direction where a step gives one (tip_direction: a 5-DOF sensor's axis)\n"
       "(MODEL.md §8): a weighted least-squares fit of the uncertain quantities of the scene's\n"
       "`estimation` block (by default the friction coefficient, a stiffness scale and the cable\n"
       "tension, plus any free point loads) to the tip, with the contact equilibrium solved exactly\n"
