@@ -84,7 +84,7 @@ int runSynth(const SynthArgs& args) {
   const std::vector<Vec3> measured = noisyTips(tips, args.tip_noise, args.seed);
   std::vector<Vec3> directions;  // the true tips' tangents, noised, when asked for
   if (truth.tip_direction_noise) {
-    for (const StepResult& st : results) directions.push_back(quatToRotation(st.solution.tip().quaternion).col(2));
+    for (const StepResult& st : results) directions.push_back(st.solution.tip().tangent());
     directions = noisyDirections(directions, *truth.tip_direction_noise, args.seed);
   }
   try {

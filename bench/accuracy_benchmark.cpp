@@ -154,7 +154,7 @@ Tally runCase(const Case& c, const Study& study, const std::string& out_dir) {
     writeResultFiles(dir + "/truth", {"synth", c.scene, false}, scene, robot, truth_steps);
     std::vector<Vec3> directions;  // --tip-direction-noise
     if (truth.tip_direction_noise) {
-      for (const StepResult& st : truth_steps) directions.push_back(quatToRotation(st.solution.tip().quaternion).col(2));
+      for (const StepResult& st : truth_steps) directions.push_back(st.solution.tip().tangent());
       directions = noisyDirections(directions, *truth.tip_direction_noise, truth.seed);
     }
     writeFileAtomically(dir + "/estimate.yaml", estimationSceneYaml(scene, noisyTips(tips, truth.tip_noise, truth.seed),

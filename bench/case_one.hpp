@@ -39,7 +39,7 @@ struct CaseOne {
       int loaded = 0;
       for (const WallContact& wc : sol.contacts) loaded += wc.magnitude > 0.0;
       truth_contacts.push_back(loaded);
-      truth_tangents.push_back(quatToRotation(sol.tip().quaternion).col(2));
+      truth_tangents.push_back(sol.tip().tangent());
       m.tip_sigma = 1e-4;
       steps.push_back(m);
     }

@@ -735,7 +735,7 @@ std::vector<StepMeasurement> freeSpaceSequence(const Robot& robot, double tensio
     m.tip = sol.tip().position;
     m.tip_sigma = tip_sigma;
     if (direction_sigma > 0.0) {
-      m.tip_direction = quatToRotation(sol.tip().quaternion).col(2);
+      m.tip_direction = sol.tip().tangent();
       m.tip_direction_sigma = direction_sigma;
     }
     ms.push_back(m);
@@ -771,7 +771,8 @@ TEST(EstimationSequence, AMeasuredTipDirectionNarrowsTheSequenceConstants) {
       EXPECT_NEAR(e.loads.stiffness_scale, 0.9, 3.0 * sigmaOf(e, "stiffness_scale"));
     }
     if (with) {
-      EXPECT_LT(*est[with][1].tip_direction_residual, 0.01);  // the directions are reached
+      // Exact directions: only the priors' pull on the constants is left (7.6e-5 rad measured), 0.1 sigma.
+      EXPECT_LT(*est[with][1].tip_direction_residual, 0.1 * 0.005);
     }
   }
   for (const char* name : {"friction", "stiffness_scale"}) {

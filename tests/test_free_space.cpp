@@ -76,7 +76,7 @@ LoadCase tension(double T, Branch branch = Branch::Loading) {
 }
 
 double bendAngle(const Solution& sol) {
-  const Vec3 tangent = quatToRotation(sol.tip().quaternion).col(2);
+  const Vec3 tangent = sol.tip().tangent();
   return std::acos(std::clamp(tangent.z(), -1.0, 1.0));
 }
 

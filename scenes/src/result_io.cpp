@@ -312,7 +312,7 @@ void writeFileAtomically(const std::string& path, const std::string& text) {
 
 double tipBendAngle(const Solution& sol, const LoadCase& loads) {
   const Vec3 base_axis = quatToRotation(loads.base_orientation).col(2);
-  const Vec3 tip_axis = quatToRotation(sol.tip().quaternion).col(2);
+  const Vec3 tip_axis = sol.tip().tangent();
   return std::atan2(base_axis.cross(tip_axis).norm(), base_axis.dot(tip_axis));
 }
 

@@ -137,7 +137,7 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   for (int k = 0; k < P; ++k)
     if (std::find(fixed.begin(), fixed.end(), k) == fixed.end()) kept.push_back(k);
   const Eigen::MatrixXd J = denseJacobian(*problem, &out.cost);
-  out.observability = observe(J, kept, tip->num_residuals());
+  out.observability = observe(J, kept, 0, tip->num_residuals());  // the tip's block is added first
   const bool ill_posed = out.observability.rank < out.observability.parameters;
 
   // Covariance of theta (Gauss-Newton, ceres::Covariance), undetermined coordinates held fixed.
@@ -335,18 +335,17 @@ void Estimator::report(StepEstimate& out, const UncertainParameters& params, con
     std::snprintf(buf, sizeof buf, " (tip residual %.3g mm = %.1f sigma)", out.tip_residual.norm() * 1e3,
                   residual_sigmas);
     out.message = not_converged + buf;
-  } else if (out.tipDirectionResidualSigmas() > setup_.inconsistent_sigmas &&
-             !(residual_sigmas > setup_.inconsistent_sigmas)) {
-    out.status = EstimateStatus::Inconsistent;
-    char buf[160];
-    std::snprintf(buf, sizeof buf, "the model cannot reach the measured tip direction: %.3g deg = %.1f sigma",
-                  *out.tip_direction_residual * 180.0 / M_PI, out.tipDirectionResidualSigmas());
-    out.message = buf;
   } else if (residual_sigmas > setup_.inconsistent_sigmas) {
     out.status = EstimateStatus::Inconsistent;
     char buf[160];
     std::snprintf(buf, sizeof buf, "the model cannot reach the measured tip: residual %.3g mm = %.1f sigma",
                   out.tip_residual.norm() * 1e3, residual_sigmas);
+    out.message = buf;
+  } else if (out.tipDirectionResidualSigmas() > setup_.inconsistent_sigmas) {
+    out.status = EstimateStatus::Inconsistent;
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "the model cannot reach the measured tip direction: %.3g deg = %.1f sigma",
+                  *out.tip_direction_residual * 180.0 / M_PI, out.tipDirectionResidualSigmas());
     out.message = buf;
   } else if (!conflicts.empty()) {
     // The tip is reached, but only by quantities far from their measurements or priors: the measurements

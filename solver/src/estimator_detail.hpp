@@ -63,14 +63,15 @@ inline std::vector<int> undeterminedCoordinates(const UncertainParameters& param
 /// The angle between a solution's tip tangent and the measured one (rad); none when not measured.
 inline std::optional<double> tipDirectionResidual(const Solution& sol, const StepMeasurement& m) {
   if (!m.tip_direction) return std::nullopt;
-  const Vec3 t = quatToRotation(sol.tip().quaternion).col(2);
+  const Vec3 t = sol.tip().tangent();
   const Vec3 d = m.tip_direction->normalized();
   return std::atan2(t.cross(d).norm(), t.dot(d));
 }
 
 /// Rank and condition of the whitened Jacobian (rows: tip, then priors) of the determined coordinates, with
 /// unit-norm columns so that the answer does not depend on units.
-inline Observability observe(const Eigen::MatrixXd& J, const std::vector<int>& kept, int tip_rows = 3) {
+/// The tip's rows are tip_rows from tip_row (3, or 6 with a measured direction).
+inline Observability observe(const Eigen::MatrixXd& J, const std::vector<int>& kept, int tip_row, int tip_rows) {
   Observability o;
   o.parameters = static_cast<int>(kept.size());
   if (kept.empty()) return o;
@@ -91,7 +92,7 @@ inline Observability observe(const Eigen::MatrixXd& J, const std::vector<int>& k
     return r;
   };
   o.rank = rankOf(A, &o.condition);
-  o.tip_rank = rankOf(A.topRows(tip_rows), nullptr);
+  o.tip_rank = rankOf(A.middleRows(tip_row, tip_rows), nullptr);
   return o;
 }
 

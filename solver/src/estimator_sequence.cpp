@@ -136,7 +136,7 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
   // sigma from the step before, 2.5 sigma from the contact-free shape at the joint estimate).
   std::vector<char> restart(n, 0);
   for (int i = 0; i < n; ++i)
-    restart[i] = seq[i].status == EstimateStatus::Inconsistent && !seq[i].priorConflict(setup_.inconsistent_sigmas);
+    restart[i] = seq[i].status == EstimateStatus::Inconsistent && seq[i].outOfReach(setup_.inconsistent_sigmas);
   std::optional<NavigationSolver> path;
   auto pathFor = [&](std::optional<NavigationSolver>& p, int i) -> NavigationSolver& {
     if (!p || restart[i]) p.emplace(robot_, options_, walls_, contact_);
@@ -171,6 +171,7 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
     std::vector<double> shared;
     std::vector<std::vector<double>> local;
     ceres::Solver::Summary summary;
+    std::vector<int> tip_row;  ///< per step, the first row of its tip residuals in the problem's order
   };
   const ForwardSolver& solver = solver_;
   auto solveFrom = [&](const std::vector<double>& shared_start) {
@@ -178,6 +179,8 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
     run->shared = shared_start;
     run->local = local;
     ceres::Problem& problem = run->problem;
+    run->tip_row.assign(n, -1);
+    int row = 0;  // the rows in the order of the blocks added, which is the order of the Jacobian's rows
     for (int i = 0; i < n; ++i) {
       if (!used[i]) continue;
       auto tip = std::make_unique<TipMeasurementCost>(solver, &sets[i], *params[i], ms[i].tip, ms[i].tip_sigma, warms[i]);
@@ -185,9 +188,13 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
       std::vector<double*> blocks;
       if (S > 0) blocks.push_back(run->shared.data());
       if (layouts[i].locals > 0) blocks.push_back(run->local[i].data());
+      run->tip_row[i] = row;
+      row += tip->num_residuals();
       problem.AddResidualBlock(new SequenceTipCost(std::move(tip), layouts[i], S), nullptr, blocks);
-      if (ceres::CostFunction* prior = blockPrior(*params[i], layouts[i].local_of, layouts[i].locals))
+      if (ceres::CostFunction* prior = blockPrior(*params[i], layouts[i].local_of, layouts[i].locals)) {
+        row += prior->num_residuals();
         problem.AddResidualBlock(prior, nullptr, run->local[i].data());
+      }
       for (int k = 0; k < params[i]->size(); ++k) {
         const auto& e = params[i]->entries()[k];
         const int j = layouts[i].local_of[k];
@@ -303,27 +310,6 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
     }
   double cost = 0.0;
   const Eigen::MatrixXd J = denseJacobian(problem, &cost, eo);
-  // The rows of each step's tip residuals (the problem's blocks in the order they were added, which is the
-  // order of J's rows; solveFrom adds the used steps' tip costs in step order): a step's tip_rank is that
-  // of its own rows.
-  std::vector<int> tip_row(n, -1), tip_rows(n, 0);
-  {
-    std::vector<ceres::ResidualBlockId> blocks;
-    problem.GetResidualBlocks(&blocks);
-    int row = 0, step = 0;
-    for (ceres::ResidualBlockId b : blocks) {
-      const ceres::CostFunction* c = problem.GetCostFunctionForResidualBlock(b);
-      if (dynamic_cast<const SequenceTipCost*>(c)) {
-        while (step < n && !used[step]) ++step;
-        if (step < n) {
-          tip_row[step] = row;
-          tip_rows[step] = c->num_residuals();
-          ++step;
-        }
-      }
-      row += c->num_residuals();
-    }
-  }
   std::vector<Observability> seen(n);
   std::vector<bool> ill(n, false);
   for (int i = 0; i < n; ++i) {
@@ -331,13 +317,7 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
     std::vector<int> cols;
     for (int c = 0; c < S; ++c) cols.push_back(c);
     for (int c = 0; c < width[i]; ++c) cols.push_back(offset[i] + c);
-    // The step's tip rows first (observe takes the top ones as the tip's); a row order changes no rank.
-    Eigen::MatrixXd Ji = J;
-    if (tip_row[i] > 0) {
-      Ji.topRows(tip_rows[i]) = J.middleRows(tip_row[i], tip_rows[i]);
-      Ji.middleRows(tip_rows[i], tip_row[i]) = J.topRows(tip_row[i]);
-    }
-    seen[i] = observe(Ji, cols, tip_rows[i] > 0 ? tip_rows[i] : 3);
+    seen[i] = observe(J, cols, best->tip_row[i], ms[i].tip_direction ? 6 : 3);  // the step's own tip rows
     ill[i] = seen[i].rank < seen[i].parameters;
     if (ill[i] && layouts[i].locals > 0) problem.SetParameterBlockConstant(own[i].data());
   }

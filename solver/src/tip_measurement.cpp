@@ -108,7 +108,7 @@ bool TipMeasurementCost::Evaluate(double const* const* parameters, double* resid
     // A first-order end (SensitivityRequest::first_order_end) holds no orientation: the estimator asks
     // for none when the direction is measured.
     if (sol->first_order) return false;
-    const Vec3 rt = (quatToRotation(sol->tip().quaternion).col(2) - *direction_) / direction_sigma_;
+    const Vec3 rt = (sol->tip().tangent() - *direction_) / direction_sigma_;
     std::copy(rt.data(), rt.data() + 3, residuals + 3);
   }
   if (jacobians && jacobians[0]) {

@@ -136,10 +136,13 @@ struct StepEstimate {
   double tipDirectionResidualSigmas() const {
     return tip_direction_residual && tip_direction_sigma > 0.0 ? *tip_direction_residual / tip_direction_sigma : 0.0;
   }
+  /// The tip (or its measured direction) lies more than this many sigma from the model's.
+  bool outOfReach(double inconsistent_sigmas) const {
+    return tipResidualSigmas() > inconsistent_sigmas || tipDirectionResidualSigmas() > inconsistent_sigmas;
+  }
   /// Inconsistent because a quantity lies too many sigma from its prior, while the tip was reached.
   bool priorConflict(double inconsistent_sigmas) const {
-    return status == EstimateStatus::Inconsistent && !(tipResidualSigmas() > inconsistent_sigmas) &&
-           !(tipDirectionResidualSigmas() > inconsistent_sigmas);
+    return status == EstimateStatus::Inconsistent && !outOfReach(inconsistent_sigmas);
   }
 };
 

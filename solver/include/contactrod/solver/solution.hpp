@@ -20,6 +20,8 @@ struct RodNode {
   Vec3 force = Vec3::Zero(), moment = Vec3::Zero();
   Vec3 v = Vec3::UnitZ(), u = Vec3::Zero();
   int portion = 0;
+  /// The centreline's body z axis R e_z (the tip's is what a 5-DOF sensor's axis measures).
+  Vec3 tangent() const { return quatToRotation(quaternion).col(2); }
 };
 
 /// One point where a cable touches the tube (MODEL.md §5). t_in/t_out are the unit directions of the
