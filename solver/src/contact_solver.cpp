@@ -156,70 +156,77 @@ ShootingGrid ForwardSolver::contactGrid(const LoadCase& lc, const ContactSet& co
 //   nodes there are. F(z) depends on the grid, which therefore changes only where a node gets a column,
 //   where a node opens near the solution, and once at convergence: the solution is the one on the grid
 //   whose contact breakpoints are its loaded nodes (the grid ForwardSolver::sensitivity differentiates).
+//
+// One solve is one ContactNewton: its state is the iterate and what the iteration keeps between
+// iterations (the Jacobian, the grid, the sensitivity on the way); each member function is one part of an
+// iteration.
 template <int NC>
-ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, const ContactSet& contacts,
-                                                        WarmStart& st, PassRecord* record,
-                                                        std::vector<double>& gaps, bool refuse_inside,
-                                                        bool escape_folds, const SensitivityRequest* request,
-                                                        Sensitivity* sensitivity) const {
-  const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
-  const double L = robot_.length();
-  Attempt a;
+class ForwardSolver::ContactNewton {
+ public:
+  ContactNewton(const ForwardSolver& solver, const LoadCase& lc, const ContactSet& contacts, WarmStart& st,
+                PassRecord* record, std::vector<double>& gaps, bool refuse_inside, bool escape_folds,
+                const SensitivityRequest* request, Sensitivity* sensitivity)
+      : fs_(solver),
+        lc_(lc),
+        contacts_(contacts),
+        st_(st),
+        record_(record),
+        gaps_(gaps),
+        refuse_inside_(refuse_inside),
+        escape_folds_(escape_folds),
+        request_(request),
+        sensitivity_(sensitivity),
+        n_(static_cast<int>(contacts.nodes().size())),
+        m_(6 + n_),
+        L_(solver.robot_.length()),
+        z_(m_),
+        dirs_(st.directions),
+        jac_(st.contact_jacobian),
+        first_order_(request && request->first_order_end),
+        // A solve that may end to first order records no shape on the way (`running`), and only the last
+        // pass does when it does not end so (record_behind_ below).
+        running_(first_order_ ? nullptr : record),
+        forces_(static_cast<std::size_t>(n_)),
+        held_(static_cast<std::size_t>(m_), -1),
+        way_below_(first_order_ ? kFirstOrderWayBelow : kDifferentiateBelow),
+        position_(static_cast<std::size_t>(m_), -1) {
+    z_ << st.E0 / fs_.force_scale_, st.M0 / fs_.moment_scale_,
+        Eigen::Map<const Eigen::VectorXd>(st.contact_forces.data(), n_) / fs_.force_scale_;
+    if (jac_.G.rows() != m_) jac_.clear();
+    // The candidate nodes that are breakpoints: the loaded ones and those with a Jacobian column.
+    breakpoint_ = loadedNodes(z_, n_);
+    for (int c : jac_.columns)
+      if (c >= 6) breakpoint_[c - 6] = 1;
+    grid_ = fs_.contactGrid(lc_, contacts_, breakpoint_);
+  }
 
-  Eigen::VectorXd z(m);
-  z << st.E0 / force_scale_, st.M0 / moment_scale_, Eigen::Map<const Eigen::VectorXd>(st.contact_forces.data(), n) /
-                                                         force_scale_;
-  CableDirections dirs = st.directions;
-  ContactJacobian& jac = st.contact_jacobian;
-  if (jac.G.rows() != m) jac.clear();
-  // The candidate nodes that are breakpoints: the loaded ones and those with a Jacobian column.
-  std::vector<char> breakpoint = loadedNodes(z, n);
-  for (int c : jac.columns)
-    if (c >= 6) breakpoint[c - 6] = 1;
-  ShootingGrid grid = contactGrid(lc, contacts, breakpoint);
-  bool polished = false;  // the grid was reduced to the loaded nodes once
-  int relaxed_left = 1;   // Josephy steps that may raise the merit (below)
+  Attempt run() {
+    if (!start()) return a_;
+    for (int it = 0; it <= fs_.options_.max_iterations; ++it) {
+      a_.iterations = it;
+      a_.residual = R_.lpNorm<Eigen::Infinity>();
+      Next next = a_.residual < fs_.options_.tolerance ? atTolerance() : differentiateActive();
+      if (next == Next::Iterate) next = newtonStep();
+      if (next == Next::Return) return a_;
+      if (next == Next::Repeat) --it;  // the same iterate again (its record, grid or Jacobian is new)
+    }
+    a_.status = SolveStatus::NotConverged;
+    a_.message = "no convergence of the contact solve in " + std::to_string(fs_.options_.max_iterations) + " iterations";
+    return a_;
+  }
 
-  // The record (the shape of the solution) lags behind F when F came from a differentiated pass (below),
-  // or from a value pass that did not record: a solve that may end to first order records no shape on
-  // the way (`running`), and only the last pass does when it does not end so; the others record in the
-  // passes predicted to end the solve (kRecordWithin).
-  bool record_behind = false;
-  const bool first_order = request && request->first_order_end;
-  PassRecord* const running = first_order ? nullptr : record;
-  bool try_planar = true;  // valuePass: planar passes until one leaves the plane
-  std::vector<double> forces(n);
-  // Value pass: the smooth part F and the gaps at z; false when the pass itself fails.
-  auto evaluate = [&](const Eigen::VectorXd& zz, Eigen::VectorXd& F, std::vector<double>& g, CableDirections& d,
-                      PassRecord* rec) -> bool {
-    const Vec3 E0 = zz.head<3>() * force_scale_, M0 = zz.segment<3>(3) * moment_scale_;
-    Vec3 EL, ML;
-    for (int i = 0; i < n; ++i) forces[i] = zz[6 + i] * force_scale_;
-    const PassOutput pass = valuePass<NC>(lc, grid, d, E0, M0, EL, ML, rec, try_planar, &contacts, forces.data(), &g);
-    if (!pass.ok) {
-      a.status = pass.failure;
-      a.message = pass.message;
-      return false;
-    }
-    d = pass.directions;
-    a.piece_residual = pass.piece_residual;
-    record_behind = rec == nullptr;
-    F.resize(m);
-    for (int i = 0; i < 3; ++i) {
-      F[i] = (EL[i] - lc.tip_force[i]) / force_scale_;
-      F[3 + i] = (ML[i] - lc.tip_moment[i]) / moment_scale_;
-    }
-    for (int i = 0; i < n; ++i) F[6 + i] = g[i] / L;
-    return F.allFinite();
-  };
-  // The sensitivity on the way (SensitivityRequest). A differentiated pass over the base unknowns, the
-  // breakpoint nodes and the parameters replaces the value pass of a predicted start, or of the iterate
-  // after a step that is predicted (by the contraction of the step before) to land below the way's bound
-  // (kDifferentiateBelow, or kFirstOrderWayBelow for a first-order end). Its values are those of the value
-  // pass; its z columns are the exact Jacobian there, so that the Newton step from it converges at once;
-  // its rows give the sensitivity of the solution when the solution is on the same grid
-  // (sensitivityFromRows), differing from the derivatives at the solution by O(|R|). Otherwise the caller
-  // differentiates the solution.
+ private:
+  /// What the iteration does after a part of it: the next part (or iterate), the same iterate again, or end.
+  enum class Next { Iterate, Repeat, Return };
+
+  /// The sensitivity on the way (SensitivityRequest). A differentiated pass over the base unknowns, the
+  /// breakpoint nodes and the parameters replaces the value pass of a predicted start, or of the iterate
+  /// after a step that is predicted (by the contraction of the step before) to land below the way's bound
+  /// (kDifferentiateBelow, or kFirstOrderWayBelow for a first-order end). Its values are those of the value
+  /// pass; its z columns are the exact Jacobian there, so that the Newton step from it converges at once;
+  /// its rows give the sensitivity of the solution when the solution is on the same grid
+  /// (sensitivityFromRows), differing from the derivatives at the solution by O(|R|). Otherwise the caller
+  /// differentiates the solution.
   struct OnTheWay {
     Eigen::MatrixXd rows;
     std::vector<Eigen::MatrixXd> direction_rows;  // the pieces' directions, the same columns
@@ -229,63 +236,417 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
     Vec3 tip = Vec3::Zero();       // the tip position at the differentiated iterate
     bool valid = false;            // the rows may stand for the solution's (adoptPending)
     bool here = false;             // differentiated at the present iterate z
-  } way, pending;
-  auto differentiated = [&](const Eigen::VectorXd& zz, Eigen::VectorXd& FF, std::vector<double>& g,
-                            CableDirections& d) -> bool {
-    const bool in_plane = NC == 1 && try_planar && planarColumns(lc, zz, {}, request->seeds);
+  };
+  /// A trial iterate of the line search and what a pass found there.
+  struct Trial {
+    Eigen::VectorXd z, F, R;
+    std::vector<double> gaps;
+    CableDirections dirs;
+    bool differentiated = false;  // by the sensitivity on the way's pass
+  };
+
+  /// The first evaluation, at the warm start (differentiated when it is a predicted start); false when
+  /// the solve ends there.
+  bool start() {
+    const bool differentiated_start = request_ && request_->predicted_start && differentiated(z_, F_, gaps_, dirs_);
+    if (!differentiated_start && !evaluate(z_, F_, gaps_, dirs_, running_)) return false;
+    // A start without contact forces whose centreline lies inside a wall (a contact-free shape that has
+    // swung through a corner's solid, or deep past a wall) is far from any contact equilibrium, and inside
+    // a solid the walls push its nodes out of the nearest face, which need not agree: the solve from it
+    // stalls (case 1's truth in the accuracy benchmark: 20 iterations with 43 Jacobian columns). The caller
+    // then approaches the walls from their free side by load continuation.
+    if (refuse_inside_ && std::all_of(z_.data() + 6, z_.data() + m_, [](double x) { return x == 0.0; }))
+      for (int i = 0; i < n_; ++i)
+        if (gaps_[i] < -contacts_.nodes()[i].rod_radius) {
+          a_.status = SolveStatus::NotConverged;
+          a_.message = "the start lies inside a wall";
+          return false;
+        }
+    R_ = residual(z_, F_);
+    if (differentiated_start) adoptPending(R_.lpNorm<Eigen::Infinity>());
+    return true;
+  }
+
+  /// Value pass: the smooth part F and the gaps at z; false when the pass itself fails.
+  bool evaluate(const Eigen::VectorXd& zz, Eigen::VectorXd& F, std::vector<double>& g, CableDirections& d,
+                PassRecord* rec) {
+    const Vec3 E0 = zz.head<3>() * fs_.force_scale_, M0 = zz.segment<3>(3) * fs_.moment_scale_;
+    Vec3 EL, ML;
+    for (int i = 0; i < n_; ++i) forces_[i] = zz[6 + i] * fs_.force_scale_;
+    const PassOutput pass =
+        fs_.valuePass<NC>(lc_, grid_, d, E0, M0, EL, ML, rec, try_planar_, &contacts_, forces_.data(), &g);
+    if (!pass.ok) {
+      a_.status = pass.failure;
+      a_.message = pass.message;
+      return false;
+    }
+    d = pass.directions;
+    a_.piece_residual = pass.piece_residual;
+    record_behind_ = rec == nullptr;
+    F.resize(m_);
+    for (int i = 0; i < 3; ++i) {
+      F[i] = (EL[i] - lc_.tip_force[i]) / fs_.force_scale_;
+      F[3 + i] = (ML[i] - lc_.tip_moment[i]) / fs_.moment_scale_;
+    }
+    for (int i = 0; i < n_; ++i) F[6 + i] = g[i] / L_;
+    return F.allFinite();
+  }
+
+  /// The differentiated pass of the sensitivity on the way at zz (OnTheWay), into `pending_`; false when
+  /// the caller takes a value pass instead.
+  bool differentiated(const Eigen::VectorXd& zz, Eigen::VectorXd& FF, std::vector<double>& g, CableDirections& d) {
+    const bool in_plane = NC == 1 && try_planar_ && fs_.planarColumns(lc_, zz, {}, request_->seeds);
     std::vector<int> cols = in_plane ? inPlaneBase() : kBase;
-    for (int i = 0; i < n; ++i)
-      if (breakpoint[i]) cols.push_back(6 + i);
+    for (int i = 0; i < n_; ++i)
+      if (breakpoint_[i]) cols.push_back(6 + i);
     const int zc = static_cast<int>(cols.size());
-    for (int p = 0; p < request->parameters; ++p) cols.push_back(m + p);
+    for (int p = 0; p < request_->parameters; ++p) cols.push_back(m_ + p);
     PassValues values;
     bool planar_passes = false;
     Attempt failed;
     Eigen::MatrixXd rows;
     std::vector<Eigen::MatrixXd> direction_rows;
-    if (!differentiate<NC>(lc, grid, contacts, d, zz, cols, request->seeds, rows, failed, &values, &planar_passes,
-                           &direction_rows) ||
+    if (!fs_.differentiate<NC>(lc_, grid_, contacts_, d, zz, cols, request_->seeds, rows, failed, &values,
+                               &planar_passes, &direction_rows) ||
         (in_plane && !planar_passes))
-      return false;  // the caller takes a value pass
+      return false;
     FF = std::move(values.F);
     g = std::move(values.gaps);
     d = std::move(values.directions);
-    a.piece_residual = values.piece_residual;
-    pending = {std::move(rows), std::move(direction_rows), std::move(cols), zc, breakpoint, values.tip, false};
+    a_.piece_residual = values.piece_residual;
+    pending_ = {std::move(rows), std::move(direction_rows), std::move(cols), zc, breakpoint_, values.tip, false};
     return FF.allFinite();
-  };
-  auto residual = [&](const Eigen::VectorXd& zz, const Eigen::VectorXd& F) {
-    Eigen::VectorXd R = F;
-    for (int i = 0; i < n; ++i) R[6 + i] = fischerBurmeister(zz[6 + i], F[6 + i]).phi;
-    return R;
-  };
+  }
 
-  // The Josephy-Newton step over the base unknowns `base` and the held node columns: false when a base
-  // column is not held, no node column is, or the pivoting gives up.
-  Eigen::VectorXd step_lcp;
-  std::vector<int> use, held(m, -1);
-  auto josephyStep = [&](const Eigen::VectorXd& zz, const Eigen::VectorXd& FF, const ContactJacobian& J,
-                         const std::vector<int>& base, Eigen::VectorXd& step) {
-    std::fill(held.begin(), held.end(), -1);
-    for (std::size_t c = 0; c < J.columns.size(); ++c) held[J.columns[c]] = static_cast<int>(c);
-    use = base;
-    for (int c : J.columns)
-      if (c >= 6) use.push_back(c);
-    const int k = static_cast<int>(use.size()), nb = static_cast<int>(base.size());
-    if (k <= nb || std::any_of(base.begin(), base.end(), [&](int c) { return held[c] < 0; })) return false;
+  Eigen::VectorXd residual(const Eigen::VectorXd& zz, const Eigen::VectorXd& F) const {
+    Eigen::VectorXd R = F;
+    for (int i = 0; i < n_; ++i) R[6 + i] = fischerBurmeister(zz[6 + i], F[6 + i]).phi;
+    return R;
+  }
+
+  /// The differentiated pass at the present iterate, whose residual is `residual_norm`: its Jacobian
+  /// becomes the solve's, and its rows the way's when the iterate lies within the way's bound of the
+  /// solution (a predicted start may not: a long step of the estimate's trust region).
+  void adoptPending(double residual_norm) {
+    way_ = std::move(pending_);
+    way_.valid = residual_norm < way_below_;
+    way_.here = true;
+    jac_.columns.assign(way_.columns.begin(), way_.columns.begin() + way_.z_columns);
+    jac_.G = way_.rows.topRows(m_).leftCols(way_.z_columns);
+    fresh_ = true;
+    columns_behind_ = true;  // a closed node off the breakpoints has no column yet: differentiated next
+    record_behind_ = true;
+  }
+
+  /// After the breakpoints changed: the grid anew, and (when asked) F and R at z on it.
+  bool regrid(bool reevaluate, PassRecord* rec) {
+    grid_ = fs_.contactGrid(lc_, contacts_, breakpoint_);
+    if (!reevaluate) return true;
+    if (!evaluate(z_, F_, gaps_, dirs_, rec)) return false;
+    R_ = residual(z_, F_);
+    return true;
+  }
+
+  /// An iterate within the tolerance. The record (the shape of the solution) lags behind F when F came
+  /// from a differentiated pass, or from a value pass that did not record (kRecordWithin): it is taken
+  /// at the same iterate. The solution is defined on the grid of its loaded nodes: the other breakpoints
+  /// (and their columns) are dropped once, and the iteration goes on from there; the change of F is of
+  /// the order of the discretisation error.
+  Next atTolerance() {
+    if (record_behind_) {  // the solution's shape, on its grid
+      if (firstOrderEnd(Eigen::VectorXd::Zero(m_))) return Next::Return;  // converged already, no shape wanted
+      if (!evaluate(z_, F_, gaps_, dirs_, record_)) return Next::Return;
+      R_ = residual(z_, F_);
+      return Next::Repeat;
+    }
+    if (!polished_) {
+      polished_ = true;
+      std::vector<char> loaded = loadedNodes(z_, n_);
+      if (loaded != breakpoint_) {
+        breakpoint_ = std::move(loaded);
+        keepColumns(jac_, breakpoint_);
+        if (!regrid(true, record_)) return Next::Return;  // the solution's grid: this pass is likely the last
+        fresh_ = false;
+        return Next::Repeat;
+      }
+    }
+    a_.converged = true;
+    a_.status = SolveStatus::Converged;
+    storeState(z_);
+    // On the same grid every loaded node has a column of the way's rows: loaded nodes are breakpoints,
+    // and the way differentiated every breakpoint.
+    if (request_ && way_.valid && way_.breakpoint == breakpoint_)
+      *sensitivity_ = fs_.sensitivityFromRows(way_.rows, way_.columns, z_, request_->parameters, &way_.direction_rows);
+    return Next::Return;
+  }
+
+  /// The solve's state at z (scaled) into the warm start.
+  void storeState(const Eigen::VectorXd& z) {
+    st_.E0 = z.head<3>() * fs_.force_scale_;
+    st_.M0 = z.segment<3>(3) * fs_.moment_scale_;
+    st_.contact_forces.resize(n_);
+    for (int i = 0; i < n_; ++i) st_.contact_forces[i] = z[6 + i] * fs_.force_scale_;
+    st_.directions = dirs_;
+  }
+
+  /// The unknowns of the linear system: base and the loaded or closed nodes. Of the base, a planar state
+  /// (differentiation.cpp, planarColumns) has only the in-plane unknowns: the out-of-plane equations are
+  /// satisfied and decoupled from the in-plane ones, so their Newton step is zero, and the Jacobian
+  /// passes are planar too. When the Jacobian lacks a column of them, it is differentiated (Repeat).
+  Next differentiateActive() {
+    in_plane_ = NC == 1 && try_planar_ && fs_.planarColumns(lc_, z_, {}, nullptr);
+    base_ = in_plane_ ? &inPlaneBase() : &kBase;
+    active_ = *base_;
+    for (int i = 0; i < n_; ++i)
+      if (z_[6 + i] != 0.0 || !(F_[6 + i] > 0.0)) active_.push_back(6 + i);
+    std::fill(position_.begin(), position_.end(), -1);
+    for (std::size_t k = 0; k < jac_.columns.size(); ++k) position_[jac_.columns[k]] = static_cast<int>(k);
+    const bool covered = std::all_of(active_.begin(), active_.end(), [&](int c) { return position_[c] >= 0; });
+    if (covered || (fresh_ && !columns_behind_)) return Next::Iterate;
+    return refreshJacobian() ? Next::Repeat : Next::Return;
+  }
+
+  /// Differentiate the active columns, and keep the ones held so far (they may be needed again).
+  bool refreshJacobian() {
+    std::vector<int> cols = active_;
+    for (int c : jac_.columns)
+      if (!in_plane_ || c >= 6 || std::find(base_->begin(), base_->end(), c) != base_->end()) cols.push_back(c);
+    std::sort(cols.begin(), cols.end());
+    cols.erase(std::unique(cols.begin(), cols.end()), cols.end());
+    // A column's node must be a breakpoint (a force acts there): refine the grid first. F at z on the
+    // new grid comes with the Jacobian: a differentiated pass computes the values of a value pass too
+    // (which saves that pass), and the iterate is looked at again with it.
+    bool refined = false;
+    for (int c : cols)
+      if (c >= 6 && !breakpoint_[c - 6]) {
+        breakpoint_[c - 6] = 1;
+        refined = true;
+      }
+    if (refined && !regrid(false, running_)) return false;
+    jac_.columns = cols;
+    PassValues values;
+    bool planar_passes = false;
+    if (!fs_.contactJacobian<NC>(lc_, grid_, contacts_, dirs_, z_, jac_, a_, refined ? &values : nullptr,
+                                 &planar_passes))
+      return false;
+    if (refined) {
+      F_ = std::move(values.F);
+      gaps_ = std::move(values.gaps);
+      dirs_ = std::move(values.directions);
+      a_.piece_residual = values.piece_residual;
+      R_ = residual(z_, F_);
+      record_behind_ = true;
+    }
+    columns_behind_ = refined;
+    fresh_ = true;
+    if (in_plane_ && !planar_passes) {  // off the plane after all: differentiate every base column next
+      try_planar_ = false;
+      fresh_ = false;
+    }
+    return true;
+  }
+
+  /// Reduced generalised Jacobian A and right-hand side b: rows of the tip balance and the active nodes,
+  /// chain rule through phi.
+  void reduceSystem() {
+    const int k = static_cast<int>(active_.size());
+    A_.resize(k, k);
+    b_.resize(k);
+    for (int r = 0; r < k; ++r) {
+      const int row = active_[r];
+      b_[r] = -R_[row];
+      double d_a = 0.0, d_b = 1.0;
+      if (row >= 6) {
+        const FischerBurmeister fb = fischerBurmeister(z_[row], F_[row]);
+        d_a = fb.d_a;
+        d_b = fb.d_b;
+      }
+      for (int c = 0; c < k; ++c) A_(r, c) = d_b * jac_.G(row, position_[active_[c]]);
+      if (row >= 6) A_(r, r) += d_a;
+    }
+  }
+
+  /// One iteration's step: the Josephy-Newton step, else a backtracking Newton step, else Levenberg-
+  /// Marquardt steps, else a fold's escape; the accepted trial becomes the iterate.
+  Next newtonStep() {
+    reduceSystem();
+    merit_ = 0.5 * R_.squaredNorm();
+    // The full step's iterate is differentiated once (the sensitivity on the way) when it is predicted
+    // below the way's bound, and the present Jacobian is not exact (after an exact one the step converges).
+    differentiate_next_ = request_ && !way_.valid && !fresh_ && contraction_ * a_.residual < way_below_;
+    trial_.differentiated = false;
+    const double landing = fresh_ ? kNewtonConstant * a_.residual * a_.residual : contraction_ * a_.residual;
+    record_trial_ = landing < kRecordWithin * fs_.options_.tolerance;
+    // First the Josephy-Newton step: the same linearisation with the complementarity of every held node
+    // solved exactly (linear_complementarity.hpp). Where a contact moves to a neighbouring node, it opens the
+    // loaded node (lambda = 0 exactly) and loads its neighbour in one step; the Fischer-Burmeister
+    // linearisation instead pins the gap of the node that should open at 0 and, with backtracking, lets its
+    // force decay geometrically (about 25 iterations of a navigation step, docs/estimation.md). Only the
+    // full step is tried: a damped one would lose that exactness. Once per solve, with an exact Jacobian, the
+    // step may raise the merit up to kRelaxedMerit times: a contact that appears with a large force (case
+    // 1's fourth step: the tip meets the wall) is reached by one such step, which the monotone test refused
+    // for nine damped Fischer-Burmeister iterations (docs/model.md §6). Once only, so that the trial solves
+    // of an estimation cannot wander.
+    const bool relaxed = relaxed_left_ > 0 && fresh_;
+    const bool josephy = josephyStep(step_lcp_);
+    if (josephy && firstOrderEnd(step_lcp_)) return Next::Return;
+    // After an exact Jacobian, a first-order end's Josephy step from below kFreshReach lands within its way
+    // (firstOrderEnd): its iterate is differentiated, when the step keeps the grid (loads exactly the
+    // breakpoints), so that the end follows from there.
+    if (josephy && first_order_ && fresh_ && !way_.valid && a_.residual < kFreshReach)
+      differentiate_next_ = loadsTheBreakpoints(step_lcp_);
+    bool accepted = josephy && searchAlong(step_lcp_, 1, relaxed ? kRelaxedMerit : 1.0);
+    if (accepted && 0.5 * trial_.R.squaredNorm() > merit_) --relaxed_left_;
+    // The Newton direction is a descent direction of the merit. With a reused Jacobian only the full step
+    // is tried: if it fails, the Jacobian is differentiated anew at the same iterate.
+    if (!accepted) accepted = search(A_.fullPivLu().solve(b_), fresh_ ? 20 : 1);
+    if (!accepted && !fresh_) {
+      jac_.clear();
+      return Next::Repeat;
+    }
+    if (!accepted) accepted = levenbergMarquardt();
+    if (!accepted) return stalled();
+    acceptTrial();
+    return pruneOpened() ? Next::Iterate : Next::Return;
+  }
+
+  /// The Josephy-Newton step over the base unknowns and the held node columns: false when a base column
+  /// is not held, no node column is, or the pivoting gives up.
+  bool josephyStep(Eigen::VectorXd& step) {
+    std::fill(held_.begin(), held_.end(), -1);
+    for (std::size_t c = 0; c < jac_.columns.size(); ++c) held_[jac_.columns[c]] = static_cast<int>(c);
+    use_ = *base_;
+    for (int c : jac_.columns)
+      if (c >= 6) use_.push_back(c);
+    const int k = static_cast<int>(use_.size()), nb = static_cast<int>(base_->size());
+    if (k <= nb || std::any_of(base_->begin(), base_->end(), [&](int c) { return held_[c] < 0; })) return false;
     Eigen::MatrixXd M(k, k);
     Eigen::VectorXd q(k), lambda(k - nb);
     for (int r = 0; r < k; ++r) {
-      for (int c = 0; c < k; ++c) M(r, c) = J.G(use[r], held[use[c]]);
-      q[r] = FF[use[r]];
-      if (r >= nb) lambda[r - nb] = zz[use[r]];
+      for (int c = 0; c < k; ++c) M(r, c) = jac_.G(use_[r], held_[use_[c]]);
+      q[r] = F_[use_[r]];
+      if (r >= nb) lambda[r - nb] = z_[use_[r]];
     }
     const MixedComplementarityStep lcp = solveMixedComplementarity(M, q, lambda, nb);
     if (!lcp.solved) return false;
-    step = Eigen::VectorXd::Zero(m);
-    for (int c = 0; c < k; ++c) step[use[c]] = lcp.x[c];
+    step = Eigen::VectorXd::Zero(m_);
+    for (int c = 0; c < k; ++c) step[use_[c]] = lcp.x[c];
     return true;
-  };
+  }
+
+  /// Backtracking on the merit 1/2 |R|^2 along `step` (all unknowns): true with the accepted trial in trial_.
+  bool searchAlong(const Eigen::VectorXd& step, int tries, double allowance = 1.0) {
+    if (!step.allFinite()) return false;
+    double alpha = 1.0;
+    for (int ls = 0; ls < tries; ++ls, alpha *= 0.5) {
+      trial_.z = z_ + alpha * step;
+      trial_.dirs = dirs_;
+      trial_.differentiated = differentiate_next_ && differentiated(trial_.z, trial_.F, trial_.gaps, trial_.dirs);
+      differentiate_next_ = false;
+      if (!trial_.differentiated &&
+          !evaluate(trial_.z, trial_.F, trial_.gaps, trial_.dirs, record_trial_ ? running_ : nullptr))
+        continue;
+      trial_.R = residual(trial_.z, trial_.F);
+      if (0.5 * trial_.R.squaredNorm() <= (1.0 - 1e-4 * alpha) * merit_ * allowance) return true;
+    }
+    return false;
+  }
+  /// The same along a direction dz of the active unknowns.
+  bool search(const Eigen::VectorXd& dz, int tries) {
+    Eigen::VectorXd step = Eigen::VectorXd::Zero(m_);
+    for (int c = 0; c < static_cast<int>(active_.size()); ++c) step[active_[c]] = dz[c];
+    return searchAlong(step, tries);
+  }
+
+  /// Near a kink of phi (a node with lambda ~ 0 and g ~ 0) the linearisation can be poor: Levenberg-
+  /// Marquardt steps, (A^T A + nu D) dz = A^T b, are descent directions for any nu > 0.
+  bool levenbergMarquardt() {
+    const Eigen::MatrixXd AtA = A_.transpose() * A_;
+    const Eigen::VectorXd Atb = A_.transpose() * b_;
+    const Eigen::VectorXd D = AtA.diagonal().cwiseMax(1e-12);
+    for (double nu = 1e-4; nu <= 1e4; nu *= 10.0) {
+      Eigen::MatrixXd M = AtA;
+      M.diagonal() += nu * D;
+      if (search(M.ldlt().solve(Atb), 4)) return true;
+    }
+    return false;
+  }
+
+  /// No step lowers the merit: past a fold when the solve may escape one (escapeFold), else a stall.
+  Next stalled() {
+    FoldEscape fold = FoldEscape::NotAFold;
+    if (escape_folds_) {
+      Attempt escaped;
+      fold = fs_.escapeFold<NC>(lc_, contacts_, st_, record_, gaps_, A_, active_, z_, dirs_, escaped);
+      escaped.iterations += a_.iterations;
+      if (fold == FoldEscape::Escaped) {
+        a_ = std::move(escaped);
+        return Next::Return;
+      }
+      a_.iterations = escaped.iterations;
+    }
+    a_.status = SolveStatus::NotConverged;
+    a_.message = "the contact solve stalled (line search failed at residual " + std::to_string(a_.residual) + ")";
+    if (fold == FoldEscape::Failed) a_.message += " at a fold of the equilibrium path; restarts past it did not converge";
+    // Leave the record consistent with the last accepted iterate.
+    evaluate(z_, F_, gaps_, dirs_, record_);
+    return Next::Return;
+  }
+
+  /// The accepted trial becomes the iterate, with a Broyden update of the held columns.
+  void acceptTrial() {
+    // Good Broyden on the held columns: G += (dF - G dz) dz^T / |dz|^2 (dz is zero outside them).
+    Eigen::VectorXd dzc(jac_.columns.size());
+    for (std::size_t c = 0; c < jac_.columns.size(); ++c) dzc[c] = trial_.z[jac_.columns[c]] - z_[jac_.columns[c]];
+    const double dz2 = dzc.squaredNorm();
+    if (dz2 > 0.0 && !trial_.differentiated)
+      jac_.G.noalias() += ((trial_.F - F_) - jac_.G * dzc) * (dzc.transpose() / dz2);
+    // A reused Jacobian that no longer contracts well is refreshed at the next iterate: in vsnc_wall's
+    // navigation step one step from an exact one contracted the residual by 0.05, where a reused one's
+    // Broyden steps had contracted it by 0.04 to 0.43 over eight passes. Refreshing below 0.1 instead of
+    // 0.5 saves passes: case 1's warm last step 5.91 -> 5.14 M instructions, case 2's cold one 68.7 ->
+    // 36.6 M (session 16; 0.15 and 0.2 gained nothing in session 17).
+    constexpr double kSlowContraction = 0.1;
+    const double reached = trial_.R.template lpNorm<Eigen::Infinity>();
+    const bool slow = !trial_.differentiated && reached > kSlowContraction * a_.residual;
+    contraction_ = reached / a_.residual;
+    z_ = trial_.z;
+    F_ = trial_.F;
+    R_ = trial_.R;
+    way_.here = false;
+    // A node the step has opened keeps a rounding-level force (|lambda| << F_s): it is set to exactly 0, so
+    // that it leaves the linear system (phi(0, g) = 0 for g > 0).
+    for (int i = 0; i < n_; ++i)
+      if (z_[6 + i] != 0.0 && std::abs(z_[6 + i]) < 1e-13 && F_[6 + i] > 0.0) {
+        z_[6 + i] = 0.0;
+        R_[6 + i] = 0.0;
+      }
+    gaps_ = trial_.gaps;
+    dirs_ = trial_.dirs;
+    fresh_ = false;
+    columns_behind_ = false;
+    if (slow) jac_.clear();
+    if (trial_.differentiated) adoptPending(R_.lpNorm<Eigen::Infinity>());
+  }
+
+  /// Near the solution, a breakpoint node that the step has opened leaves the grid (with its column), so
+  /// that the iteration ends on the grid of its loaded nodes. Farther out nodes open and close as the
+  /// contact moves, and keep their columns as before. F is evaluated anew on the new grid only close to
+  /// convergence; farther out the change (of the order of the discretisation error) does not matter to
+  /// the next step's line search. False when that evaluation fails.
+  bool pruneOpened() {
+    const double r = R_.lpNorm<Eigen::Infinity>();
+    if (!(r < kPruneBelow)) return true;
+    bool pruned = false;
+    for (int i = 0; i < n_; ++i)
+      if (breakpoint_[i] && z_[6 + i] == 0.0 && F_[6 + i] > 0.0) {
+        breakpoint_[i] = 0;
+        pruned = true;
+      }
+    if (!pruned) return true;
+    keepColumns(jac_, breakpoint_);
+    return regrid(r < kReevaluateBelow, running_);
+  }
 
   // A first-order end (SensitivityRequest::first_order_end). At an iterate whose differentiated pass is the
   // way's (the exact Jacobian on the present grid, |R| < kFirstOrderWayBelow), the Josephy step dz solves
@@ -297,327 +658,90 @@ ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, cons
   // are the breakpoints, and every other node stays open in the linearisation. The tip, the gaps and the
   // pieces' directions move by the way's rows times dz. The state is Ceres's starting point only; every
   // reported solution is a full solve to the tolerance.
-  Eigen::VectorXd F;  // the smooth part at the present iterate z
-  // The step dz keeps the grid: the nodes it loads are exactly the breakpoints.
-  auto loadsTheBreakpoints = [&](const Eigen::VectorXd& dz) {
-    for (int i = 0; i < n; ++i)
-      if ((z[6 + i] + dz[6 + i] > 0.0) != (breakpoint[i] != 0)) return false;
-    return true;
-  };
-  auto firstOrderEnd = [&](const Eigen::VectorXd& dz) {
-    if (!first_order || !way.valid || !way.here || way.breakpoint != breakpoint || !loadsTheBreakpoints(dz))
-      return false;
-    const Eigen::VectorXd end = z + dz;
-    Eigen::VectorXd dzc(way.z_columns);
-    for (int c = 0; c < way.z_columns; ++c) dzc[c] = dz[way.columns[c]];
-    const Eigen::VectorXd moved = way.rows.leftCols(way.z_columns) * dzc;  // of F, the tip, its tangent
-    for (int i = 0; i < n; ++i)  // no force below zero, and the open nodes stay open
-      if (end[6 + i] < 0.0 || (!(end[6 + i] > 0.0) && !(F[6 + i] + moved[6 + i] > 0.0))) return false;
-    if (way.direction_rows.size() != dirs.size()) return false;
-    for (std::size_t c = 0; c < dirs.size(); ++c)
-      if (way.direction_rows[c].rows() != static_cast<Eigen::Index>(3 * dirs[c].size())) return false;
-    for (std::size_t c = 0; c < dirs.size(); ++c) {
-      const Eigen::VectorXd turned = way.direction_rows[c].leftCols(way.z_columns) * dzc;
-      for (std::size_t g = 0; g < dirs[c].size(); ++g) dirs[c][g] += turned.segment<3>(static_cast<Eigen::Index>(3 * g));
-    }
-    for (int i = 0; i < n; ++i) gaps[i] += L * moved[6 + i];
-    st.E0 = end.head<3>() * force_scale_;
-    st.M0 = end.segment<3>(3) * moment_scale_;
-    st.contact_forces.resize(n);
-    for (int i = 0; i < n; ++i) st.contact_forces[i] = end[6 + i] * force_scale_;
-    st.directions = dirs;
-    *sensitivity = sensitivityFromRows(way.rows, way.columns, end, request->parameters, &way.direction_rows);
-    a.first_order_tip = way.tip + moved.segment<3>(m);
-    a.converged = true;
-    a.status = SolveStatus::Converged;
-    return true;
-  };
 
-  bool fresh = false;           // jac was differentiated at the present z
-  bool columns_behind = false;  // F changed after the held columns were chosen (it came with them)
-  // The differentiated pass at the present iterate, whose residual is `residual_norm`: its Jacobian becomes
-  // the solve's, and its rows the way's when the iterate lies within the way's bound of the solution
-  // (a predicted start may not: a long step of the estimate's trust region).
-  const double way_below = first_order ? kFirstOrderWayBelow : kDifferentiateBelow;
-  auto adoptPending = [&](double residual_norm) {
-    way = std::move(pending);
-    way.valid = residual_norm < way_below;
-    way.here = true;
-    jac.columns.assign(way.columns.begin(), way.columns.begin() + way.z_columns);
-    jac.G = way.rows.topRows(m).leftCols(way.z_columns);
-    fresh = true;
-    columns_behind = true;  // a closed node off the breakpoints has no column yet: differentiated next
-    record_behind = true;
-  };
-  const bool start_differentiated = request && request->predicted_start && differentiated(z, F, gaps, dirs);
-  if (!start_differentiated && !evaluate(z, F, gaps, dirs, running)) return a;
-
-  // A start without contact forces whose centreline lies inside a wall (a contact-free shape that has
-  // swung through a corner's solid, or deep past a wall) is far from any contact equilibrium, and inside
-  // a solid the walls push its nodes out of the nearest face, which need not agree: the solve from it
-  // stalls (case 1's truth in the accuracy benchmark: 20 iterations with 43 Jacobian columns). The caller
-  // then approaches the walls from their free side by load continuation.
-  if (refuse_inside && std::all_of(z.data() + 6, z.data() + m, [](double x) { return x == 0.0; }))
-    for (int i = 0; i < n; ++i)
-      if (gaps[i] < -contacts.nodes()[i].rod_radius) {
-        a.status = SolveStatus::NotConverged;
-        a.message = "the start lies inside a wall";
-        return a;
-      }
-  Eigen::VectorXd R = residual(z, F);
-  if (start_differentiated) adoptPending(R.lpNorm<Eigen::Infinity>());
-  double contraction = 1.0;  // |R| after the last accepted step over |R| before it
-  // After the breakpoints changed: the grid anew, and (when asked) F and R at z on it.
-  auto regrid = [&](bool reevaluate, PassRecord* rec) {
-    grid = contactGrid(lc, contacts, breakpoint);
-    if (!reevaluate) return true;
-    if (!evaluate(z, F, gaps, dirs, rec)) return false;
-    R = residual(z, F);
+  /// The step dz keeps the grid: the nodes it loads are exactly the breakpoints.
+  bool loadsTheBreakpoints(const Eigen::VectorXd& dz) const {
+    for (int i = 0; i < n_; ++i)
+      if ((z_[6 + i] + dz[6 + i] > 0.0) != (breakpoint_[i] != 0)) return false;
     return true;
-  };
-  std::vector<int> active, position(m, -1);
-  for (int it = 0; it <= options_.max_iterations; ++it) {
-    a.iterations = it;
-    a.residual = R.lpNorm<Eigen::Infinity>();
-    if (a.residual < options_.tolerance && record_behind) {  // the solution's shape, on its grid
-      if (firstOrderEnd(Eigen::VectorXd::Zero(m))) return a;  // converged already, and no shape wanted
-      if (!evaluate(z, F, gaps, dirs, record)) return a;
-      R = residual(z, F);
-      --it;
-      continue;
-    }
-    if (a.residual < options_.tolerance && !polished) {
-      // The solution is defined on the grid of its loaded nodes: drop the other breakpoints (and their
-      // columns) and go on from there; the change of F is of the order of the discretisation error.
-      polished = true;
-      std::vector<char> loaded = loadedNodes(z, n);
-      if (loaded != breakpoint) {
-        breakpoint = std::move(loaded);
-        keepColumns(jac, breakpoint);
-        if (!regrid(true, record)) return a;  // the solution's grid: this pass is likely the last
-        fresh = false;
-        --it;
-        continue;
-      }
-    }
-    if (a.residual < options_.tolerance) {
-      a.converged = true;
-      a.status = SolveStatus::Converged;
-      st.E0 = z.head<3>() * force_scale_;
-      st.M0 = z.segment<3>(3) * moment_scale_;
-      st.contact_forces.resize(n);
-      for (int i = 0; i < n; ++i) st.contact_forces[i] = z[6 + i] * force_scale_;
-      st.directions = dirs;
-      // On the same grid every loaded node has a column of the way's rows: loaded nodes are breakpoints,
-      // and the way differentiated every breakpoint.
-      if (request && way.valid && way.breakpoint == breakpoint)
-        *sensitivity = sensitivityFromRows(way.rows, way.columns, z, request->parameters, &way.direction_rows);
-      return a;
-    }
-    // The unknowns of the linear system: base and the loaded or closed nodes. Of the base, a planar state
-    // (differentiation.cpp, planarColumns) has only the in-plane unknowns: the out-of-plane equations are
-    // satisfied and decoupled from the in-plane ones, so their Newton step is zero, and the Jacobian
-    // passes are planar too.
-    const bool in_plane = NC == 1 && try_planar && planarColumns(lc, z, {}, nullptr);
-    const std::vector<int>& base = in_plane ? inPlaneBase() : kBase;
-    active = base;
-    for (int i = 0; i < n; ++i)
-      if (z[6 + i] != 0.0 || !(F[6 + i] > 0.0)) active.push_back(6 + i);
-    std::fill(position.begin(), position.end(), -1);
-    for (std::size_t k = 0; k < jac.columns.size(); ++k) position[jac.columns[k]] = static_cast<int>(k);
-    const bool covered = std::all_of(active.begin(), active.end(), [&](int c) { return position[c] >= 0; });
-    if (!covered && (!fresh || columns_behind)) {
-      // Differentiate the active columns, and keep the ones held so far (they may be needed again).
-      std::vector<int> cols = active;
-      for (int c : jac.columns)
-        if (!in_plane || c >= 6 || std::find(base.begin(), base.end(), c) != base.end()) cols.push_back(c);
-      std::sort(cols.begin(), cols.end());
-      cols.erase(std::unique(cols.begin(), cols.end()), cols.end());
-      // A column's node must be a breakpoint (a force acts there): refine the grid first. F at z on the
-      // new grid comes with the Jacobian: a differentiated pass computes the values of a value pass too
-      // (which saves that pass), and the iterate is looked at again with it.
-      bool refined = false;
-      for (int c : cols)
-        if (c >= 6 && !breakpoint[c - 6]) {
-          breakpoint[c - 6] = 1;
-          refined = true;
-        }
-      if (refined && !regrid(false, running)) return a;
-      jac.columns = cols;
-      PassValues values;
-      bool planar_passes = false;
-      if (!contactJacobian<NC>(lc, grid, contacts, dirs, z, jac, a, refined ? &values : nullptr, &planar_passes))
-        return a;
-      if (refined) {
-        F = std::move(values.F);
-        gaps = std::move(values.gaps);
-        dirs = std::move(values.directions);
-        a.piece_residual = values.piece_residual;
-        R = residual(z, F);
-        record_behind = true;
-      }
-      columns_behind = refined;
-      fresh = true;
-      if (in_plane && !planar_passes) {  // off the plane after all: differentiate every base column next
-        try_planar = false;
-        fresh = false;
-      }
-      --it;  // the same iterate, with its Jacobian now
-      continue;
-    }
-    const int k = static_cast<int>(active.size());
-    // Reduced generalised Jacobian: rows of the tip balance and the active nodes, chain rule through phi.
-    Eigen::MatrixXd A(k, k);
-    Eigen::VectorXd b(k);
-    for (int r = 0; r < k; ++r) {
-      const int row = active[r];
-      b[r] = -R[row];
-      double d_a = 0.0, d_b = 1.0;
-      if (row >= 6) {
-        const FischerBurmeister fb = fischerBurmeister(z[row], F[row]);
-        d_a = fb.d_a;
-        d_b = fb.d_b;
-      }
-      for (int c = 0; c < k; ++c) A(r, c) = d_b * jac.G(row, position[active[c]]);
-      if (row >= 6) A(r, r) += d_a;
-    }
-    // Backtracking on the merit 1/2 |R|^2 along a direction of the active unknowns.
-    const double merit = 0.5 * R.squaredNorm();
-    Eigen::VectorXd Ft, Rt, trial;
-    std::vector<double> gt;
-    CableDirections dt;
-    // The full step's iterate is differentiated once (the sensitivity on the way) when it is predicted
-    // below the way's bound, and the present Jacobian is not exact (after an exact one the step converges).
-    bool differentiate_next = request && !way.valid && !fresh && contraction * a.residual < way_below;
-    bool trial_differentiated = false;
-    const double landing = fresh ? kNewtonConstant * a.residual * a.residual : contraction * a.residual;
-    const bool record_trial = landing < kRecordWithin * options_.tolerance;
-    auto searchAlong = [&](const Eigen::VectorXd& step, int tries, double allowance = 1.0) {
-      if (!step.allFinite()) return false;
-      double alpha = 1.0;
-      for (int ls = 0; ls < tries; ++ls, alpha *= 0.5) {
-        trial = z + alpha * step;
-        dt = dirs;
-        trial_differentiated = differentiate_next && differentiated(trial, Ft, gt, dt);
-        differentiate_next = false;
-        if (!trial_differentiated && !evaluate(trial, Ft, gt, dt, record_trial ? running : nullptr)) continue;
-        Rt = residual(trial, Ft);
-        if (0.5 * Rt.squaredNorm() <= (1.0 - 1e-4 * alpha) * merit * allowance) return true;
-      }
-      return false;
-    };
-    auto search = [&](const Eigen::VectorXd& dz, int tries) {
-      Eigen::VectorXd step = Eigen::VectorXd::Zero(m);
-      for (int c = 0; c < k; ++c) step[active[c]] = dz[c];
-      return searchAlong(step, tries);
-    };
-    // First the Josephy-Newton step: the same linearisation with the complementarity of every held node
-    // solved exactly (linear_complementarity.hpp). Where a contact moves to a neighbouring node, it opens the
-    // loaded node (lambda = 0 exactly) and loads its neighbour in one step; the Fischer-Burmeister
-    // linearisation instead pins the gap of the node that should open at 0 and, with backtracking, lets its
-    // force decay geometrically (about 25 iterations of a navigation step, docs/estimation.md). Only the
-    // full step is tried: a damped one would lose that exactness. Once per solve, with an exact Jacobian, the
-    // step may raise the merit up to kRelaxedMerit times: a contact that appears with a large force (case
-    // 1's fourth step: the tip meets the wall) is reached by one such step, which the monotone test refused
-    // for nine damped Fischer-Burmeister iterations (docs/model.md §6). Once only, so that the trial solves
-    // of an estimation cannot wander.
-    const bool relaxed = relaxed_left > 0 && fresh;
-    const bool josephy = josephyStep(z, F, jac, base, step_lcp);
-    if (josephy && firstOrderEnd(step_lcp)) return a;
-    // After an exact Jacobian, a first-order end's Josephy step from below kFreshReach lands within its way
-    // (above): its iterate is differentiated, when the step keeps the grid (loads exactly the breakpoints),
-    // so that the end follows from there.
-    if (josephy && first_order && fresh && !way.valid && a.residual < kFreshReach)
-      differentiate_next = loadsTheBreakpoints(step_lcp);
-    bool accepted = josephy && searchAlong(step_lcp, 1, relaxed ? kRelaxedMerit : 1.0);
-    if (accepted && 0.5 * Rt.squaredNorm() > merit) --relaxed_left;
-    // The Newton direction is a descent direction of the merit. With a reused Jacobian only the full step
-    // is tried: if it fails, the Jacobian is differentiated anew at the same iterate.
-    if (!accepted) accepted = search(A.fullPivLu().solve(b), fresh ? 20 : 1);
-    if (!accepted && !fresh) {
-      jac.clear();
-      --it;
-      continue;
-    }
-    // Near a kink of phi (a node with lambda ~ 0 and g ~ 0) the linearisation can be poor: Levenberg-
-    // Marquardt steps, (A^T A + nu D) dz = A^T b, are descent directions for any nu > 0.
-    if (!accepted) {
-      const Eigen::MatrixXd AtA = A.transpose() * A;
-      const Eigen::VectorXd Atb = A.transpose() * b;
-      const Eigen::VectorXd D = AtA.diagonal().cwiseMax(1e-12);
-      for (double nu = 1e-4; nu <= 1e4 && !accepted; nu *= 10.0) {
-        Eigen::MatrixXd M = AtA;
-        M.diagonal() += nu * D;
-        accepted = search(M.ldlt().solve(Atb), 4);
-      }
-    }
-    FoldEscape fold = FoldEscape::NotAFold;
-    if (!accepted && escape_folds) {
-      Attempt escaped;
-      fold = escapeFold<NC>(lc, contacts, st, record, gaps, A, active, z, dirs, escaped);
-      escaped.iterations += a.iterations;
-      if (fold == FoldEscape::Escaped) return escaped;
-      a.iterations = escaped.iterations;
-    }
-    if (!accepted) {
-      a.status = SolveStatus::NotConverged;
-      a.message = "the contact solve stalled (line search failed at residual " + std::to_string(a.residual) + ")";
-      if (fold == FoldEscape::Failed) a.message += " at a fold of the equilibrium path; restarts past it did not converge";
-      // Leave the record consistent with the last accepted iterate.
-      evaluate(z, F, gaps, dirs, record);
-      return a;
-    }
-    // Good Broyden on the held columns: G += (dF - G dz) dz^T / |dz|^2 (dz is zero outside them).
-    Eigen::VectorXd dzc(jac.columns.size());
-    for (std::size_t c = 0; c < jac.columns.size(); ++c) dzc[c] = trial[jac.columns[c]] - z[jac.columns[c]];
-    const double dz2 = dzc.squaredNorm();
-    if (dz2 > 0.0 && !trial_differentiated) jac.G.noalias() += ((Ft - F) - jac.G * dzc) * (dzc.transpose() / dz2);
-    // A reused Jacobian that no longer contracts well is refreshed at the next iterate: in vsnc_wall's
-    // navigation step one step from an exact one contracted the residual by 0.05, where a reused one's
-    // Broyden steps had contracted it by 0.04 to 0.43 over eight passes. Refreshing below 0.1 instead of
-    // 0.5 saves passes: case 1's warm last step 5.91 -> 5.14 M instructions, case 2's cold one 68.7 ->
-    // 36.6 M (session 16; 0.15 and 0.2 gained nothing in session 17).
-    constexpr double kSlowContraction = 0.1;
-    const bool slow = !trial_differentiated && Rt.lpNorm<Eigen::Infinity>() > kSlowContraction * a.residual;
-    contraction = Rt.lpNorm<Eigen::Infinity>() / a.residual;
-    z = trial;
-    F = Ft;
-    R = Rt;
-    way.here = false;
-    // A node the step has opened keeps a rounding-level force (|lambda| << F_s): it is set to exactly 0, so
-    // that it leaves the linear system (phi(0, g) = 0 for g > 0).
-    for (int i = 0; i < n; ++i)
-      if (z[6 + i] != 0.0 && std::abs(z[6 + i]) < 1e-13 && F[6 + i] > 0.0) {
-        z[6 + i] = 0.0;
-        R[6 + i] = 0.0;
-      }
-    gaps = gt;
-    dirs = dt;
-    fresh = false;
-    columns_behind = false;
-    if (slow) jac.clear();
-    if (trial_differentiated) adoptPending(R.lpNorm<Eigen::Infinity>());
-    // Near the solution, a breakpoint node that the step has opened leaves the grid (with its column), so
-    // that the iteration ends on the grid of its loaded nodes. Farther out nodes open and close as the
-    // contact moves, and keep their columns as before. F is evaluated anew on the new grid only close to
-    // convergence; farther out the change (of the order of the discretisation error) does not matter to
-    // the next step's line search.
-    if (R.lpNorm<Eigen::Infinity>() < kPruneBelow) {
-      bool pruned = false;
-      for (int i = 0; i < n; ++i)
-        if (breakpoint[i] && z[6 + i] == 0.0 && F[6 + i] > 0.0) {
-          breakpoint[i] = 0;
-          pruned = true;
-        }
-      if (pruned) {
-        keepColumns(jac, breakpoint);
-        if (!regrid(R.lpNorm<Eigen::Infinity>() < kReevaluateBelow, running)) return a;
-      }
-    }
   }
-  a.status = SolveStatus::NotConverged;
-  a.message = "no convergence of the contact solve in " + std::to_string(options_.max_iterations) + " iterations";
-  return a;
+  bool firstOrderEnd(const Eigen::VectorXd& dz) {
+    if (!first_order_ || !way_.valid || !way_.here || way_.breakpoint != breakpoint_ || !loadsTheBreakpoints(dz))
+      return false;
+    const Eigen::VectorXd end = z_ + dz;
+    Eigen::VectorXd dzc(way_.z_columns);
+    for (int c = 0; c < way_.z_columns; ++c) dzc[c] = dz[way_.columns[c]];
+    const Eigen::VectorXd moved = way_.rows.leftCols(way_.z_columns) * dzc;  // of F, the tip, its tangent
+    for (int i = 0; i < n_; ++i)  // no force below zero, and the open nodes stay open
+      if (end[6 + i] < 0.0 || (!(end[6 + i] > 0.0) && !(F_[6 + i] + moved[6 + i] > 0.0))) return false;
+    if (way_.direction_rows.size() != dirs_.size()) return false;
+    for (std::size_t c = 0; c < dirs_.size(); ++c)
+      if (way_.direction_rows[c].rows() != static_cast<Eigen::Index>(3 * dirs_[c].size())) return false;
+    for (std::size_t c = 0; c < dirs_.size(); ++c) {
+      const Eigen::VectorXd turned = way_.direction_rows[c].leftCols(way_.z_columns) * dzc;
+      for (std::size_t g = 0; g < dirs_[c].size(); ++g)
+        dirs_[c][g] += turned.segment<3>(static_cast<Eigen::Index>(3 * g));
+    }
+    for (int i = 0; i < n_; ++i) gaps_[i] += L_ * moved[6 + i];
+    storeState(end);
+    *sensitivity_ = fs_.sensitivityFromRows(way_.rows, way_.columns, end, request_->parameters, &way_.direction_rows);
+    a_.first_order_tip = way_.tip + moved.segment<3>(m_);
+    a_.converged = true;
+    a_.status = SolveStatus::Converged;
+    return true;
+  }
+
+  const ForwardSolver& fs_;
+  const LoadCase& lc_;
+  const ContactSet& contacts_;
+  WarmStart& st_;
+  PassRecord* const record_;
+  std::vector<double>& gaps_;
+  const bool refuse_inside_, escape_folds_;
+  const SensitivityRequest* const request_;
+  Sensitivity* const sensitivity_;
+  const int n_, m_;
+  const double L_;
+  Attempt a_;
+  Eigen::VectorXd z_;  ///< the iterate
+  CableDirections dirs_;
+  ContactJacobian& jac_;  ///< the warm start's, carried along the sequence
+  std::vector<char> breakpoint_;  ///< the candidate nodes that are breakpoints of grid_
+  ShootingGrid grid_;
+  bool polished_ = false;  ///< the grid was reduced to the loaded nodes once
+  int relaxed_left_ = 1;   ///< Josephy steps that may raise the merit (newtonStep)
+  bool record_behind_ = false;  ///< the record lags behind F (atTolerance)
+  const bool first_order_;
+  PassRecord* const running_;
+  bool try_planar_ = true;  ///< valuePass: planar passes until one leaves the plane
+  std::vector<double> forces_;
+  OnTheWay way_, pending_;
+  Eigen::VectorXd step_lcp_;
+  std::vector<int> use_, held_;
+  Eigen::VectorXd F_, R_;  ///< the smooth part and the residual at z_
+  bool fresh_ = false;           ///< jac_ was differentiated at the present z
+  bool columns_behind_ = false;  ///< F changed after the held columns were chosen (it came with them)
+  const double way_below_;
+  double contraction_ = 1.0;  ///< |R| after the last accepted step over |R| before it
+  // The present iteration's linear system and trials.
+  bool in_plane_ = false;
+  const std::vector<int>* base_ = &kBase;
+  std::vector<int> active_, position_;
+  Eigen::MatrixXd A_;
+  Eigen::VectorXd b_;
+  double merit_ = 0.0;
+  bool differentiate_next_ = false, record_trial_ = false;
+  Trial trial_;
+};
+
+template <int NC>
+ForwardSolver::Attempt ForwardSolver::newtonContactWith(const LoadCase& lc, const ContactSet& contacts,
+                                                        WarmStart& st, PassRecord* record,
+                                                        std::vector<double>& gaps, bool refuse_inside,
+                                                        bool escape_folds, const SensitivityRequest* request,
+                                                        Sensitivity* sensitivity) const {
+  return ContactNewton<NC>(*this, lc, contacts, st, record, gaps, refuse_inside, escape_folds, request, sensitivity)
+      .run();
 }
 
 void ForwardSolver::fillContacts(const ContactSet& contacts, const WarmStart& st, const std::vector<double>& gaps,

@@ -217,6 +217,9 @@ class ForwardSolver {
   bool contactJacobian(const LoadCase& loads, const ShootingGrid& grid, const ContactSet& contacts,
                        const CableDirections& directions, const Eigen::VectorXd& z, ContactJacobian& jac,
                        Attempt& attempt, PassValues* values = nullptr, bool* planar_passes = nullptr) const;
+  /// One contact solve's semismooth Newton iteration (contact_solver.cpp).
+  template <int NC>
+  class ContactNewton;
   template <int NC>
   Attempt newtonContactWith(const LoadCase& loads, const ContactSet& contacts, WarmStart& state,
                             PassRecord* record, std::vector<double>& gaps, bool refuse_inside,
