@@ -114,58 +114,35 @@ Eigen::MatrixXd sharedCovariance(ceres::Problem& problem, std::vector<double>& s
 
 }  // namespace
 
-std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& ms, std::vector<StepEstimate> seq) {
-  const auto t0 = std::chrono::steady_clock::now();
-  std::vector<Kind> shared_kinds;
-  if (setup_.friction) shared_kinds.push_back(Kind::Friction);
-  if (setup_.stiffness_scale) shared_kinds.push_back(Kind::StiffnessScale);
-  const int S = static_cast<int>(shared_kinds.size());
-  const int n = static_cast<int>(ms.size());
-  // Each step's quantities with the setup's own priors (not the carried posteriors: every step counts once).
-  std::vector<std::unique_ptr<UncertainParameters>> params;
-  std::vector<Layout> layouts;
-  std::vector<std::vector<double>> local(n);
-  std::vector<double> shared(S);
-  for (int s = 0; s < S; ++s) shared[s] = (shared_kinds[s] == Kind::Friction ? setup_.friction : setup_.stiffness_scale)->mean;
-  std::vector<ContactSet> sets(n);
-  // The candidate nodes of each step at its estimate, along the sequence. The contact equilibria at given
-  // quantities need not be unique (a rod on a corner and a wall can also rest on the wall alone), and a
-  // warm start follows the branch of the step before. A step whose sequential estimate came out
-  // inconsistent was on a branch from which no estimate reached its tip: its model here starts from the
-  // contact-free shape, the paper's procedure (docs/estimation.md: case 1's prior-drawn seed 18, 6.6
-  // sigma from the step before, 2.5 sigma from the contact-free shape at the joint estimate).
-  std::vector<char> restart(n, 0);
-  for (int i = 0; i < n; ++i)
-    restart[i] = seq[i].status == EstimateStatus::Inconsistent && seq[i].outOfReach(setup_.inconsistent_sigmas);
-  std::optional<NavigationSolver> path;
-  auto pathFor = [&](std::optional<NavigationSolver>& p, int i) -> NavigationSolver& {
-    if (!p || restart[i]) p.emplace(robot_, options_, walls_, contact_);
-    return *p;
-  };
-  std::vector<WarmStart> warms(n);
-  std::vector<bool> used(n, false);
-  for (int i = 0; i < n; ++i) {
-    params.push_back(std::make_unique<UncertainParameters>(setup_, setup_.friction, setup_.stiffness_scale, ms[i], i));
-    layouts.emplace_back(*params[i], shared_kinds);
-    std::vector<double> theta = params[i]->initial();
-    for (int k = 0; k < params[i]->size(); ++k)
-      for (const EstimatedQuantity& q : seq[i].quantities)
-        if (q.name == params[i]->entries()[k].name) theta[k] = q.value;
-    local[i].resize(layouts[i].locals);
-    for (int k = 0; k < params[i]->size(); ++k) {
-      if (layouts[i].local_of[k] >= 0) local[i][layouts[i].local_of[k]] = theta[k];
-      if (layouts[i].shared_of[k] >= 0 && seq[i].status == EstimateStatus::Converged) shared[layouts[i].shared_of[k]] = theta[k];
-    }
-    NavigationSolver& walk = pathFor(path, i);
-    const Solution sol = walk.step(params[i]->apply(theta.data()));
-    used[i] = sol.converged() && seq[i].status != EstimateStatus::Failed;
-    sets[i] = walk.contactSet();
-    warms[i] = walk.warmStart();
+/// The joint estimate of a sequence (Estimator::joint): the steps' parameter blocks and models along the
+/// sequence, the joint problem solved from several starts of the constants, and every step reported at
+/// the best, with the covariance of all blocks at once.
+class Estimator::JointEstimate {
+ public:
+  JointEstimate(Estimator& estimator, const std::vector<StepMeasurement>& ms, std::vector<StepEstimate>& seq)
+      : est_(estimator), ms_(ms), seq_(seq), n_(static_cast<int>(ms.size())) {
+    if (est_.setup_.friction) shared_kinds_.push_back(Kind::Friction);
+    if (est_.setup_.stiffness_scale) shared_kinds_.push_back(Kind::StiffnessScale);
+    S_ = static_cast<int>(shared_kinds_.size());
   }
-  const int first = static_cast<int>(std::find(used.begin(), used.end(), true) - used.begin());
-  if (first >= n) return seq;
-  // The joint problem from a start of the constants (the steps' own quantities from the sequential
-  // estimates), solved. Each run owns its parameter blocks, which its problem points into.
+
+  void run() {
+    prepareSteps();
+    first_ = static_cast<int>(std::find(used_.begin(), used_.end(), true) - used_.begin());
+    if (first_ >= n_) return;  // no step takes part: the sequential estimates stand
+    std::unique_ptr<Run> best = bestRun();
+    const std::string not_converged = converged(best->summary) ? std::string() : best->summary.message;
+    Covariance cov = uncertainty(*best);
+    // Each step reported at the joint estimate, with its own covariance block.
+    std::optional<NavigationSolver> final_path;
+    for (int i = 0; i < n_; ++i)
+      if (used_[i]) reportStep(i, *best, cov, final_path, not_converged);
+  }
+
+ private:
+  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  /// The joint problem from one start of the constants. Each run owns its parameter blocks, which its
+  /// problem points into.
   struct Run {
     ceres::Problem problem;
     std::vector<double> shared;
@@ -173,220 +150,324 @@ std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& m
     ceres::Solver::Summary summary;
     std::vector<int> tip_row;  ///< per step, the first row of its tip residuals in the problem's order
   };
-  const ForwardSolver& solver = solver_;
-  auto solveFrom = [&](const std::vector<double>& shared_start) {
-    auto run = std::make_unique<Run>();
-    run->shared = shared_start;
-    run->local = local;
-    ceres::Problem& problem = run->problem;
-    run->tip_row.assign(n, -1);
-    int row = 0;  // the rows in the order of the blocks added, which is the order of the Jacobian's rows
-    for (int i = 0; i < n; ++i) {
-      if (!used[i]) continue;
-      auto tip = std::make_unique<TipMeasurementCost>(solver, &sets[i], *params[i], ms[i].tip, ms[i].tip_sigma, warms[i]);
-      if (ms[i].tip_direction) tip->measureDirection(*ms[i].tip_direction, ms[i].tip_direction_sigma);
-      std::vector<double*> blocks;
-      if (S > 0) blocks.push_back(run->shared.data());
-      if (layouts[i].locals > 0) blocks.push_back(run->local[i].data());
-      run->tip_row[i] = row;
-      row += tip->num_residuals();
-      problem.AddResidualBlock(new SequenceTipCost(std::move(tip), layouts[i], S), nullptr, blocks);
-      if (ceres::CostFunction* prior = blockPrior(*params[i], layouts[i].local_of, layouts[i].locals)) {
-        row += prior->num_residuals();
-        problem.AddResidualBlock(prior, nullptr, run->local[i].data());
-      }
-      for (int k = 0; k < params[i]->size(); ++k) {
-        const auto& e = params[i]->entries()[k];
-        const int j = layouts[i].local_of[k];
-        if (j < 0) continue;
-        if (e.lower > -1e299) problem.SetParameterLowerBound(run->local[i].data(), j, e.lower);
-        if (e.upper < 1e299) problem.SetParameterUpperBound(run->local[i].data(), j, e.upper);
-      }
-    }
-    if (S > 0) {
-      if (ceres::CostFunction* prior = blockPrior(*params[first], layouts[first].shared_of, S))
-        problem.AddResidualBlock(prior, nullptr, run->shared.data());
-      for (int k = 0; k < params[first]->size(); ++k) {
-        const int j = layouts[first].shared_of[k];
-        if (j < 0) continue;
-        const auto& e = params[first]->entries()[k];
-        problem.SetParameterLowerBound(run->shared.data(), j, e.lower);
-        problem.SetParameterUpperBound(run->shared.data(), j, e.upper);
-      }
-    }
-    ceres::Solve(solverOptions(setup_.max_iterations), &problem, &run->summary);
-    return run;
+  /// The covariance of the kept run's blocks and what it took: the coordinates held (undetermined), each
+  /// step's observability and whether it is ill-posed.
+  struct Covariance {
+    std::unique_ptr<ceres::Covariance> blocks;
+    bool have = false;
+    RowMajor constants;  ///< S x S
+    std::vector<std::vector<int>> fixed;
+    std::vector<Observability> seen;
+    std::vector<bool> ill;
   };
-  // The joint problem has several local minima (the contacts of its steps switch between them, and the
-  // tips leave a direction of (friction, stiffness) to the priors; docs/estimation.md, accuracy): from the
-  // sequential estimates and from the priors' means, the solution of lower cost is kept.
-  joint_starts_.clear();
-  auto record = [&](const char* from, const std::vector<double>& start, const Run& run) {
-    std::vector<std::string> names;
-    for (Kind k : shared_kinds) names.push_back(k == Kind::Friction ? "friction" : "stiffness_scale");
-    joint_starts_.push_back(
-        {from, names, start, run.shared, run.summary.final_cost, run.summary.IsSolutionUsable(), false});
-  };
-  std::unique_ptr<Run> best = solveFrom(shared);
-  record("sequential estimates", shared, *best);
-  std::size_t kept = 0;
-  if (S > 0) {
-    std::vector<double> prior_means(S);
-    for (int s = 0; s < S; ++s)
-      prior_means[s] = (shared_kinds[s] == Kind::Friction ? setup_.friction : setup_.stiffness_scale)->mean;
-    if (prior_means != shared) {
-      std::unique_ptr<Run> other = solveFrom(prior_means);
-      record("priors' means", prior_means, *other);
-      if (other->summary.IsSolutionUsable() &&
-          (!best->summary.IsSolutionUsable() || other->summary.final_cost < best->summary.final_cost)) {
-        best = std::move(other);
-        kept = 1;
+
+  const Prior& priorOf(Kind kind) const {
+    return *(kind == Kind::Friction ? est_.setup_.friction : est_.setup_.stiffness_scale);
+  }
+
+  /// The model along the sequence: a step whose sequential estimate came out inconsistent starts anew.
+  NavigationSolver& pathFor(std::optional<NavigationSolver>& p, int i) const {
+    if (!p || restart_[i]) p.emplace(est_.robot_, est_.options_, est_.walls_, est_.contact_);
+    return *p;
+  }
+
+  /// Each step's quantities with the setup's own priors (not the carried posteriors: every step counts
+  /// once), started from its sequential estimate, and its model there along the sequence: the candidate
+  /// nodes and the warm start of its tip residual.
+  void prepareSteps() {
+    for (int s = 0; s < S_; ++s) shared_.push_back(priorOf(shared_kinds_[s]).mean);
+    local_.resize(n_);
+    sets_.resize(n_);
+    // The candidate nodes of each step at its estimate, along the sequence. The contact equilibria at given
+    // quantities need not be unique (a rod on a corner and a wall can also rest on the wall alone), and a
+    // warm start follows the branch of the step before. A step whose sequential estimate came out
+    // inconsistent was on a branch from which no estimate reached its tip: its model here starts from the
+    // contact-free shape, the paper's procedure (docs/estimation.md: case 1's prior-drawn seed 18, 6.6
+    // sigma from the step before, 2.5 sigma from the contact-free shape at the joint estimate).
+    restart_.assign(n_, 0);
+    for (int i = 0; i < n_; ++i)
+      restart_[i] = seq_[i].status == EstimateStatus::Inconsistent && seq_[i].outOfReach(est_.setup_.inconsistent_sigmas);
+    std::optional<NavigationSolver> path;
+    warms_.resize(n_);
+    used_.assign(n_, false);
+    for (int i = 0; i < n_; ++i) {
+      params_.push_back(std::make_unique<UncertainParameters>(est_.setup_, est_.setup_.friction,
+                                                              est_.setup_.stiffness_scale, ms_[i], i));
+      layouts_.emplace_back(*params_[i], shared_kinds_);
+      std::vector<double> theta = params_[i]->initial();
+      for (int k = 0; k < params_[i]->size(); ++k)
+        for (const EstimatedQuantity& q : seq_[i].quantities)
+          if (q.name == params_[i]->entries()[k].name) theta[k] = q.value;
+      local_[i].resize(layouts_[i].locals);
+      for (int k = 0; k < params_[i]->size(); ++k) {
+        if (layouts_[i].local_of[k] >= 0) local_[i][layouts_[i].local_of[k]] = theta[k];
+        if (layouts_[i].shared_of[k] >= 0 && seq_[i].status == EstimateStatus::Converged)
+          shared_[layouts_[i].shared_of[k]] = theta[k];
       }
+      NavigationSolver& walk = pathFor(path, i);
+      const Solution sol = walk.step(params_[i]->apply(theta.data()));
+      used_[i] = sol.converged() && seq_[i].status != EstimateStatus::Failed;
+      sets_[i] = walk.contactSet();
+      warms_[i] = walk.warmStart();
     }
   }
-  // Along the direction the tips leave open (a softer robot with more friction: docs/estimation.md) the
-  // joint problem's minima lie close together: case 2's seeds 5 and 18 (session 19) ended 0.2-0.3 sigma
-  // from a lower one. With joint_search the solve also starts one sigma either way from the better of the
-  // first two, along the major axis of its covariance of the constants, and keeps the lowest cost of all.
-  // Off by default: the minima it finds are 0.07-0.24 lower in chi^2/2, which the data cannot tell apart,
-  // and a start there can take 20 times as long as the others (session 20).
-  if (setup_.joint_search && S > 0 && best->summary.IsSolutionUsable()) {
-    const Eigen::MatrixXd css = sharedCovariance(best->problem, best->shared, best->local, used, layouts);
-    if (css.allFinite() && css.rows() == S) {
-      const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(css);
-      const double major = eig.eigenvalues()[S - 1];
-      if (major > 0.0) {
-        const Eigen::VectorXd axis = std::sqrt(major) * eig.eigenvectors().col(S - 1);
-        const std::vector<double> centre = best->shared;  // both sides of the same point
-        for (double sign : {-1.0, 1.0}) {
-          std::vector<double> start(S);
-          for (int k = 0; k < S; ++k) {
-            const Prior& prior = *(shared_kinds[k] == Kind::Friction ? setup_.friction : setup_.stiffness_scale);
-            start[k] = std::clamp(centre[k] + sign * axis[k], prior.lower, prior.upper);
-          }
-          std::unique_ptr<Run> other = solveFrom(start);
-          record(sign < 0 ? "start one sigma along the open direction (-)"
-                          : "start one sigma along the open direction (+)",
-                 start, *other);
-          if (other->summary.IsSolutionUsable() && other->summary.final_cost < best->summary.final_cost) {
-            best = std::move(other);
-            kept = joint_starts_.size() - 1;
-          }
+
+  /// The joint problem solved from the start `shared_start` of the constants (the steps' own quantities
+  /// from the sequential estimates).
+  std::unique_ptr<Run> solveFrom(const std::vector<double>& shared_start) const {
+    auto out = std::make_unique<Run>();
+    out->shared = shared_start;
+    out->local = local_;
+    out->tip_row.assign(n_, -1);
+    int row = 0;  // the rows in the order of the blocks added, which is the order of the Jacobian's rows
+    for (int i = 0; i < n_; ++i)
+      if (used_[i]) addStep(*out, i, row);
+    if (S_ > 0) addConstants(*out);
+    ceres::Solve(solverOptions(est_.setup_.max_iterations), &out->problem, &out->summary);
+    return out;
+  }
+
+  /// Step i's tip residual over (constants, its own block), its own priors and bounds; `row` counts the rows.
+  void addStep(Run& into, int i, int& row) const {
+    ceres::Problem& problem = into.problem;
+    auto tip = std::make_unique<TipMeasurementCost>(est_.solver_, &sets_[i], *params_[i], ms_[i].tip,
+                                                    ms_[i].tip_sigma, warms_[i]);
+    if (ms_[i].tip_direction) tip->measureDirection(*ms_[i].tip_direction, ms_[i].tip_direction_sigma);
+    std::vector<double*> blocks;
+    if (S_ > 0) blocks.push_back(into.shared.data());
+    if (layouts_[i].locals > 0) blocks.push_back(into.local[i].data());
+    into.tip_row[i] = row;
+    row += tip->num_residuals();
+    problem.AddResidualBlock(new SequenceTipCost(std::move(tip), layouts_[i], S_), nullptr, blocks);
+    if (ceres::CostFunction* prior = blockPrior(*params_[i], layouts_[i].local_of, layouts_[i].locals)) {
+      row += prior->num_residuals();
+      problem.AddResidualBlock(prior, nullptr, into.local[i].data());
+    }
+    for (int k = 0; k < params_[i]->size(); ++k) {
+      const auto& e = params_[i]->entries()[k];
+      const int j = layouts_[i].local_of[k];
+      if (j < 0) continue;
+      if (e.lower > -1e299) problem.SetParameterLowerBound(into.local[i].data(), j, e.lower);
+      if (e.upper < 1e299) problem.SetParameterUpperBound(into.local[i].data(), j, e.upper);
+    }
+  }
+
+  /// The constants' priors and bounds (the same in every step: the first used one's).
+  void addConstants(Run& into) const {
+    ceres::Problem& problem = into.problem;
+    const UncertainParameters& p = *params_[first_];
+    if (ceres::CostFunction* prior = blockPrior(p, layouts_[first_].shared_of, S_))
+      problem.AddResidualBlock(prior, nullptr, into.shared.data());
+    for (int k = 0; k < p.size(); ++k) {
+      const int j = layouts_[first_].shared_of[k];
+      if (j < 0) continue;
+      const auto& e = p.entries()[k];
+      problem.SetParameterLowerBound(into.shared.data(), j, e.lower);
+      problem.SetParameterUpperBound(into.shared.data(), j, e.upper);
+    }
+  }
+
+  void record(const char* from, const std::vector<double>& start, const Run& solved) {
+    std::vector<std::string> names;
+    for (Kind k : shared_kinds_) names.push_back(k == Kind::Friction ? "friction" : "stiffness_scale");
+    est_.joint_starts_.push_back(
+        {from, names, start, solved.shared, solved.summary.final_cost, solved.summary.IsSolutionUsable(), false});
+  }
+
+  /// The joint problem has several local minima (the contacts of its steps switch between them, and the
+  /// tips leave a direction of (friction, stiffness) to the priors; docs/estimation.md, accuracy): from the
+  /// sequential estimates and from the priors' means (and with joint_search along the open direction), the
+  /// solution of lower cost is kept.
+  std::unique_ptr<Run> bestRun() {
+    est_.joint_starts_.clear();
+    std::unique_ptr<Run> best = solveFrom(shared_);
+    record("sequential estimates", shared_, *best);
+    std::size_t kept = 0;
+    if (S_ > 0) {
+      std::vector<double> prior_means(S_);
+      for (int s = 0; s < S_; ++s) prior_means[s] = priorOf(shared_kinds_[s]).mean;
+      if (prior_means != shared_) {
+        std::unique_ptr<Run> other = solveFrom(prior_means);
+        record("priors' means", prior_means, *other);
+        if (other->summary.IsSolutionUsable() &&
+            (!best->summary.IsSolutionUsable() || other->summary.final_cost < best->summary.final_cost)) {
+          best = std::move(other);
+          kept = 1;
         }
       }
     }
+    if (est_.setup_.joint_search && S_ > 0 && best->summary.IsSolutionUsable()) searchOpenDirection(best, kept);
+    est_.joint_starts_[kept].kept = true;
+    return best;
   }
-  joint_starts_[kept].kept = true;
-  // The kept run's problem points into its own blocks: the covariance and the report read them there.
-  ceres::Problem& problem = best->problem;
-  std::vector<double>& constants = best->shared;
-  std::vector<std::vector<double>>& own = best->local;
-  const ceres::Solver::Summary& summary = best->summary;
-  const std::string not_converged = converged(summary) ? std::string() : summary.message;
 
-  // Covariance of all blocks at once (the constants correlate every step).
-  std::vector<std::vector<int>> fixed(n);
-  std::vector<double> theta;
-  for (int i = 0; i < n; ++i) {
-    if (!used[i]) continue;
-    layouts[i].assemble(constants.data(), own[i].data(), theta);
-    for (int k : undeterminedCoordinates(*params[i], theta)) fixed[i].push_back(layouts[i].local_of[k]);
-    if (!fixed[i].empty() && layouts[i].locals > 0)
-      problem.SetManifold(own[i].data(), new ceres::SubsetManifold(layouts[i].locals, fixed[i]));
-  }
-  // Observability per step: the columns of the constants and of the step's own quantities (tangent space,
-  // blocks in a fixed order), all rows. A step whose own quantities the data cannot determine is ill-posed;
-  // it is held fixed for the covariance so that the other steps still get theirs.
-  ceres::Problem::EvaluateOptions eo;
-  std::vector<int> offset(n, -1), width(n, 0);
-  int columns = 0;
-  if (S > 0) eo.parameter_blocks.push_back(constants.data()), columns = S;
-  for (int i = 0; i < n; ++i)
-    if (used[i] && layouts[i].locals > 0) {
-      eo.parameter_blocks.push_back(own[i].data());
-      offset[i] = columns;
-      width[i] = layouts[i].locals - static_cast<int>(fixed[i].size());
-      columns += width[i];
+  /// Along the direction the tips leave open (a softer robot with more friction: docs/estimation.md) the
+  /// joint problem's minima lie close together: case 2's seeds 5 and 18 (session 19) ended 0.2-0.3 sigma
+  /// from a lower one. With joint_search the solve also starts one sigma either way from the better of the
+  /// first two, along the major axis of its covariance of the constants, and keeps the lowest cost of all.
+  /// Off by default: the minima it finds are 0.07-0.24 lower in chi^2/2, which the data cannot tell apart,
+  /// and a start there can take 20 times as long as the others (session 20).
+  void searchOpenDirection(std::unique_ptr<Run>& best, std::size_t& kept) {
+    const Eigen::MatrixXd css = sharedCovariance(best->problem, best->shared, best->local, used_, layouts_);
+    if (!css.allFinite() || css.rows() != S_) return;
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(css);
+    const double major = eig.eigenvalues()[S_ - 1];
+    if (!(major > 0.0)) return;
+    const Eigen::VectorXd axis = std::sqrt(major) * eig.eigenvectors().col(S_ - 1);
+    const std::vector<double> centre = best->shared;  // both sides of the same point
+    for (double sign : {-1.0, 1.0}) {
+      std::vector<double> start(S_);
+      for (int k = 0; k < S_; ++k) {
+        const Prior& prior = priorOf(shared_kinds_[k]);
+        start[k] = std::clamp(centre[k] + sign * axis[k], prior.lower, prior.upper);
+      }
+      std::unique_ptr<Run> other = solveFrom(start);
+      record(sign < 0 ? "start one sigma along the open direction (-)" : "start one sigma along the open direction (+)",
+             start, *other);
+      if (other->summary.IsSolutionUsable() && other->summary.final_cost < best->summary.final_cost) {
+        best = std::move(other);
+        kept = est_.joint_starts_.size() - 1;
+      }
     }
-  double cost = 0.0;
-  const Eigen::MatrixXd J = denseJacobian(problem, &cost, eo);
-  std::vector<Observability> seen(n);
-  std::vector<bool> ill(n, false);
-  for (int i = 0; i < n; ++i) {
-    if (!used[i]) continue;
-    std::vector<int> cols;
-    for (int c = 0; c < S; ++c) cols.push_back(c);
-    for (int c = 0; c < width[i]; ++c) cols.push_back(offset[i] + c);
-    seen[i] = observe(J, cols, best->tip_row[i], ms[i].tip_direction ? 6 : 3);  // the step's own tip rows
-    ill[i] = seen[i].rank < seen[i].parameters;
-    if (ill[i] && layouts[i].locals > 0) problem.SetParameterBlockConstant(own[i].data());
   }
-  ceres::Covariance::Options copt;
-  copt.algorithm_type = ceres::DENSE_SVD;
-  copt.num_threads = 1;
-  ceres::Covariance covariance(copt);
-  std::vector<std::pair<const double*, const double*>> pairs;
-  if (S > 0) pairs.push_back({constants.data(), constants.data()});
-  for (int i = 0; i < n; ++i)
-    if (used[i] && !ill[i] && layouts[i].locals > 0) {
-      pairs.push_back({own[i].data(), own[i].data()});
-      if (S > 0) pairs.push_back({constants.data(), own[i].data()});
-    }
-  const bool have_cov = covariance.Compute(pairs, &problem);
-  using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
-  RowMajor css = RowMajor::Zero(S, S);
-  if (have_cov && S > 0) covariance.GetCovarianceBlock(constants.data(), constants.data(), css.data());
 
-  // Each step reported at the joint estimate, with its own covariance block.
-  std::optional<NavigationSolver> final_path;
-  for (int i = 0; i < n; ++i) {
-    if (!used[i]) continue;
-    const UncertainParameters& p = *params[i];
-    const Layout& lay = layouts[i];
-    layouts[i].assemble(constants.data(), own[i].data(), theta);
+  /// The covariance of all blocks of the kept run at once (the constants correlate every step). A step's
+  /// coordinates that the data cannot determine are held; a step whose own quantities the data cannot
+  /// determine (its observability: the columns of the constants and of its own quantities, its tip rows)
+  /// is ill-posed, and held fixed so that the other steps still get theirs.
+  Covariance uncertainty(Run& kept) const {
+    ceres::Problem& problem = kept.problem;
+    Covariance cov;
+    cov.fixed.resize(n_);
+    std::vector<double> theta;
+    for (int i = 0; i < n_; ++i) {
+      if (!used_[i]) continue;
+      layouts_[i].assemble(kept.shared.data(), kept.local[i].data(), theta);
+      for (int k : undeterminedCoordinates(*params_[i], theta)) cov.fixed[i].push_back(layouts_[i].local_of[k]);
+      if (!cov.fixed[i].empty() && layouts_[i].locals > 0)
+        problem.SetManifold(kept.local[i].data(), new ceres::SubsetManifold(layouts_[i].locals, cov.fixed[i]));
+    }
+    observeSteps(kept, cov);
+    ceres::Covariance::Options copt;
+    copt.algorithm_type = ceres::DENSE_SVD;
+    copt.num_threads = 1;
+    cov.blocks = std::make_unique<ceres::Covariance>(copt);
+    std::vector<std::pair<const double*, const double*>> pairs;
+    const double* constants = kept.shared.data();
+    if (S_ > 0) pairs.push_back({constants, constants});
+    for (int i = 0; i < n_; ++i)
+      if (used_[i] && !cov.ill[i] && layouts_[i].locals > 0) {
+        pairs.push_back({kept.local[i].data(), kept.local[i].data()});
+        if (S_ > 0) pairs.push_back({constants, kept.local[i].data()});
+      }
+    cov.have = cov.blocks->Compute(pairs, &problem);
+    cov.constants = RowMajor::Zero(S_, S_);
+    if (cov.have && S_ > 0) cov.blocks->GetCovarianceBlock(constants, constants, cov.constants.data());
+    return cov;
+  }
+
+  /// Observability per step (tangent space, blocks in a fixed order, all rows); an ill-posed step's block
+  /// is held constant.
+  void observeSteps(Run& kept, Covariance& cov) const {
+    ceres::Problem& problem = kept.problem;
+    ceres::Problem::EvaluateOptions eo;
+    std::vector<int> offset(n_, -1), width(n_, 0);
+    int columns = 0;
+    if (S_ > 0) eo.parameter_blocks.push_back(kept.shared.data()), columns = S_;
+    for (int i = 0; i < n_; ++i)
+      if (used_[i] && layouts_[i].locals > 0) {
+        eo.parameter_blocks.push_back(kept.local[i].data());
+        offset[i] = columns;
+        width[i] = layouts_[i].locals - static_cast<int>(cov.fixed[i].size());
+        columns += width[i];
+      }
+    double cost = 0.0;
+    const Eigen::MatrixXd J = denseJacobian(problem, &cost, eo);
+    cov.seen.resize(n_);
+    cov.ill.assign(n_, false);
+    for (int i = 0; i < n_; ++i) {
+      if (!used_[i]) continue;
+      std::vector<int> cols;
+      for (int c = 0; c < S_; ++c) cols.push_back(c);
+      for (int c = 0; c < width[i]; ++c) cols.push_back(offset[i] + c);
+      cov.seen[i] = observe(J, cols, kept.tip_row[i], ms_[i].tip_direction ? 6 : 3);  // the step's own tip rows
+      cov.ill[i] = cov.seen[i].rank < cov.seen[i].parameters;
+      if (cov.ill[i] && layouts_[i].locals > 0) problem.SetParameterBlockConstant(kept.local[i].data());
+    }
+  }
+
+  /// Step i at the joint estimate: its model along the sequence, and its covariance block.
+  void reportStep(int i, Run& kept, const Covariance& c, std::optional<NavigationSolver>& path,
+                  const std::string& not_converged) {
+    const UncertainParameters& p = *params_[i];
+    const Layout& lay = layouts_[i];
+    std::vector<double> theta;
+    lay.assemble(kept.shared.data(), kept.local[i].data(), theta);
     StepEstimate out;
-    out.measured_tip = ms[i].tip;
-    out.tip_sigma = ms[i].tip_sigma;
-    out.measured_tip_direction = ms[i].tip_direction;
-    out.tip_direction_sigma = ms[i].tip_direction_sigma;
-    out.iterations = static_cast<int>(summary.iterations.size()) - 1;
+    out.measured_tip = ms_[i].tip;
+    out.tip_sigma = ms_[i].tip_sigma;
+    out.measured_tip_direction = ms_[i].tip_direction;
+    out.tip_direction_sigma = ms_[i].tip_direction_sigma;
+    out.iterations = static_cast<int>(kept.summary.iterations.size()) - 1;
     out.loads = p.apply(theta.data());
-    NavigationSolver& walk = pathFor(final_path, i);
+    NavigationSolver& walk = pathFor(path, i);
     out.solution = walk.step(out.loads);
-    out.restarted = restart[i] != 0;
+    out.restarted = restart_[i] != 0;
     if (!out.solution.converged()) {
       out.status = EstimateStatus::Failed;
       out.message = "the model fails at the joint estimate: " + out.solution.message;
-      seq[i] = out;
-      continue;
+      seq_[i] = out;
+      return;
     }
-    out.tip_residual = out.solution.tip().position - ms[i].tip;
-    out.tip_direction_residual = tipDirectionResidual(out.solution, ms[i]);
+    out.tip_residual = out.solution.tip().position - ms_[i].tip;
+    out.tip_direction_residual = tipDirectionResidual(out.solution, ms_[i]);
     const int L = lay.locals, P = p.size();
-    RowMajor cll = RowMajor::Zero(L, L), csl = RowMajor::Zero(S, L);
-    if (have_cov && !ill[i] && L > 0) {
-      covariance.GetCovarianceBlock(own[i].data(), own[i].data(), cll.data());
-      if (S > 0) covariance.GetCovarianceBlock(constants.data(), own[i].data(), csl.data());
+    RowMajor cll = RowMajor::Zero(L, L), csl = RowMajor::Zero(S_, L);
+    if (c.have && !c.ill[i] && L > 0) {
+      c.blocks->GetCovarianceBlock(kept.local[i].data(), kept.local[i].data(), cll.data());
+      if (S_ > 0) c.blocks->GetCovarianceBlock(kept.shared.data(), kept.local[i].data(), csl.data());
     }
     Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(P, P);
     for (int a = 0; a < P; ++a)
       for (int b = 0; b < P; ++b) {
         const int sa = lay.shared_of[a], sb = lay.shared_of[b], la = lay.local_of[a], lb = lay.local_of[b];
-        if (sa >= 0 && sb >= 0) cov(a, b) = css(sa, sb);
+        if (sa >= 0 && sb >= 0) cov(a, b) = c.constants(sa, sb);
         if (la >= 0 && lb >= 0) cov(a, b) = cll(la, lb);
         if (sa >= 0 && lb >= 0) cov(a, b) = csl(sa, lb);
         if (la >= 0 && sb >= 0) cov(a, b) = csl(sb, la);
       }
     std::vector<int> fixed_entries;
     for (int k = 0; k < P; ++k)
-      if (lay.local_of[k] >= 0 && std::count(fixed[i].begin(), fixed[i].end(), lay.local_of[k])) fixed_entries.push_back(k);
-    out.observability = seen[i];
-    report(out, p, theta, cov, have_cov && !ill[i], fixed_entries, walk.contactSet(), walk.warmStart(),
-           ill[i], not_converged);
-    out.forward_solves = seq[i].forward_solves;
-    out.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / n;
-    seq[i] = std::move(out);
+      if (lay.local_of[k] >= 0 && std::count(c.fixed[i].begin(), c.fixed[i].end(), lay.local_of[k]))
+        fixed_entries.push_back(k);
+    out.observability = c.seen[i];
+    est_.report(out, p, theta, cov, c.have && !c.ill[i], fixed_entries, walk.contactSet(), walk.warmStart(), c.ill[i],
+                not_converged);
+    out.forward_solves = seq_[i].forward_solves;
+    out.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0_).count() / n_;
+    seq_[i] = std::move(out);
   }
+
+  Estimator& est_;
+  const std::vector<StepMeasurement>& ms_;
+  std::vector<StepEstimate>& seq_;
+  const std::chrono::steady_clock::time_point t0_ = std::chrono::steady_clock::now();
+  const int n_;
+  std::vector<Kind> shared_kinds_;
+  int S_ = 0;
+  std::vector<std::unique_ptr<UncertainParameters>> params_;
+  std::vector<Layout> layouts_;
+  std::vector<std::vector<double>> local_;  ///< the steps' own quantities at their sequential estimates
+  std::vector<double> shared_;              ///< the constants at the sequential estimates
+  std::vector<ContactSet> sets_;
+  std::vector<char> restart_;
+  std::vector<WarmStart> warms_;
+  std::vector<bool> used_;
+  int first_ = 0;  ///< the first step that takes part
+};
+
+std::vector<StepEstimate> Estimator::joint(const std::vector<StepMeasurement>& ms, std::vector<StepEstimate> seq) {
+  JointEstimate(*this, ms, seq).run();
   return seq;
 }
 

@@ -68,6 +68,8 @@ class Estimator {
               const Eigen::MatrixXd& cov, bool have_cov, const std::vector<int>& fixed, const ContactSet& set,
               const WarmStart& warm, bool ill_posed, const std::string& not_converged,
               const Sensitivity* known = nullptr) const;
+  /// The joint estimate of a sequence (estimator_sequence.cpp).
+  class JointEstimate;
   std::vector<StepEstimate> joint(const std::vector<StepMeasurement>& measurements, std::vector<StepEstimate> seq);
   void remember(const StepMeasurement& m, const UncertainParameters& params, const std::vector<double>& theta,
                 const Sensitivity& sensitivity);
