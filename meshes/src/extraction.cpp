@@ -345,24 +345,40 @@ void mergeShapes(std::vector<RansacShape>& shapes, const std::vector<Eigen::Vect
     }
 }
 
-}  // namespace
+/// Whether p lies in the options' region of interest (everywhere without one).
+bool inRoi(const ExtractionOptions& options, const Eigen::Vector3d& p) {
+  return !options.roi || ((p.array() >= options.roi->first.array()).all() && (p.array() <= options.roi->second.array()).all());
+}
 
-std::vector<FittedConstraint> extractConstraints(const RepairedMesh& repaired, const ExtractionOptions& options) {
-  const TriangleMesh& mesh = repaired.wall;
-  const double into_free = options.side == WallSide::Inside ? -1.0 : 1.0;  // faces point out of the lumen
-  auto inRoi = [&](const Eigen::Vector3d& p) {
-    return !options.roi || ((p.array() >= options.roi->first.array()).all() && (p.array() <= options.roi->second.array()).all());
-  };
+/// A sharp edge of the wall that protrudes into the lumen (a corner's ridge), by its vertices.
+struct Ridge {
+  int a, b;
+};
+
+/// The wall's surface as the extraction reads it: per face its normal into the free side and its area;
+/// the feature vertices (on sharp edges or open rims), which are no wall samples; the ridges; and the
+/// smooth patches, faces joined across the edges that are not sharp.
+struct Surface {
+  std::vector<Eigen::Vector3d> face_normal;
+  std::vector<double> face_area;
+  std::vector<int> vertex_face;  ///< one face around each vertex
+  std::vector<char> feature_vertex;
+  std::vector<Ridge> ridges;
+  DisjointSets smooth_patch{0};
+};
+
+Surface analyseSurface(const TriangleMesh& mesh, const ExtractionOptions& options, double into_free) {
   const std::size_t nf = mesh.triangles.size(), nv = mesh.vertices.size();
-  std::vector<Eigen::Vector3d> fn(nf);
-  std::vector<double> farea(nf);
-  std::vector<int> vertex_face(nv, -1);  // one face around each vertex
+  Surface s;
+  s.face_normal.resize(nf);
+  s.face_area.resize(nf);
+  s.vertex_face.assign(nv, -1);
   for (std::size_t f = 0; f < nf; ++f) {
-    for (int v : mesh.triangles[f]) vertex_face[static_cast<std::size_t>(v)] = static_cast<int>(f);
+    for (int v : mesh.triangles[f]) s.vertex_face[static_cast<std::size_t>(v)] = static_cast<int>(f);
     const auto& t = mesh.triangles[f];
     const Eigen::Vector3d c = (mesh.vertices[t[1]] - mesh.vertices[t[0]]).cross(mesh.vertices[t[2]] - mesh.vertices[t[0]]);
-    farea[f] = 0.5 * c.norm();
-    fn[f] = farea[f] > 0.0 ? Eigen::Vector3d(into_free * c.normalized()) : Eigen::Vector3d::Zero();
+    s.face_area[f] = 0.5 * c.norm();
+    s.face_normal[f] = s.face_area[f] > 0.0 ? Eigen::Vector3d(into_free * c.normalized()) : Eigen::Vector3d::Zero();
   }
   // Edges and their faces.
   struct EdgeFaces { int f0 = -1, f1 = -1; };
@@ -376,228 +392,274 @@ std::vector<FittedConstraint> extractConstraints(const RepairedMesh& repaired, c
       (e.f0 < 0 ? e.f0 : e.f1) = static_cast<int>(f);
     }
   const double cos_sharp = std::cos(options.sharp_angle_deg * M_PI / 180.0);
-  std::vector<char> feature_vertex(nv, 0);
-  struct Ridge { int a, b; };
-  std::vector<Ridge> ridges;
-  DisjointSets smooth_patch(nf);  // faces joined across the edges that are not sharp
+  s.feature_vertex.assign(nv, 0);
+  s.smooth_patch = DisjointSets(nf);
   for (const auto& [k, e] : edges) {
     if (e.f1 < 0) continue;
-    const auto n0 = fn[static_cast<std::size_t>(e.f0)], n1 = fn[static_cast<std::size_t>(e.f1)];
+    const auto n0 = s.face_normal[static_cast<std::size_t>(e.f0)], n1 = s.face_normal[static_cast<std::size_t>(e.f1)];
     if (n0.dot(n1) >= cos_sharp) {
-      smooth_patch.join(e.f0, e.f1);
+      s.smooth_patch.join(e.f0, e.f1);
       continue;
     }
     const int a = static_cast<int>(k >> 32), b = static_cast<int>(k & 0xFFFFFFFFu);
-    feature_vertex[static_cast<std::size_t>(a)] = feature_vertex[static_cast<std::size_t>(b)] = 1;
+    s.feature_vertex[static_cast<std::size_t>(a)] = s.feature_vertex[static_cast<std::size_t>(b)] = 1;
     // The edge protrudes into the free side when the far corner of face 1 lies on the free side of face 0.
     const auto& t1 = mesh.triangles[static_cast<std::size_t>(e.f1)];
     int far = t1[0];
     for (int v : t1) if (v != a && v != b) far = v;
     const Eigen::Vector3d& pa = mesh.vertices[static_cast<std::size_t>(a)];
-    if ((mesh.vertices[static_cast<std::size_t>(far)] - pa).dot(n0) < 0.0 && inRoi(0.5 * (pa + mesh.vertices[static_cast<std::size_t>(b)])))
-      ridges.push_back({a, b});
+    if ((mesh.vertices[static_cast<std::size_t>(far)] - pa).dot(n0) < 0.0 &&
+        inRoi(options, 0.5 * (pa + mesh.vertices[static_cast<std::size_t>(b)])))
+      s.ridges.push_back({a, b});
   }
   // Rim vertices (open ends) are not wall samples either.
   for (const auto& [k, e] : edges)
-    if (e.f1 < 0) feature_vertex[static_cast<std::size_t>(k >> 32)] = feature_vertex[static_cast<std::size_t>(k & 0xFFFFFFFFu)] = 1;
+    if (e.f1 < 0) s.feature_vertex[static_cast<std::size_t>(k >> 32)] = s.feature_vertex[static_cast<std::size_t>(k & 0xFFFFFFFFu)] = 1;
+  return s;
+}
 
-  // Points and free-side normals: smooth vertices, then area-weighted samples on faces up to min_points.
+/// Points of the wall with their free-side normals and smooth patches.
+struct WallSamples {
+  std::vector<Eigen::Vector3d> points, normals;
+  std::vector<int> point_patch;  ///< the smooth patch of each point (a smooth vertex has all its faces in one)
+};
+
+/// The smooth vertices in the region of interest, then area-weighted samples on its faces up to min_points.
+WallSamples sampleWall(const TriangleMesh& mesh, Surface& surface, const ExtractionOptions& options) {
+  const std::size_t nf = mesh.triangles.size(), nv = mesh.vertices.size();
+  WallSamples w;
   std::vector<Eigen::Vector3d> vn(nv, Eigen::Vector3d::Zero());
   for (std::size_t f = 0; f < nf; ++f)
-    for (int v : mesh.triangles[f]) vn[static_cast<std::size_t>(v)] += farea[f] * fn[f];
-  std::vector<Eigen::Vector3d> points, normals;
-  std::vector<int> point_patch;  // the smooth patch of each point (a smooth vertex has all its faces in one)
+    for (int v : mesh.triangles[f]) vn[static_cast<std::size_t>(v)] += surface.face_area[f] * surface.face_normal[f];
   for (std::size_t v = 0; v < nv; ++v) {
-    if (feature_vertex[v] || !inRoi(mesh.vertices[v]) || vn[v].norm() == 0.0) continue;
-    points.push_back(mesh.vertices[v]);
-    normals.push_back(vn[v].normalized());
-    point_patch.push_back(vertex_face[v] < 0 ? -1 : smooth_patch.root(vertex_face[v]));
+    if (surface.feature_vertex[v] || !inRoi(options, mesh.vertices[v]) || vn[v].norm() == 0.0) continue;
+    w.points.push_back(mesh.vertices[v]);
+    w.normals.push_back(vn[v].normalized());
+    w.point_patch.push_back(surface.vertex_face[v] < 0 ? -1 : surface.smooth_patch.root(surface.vertex_face[v]));
   }
   std::vector<std::size_t> roi_faces;
   double roi_area = 0.0;
   for (std::size_t f = 0; f < nf; ++f) {
     const auto& t = mesh.triangles[f];
-    if (farea[f] > 0.0 && inRoi((mesh.vertices[t[0]] + mesh.vertices[t[1]] + mesh.vertices[t[2]]) / 3.0)) {
+    if (surface.face_area[f] > 0.0 && inRoi(options, (mesh.vertices[t[0]] + mesh.vertices[t[1]] + mesh.vertices[t[2]]) / 3.0)) {
       roi_faces.push_back(f);
-      roi_area += farea[f];
+      roi_area += surface.face_area[f];
     }
   }
   if (roi_faces.empty()) throw MeshError("(extraction)", "the region of interest holds no wall triangle");
-  if (points.size() < options.min_points) {
-    std::mt19937 rng(options.seed);
-    std::uniform_real_distribution<double> u01(0.0, 1.0);
-    const std::size_t wanted = options.min_points - points.size();
-    for (std::size_t f : roi_faces) {
-      const double expected = static_cast<double>(wanted) * farea[f] / roi_area;
-      std::size_t n = static_cast<std::size_t>(expected);
-      if (u01(rng) < expected - static_cast<double>(n)) ++n;
-      const auto& t = mesh.triangles[f];
-      for (std::size_t k = 0; k < n; ++k) {
-        double r1 = u01(rng), r2 = u01(rng);
-        if (r1 + r2 > 1.0) { r1 = 1.0 - r1; r2 = 1.0 - r2; }
-        points.push_back(mesh.vertices[t[0]] + r1 * (mesh.vertices[t[1]] - mesh.vertices[t[0]]) +
+  if (w.points.size() >= options.min_points) return w;
+  std::mt19937 rng(options.seed);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  const std::size_t wanted = options.min_points - w.points.size();
+  for (std::size_t f : roi_faces) {
+    const double expected = static_cast<double>(wanted) * surface.face_area[f] / roi_area;
+    std::size_t n = static_cast<std::size_t>(expected);
+    if (u01(rng) < expected - static_cast<double>(n)) ++n;
+    const auto& t = mesh.triangles[f];
+    for (std::size_t k = 0; k < n; ++k) {
+      double r1 = u01(rng), r2 = u01(rng);
+      if (r1 + r2 > 1.0) { r1 = 1.0 - r1; r2 = 1.0 - r2; }
+      w.points.push_back(mesh.vertices[t[0]] + r1 * (mesh.vertices[t[1]] - mesh.vertices[t[0]]) +
                          r2 * (mesh.vertices[t[2]] - mesh.vertices[t[0]]));
-        normals.push_back(fn[f]);
-        point_patch.push_back(smooth_patch.root(static_cast<int>(f)));
-      }
+      w.normals.push_back(surface.face_normal[f]);
+      w.point_patch.push_back(surface.smooth_patch.root(static_cast<int>(f)));
     }
   }
-  Eigen::Vector3d lo = points.empty() ? Eigen::Vector3d::Zero() : points.front(), hi = lo;
-  for (const auto& p : points) { lo = lo.cwiseMin(p); hi = hi.cwiseMax(p); }
+  return w;
+}
+
+/// The ids given so far per kind of primitive.
+struct PrimitiveCounts {
+  int plane = 0, sphere = 0, cylinder = 0;
+};
+
+/// The constraint of one RANSAC shape, refined by least squares on its inliers; none for a shape of fewer
+/// than 10 inliers or a sphere or cylinder of no (or an absurd) radius.
+std::optional<FittedConstraint> primitiveConstraint(const RansacShape& shape, const WallSamples& w, double diag,
+                                                    PrimitiveCounts& count) {
+  std::vector<Eigen::Vector3d> src;
+  Eigen::Vector3d mean_normal = Eigen::Vector3d::Zero();
+  for (std::size_t i : shape.inliers) { src.push_back(w.points[i]); mean_normal += w.normals[i]; }
+  if (src.size() < 10) return std::nullopt;
+  FittedConstraint fc;
+  setSourceRegion(fc, src);
+  fc.method = "Efficient RANSAC + least squares";
+  ConstraintDescription& d = fc.description;
+  if (shape.kind == RansacShape::Kind::Plane) {
+    const PlaneFit f = fitPlane(src);
+    d.kind = "plane";
+    d.id = "plane_" + std::to_string(++count.plane);
+    d.vectors["point"] = f.point;
+    d.vectors["normal"] = f.normal.dot(mean_normal) >= 0.0 ? f.normal : Eigen::Vector3d(-f.normal);
+    fc.rms_residual = f.rms;
+    fc.max_residual = f.max;
+  } else if (shape.kind == RansacShape::Kind::Sphere) {
+    const SphereFit f = fitSphere(src);
+    if (!(f.radius > 0.0) || f.radius > 10.0 * diag) return std::nullopt;
+    double toward = 0.0;  // free-side normals pointing to the centre: the robot is inside the sphere
+    for (std::size_t i : shape.inliers) toward += w.normals[i].dot(f.centre - w.points[i]);
+    d.kind = "sphere";
+    d.id = "sphere_" + std::to_string(++count.sphere);
+    d.vectors["centre"] = f.centre;
+    d.scalars["radius"] = f.radius;
+    d.options["side"] = toward > 0.0 ? "inside" : "outside";
+    fc.rms_residual = f.rms;
+    fc.max_residual = f.max;
+  } else {
+    const CylinderFit f = fitCylinder(src, shape.a, shape.b, shape.radius);
+    if (!(f.radius > 0.0) || f.radius > 10.0 * diag) return std::nullopt;
+    double toward = 0.0;
+    for (std::size_t i : shape.inliers) {
+      const Eigen::Vector3d u = w.points[i] - f.axis_point;
+      toward -= w.normals[i].dot(u - u.dot(f.axis_direction) * f.axis_direction);
+    }
+    d.kind = "cylinder";
+    d.id = "cylinder_" + std::to_string(++count.cylinder);
+    d.vectors["axis_point"] = f.axis_point;
+    d.vectors["axis_direction"] = f.axis_direction;
+    d.scalars["radius"] = f.radius;
+    d.options["side"] = toward > 0.0 ? "inside" : "outside";
+    fc.rms_residual = f.rms;
+    fc.max_residual = f.max;
+  }
+  return fc;
+}
+
+/// Planes, spheres and cylinders by Efficient RANSAC (ransac.cpp), merged and refined.
+void addPrimitives(const WallSamples& w, double diag, std::size_t min_support, double into_free,
+                   const ExtractionOptions& options, std::vector<FittedConstraint>& out,
+                   std::vector<std::vector<std::size_t>>& inliers_of) {
+  RansacParameters rp;
+  rp.epsilon = options.epsilon * diag;
+  rp.cluster_epsilon = options.cluster_epsilon * diag;
+  rp.normal_threshold = options.normal_threshold;
+  rp.min_points = min_support;
+  rp.planes = options.planes;
+  rp.spheres = options.spheres;
+  rp.cylinders = options.cylinders;
+  rp.seed = options.seed;
+  // CGAL's sphere test wants normals that point away from the centre: give RANSAC the faces' own orientation
+  // (out of the lumen) and keep the free-side normals for the signs below.
+  std::vector<Eigen::Vector3d> outward(w.normals.size());
+  for (std::size_t i = 0; i < w.normals.size(); ++i) outward[i] = into_free * w.normals[i];
+  std::vector<RansacShape> shapes = detectShapes(w.points, outward, rp);
+  mergeShapes(shapes, w.points, 2.0 * rp.epsilon);
+  PrimitiveCounts count;
+  for (const RansacShape& shape : shapes)
+    if (std::optional<FittedConstraint> fc = primitiveConstraint(shape, w, diag, count)) {
+      out.push_back(std::move(*fc));
+      inliers_of.push_back(shape.inliers);
+    }
+}
+
+/// The point constraint of one connected chain of ridge edges, with the chain's length; none for a chain
+/// shorter than three mean edges (isolated sharp edges are noise of the surface).
+std::optional<std::pair<double, FittedConstraint>> cornerOfChain(const TriangleMesh& mesh, const std::vector<Ridge>& chain,
+                                                                 double mean_edge, const ExtractionOptions& options) {
+  double length = 0.0;
+  Eigen::Vector3d mid = Eigen::Vector3d::Zero();
+  std::vector<Eigen::Vector3d> src;
+  for (const Ridge& r : chain) {
+    const auto& pa = mesh.vertices[static_cast<std::size_t>(r.a)];
+    const auto& pb = mesh.vertices[static_cast<std::size_t>(r.b)];
+    const double l = (pb - pa).norm();
+    length += l;
+    mid += 0.5 * l * (pa + pb);
+    src.push_back(pa);
+    src.push_back(pb);
+  }
+  if (length < 3.0 * mean_edge) return std::nullopt;
+  // The point: the chain point nearest the ROI centre, else nearest the length-weighted centre of the chain.
+  const Eigen::Vector3d target = options.roi ? Eigen::Vector3d(0.5 * (options.roi->first + options.roi->second))
+                                             : Eigen::Vector3d(mid / length);
+  Eigen::Vector3d best = src.front();
+  double best_d = std::numeric_limits<double>::infinity();
+  for (const Ridge& r : chain) {
+    const auto& pa = mesh.vertices[static_cast<std::size_t>(r.a)];
+    const auto& pb = mesh.vertices[static_cast<std::size_t>(r.b)];
+    const double t = std::clamp((target - pa).dot(pb - pa) / std::max((pb - pa).squaredNorm(), 1e-300), 0.0, 1.0);
+    const Eigen::Vector3d q = pa + t * (pb - pa);
+    if ((q - target).norm() < best_d) { best_d = (q - target).norm(); best = q; }
+  }
+  FittedConstraint fc;
+  setSourceRegion(fc, src);
+  // Residual: how far the ridge vertices are from their best straight line (0 for a straight edge).
+  const Eigen::Vector3d c = centroid(src);
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& p : src) cov += (p - c) * (p - c).transpose();
+  const Eigen::Vector3d dir = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvectors().col(2);
+  residuals(src, [&](const Eigen::Vector3d& x) { const Eigen::Vector3d u = x - c; return (u - u.dot(dir) * dir).norm(); },
+            fc.rms_residual, fc.max_residual);
+  fc.method = "sharp ridge into the lumen (dihedral > " + number(options.sharp_angle_deg) + " deg), " +
+              std::to_string(chain.size()) + " edges, length " + number(length) + " m";
+  fc.description.kind = "point";
+  fc.description.vectors["position"] = best;
+  return std::make_pair(length, std::move(fc));
+}
+
+/// Corners: a point constraint per connected chain of ridge edges (union-find over their vertices), the
+/// longest first.
+void addCorners(const TriangleMesh& mesh, const std::vector<Ridge>& ridges, const ExtractionOptions& options,
+                std::vector<FittedConstraint>& out) {
+  std::unordered_map<int, int> parent;
+  std::function<int(int)> findRoot = [&](int x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  for (const Ridge& r : ridges) {
+    if (!parent.count(r.a)) parent[r.a] = r.a;
+    if (!parent.count(r.b)) parent[r.b] = r.b;
+    parent[findRoot(r.a)] = findRoot(r.b);
+  }
+  std::map<int, std::vector<Ridge>> chains;
+  for (const Ridge& r : ridges) chains[findRoot(r.a)].push_back(r);
+  double mean_edge = 0.0;
+  for (const auto& t : mesh.triangles) mean_edge += (mesh.vertices[t[1]] - mesh.vertices[t[0]]).norm();
+  mean_edge /= static_cast<double>(mesh.triangles.size());
+  std::vector<std::pair<double, FittedConstraint>> corners;
+  for (const auto& [root, chain] : chains)
+    if (auto corner = cornerOfChain(mesh, chain, mean_edge, options)) corners.push_back(std::move(*corner));
+  std::stable_sort(corners.begin(), corners.end(), [](const auto& x, const auto& y) { return x.first > y.first; });
+  int n_corner = 0;
+  for (auto& c : corners) {
+    c.second.description.id = "corner_" + std::to_string(++n_corner);
+    out.push_back(std::move(c.second));
+  }
+}
+
+}  // namespace
+
+std::vector<FittedConstraint> extractConstraints(const RepairedMesh& repaired, const ExtractionOptions& options) {
+  const TriangleMesh& mesh = repaired.wall;
+  const double into_free = options.side == WallSide::Inside ? -1.0 : 1.0;  // faces point out of the lumen
+  Surface surface = analyseSurface(mesh, options, into_free);
+  const WallSamples w = sampleWall(mesh, surface, options);
+  Eigen::Vector3d lo = w.points.empty() ? Eigen::Vector3d::Zero() : w.points.front(), hi = lo;
+  for (const auto& p : w.points) { lo = lo.cwiseMin(p); hi = hi.cwiseMax(p); }
   const double diag = (hi - lo).norm();
 
   std::vector<FittedConstraint> out;
   std::vector<std::vector<std::size_t>> inliers_of;  // the source points of each entry of `out`
-  int n_plane = 0, n_sphere = 0, n_cyl = 0, n_corner = 0;
   const std::size_t min_support =
-      std::max<std::size_t>(30, static_cast<std::size_t>(options.min_support * static_cast<double>(points.size())));
-  if ((options.planes || options.spheres || options.cylinders) && points.size() >= 10 && diag > 0.0) {
-    RansacParameters rp;
-    rp.epsilon = options.epsilon * diag;
-    rp.cluster_epsilon = options.cluster_epsilon * diag;
-    rp.normal_threshold = options.normal_threshold;
-    rp.min_points = min_support;
-    rp.planes = options.planes;
-    rp.spheres = options.spheres;
-    rp.cylinders = options.cylinders;
-    rp.seed = options.seed;
-    // CGAL's sphere test wants normals that point away from the centre: give RANSAC the faces' own orientation
-    // (out of the lumen) and keep the free-side normals for the signs below.
-    std::vector<Eigen::Vector3d> outward(normals.size());
-    for (std::size_t i = 0; i < normals.size(); ++i) outward[i] = into_free * normals[i];
-    std::vector<RansacShape> shapes = detectShapes(points, outward, rp);
-    mergeShapes(shapes, points, 2.0 * rp.epsilon);
-    for (const RansacShape& shape : shapes) {
-      std::vector<Eigen::Vector3d> src;
-      Eigen::Vector3d mean_normal = Eigen::Vector3d::Zero();
-      for (std::size_t i : shape.inliers) { src.push_back(points[i]); mean_normal += normals[i]; }
-      if (src.size() < 10) continue;
-      FittedConstraint fc;
-      setSourceRegion(fc, src);
-      fc.method = "Efficient RANSAC + least squares";
-      ConstraintDescription& d = fc.description;
-      if (shape.kind == RansacShape::Kind::Plane) {
-        const PlaneFit f = fitPlane(src);
-        d.kind = "plane";
-        d.id = "plane_" + std::to_string(++n_plane);
-        d.vectors["point"] = f.point;
-        d.vectors["normal"] = f.normal.dot(mean_normal) >= 0.0 ? f.normal : Eigen::Vector3d(-f.normal);
-        fc.rms_residual = f.rms;
-        fc.max_residual = f.max;
-      } else if (shape.kind == RansacShape::Kind::Sphere) {
-        const SphereFit f = fitSphere(src);
-        if (!(f.radius > 0.0) || f.radius > 10.0 * diag) continue;
-        double toward = 0.0;  // free-side normals pointing to the centre: the robot is inside the sphere
-        for (std::size_t i : shape.inliers) toward += normals[i].dot(f.centre - points[i]);
-        d.kind = "sphere";
-        d.id = "sphere_" + std::to_string(++n_sphere);
-        d.vectors["centre"] = f.centre;
-        d.scalars["radius"] = f.radius;
-        d.options["side"] = toward > 0.0 ? "inside" : "outside";
-        fc.rms_residual = f.rms;
-        fc.max_residual = f.max;
-      } else {
-        const CylinderFit f = fitCylinder(src, shape.a, shape.b, shape.radius);
-        if (!(f.radius > 0.0) || f.radius > 10.0 * diag) continue;
-        double toward = 0.0;
-        for (std::size_t i : shape.inliers) {
-          const Eigen::Vector3d u = points[i] - f.axis_point;
-          toward -= normals[i].dot(u - u.dot(f.axis_direction) * f.axis_direction);
-        }
-        d.kind = "cylinder";
-        d.id = "cylinder_" + std::to_string(++n_cyl);
-        d.vectors["axis_point"] = f.axis_point;
-        d.vectors["axis_direction"] = f.axis_direction;
-        d.scalars["radius"] = f.radius;
-        d.options["side"] = toward > 0.0 ? "inside" : "outside";
-        fc.rms_residual = f.rms;
-        fc.max_residual = f.max;
-      }
-      out.push_back(std::move(fc));
-      inliers_of.push_back(shape.inliers);
-    }
-  }
+      std::max<std::size_t>(30, static_cast<std::size_t>(options.min_support * static_cast<double>(w.points.size())));
+  if ((options.planes || options.spheres || options.cylinders) && w.points.size() >= 10 && diag > 0.0)
+    addPrimitives(w, diag, min_support, into_free, options, out, inliers_of);
   if (options.quadrics && diag > 0.0)
-    addQuadrics(points, normals, point_patch, min_support, options.epsilon * diag, options, out, inliers_of);
+    addQuadrics(w.points, w.normals, w.point_patch, min_support, options.epsilon * diag, options, out, inliers_of);
   // Unbounded fits that the rest of the wall crosses: some of the lumen lies past them.
   for (FittedConstraint& fc : out) {
     const std::unique_ptr<WallConstraint> wall = makeConstraint(fc.description);
     std::size_t past = 0;
     for (const auto& v : mesh.vertices)
       if (wall->distance(v) < -2.0 * options.epsilon * diag) ++past;
-    fc.cut_fraction = static_cast<double>(past) / static_cast<double>(std::max<std::size_t>(1, nv));
+    fc.cut_fraction = static_cast<double>(past) / static_cast<double>(std::max<std::size_t>(1, mesh.vertices.size()));
   }
   // Order: planes, cylinders, spheres, quadrics (RANSAC order is by size within a run; keep it within a kind).
   std::stable_sort(out.begin(), out.end(), [](const FittedConstraint& x, const FittedConstraint& y) {
     auto rank = [](const std::string& k) { return k == "plane" ? 0 : k == "cylinder" ? 1 : k == "sphere" ? 2 : 3; };
     return rank(x.description.kind) < rank(y.description.kind);
   });
-
-  if (options.corners && !ridges.empty()) {
-    // Connected chains of ridge edges (union-find over their vertices).
-    std::unordered_map<int, int> parent;
-    std::function<int(int)> findRoot = [&](int x) {
-      while (parent[x] != x) x = parent[x] = parent[parent[x]];
-      return x;
-    };
-    for (const Ridge& r : ridges) {
-      if (!parent.count(r.a)) parent[r.a] = r.a;
-      if (!parent.count(r.b)) parent[r.b] = r.b;
-      parent[findRoot(r.a)] = findRoot(r.b);
-    }
-    std::map<int, std::vector<Ridge>> chains;
-    for (const Ridge& r : ridges) chains[findRoot(r.a)].push_back(r);
-    double mean_edge = 0.0;
-    for (const auto& t : mesh.triangles) mean_edge += (mesh.vertices[t[1]] - mesh.vertices[t[0]]).norm();
-    mean_edge /= static_cast<double>(nf);
-    std::vector<std::pair<double, FittedConstraint>> corners;
-    for (const auto& [root, chain] : chains) {
-      double length = 0.0;
-      Eigen::Vector3d mid = Eigen::Vector3d::Zero();
-      std::vector<Eigen::Vector3d> src;
-      for (const Ridge& r : chain) {
-        const auto& pa = mesh.vertices[static_cast<std::size_t>(r.a)];
-        const auto& pb = mesh.vertices[static_cast<std::size_t>(r.b)];
-        const double l = (pb - pa).norm();
-        length += l;
-        mid += 0.5 * l * (pa + pb);
-        src.push_back(pa);
-        src.push_back(pb);
-      }
-      if (length < 3.0 * mean_edge) continue;  // isolated sharp edges are noise of the surface
-      // The point: the chain point nearest the ROI centre, else nearest the length-weighted centre of the chain.
-      const Eigen::Vector3d target = options.roi ? Eigen::Vector3d(0.5 * (options.roi->first + options.roi->second))
-                                                 : Eigen::Vector3d(mid / length);
-      Eigen::Vector3d best = src.front();
-      double best_d = std::numeric_limits<double>::infinity();
-      for (const Ridge& r : chain) {
-        const auto& pa = mesh.vertices[static_cast<std::size_t>(r.a)];
-        const auto& pb = mesh.vertices[static_cast<std::size_t>(r.b)];
-        const double t = std::clamp((target - pa).dot(pb - pa) / std::max((pb - pa).squaredNorm(), 1e-300), 0.0, 1.0);
-        const Eigen::Vector3d q = pa + t * (pb - pa);
-        if ((q - target).norm() < best_d) { best_d = (q - target).norm(); best = q; }
-      }
-      FittedConstraint fc;
-      setSourceRegion(fc, src);
-      // Residual: how far the ridge vertices are from their best straight line (0 for a straight edge).
-      const Eigen::Vector3d c = centroid(src);
-      Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-      for (const auto& p : src) cov += (p - c) * (p - c).transpose();
-      const Eigen::Vector3d dir = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov).eigenvectors().col(2);
-      residuals(src, [&](const Eigen::Vector3d& x) { const Eigen::Vector3d u = x - c; return (u - u.dot(dir) * dir).norm(); },
-                fc.rms_residual, fc.max_residual);
-      fc.method = "sharp ridge into the lumen (dihedral > " + number(options.sharp_angle_deg) + " deg), " +
-                  std::to_string(chain.size()) + " edges, length " + number(length) + " m";
-      fc.description.kind = "point";
-      fc.description.vectors["position"] = best;
-      corners.push_back({length, std::move(fc)});
-    }
-    std::stable_sort(corners.begin(), corners.end(), [](const auto& x, const auto& y) { return x.first > y.first; });
-    for (auto& c : corners) {
-      c.second.description.id = "corner_" + std::to_string(++n_corner);
-      out.push_back(std::move(c.second));
-    }
-  }
+  if (options.corners && !surface.ridges.empty()) addCorners(mesh, surface.ridges, options, out);
   return out;
 }
 
