@@ -116,184 +116,205 @@ Eigen::Vector3d QuadricConstraint::implicitGradient(const Eigen::Vector3d& x) co
   return 2.0 * A_ * (x - origin_) + b_;
 }
 
-Eigen::Vector3d QuadricConstraint::footPoint(const Eigen::Vector3d& p) const {
-  // Principal coordinates z = Q^T (x - origin): F = sum mu_i z_i^2 + beta_i z_i + c. The stationary points of
-  // |z - q|^2 on F = 0 satisfy z_i(lambda) = (q_i - lambda beta_i)/delta_i, delta_i = 1 + 2 lambda mu_i, with
-  // phi(lambda) = F(z(lambda)) = 0, phi'(lambda) = -sum g_i^2/delta_i (g = grad F(z)). The global nearest point
-  // has I + 2 lambda A >= 0 (all delta_i >= 0), where phi is strictly decreasing: the root is unique and lies
-  // between lambda = 0 and the pole of the largest (F(p) < 0) or most negative (F(p) > 0) eigenvalue mu_k.
-  const Eigen::Vector3d q = Q_.transpose() * (p - origin_);
-  double F0 = c_;
-  for (int i = 0; i < 3; ++i) F0 += (mu_[i] * q[i] + beta_[i]) * q[i];
-  if (F0 == 0.0) return p;
+namespace {
 
-  // The pivot eigenvalue mu_k; round-off eigenvalues (the axis of a cylinder) have their poles far beyond any
-  // relevant multiplier and are not candidates.
-  const double a_max = mu_.cwiseAbs().maxCoeff();
-  int pivot = -1;
-  {
+/// Safeguarded Newton iteration on f(x) with f(pos) > 0 > f(neg); `evaluate` returns f, f' and the size of the
+/// terms of f (for a round-off stopping test).
+template <class Evaluate>
+double safeguardedNewton(double x, double pos, double neg, double step_scale, const Evaluate& evaluate) {
+  for (int iteration = 0; iteration < 200; ++iteration) {
+    double f = 0.0, df = 0.0, f_scale = 0.0;
+    evaluate(x, f, df, f_scale);
+    if (std::abs(f) <= 2.0 * kEps * f_scale) break;
+    (f > 0.0 ? pos : neg) = x;
+    const double lo = std::min(pos, neg), hi = std::max(pos, neg);
+    if (std::isfinite(lo) && std::isfinite(hi) && hi - lo <= 4.0 * kEps * std::max(std::abs(lo), std::abs(hi))) {
+      break;
+    }
+    double next = df != 0.0 ? x - f / df : std::numeric_limits<double>::quiet_NaN();
+    if (!(next > lo && next < hi)) {
+      if (std::isfinite(lo) && std::isfinite(hi)) {
+        next = 0.5 * (lo + hi);
+      } else if (std::isfinite(lo)) {
+        next = x + std::max(std::abs(x), step_scale);
+      } else {
+        next = x - std::max(std::abs(x), step_scale);
+      }
+    }
+    const bool converged = std::abs(next - x) <= 2.0 * kEps * std::abs(x);
+    x = next;
+    if (converged) break;
+  }
+  return x;
+}
+
+/// The nearest point on F(z) = sum mu_i z_i^2 + beta_i z_i + c = 0 to q, in principal coordinates z (F0 = F(q),
+/// not zero). The stationary points of |z - q|^2 on F = 0 satisfy z_i(lambda) = (q_i - lambda beta_i)/delta_i,
+/// delta_i = 1 + 2 lambda mu_i, with phi(lambda) = F(z(lambda)) = 0, phi'(lambda) = -sum g_i^2/delta_i
+/// (g = grad F(z)). The global nearest point has I + 2 lambda A >= 0 (all delta_i >= 0), where phi is strictly
+/// decreasing: the root is unique and lies between lambda = 0 and the pole of the largest (F(q) < 0) or most
+/// negative (F(q) > 0) eigenvalue mu_k, the pivot.
+struct PrincipalFoot {
+  const Eigen::Vector3d& mu;
+  const Eigen::Vector3d& beta;
+  double c;
+  const Eigen::Vector3d& q;
+  double F0;
+
+  /// The pivot eigenvalue's index, or -1 when there is no pole on the search side. Round-off eigenvalues (the
+  /// axis of a cylinder) have their poles far beyond any relevant multiplier and are not candidates.
+  int pivot() const {
+    const double a_max = mu.cwiseAbs().maxCoeff();
     int k = 0;
     if (F0 < 0.0) {
-      mu_.maxCoeff(&k);
-      if (mu_[k] > 1e-10 * a_max) pivot = k;
-    } else {
-      mu_.minCoeff(&k);
-      if (mu_[k] < -1e-10 * a_max) pivot = k;
+      mu.maxCoeff(&k);
+      return mu[k] > 1e-10 * a_max ? k : -1;
     }
+    mu.minCoeff(&k);
+    return mu[k] < -1e-10 * a_max ? k : -1;
   }
 
-  // Safeguarded Newton iteration on f(x) with f(pos) > 0 > f(neg); `evaluate` returns f, f' and the size of the
-  // terms of f (for a round-off stopping test).
-  const auto solve = [](double x, double pos, double neg, double step_scale, const auto& evaluate) {
-    for (int iteration = 0; iteration < 200; ++iteration) {
-      double f = 0.0, df = 0.0, f_scale = 0.0;
-      evaluate(x, f, df, f_scale);
-      if (std::abs(f) <= 2.0 * kEps * f_scale) break;
-      (f > 0.0 ? pos : neg) = x;
-      const double lo = std::min(pos, neg), hi = std::max(pos, neg);
-      if (std::isfinite(lo) && std::isfinite(hi) && hi - lo <= 4.0 * kEps * std::max(std::abs(lo), std::abs(hi))) {
-        break;
-      }
-      double next = df != 0.0 ? x - f / df : std::numeric_limits<double>::quiet_NaN();
-      if (!(next > lo && next < hi)) {
-        if (std::isfinite(lo) && std::isfinite(hi)) {
-          next = 0.5 * (lo + hi);
-        } else if (std::isfinite(lo)) {
-          next = x + std::max(std::abs(x), step_scale);
-        } else {
-          next = x - std::max(std::abs(x), step_scale);
-        }
-      }
-      const bool converged = std::abs(next - x) <= 2.0 * kEps * std::abs(x);
-      x = next;
-      if (converged) break;
-    }
-    return x;
-  };
-
-  if (pivot < 0) {
-    // No pole on the search side: every delta_i >= 1, iterate on lambda itself.
+  /// No pole on the search side: every delta_i >= 1, iterate on lambda itself.
+  Eigen::Vector3d withoutPole() const {
+    const double a_max = mu.cwiseAbs().maxCoeff();
     const auto evaluate = [&](double lambda, double& f, double& df, double& f_scale) {
-      f = c_;
-      f_scale = std::abs(c_);
+      f = c;
+      f_scale = std::abs(c);
       df = 0.0;
       for (int i = 0; i < 3; ++i) {
-        const double delta = 1.0 + 2.0 * lambda * mu_[i];
-        const double z = (q[i] - lambda * beta_[i]) / delta;
-        const double g = 2.0 * mu_[i] * z + beta_[i];
-        f += (mu_[i] * z + beta_[i]) * z;
-        f_scale += std::abs(mu_[i] * z * z) + std::abs(beta_[i] * z);
+        const double delta = 1.0 + 2.0 * lambda * mu[i];
+        const double z = (q[i] - lambda * beta[i]) / delta;
+        const double g = 2.0 * mu[i] * z + beta[i];
+        f += (mu[i] * z + beta[i]) * z;
+        f_scale += std::abs(mu[i] * z * z) + std::abs(beta[i] * z);
         df -= g * g / delta;
       }
     };
-    const double lambda = F0 > 0.0 ? solve(0.0, 0.0, kInf, a_max > 0.0 ? 1.0 / a_max : 1.0, evaluate)
-                                   : solve(0.0, -kInf, 0.0, a_max > 0.0 ? 1.0 / a_max : 1.0, evaluate);
+    const double scale = a_max > 0.0 ? 1.0 / a_max : 1.0;
+    const double lambda = F0 > 0.0 ? safeguardedNewton(0.0, 0.0, kInf, scale, evaluate)
+                                   : safeguardedNewton(0.0, -kInf, 0.0, scale, evaluate);
     Eigen::Vector3d z;
-    for (int i = 0; i < 3; ++i) z[i] = (q[i] - lambda * beta_[i]) / (1.0 + 2.0 * lambda * mu_[i]);
-    return origin_ + Q_ * z;
+    for (int i = 0; i < 3; ++i) z[i] = (q[i] - lambda * beta[i]) / (1.0 + 2.0 * lambda * mu[i]);
+    return z;
   }
 
-  // With a pole, the unknown is t = delta_k in (0, 1] (t = 1 is lambda = 0, t = 0 the pole), which keeps the
-  // small denominators near the pole at full relative precision, and the function is G(t) = t^2 phi: smooth at
-  // t = 0 (G(0) = mu_k |q_K - centre_K|^2 over the pivot eigenspace K, centre = -beta/(2 mu_k)) and nearly
-  // quadratic in t, so that Newton from t = 1 converges in a few steps (for a sphere G is a concave quadratic in t
-  // and Newton from t = 1 converges monotonically).
-  const double mk = mu_[pivot];
-  bool group[3];  // the pivot eigenspace K: eigenvalues equal to mu_k, denominators exactly t
-  double ray_noise = 0.0;
-  Eigen::Vector3d centre = Eigen::Vector3d::Zero(), ray = Eigen::Vector3d::Zero();
-  for (int i = 0; i < 3; ++i) {
-    group[i] = std::abs(mu_[i] - mk) <= 1e-10 * std::abs(mk);
-    if (group[i]) {
-      centre[i] = -beta_[i] / (2.0 * mk);
-      ray[i] = q[i] - centre[i];
-      ray_noise += std::pow(4.0 * kEps * (std::abs(q[i]) + std::abs(centre[i])), 2);
-    }
-  }
-  const auto lambdaOf = [&](double t) { return (t - 1.0) / (2.0 * mk); };
-  const double dlambda = 1.0 / (2.0 * mk);
-  const auto evaluate = [&](double t, double& G, double& dG, double& G_scale) {
-    const double lambda = lambdaOf(t);
-    G = c_ * t * t;
-    dG = 2.0 * c_ * t;
-    G_scale = std::abs(G);
-    for (int i = 0; i < 3; ++i) {
-      const double num = q[i] - lambda * beta_[i], dnum = -beta_[i] * dlambda;
-      if (group[i]) {  // t^2 (mu z^2 + beta z) with z = num/t
-        G += mk * num * num + beta_[i] * num * t;
-        dG += 2.0 * mk * num * dnum + beta_[i] * (dnum * t + num);
-        G_scale += std::abs(mk * num * num) + std::abs(beta_[i] * num * t);
-      } else {
-        const double r = mu_[i] / mk, delta = 1.0 + (t - 1.0) * r;
-        const double z = num / delta, dz = (dnum * delta - num * r) / (delta * delta);
-        const double term = (mu_[i] * z + beta_[i]) * z;
-        G += t * t * term;
-        dG += 2.0 * t * term + t * t * (2.0 * mu_[i] * z + beta_[i]) * dz;
-        G_scale += t * t * (std::abs(mu_[i] * z * z) + std::abs(beta_[i] * z));
+  /// With a pole (mu_k = mu[k]), the unknown is t = delta_k in (0, 1] (t = 1 is lambda = 0, t = 0 the pole), which
+  /// keeps the small denominators near the pole at full relative precision, and the function is G(t) = t^2 phi:
+  /// smooth at t = 0 (G(0) = mu_k |q_K - centre_K|^2 over the pivot eigenspace K, centre = -beta/(2 mu_k)) and
+  /// nearly quadratic in t, so that Newton from t = 1 converges in a few steps (for a sphere G is a concave
+  /// quadratic in t and Newton from t = 1 converges monotonically).
+  Eigen::Vector3d nearPole(int k) const {
+    const double mk = mu[k];
+    Pole pole(*this, mk);
+    const auto lambdaOf = [&](double t) { return (t - 1.0) / (2.0 * mk); };
+    const double dlambda = 1.0 / (2.0 * mk);
+    const auto evaluate = [&](double t, double& G, double& dG, double& G_scale) {
+      const double lambda = lambdaOf(t);
+      G = c * t * t;
+      dG = 2.0 * c * t;
+      G_scale = std::abs(G);
+      for (int i = 0; i < 3; ++i) {
+        const double num = q[i] - lambda * beta[i], dnum = -beta[i] * dlambda;
+        if (pole.group[i]) {  // t^2 (mu z^2 + beta z) with z = num/t
+          G += mk * num * num + beta[i] * num * t;
+          dG += 2.0 * mk * num * dnum + beta[i] * (dnum * t + num);
+          G_scale += std::abs(mk * num * num) + std::abs(beta[i] * num * t);
+        } else {
+          const double r = mu[i] / mk, delta = 1.0 + (t - 1.0) * r;
+          const double z = num / delta, dz = (dnum * delta - num * r) / (delta * delta);
+          const double term = (mu[i] * z + beta[i]) * z;
+          G += t * t * term;
+          dG += 2.0 * t * term + t * t * (2.0 * mu[i] * z + beta[i]) * dz;
+          G_scale += t * t * (std::abs(mu[i] * z * z) + std::abs(beta[i] * z));
+        }
       }
-    }
-  };
-
-  // q on the pivot-eigenspace line/plane through the centre (ray = 0, e.g. p on the axis of a cylinder or on a
-  // principal axis of an ellipse): the pivot components stay at the centre for every t, and phi itself is smooth.
-  // If phi(0+) still has the sign of F(p) there is no root before the pole: the hard case, where the multiplier
-  // is the pole itself (t = 0) and the nearest point is not unique. Otherwise iterate on phi.
-  const bool on_centre_line = ray.squaredNorm() <= ray_noise;
-  const auto evaluateReduced = [&](double tt, double& f, double& df, double& f_scale) {
-    const double lambda = lambdaOf(tt);
-    f = c_;
-    df = 0.0;
-    f_scale = std::abs(c_);
-    for (int i = 0; i < 3; ++i) {
-      if (group[i]) {  // z = centre, independent of t
-        f += (mk * centre[i] + beta_[i]) * centre[i];
-        f_scale += std::abs(mk * centre[i] * centre[i]) + std::abs(beta_[i] * centre[i]);
-      } else {
-        const double num = q[i] - lambda * beta_[i], dnum = -beta_[i] * dlambda;
-        const double r = mu_[i] / mk, delta = 1.0 + (tt - 1.0) * r;
-        const double z = num / delta, dz = (dnum * delta - num * r) / (delta * delta);
-        f += (mu_[i] * z + beta_[i]) * z;
-        df += (2.0 * mu_[i] * z + beta_[i]) * dz;
-        f_scale += std::abs(mu_[i] * z * z) + std::abs(beta_[i] * z);
+    };
+    // q on the pivot-eigenspace line/plane through the centre (ray = 0, e.g. p on the axis of a cylinder or on a
+    // principal axis of an ellipse): the pivot components stay at the centre for every t, and phi itself is
+    // smooth. If phi(0+) still has the sign of F(p) there is no root before the pole: the hard case, where the
+    // multiplier is the pole itself (t = 0) and the nearest point is not unique. Otherwise iterate on phi.
+    const bool on_centre_line = pole.ray.squaredNorm() <= pole.ray_noise;
+    const auto evaluateReduced = [&](double tt, double& f, double& df, double& f_scale) {
+      const double lambda = lambdaOf(tt);
+      f = c;
+      df = 0.0;
+      f_scale = std::abs(c);
+      for (int i = 0; i < 3; ++i) {
+        if (pole.group[i]) {  // z = centre, independent of t
+          f += (mk * pole.centre[i] + beta[i]) * pole.centre[i];
+          f_scale += std::abs(mk * pole.centre[i] * pole.centre[i]) + std::abs(beta[i] * pole.centre[i]);
+        } else {
+          const double num = q[i] - lambda * beta[i], dnum = -beta[i] * dlambda;
+          const double r = mu[i] / mk, delta = 1.0 + (tt - 1.0) * r;
+          const double z = num / delta, dz = (dnum * delta - num * r) / (delta * delta);
+          f += (mu[i] * z + beta[i]) * z;
+          df += (2.0 * mu[i] * z + beta[i]) * dz;
+          f_scale += std::abs(mu[i] * z * z) + std::abs(beta[i] * z);
+        }
       }
-    }
-  };
-  bool hard = false;
-  double t = 0.0;
-  if (on_centre_line) {
-    double f0 = 0.0, df0 = 0.0, s0 = 0.0;
-    evaluateReduced(0.0, f0, df0, s0);
-    hard = std::abs(f0) <= 4.0 * kEps * s0 || (f0 > 0.0) == (F0 > 0.0);
-    if (!hard) t = F0 > 0.0 ? solve(1.0, 1.0, 0.0, 1.0, evaluateReduced) : solve(1.0, 0.0, 1.0, 1.0, evaluateReduced);
-  } else {
-    t = F0 > 0.0 ? solve(1.0, 1.0, 0.0, 1.0, evaluate) : solve(1.0, 0.0, 1.0, 1.0, evaluate);
-  }
-  const double lambda = lambdaOf(t);
-  Eigen::Vector3d z;
-  for (int i = 0; i < 3; ++i) {
-    const double delta = group[i] ? t : 1.0 + (t - 1.0) * (mu_[i] / mk);
-    z[i] = group[i] && (on_centre_line || !(t > 0.0)) ? centre[i] : (q[i] - lambda * beta_[i]) / delta;
-  }
-  // Near the pole the pivot components can also be rebuilt without dividing by t: they lie on the circle (sphere)
-  // of K centred at `centre`, on the ray towards q, with the radius fixed by F = 0. Use whichever estimate is more
-  // precise (always the rebuilt one in the hard case).
-  double rest = c_, rest_abs = std::abs(c_), centre_term = 0.0, numerator = 0.0;
-  int first = -1;
-  for (int i = 0; i < 3; ++i) {
-    if (group[i]) {
-      if (first < 0) first = i;
-      centre_term += beta_[i] * beta_[i] / (4.0 * mk);
-      numerator += std::pow(std::abs(q[i]) + std::abs(lambda * beta_[i]), 2);
+    };
+    bool hard = false;
+    double t = 0.0;
+    if (on_centre_line) {
+      double f0 = 0.0, df0 = 0.0, s0 = 0.0;
+      evaluateReduced(0.0, f0, df0, s0);
+      hard = std::abs(f0) <= 4.0 * kEps * s0 || (f0 > 0.0) == (F0 > 0.0);
+      if (!hard)
+        t = F0 > 0.0 ? safeguardedNewton(1.0, 1.0, 0.0, 1.0, evaluateReduced)
+                     : safeguardedNewton(1.0, 0.0, 1.0, 1.0, evaluateReduced);
     } else {
-      rest += (mu_[i] * z[i] + beta_[i]) * z[i];
-      rest_abs += std::abs(mu_[i] * z[i] * z[i]) + std::abs(beta_[i] * z[i]);
+      t = F0 > 0.0 ? safeguardedNewton(1.0, 1.0, 0.0, 1.0, evaluate) : safeguardedNewton(1.0, 0.0, 1.0, 1.0, evaluate);
     }
+    const double lambda = lambdaOf(t);
+    Eigen::Vector3d z;
+    for (int i = 0; i < 3; ++i) {
+      const double delta = pole.group[i] ? t : 1.0 + (t - 1.0) * (mu[i] / mk);
+      z[i] = pole.group[i] && (on_centre_line || !(t > 0.0)) ? pole.centre[i] : (q[i] - lambda * beta[i]) / delta;
+    }
+    rebuildOnPivotSphere(pole, mk, t, lambda, hard, on_centre_line, z);
+    return z;
   }
-  const double radius = std::sqrt(std::max(0.0, (centre_term - rest) / mk));
-  const double noise = (std::abs(centre_term) + rest_abs) / std::abs(mk);
-  const double error_rebuilt = kEps * noise / std::max(radius, std::sqrt(kEps * noise));
-  const double error_formula = t > 0.0 ? kEps * std::sqrt(numerator) / t : kInf;
-  if (hard || (!on_centre_line && error_rebuilt < error_formula)) {
+
+  /// The pivot eigenspace K (eigenvalues equal to mu_k, denominators exactly t), its centre and q's ray from it.
+  struct Pole {
+    bool group[3];
+    double ray_noise = 0.0;
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero(), ray = Eigen::Vector3d::Zero();
+    Pole(const PrincipalFoot& f, double mk) {
+      for (int i = 0; i < 3; ++i) {
+        group[i] = std::abs(f.mu[i] - mk) <= 1e-10 * std::abs(mk);
+        if (group[i]) {
+          centre[i] = -f.beta[i] / (2.0 * mk);
+          ray[i] = f.q[i] - centre[i];
+          ray_noise += std::pow(4.0 * kEps * (std::abs(f.q[i]) + std::abs(centre[i])), 2);
+        }
+      }
+    }
+  };
+
+  /// Near the pole the pivot components can also be rebuilt without dividing by t: they lie on the circle
+  /// (sphere) of K centred at `centre`, on the ray towards q, with the radius fixed by F = 0. Use whichever
+  /// estimate is more precise (always the rebuilt one in the hard case).
+  void rebuildOnPivotSphere(Pole& pole, double mk, double t, double lambda, bool hard, bool on_centre_line,
+                            Eigen::Vector3d& z) const {
+    double rest = c, rest_abs = std::abs(c), centre_term = 0.0, numerator = 0.0;
+    int first = -1;
+    for (int i = 0; i < 3; ++i) {
+      if (pole.group[i]) {
+        if (first < 0) first = i;
+        centre_term += beta[i] * beta[i] / (4.0 * mk);
+        numerator += std::pow(std::abs(q[i]) + std::abs(lambda * beta[i]), 2);
+      } else {
+        rest += (mu[i] * z[i] + beta[i]) * z[i];
+        rest_abs += std::abs(mu[i] * z[i] * z[i]) + std::abs(beta[i] * z[i]);
+      }
+    }
+    const double radius = std::sqrt(std::max(0.0, (centre_term - rest) / mk));
+    const double noise = (std::abs(centre_term) + rest_abs) / std::abs(mk);
+    const double error_rebuilt = kEps * noise / std::max(radius, std::sqrt(kEps * noise));
+    const double error_formula = t > 0.0 ? kEps * std::sqrt(numerator) / t : kInf;
+    if (!(hard || (!on_centre_line && error_rebuilt < error_formula))) return;
+    Eigen::Vector3d& ray = pole.ray;
     const double ray_norm = ray.norm();
     if (ray_norm > 0.0 && !hard) {
       ray /= ray_norm;
@@ -302,10 +323,22 @@ Eigen::Vector3d QuadricConstraint::footPoint(const Eigen::Vector3d& p) const {
       ray[first] = 1.0;  // p on the medial set: any of the nearest points will do
     }
     for (int i = 0; i < 3; ++i) {
-      if (group[i]) z[i] = centre[i] + radius * ray[i];
+      if (pole.group[i]) z[i] = pole.centre[i] + radius * ray[i];
     }
   }
-  return origin_ + Q_ * z;
+};
+
+}  // namespace
+
+Eigen::Vector3d QuadricConstraint::footPoint(const Eigen::Vector3d& p) const {
+  // Principal coordinates z = Q^T (x - origin): F = sum mu_i z_i^2 + beta_i z_i + c (PrincipalFoot).
+  const Eigen::Vector3d q = Q_.transpose() * (p - origin_);
+  double F0 = c_;
+  for (int i = 0; i < 3; ++i) F0 += (mu_[i] * q[i] + beta_[i]) * q[i];
+  if (F0 == 0.0) return p;
+  const PrincipalFoot foot{mu_, beta_, c_, q, F0};
+  const int pivot = foot.pivot();
+  return origin_ + Q_ * (pivot < 0 ? foot.withoutPole() : foot.nearPole(pivot));
 }
 
 double QuadricConstraint::distance(const Eigen::Vector3d& p) const {
