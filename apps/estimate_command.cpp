@@ -59,6 +59,11 @@ void printProgress(std::size_t i, std::size_t n, const std::string& label, const
 // The joint problem may have more than one minimum (docs/estimation.md, accuracy): when its starts end
 // apart, the user is told where each went, and which one the steps report.
 void reportJointStarts(const std::vector<Estimator::JointStart>& starts) {
+  if (!starts.empty() && std::none_of(starts.begin(), starts.end(), [](const auto& s) { return s.usable; })) {
+    std::fprintf(stderr, "contactrod: the joint problem failed from each of its %zu starts (its model fails there): "
+                         "the steps report their sequential estimates\n", starts.size());
+    return;
+  }
   if (starts.size() < 2) return;
   bool apart = false;
   for (const Estimator::JointStart& s : starts)

@@ -75,6 +75,13 @@ inline Observability observe(const Eigen::MatrixXd& J, const std::vector<int>& k
   Observability o;
   o.parameters = static_cast<int>(kept.size());
   if (kept.empty()) return o;
+  // A Jacobian that could not be evaluated (empty) observes nothing: rank 0.
+  const bool inside = tip_row >= 0 && tip_row + tip_rows <= J.rows() &&
+                      std::all_of(kept.begin(), kept.end(), [&](int c) { return c >= 0 && c < J.cols(); });
+  if (!inside || !J.allFinite()) {
+    o.condition = std::numeric_limits<double>::infinity();
+    return o;
+  }
   Eigen::MatrixXd A(J.rows(), static_cast<Eigen::Index>(kept.size()));
   for (std::size_t c = 0; c < kept.size(); ++c) {
     A.col(c) = J.col(kept[c]);

@@ -131,6 +131,7 @@ class Estimator::JointEstimate {
     first_ = static_cast<int>(std::find(used_.begin(), used_.end(), true) - used_.begin());
     if (first_ >= n_) return;  // no step takes part: the sequential estimates stand
     std::unique_ptr<Run> best = bestRun();
+    if (!best->summary.IsSolutionUsable()) return keepSequential(best->summary.message);
     const std::string not_converged = converged(best->summary) ? std::string() : best->summary.message;
     Covariance cov = uncertainty(*best);
     // Each step reported at the joint estimate, with its own covariance block.
@@ -160,6 +161,17 @@ class Estimator::JointEstimate {
     std::vector<Observability> seen;
     std::vector<bool> ill;
   };
+
+  /// No start of the joint problem gave a usable solution (its model failed at every start): each step
+  /// keeps its sequential estimate, and says so.
+  void keepSequential(const std::string& why) {
+    for (int i = 0; i < n_; ++i) {
+      if (!used_[i]) continue;
+      std::string& message = seq_[i].message;
+      message += std::string(message.empty() ? "" : "; ") + "the joint estimate failed (" + why +
+                 "): this is the step's sequential estimate";
+    }
+  }
 
   const Prior& priorOf(Kind kind) const {
     return *(kind == Kind::Friction ? est_.setup_.friction : est_.setup_.stiffness_scale);
@@ -297,7 +309,7 @@ class Estimator::JointEstimate {
       }
     }
     if (est_.setup_.joint_search && S_ > 0 && best->summary.IsSolutionUsable()) searchOpenDirection(best, kept);
-    est_.joint_starts_[kept].kept = true;
+    est_.joint_starts_[kept].kept = best->summary.IsSolutionUsable();
     return best;
   }
 
