@@ -859,4 +859,33 @@ TEST(EstimationSequence, JointEstimateRecoversTheSequenceConstants) {
 }
 
 }  // namespace
+
+// A trial far from the last equilibrium, which the warm contact solve does not reach, is found by
+// continuation in the parameters along the segment from it (TipMeasurementCost::continueTo: more than one
+// solve for the trial, where the load continuation from the straight rod is one), and it is the model's
+// equilibrium there: that of the paper's procedure from the contact-free shape, to 1e-9 m at the tip.
+TEST(EstimationResiduals, AFarTrialIsReachedByContinuationInTheParameters) {
+  const WallStep step;
+  const UncertainParameters& params = step.params;
+  const std::vector<double> from = {3.6, 0.1, 1.0};
+  const std::vector<double> far = {3.6, 0.1, 0.6};  // 40 % softer: the warm solve stalls
+  NavigationSolver nav(step.robot, {}, step.walls.list);
+  ASSERT_TRUE(nav.step(params.apply(from.data())).converged());
+  const ContactSet contacts = nav.contactSet();
+  const ForwardSolver solver(step.robot);
+  TipMeasurementCost cost(solver, &contacts, params, step.m.tip, step.m.tip_sigma, nav.warmStart());
+  double r[3];
+  const double* start[] = {from.data()};
+  ASSERT_TRUE(cost.Evaluate(start, r, nullptr));
+  const double* blocks[] = {far.data()};
+  ASSERT_TRUE(cost.Evaluate(blocks, r, nullptr));
+  // The reference: the model at the far quantities from its contact-free shape (the paper's procedure).
+  NavigationSolver cold(step.robot, {}, step.walls.list);
+  const Solution sol = cold.step(params.apply(far.data()));
+  ASSERT_TRUE(sol.converged());
+  const Vec3 tip = step.m.tip + step.m.tip_sigma * Vec3(r[0], r[1], r[2]);
+  EXPECT_LT((tip - sol.tip().position).norm(), 1e-9);
+  EXPECT_GT(cost.forwardSolves(), 2);
+}
+
 }  // namespace contactrod

@@ -337,7 +337,9 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm, const Contact
     // warm start (a sequence) may follow an equilibrium branch that ends at a fold: it may restart past it.
     Attempt att = newtonContact(lc, *contacts, st, &rec, gaps, !warm_contacts, warm_contacts, request, sensitivity);
     sol.iterations += att.iterations;
-    if (!att.converged && att.status != SolveStatus::InvalidInput && att.status != SolveStatus::FrictionLock) {
+    const bool continue_loads = !request || request->continue_loads || !warm_contacts;
+    if (!att.converged && continue_loads && att.status != SolveStatus::InvalidInput &&
+        att.status != SolveStatus::FrictionLock) {
       // Too far from the solution (a deep penetration of the contact-free shape, or a warm start from far
       // away): load continuation with the walls present, from the unloaded straight rod.
       st = straightStart(lc.scaled(0.0));

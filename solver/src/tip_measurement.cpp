@@ -47,8 +47,13 @@ const Solution* TipMeasurementCost::equilibrium(const double* theta) const {
   const double move = predict(theta, trial);
   SensitivityRequest request{&seeds_, P, move < kDifferentiatedStartMove};
   Sensitivity sensitivity;
+  // A trial whose warm solve fails continues in the parameters from the last equilibrium (continueTo), and
+  // only then by the load continuation from the straight rod (ForwardSolver::solve).
+  const bool from_last = current().solved;
+  request.continue_loads = !from_last;
   Solution sol = solver_.solve(parameters_.apply(theta), trial, contacts_, &request, &sensitivity);
   ++solves_;
+  if (!sol.converged() && from_last) sol = continueTo(theta, trial, sensitivity);
   if (!sol.converged()) return nullptr;
   // The new equilibrium replaces the older entry and becomes the current one.
   Entry& e = entries_[1 - current_];
@@ -59,6 +64,41 @@ const Solution* TipMeasurementCost::equilibrium(const double* theta) const {
   e.sensitivity = sensitivity.ok ? std::move(sensitivity) : Sensitivity{};
   current_ = 1 - current_;
   return &e.solution;
+}
+
+// A trial the warm solve does not reach (a long step of the trust region): the equilibrium at theta by
+// continuation in the parameters, along the segment from the last equilibrium theta_0 in 2, then 4 equal
+// steps, each solve warm-started from the one before, so that it follows the last equilibrium's branch.
+// Else, as a contact solve always does, by load continuation from the straight rod. (Session 22: in case
+// 1's accuracy study 379 trial solves fell back to the load continuation, 39 % of its time.)
+Solution TipMeasurementCost::continueTo(const double* theta, WarmStart& trial, Sensitivity& sensitivity) const {
+  const Entry& last = current();
+  const int P = parameters_.size();
+  SensitivityRequest request{&seeds_, P, false};
+  SensitivityRequest along = request;
+  along.continue_loads = false;
+  std::vector<double> at(static_cast<std::size_t>(P));
+  for (int steps : {2, 4}) {
+    WarmStart w = last.warm;
+    bool reached = true;
+    for (int k = 1; k < steps && reached; ++k) {
+      for (int j = 0; j < P; ++j) at[j] = last.theta[j] + (theta[j] - last.theta[j]) * k / steps;
+      Sensitivity unused;
+      reached = solver_.solve(parameters_.apply(at.data()), w, contacts_, &along, &unused).converged();
+      ++solves_;
+    }
+    if (!reached) continue;
+    Solution sol = solver_.solve(parameters_.apply(theta), w, contacts_, &along, &sensitivity);
+    ++solves_;
+    if (sol.converged()) {
+      trial = std::move(w);
+      return sol;
+    }
+  }
+  trial = last.warm;
+  Solution sol = solver_.solve(parameters_.apply(theta), trial, contacts_, &request, &sensitivity);
+  ++solves_;
+  return sol;
 }
 
 // First-order predictor of the equilibrium at theta from the derivatives at the last equilibrium (the

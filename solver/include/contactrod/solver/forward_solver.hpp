@@ -85,6 +85,9 @@ struct SensitivityRequest {
   /// record none either. For a solve whose shape nobody looks at: the model at an estimate's initial guess,
   /// of which Ceres needs the tip and its derivatives only.
   bool first_order_end = false;
+  /// A warm contact solve that fails falls back to load continuation from the unloaded straight rod. An
+  /// estimate's trial solve asks for none: it continues in the parameters first (TipMeasurementCost).
+  bool continue_loads = true;
 };
 
 class ForwardSolver {

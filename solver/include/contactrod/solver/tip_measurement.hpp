@@ -67,6 +67,9 @@ class TipMeasurementCost : public ceres::CostFunction {
   /// Moves `trial` to the first-order prediction at theta and returns the predicted move of the tip in
   /// units of sigma; infinity (and `trial` unchanged) when there are no derivatives to predict with.
   double predict(const double* theta, WarmStart& trial) const;
+  /// The equilibrium at theta by continuation in the parameters from the last one (tip_measurement.cpp),
+  /// with its state in `trial` and its derivatives in `sensitivity`.
+  Solution continueTo(const double* theta, WarmStart& trial, Sensitivity& sensitivity) const;
   /// The prediction's error is of second order in the step: measured on case 1's estimation step, the
   /// start's residual is about the square of the predicted tip move in sigmas (3e-11 at 1.6e-4, 1.6e-7 at
   /// 5.6e-4, 1.2e-4 at 1.3e-2). A start predicted over a move below this is differentiated at once; a
