@@ -863,7 +863,7 @@ TEST(EstimationSequence, JointEstimateRecoversTheSequenceConstants) {
 // A trial far from the last equilibrium, which the warm contact solve does not reach, is found by
 // continuation in the parameters along the segment from it (TipMeasurementCost::continueTo: more than one
 // solve for the trial, where the load continuation from the straight rod is one), and it is the model's
-// equilibrium there: that of the paper's procedure from the contact-free shape, to 1e-9 m at the tip.
+// equilibrium there: that of the paper's procedure from the contact-free shape, to 1e-12 m at the tip.
 TEST(EstimationResiduals, AFarTrialIsReachedByContinuationInTheParameters) {
   const WallStep step;
   const UncertainParameters& params = step.params;
@@ -884,7 +884,7 @@ TEST(EstimationResiduals, AFarTrialIsReachedByContinuationInTheParameters) {
   const Solution sol = cold.step(params.apply(far.data()));
   ASSERT_TRUE(sol.converged());
   const Vec3 tip = step.m.tip + step.m.tip_sigma * Vec3(r[0], r[1], r[2]);
-  EXPECT_LT((tip - sol.tip().position).norm(), 1e-9);
+  EXPECT_LT((tip - sol.tip().position).norm(), 1e-12);  // 2e-14 m measured; the solves' tolerance is ~3e-13 m
   EXPECT_GT(cost.forwardSolves(), 2);
 }
 

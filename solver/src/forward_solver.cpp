@@ -335,10 +335,15 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm, const Contact
     }
     // From the contact-free shape, a start inside a wall goes straight to the load continuation below. A
     // warm start (a sequence) may follow an equilibrium branch that ends at a fold: it may restart past it.
-    Attempt att = newtonContact(lc, *contacts, st, &rec, gaps, !warm_contacts, warm_contacts, request, sensitivity);
-    sol.iterations += att.iterations;
-    const bool continue_loads = !request || request->continue_loads || !warm_contacts;
-    if (!att.converged && continue_loads && att.status != SolveStatus::InvalidInput &&
+    using LoadContinuation = SensitivityRequest::LoadContinuation;
+    const LoadContinuation continuation =
+        request && warm_contacts ? request->load_continuation : LoadContinuation::AfterWarmSolve;
+    Attempt att;  // not converged: straight to the load continuation when it is the only one asked for
+    if (continuation != LoadContinuation::Only) {
+      att = newtonContact(lc, *contacts, st, &rec, gaps, !warm_contacts, warm_contacts, request, sensitivity);
+      sol.iterations += att.iterations;
+    }
+    if (!att.converged && continuation != LoadContinuation::None && att.status != SolveStatus::InvalidInput &&
         att.status != SolveStatus::FrictionLock) {
       // Too far from the solution (a deep penetration of the contact-free shape, or a warm start from far
       // away): load continuation with the walls present, from the unloaded straight rod.

@@ -50,7 +50,7 @@ const Solution* TipMeasurementCost::equilibrium(const double* theta) const {
   // A trial whose warm solve fails continues in the parameters from the last equilibrium (continueTo), and
   // only then by the load continuation from the straight rod (ForwardSolver::solve).
   const bool from_last = current().solved;
-  request.continue_loads = !from_last;
+  if (from_last) request.load_continuation = SensitivityRequest::LoadContinuation::None;
   Solution sol = solver_.solve(parameters_.apply(theta), trial, contacts_, &request, &sensitivity);
   ++solves_;
   if (!sol.converged() && from_last) sol = continueTo(theta, trial, sensitivity);
@@ -69,14 +69,13 @@ const Solution* TipMeasurementCost::equilibrium(const double* theta) const {
 // A trial the warm solve does not reach (a long step of the trust region): the equilibrium at theta by
 // continuation in the parameters, along the segment from the last equilibrium theta_0 in 2, then 4 equal
 // steps, each solve warm-started from the one before, so that it follows the last equilibrium's branch.
-// Else, as a contact solve always does, by load continuation from the straight rod. (Session 22: in case
+// Else by the load continuation from the straight rod that every failed warm contact solve falls back to. (Session 22: in case
 // 1's accuracy study 379 trial solves fell back to the load continuation, 39 % of its time.)
 Solution TipMeasurementCost::continueTo(const double* theta, WarmStart& trial, Sensitivity& sensitivity) const {
   const Entry& last = current();
   const int P = parameters_.size();
-  SensitivityRequest request{&seeds_, P, false};
-  SensitivityRequest along = request;
-  along.continue_loads = false;
+  SensitivityRequest along{&seeds_, P, false};
+  along.load_continuation = SensitivityRequest::LoadContinuation::None;
   std::vector<double> at(static_cast<std::size_t>(P));
   for (int steps : {2, 4}) {
     WarmStart w = last.warm;
@@ -95,8 +94,11 @@ Solution TipMeasurementCost::continueTo(const double* theta, WarmStart& trial, S
       return sol;
     }
   }
+  // The warm solve from the last equilibrium has failed already (equilibrium()): the load continuation alone.
+  SensitivityRequest loads{&seeds_, P, false};
+  loads.load_continuation = SensitivityRequest::LoadContinuation::Only;
   trial = last.warm;
-  Solution sol = solver_.solve(parameters_.apply(theta), trial, contacts_, &request, &sensitivity);
+  Solution sol = solver_.solve(parameters_.apply(theta), trial, contacts_, &loads, &sensitivity);
   ++solves_;
   return sol;
 }

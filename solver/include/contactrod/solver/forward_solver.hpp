@@ -85,9 +85,12 @@ struct SensitivityRequest {
   /// record none either. For a solve whose shape nobody looks at: the model at an estimate's initial guess,
   /// of which Ceres needs the tip and its derivatives only.
   bool first_order_end = false;
-  /// A warm contact solve that fails falls back to load continuation from the unloaded straight rod. An
-  /// estimate's trial solve asks for none: it continues in the parameters first (TipMeasurementCost).
-  bool continue_loads = true;
+  /// A warm contact solve that fails falls back to load continuation from the unloaded straight rod
+  /// (AfterWarmSolve). An estimate's trial solve asks for None: it continues in the parameters first, and
+  /// if that fails asks for the load continuation Only, without the warm solve that failed already
+  /// (TipMeasurementCost::continueTo).
+  enum class LoadContinuation { AfterWarmSolve, None, Only };
+  LoadContinuation load_continuation = LoadContinuation::AfterWarmSolve;
 };
 
 class ForwardSolver {
