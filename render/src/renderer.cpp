@@ -227,19 +227,11 @@ std::string Renderer::rendererName() {
   return s ? reinterpret_cast<const char*>(s) : "";
 }
 
-Image Renderer::render(const FrameGeometry& frame, const Camera& cam, const ViewOptions& o) {
-  if (o.width < 16 || o.height < 16 || o.width > 8192 || o.height > 8192)
-    throw RenderError("image size must be between 16 and 8192 pixels");
-  const int S = o.id_image ? 1 : std::clamp(o.samples, 1, 4);
-  const int W = o.width * S, H = o.height * S;
-  GLint max_dims[2] = {0, 0};
-  impl_->makeCurrent(W, H);
-  glGetIntegerv(GL_MAX_VIEWPORT_DIMS, max_dims);
-  if (W > max_dims[0] || H > max_dims[1])
-    throw RenderError("the supersampled image (" + std::to_string(W) + "x" + std::to_string(H) +
-                      ") exceeds the GL viewport limit; use fewer --samples");
-  if (!glGetString(GL_RENDERER)) throw RenderError("OSMesa: no GL context (libGL linked as well?)");
+namespace {
 
+/// Fixed-function GL state of a frame: depth test, the orthographic projection of `cam`, and (for a
+/// colour image) a key and a fill light, both directional, set in eye space.
+void setUpScene(int W, int H, const Camera& cam, bool id_image) {
   glViewport(0, 0, W, H);
   glClearColor(1, 1, 1, 1);
   glClearDepth(1.0);
@@ -257,83 +249,89 @@ Image Renderer::render(const FrameGeometry& frame, const Camera& cam, const View
   glMatrixMode(GL_MODELVIEW);
   glLoadIdentity();
 
-  if (!o.id_image) {
-    const GLfloat ambient[] = {0.30f, 0.30f, 0.32f, 1.0f};
-    glLightModelfv(GL_LIGHT_MODEL_AMBIENT, ambient);
-    glLightModeli(GL_LIGHT_MODEL_TWO_SIDE, GL_TRUE);
-    const GLfloat key_pos[] = {-0.45f, 0.65f, 1.0f, 0.0f}, key_dif[] = {0.72f, 0.72f, 0.70f, 1.0f},
-                  key_spec[] = {0.55f, 0.55f, 0.55f, 1.0f};
-    const GLfloat fill_pos[] = {0.7f, -0.35f, 0.5f, 0.0f}, fill_dif[] = {0.28f, 0.29f, 0.32f, 1.0f},
-                  none[] = {0.0f, 0.0f, 0.0f, 1.0f};
-    glLightfv(GL_LIGHT0, GL_POSITION, key_pos);  // eye space: set with the identity modelview
-    glLightfv(GL_LIGHT0, GL_DIFFUSE, key_dif);
-    glLightfv(GL_LIGHT0, GL_SPECULAR, key_spec);
-    glLightfv(GL_LIGHT0, GL_AMBIENT, none);
-    glLightfv(GL_LIGHT1, GL_POSITION, fill_pos);
-    glLightfv(GL_LIGHT1, GL_DIFFUSE, fill_dif);
-    glLightfv(GL_LIGHT1, GL_SPECULAR, none);
-    glLightfv(GL_LIGHT1, GL_AMBIENT, none);
-    glEnable(GL_LIGHT0);
-    glEnable(GL_LIGHT1);
-    glEnable(GL_LIGHTING);
-    glEnable(GL_COLOR_MATERIAL);
-    glColorMaterial(GL_FRONT_AND_BACK, GL_AMBIENT_AND_DIFFUSE);
-    const GLfloat spec[] = {0.5f, 0.5f, 0.5f, 1.0f};
-    glMaterialfv(GL_FRONT_AND_BACK, GL_SPECULAR, spec);
-    glMaterialf(GL_FRONT_AND_BACK, GL_SHININESS, 40.0f);
-  } else {
+  if (id_image) {
     glDisable(GL_LIGHTING);
+    return;
   }
+  const GLfloat ambient[] = {0.30f, 0.30f, 0.32f, 1.0f};
+  glLightModelfv(GL_LIGHT_MODEL_AMBIENT, ambient);
+  glLightModeli(GL_LIGHT_MODEL_TWO_SIDE, GL_TRUE);
+  const GLfloat key_pos[] = {-0.45f, 0.65f, 1.0f, 0.0f}, key_dif[] = {0.72f, 0.72f, 0.70f, 1.0f},
+                key_spec[] = {0.55f, 0.55f, 0.55f, 1.0f};
+  const GLfloat fill_pos[] = {0.7f, -0.35f, 0.5f, 0.0f}, fill_dif[] = {0.28f, 0.29f, 0.32f, 1.0f},
+                none[] = {0.0f, 0.0f, 0.0f, 1.0f};
+  glLightfv(GL_LIGHT0, GL_POSITION, key_pos);  // eye space: set with the identity modelview
+  glLightfv(GL_LIGHT0, GL_DIFFUSE, key_dif);
+  glLightfv(GL_LIGHT0, GL_SPECULAR, key_spec);
+  glLightfv(GL_LIGHT0, GL_AMBIENT, none);
+  glLightfv(GL_LIGHT1, GL_POSITION, fill_pos);
+  glLightfv(GL_LIGHT1, GL_DIFFUSE, fill_dif);
+  glLightfv(GL_LIGHT1, GL_SPECULAR, none);
+  glLightfv(GL_LIGHT1, GL_AMBIENT, none);
+  glEnable(GL_LIGHT0);
+  glEnable(GL_LIGHT1);
+  glEnable(GL_LIGHTING);
+  glEnable(GL_COLOR_MATERIAL);
+  glColorMaterial(GL_FRONT_AND_BACK, GL_AMBIENT_AND_DIFFUSE);
+  const GLfloat spec[] = {0.5f, 0.5f, 0.5f, 1.0f};
+  glMaterialfv(GL_FRONT_AND_BACK, GL_SPECULAR, spec);
+  glMaterialf(GL_FRONT_AND_BACK, GL_SHININESS, 40.0f);
+}
 
-  // View: positions are sent relative to the target (float precision), eye at dir * distance.
+/// The view matrix of `cam`. Positions are sent relative to the target (float precision), so the eye is
+/// at eye - target.
+void loadView(const Camera& cam) {
   const Vec3 f = cam.forward(), r = cam.right(), u = cam.upVector();
   const Vec3 e = cam.eye - cam.target;
   const GLdouble view[16] = {r.x(), u.x(), -f.x(), 0, r.y(), u.y(), -f.y(), 0, r.z(), u.z(), -f.z(), 0,
                              -r.dot(e), -u.dot(e), f.dot(e), 1};
   glLoadMatrixd(view);
+}
 
-  glEnableClientState(GL_VERTEX_ARRAY);
-  glEnableClientState(GL_NORMAL_ARRAY);
-  GlBuffers buf;
+/// The opaque parts (in an id image each in its layer's flat colour).
+void drawOpaque(const FrameGeometry& frame, const Camera& cam, bool id_image, GlBuffers& buf) {
   glDisable(GL_BLEND);
   glDepthMask(GL_TRUE);
   for (const Part& p : frame.parts) {
     if (p.transparent || p.mesh.empty()) continue;
     fill(buf, p.mesh, cam.target);
-    if (o.id_image) {
+    if (id_image) {
       const Rgba c = idColor(p.layer);
       glColor4f(c.r, c.g, c.b, 1.0f);
     }
-    draw(buf, p.mesh.triangles, !o.id_image);
+    draw(buf, p.mesh.triangles, !id_image);
   }
-  if (!o.id_image) {
-    // Lines (centrelines) without lighting: visible where no surface hides them (e.g. inside the truth tube).
-    glDisable(GL_LIGHTING);
-    glDisableClientState(GL_NORMAL_ARRAY);
-    glDisableClientState(GL_COLOR_ARRAY);
-    glLineWidth(static_cast<GLfloat>(1.5 * S));
-    for (const Polyline& l : frame.lines) {
-      if (l.layer != Layer::Truth || l.points.size() < 2) continue;
-      std::vector<float> pts;
-      for (const Vec3& p : l.points)
-        for (int k = 0; k < 3; ++k) pts.push_back(static_cast<float>((p - cam.target)[k]));
-      glColor4f(l.color.r, l.color.g, l.color.b, 1.0f);
-      glVertexPointer(3, GL_FLOAT, 0, pts.data());
-      glDrawArrays(GL_LINE_STRIP, 0, static_cast<GLsizei>(l.points.size()));
-    }
-    glEnableClientState(GL_NORMAL_ARRAY);
-    glEnable(GL_LIGHTING);
-    drawTransparent(frame, cam, buf);
-  }
-  glFinish();
+}
 
-  // Client buffer: RGBA, row 0 at the bottom (OSMESA_Y_UP = 1).
+/// The truth's centrelines as lines without lighting: visible where no surface hides them (e.g. inside
+/// the truth's tube). `S` is the supersampling factor, which scales the line width.
+void drawTruthLines(const FrameGeometry& frame, const Camera& cam, int S) {
+  glDisable(GL_LIGHTING);
+  glDisableClientState(GL_NORMAL_ARRAY);
+  glDisableClientState(GL_COLOR_ARRAY);
+  glLineWidth(static_cast<GLfloat>(1.5 * S));
+  for (const Polyline& l : frame.lines) {
+    if (l.layer != Layer::Truth || l.points.size() < 2) continue;
+    std::vector<float> pts;
+    for (const Vec3& p : l.points)
+      for (int k = 0; k < 3; ++k) pts.push_back(static_cast<float>((p - cam.target)[k]));
+    glColor4f(l.color.r, l.color.g, l.color.b, 1.0f);
+    glVertexPointer(3, GL_FLOAT, 0, pts.data());
+    glDrawArrays(GL_LINE_STRIP, 0, static_cast<GLsizei>(l.points.size()));
+  }
+  glEnableClientState(GL_NORMAL_ARRAY);
+  glEnable(GL_LIGHTING);
+}
+
+/// The RGBA client buffer as an RGB image with row 0 at the top (OSMesa's row 0 is at the bottom when
+/// OSMESA_Y_UP is set, its default).
+Image readBuffer(const std::vector<unsigned char>& buffer, int W, int H) {
   GLint y_up = 1;
   OSMesaGetIntegerv(OSMESA_Y_UP, &y_up);
   Image hi(W, H);
   for (int y = 0; y < H; ++y) {
     const int src_row = y_up ? H - 1 - y : y;
-    const unsigned char* src = &impl_->buffer[static_cast<std::size_t>(src_row) * W * 4];
+    const unsigned char* src = &buffer[static_cast<std::size_t>(src_row) * W * 4];
     std::uint8_t* dst = &hi.rgb[static_cast<std::size_t>(y) * W * 3];
     for (int x = 0; x < W; ++x) {
       dst[3 * x] = src[4 * x];
@@ -341,29 +339,38 @@ Image Renderer::render(const FrameGeometry& frame, const Camera& cam, const View
       dst[3 * x + 2] = src[4 * x + 2];
     }
   }
-  if (o.id_image || !o.labels) return downsample(hi, S);
+  return hi;
+}
 
-  // Text and overlays, drawn at the supersampled size so that they are filtered with the rest.
-  const int unit = std::max(1, static_cast<int>(std::lround(o.height / 384.0)));
-  const int ts = unit * S, pad = 10 * unit * S;
-  int y = pad;
+/// Text sizes of the overlays at the supersampled size: `ts` the text scale, `pad` the margin.
+struct OverlayUnits {
+  int ts, pad;
+};
+
+/// The title lines (top left) and the labels next to their anchors, kept inside the image.
+void drawTitleAndLabels(Image& hi, const FrameGeometry& frame, const Camera& cam, int S, OverlayUnits u) {
+  int y = u.pad;
   for (const std::string& line : frame.title) {
-    drawText(hi, pad, y, line, ts, colors::kText, true);
-    y += textHeight(ts) + 3 * ts;
+    drawText(hi, u.pad, y, line, u.ts, colors::kText, true);
+    y += textHeight(u.ts) + 3 * u.ts;
   }
   for (const Label& l : frame.labels) {
     const Eigen::Vector2d px = cam.project(l.anchor) * S;
-    const int tw = textWidth(l.text, ts);
-    int lx = static_cast<int>(px.x()) + 4 * ts, ly = static_cast<int>(px.y()) - textHeight(ts) - 2 * ts;
-    lx = std::clamp(lx, pad / 2, W - tw - pad / 2);
-    ly = std::clamp(ly, pad / 2, H - textHeight(ts) - pad / 2);
-    drawText(hi, lx, ly, l.text, ts, l.color, true);
+    const int tw = textWidth(l.text, u.ts);
+    int lx = static_cast<int>(px.x()) + 4 * u.ts, ly = static_cast<int>(px.y()) - textHeight(u.ts) - 2 * u.ts;
+    lx = std::clamp(lx, u.pad / 2, hi.width - tw - u.pad / 2);
+    ly = std::clamp(ly, u.pad / 2, hi.height - textHeight(u.ts) - u.pad / 2);
+    drawText(hi, lx, ly, l.text, u.ts, l.color, true);
   }
-  // Legend, bottom right.
-  int ly = H - pad - static_cast<int>(frame.legend.size()) * (textHeight(ts) + 3 * ts);
+}
+
+/// The legend, bottom right: a colour swatch and its text per entry.
+void drawLegend(Image& hi, const FrameGeometry& frame, OverlayUnits u) {
+  const int ts = u.ts;
+  int ly = hi.height - u.pad - static_cast<int>(frame.legend.size()) * (textHeight(ts) + 3 * ts);
   int maxw = 0;
   for (const auto& entry : frame.legend) maxw = std::max(maxw, textWidth(entry.first, ts));
-  const int lx = W - pad - maxw - 12 * ts;
+  const int lx = hi.width - u.pad - maxw - 12 * ts;
   for (const auto& entry : frame.legend) {
     Rgba c = entry.second;
     c.a = 1.0f;
@@ -371,15 +378,59 @@ Image Renderer::render(const FrameGeometry& frame, const Camera& cam, const View
     drawText(hi, lx + 12 * ts, ly, entry.first, ts, colors::kText, true);
     ly += textHeight(ts) + 3 * ts;
   }
-  // Scale bar, bottom left (orthographic: exact everywhere in the image plane).
+}
+
+/// The scale bar, bottom left: a round length near 15 % of the width (orthographic: exact everywhere in
+/// the image plane).
+void drawScaleBar(Image& hi, const Camera& cam, int S, OverlayUnits u) {
+  const int ts = u.ts, pad = u.pad;
   const double mpp = cam.metresPerPixel() / S;
-  const double bar = niceLength(0.15 * W * mpp);
+  const double bar = niceLength(0.15 * hi.width * mpp);
   const int bar_px = static_cast<int>(std::lround(bar / mpp));
-  const int by = H - pad - textHeight(ts) - 4 * ts;
+  const int by = hi.height - pad - textHeight(ts) - 4 * ts;
   hi.fillRect(pad, by, pad + bar_px, by + 2 * ts, colors::kText);
   hi.fillRect(pad, by - 3 * ts, pad + ts, by + 2 * ts, colors::kText);
   hi.fillRect(pad + bar_px - ts, by - 3 * ts, pad + bar_px, by + 2 * ts, colors::kText);
   drawText(hi, pad, by + 4 * ts, lengthText(bar), ts, colors::kText, true);
+}
+
+}  // namespace
+
+// A frame is drawn at S times its size (S = samples, 1 for an id image) and filtered down (downsample):
+// the GL state, the opaque parts, the truth's lines and the transparent parts (back to front), then the
+// overlays in pixels, so that they are filtered with the rest.
+Image Renderer::render(const FrameGeometry& frame, const Camera& cam, const ViewOptions& o) {
+  if (o.width < 16 || o.height < 16 || o.width > 8192 || o.height > 8192)
+    throw RenderError("image size must be between 16 and 8192 pixels");
+  const int S = o.id_image ? 1 : std::clamp(o.samples, 1, 4);
+  const int W = o.width * S, H = o.height * S;
+  GLint max_dims[2] = {0, 0};
+  impl_->makeCurrent(W, H);
+  glGetIntegerv(GL_MAX_VIEWPORT_DIMS, max_dims);
+  if (W > max_dims[0] || H > max_dims[1])
+    throw RenderError("the supersampled image (" + std::to_string(W) + "x" + std::to_string(H) +
+                      ") exceeds the GL viewport limit; use fewer --samples");
+  if (!glGetString(GL_RENDERER)) throw RenderError("OSMesa: no GL context (libGL linked as well?)");
+
+  setUpScene(W, H, cam, o.id_image);
+  loadView(cam);
+  glEnableClientState(GL_VERTEX_ARRAY);
+  glEnableClientState(GL_NORMAL_ARRAY);
+  GlBuffers buf;
+  drawOpaque(frame, cam, o.id_image, buf);
+  if (!o.id_image) {
+    drawTruthLines(frame, cam, S);
+    drawTransparent(frame, cam, buf);
+  }
+  glFinish();
+
+  Image hi = readBuffer(impl_->buffer, W, H);
+  if (o.id_image || !o.labels) return downsample(hi, S);
+  const int unit = std::max(1, static_cast<int>(std::lround(o.height / 384.0)));
+  const OverlayUnits units{unit * S, 10 * unit * S};
+  drawTitleAndLabels(hi, frame, cam, S, units);
+  drawLegend(hi, frame, units);
+  drawScaleBar(hi, cam, S, units);
   return downsample(hi, S);
 }
 
