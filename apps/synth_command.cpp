@@ -112,7 +112,7 @@ Command addSynthCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "synth",
       "Write a synthetic ground truth for an estimation study: the forward model of every step of\n"
-      "SCENE with the true values given by --true (OUTDIR/truth/result.json, as simulate writes it),\n"
+      "SCENE with the true values given by --true (OUTDIR/truth/result.json, in the format simulate writes),\n"
       "and the matching estimation scene OUTDIR/estimate.yaml whose steps carry the true tip plus\n"
       "Gaussian noise of --tip-noise per axis, and its measured tensions with the Gaussian noise of\n"
       "--tension-noise (then also the block's tension_sigma). The estimation block (priors, free loads) is the\n"
