@@ -110,6 +110,151 @@ void checkSharedGuides(const std::vector<CableRoute>& cables) {
     }
 }
 
+/// The portions of a robot, laid out section by section from s = 0 (MODEL.md §2): a tube section is one
+/// plain portion; a notched section is its offset, then per notch an uncut link and a cut portion, then
+/// the rest of its length; a generic section is one portion of the given stiffnesses.
+struct PortionLayout {
+  std::vector<Portion> portions;
+  std::vector<std::pair<double, double>> notch_edges;    ///< (s_begin, s_end) of each cut portion
+  std::vector<std::pair<double, double>> section_spans;  ///< (s_begin, s_end) of each section
+  double s = 0.0;                                        ///< where the next portion begins
+  TableCache cache;
+
+  void add(Portion::Kind kind, double len, const SectionProperties& g, const SectionLaw& law, int section, int notch,
+           const Vec3& rest_curvature) {
+    if (len <= 0.0) return;
+    Portion p;
+    p.kind = kind;
+    p.section = section;
+    p.notch = notch;
+    p.s0 = s;
+    p.length = len;
+    p.geometry = g;
+    p.law = law;
+    p.law.rest_curvature = rest_curvature;
+    portions.push_back(p);
+    s += len;
+  }
+
+  void section(const SectionDescription& sd, const MaterialDescription& mat, int i) {
+    const double start = s;
+    if (sd.kind == SectionDescription::Kind::Generic) {
+      generic(sd, i);
+    } else {
+      tube(sd, mat, i);
+    }
+    section_spans.emplace_back(start, s);
+  }
+
+  void generic(const SectionDescription& sd, int i) {
+    if (!(sd.length > 0.0)) throw sectionError(sd, i, "length must be > 0");
+    for (double k : {sd.EI_x, sd.EI_y, sd.GJ, sd.EA, sd.GA})
+      if (!(k > 0.0)) throw sectionError(sd, i, "generic stiffnesses EI_x, EI_y, GJ, EA, GA must be > 0");
+    SectionProperties g;
+    g.outer_radius = g.y_extent = sd.generic_outer_radius;
+    g.x_min = -sd.generic_outer_radius;
+    g.x_max = sd.generic_outer_radius;
+    SectionLaw law;
+    law.shear_extension_compliance = Vec3(inverseOrZero(sd.GA), inverseOrZero(sd.GA), inverseOrZero(sd.EA));
+    law.bending_stiffness = Vec3(sd.EI_x, sd.EI_y, sd.GJ);
+    add(Portion::Kind::Generic, sd.length, g, law, i, -1, sd.rest_curvature);
+  }
+
+  /// A tube or notched section of material `mat`.
+  void tube(const SectionDescription& sd, const MaterialDescription& mat, int i) {
+    validateTubeSizes(sd, i);
+    if (!(youngsModulus(mat) > 0.0)) throw sectionError(sd, i, "material needs a Young's modulus > 0");
+    const double ro = sd.outer_diameter / 2, ri = sd.inner_diameter / 2;
+    const SectionProperties tube = tubeSection(ro, ri);
+    SectionLaw tube_law = elasticLaw(tube, mat, sd.inextensible);
+    attachBendingTable(tube_law, tube, tube, mat, sd, i, cache);
+    if (sd.kind == SectionDescription::Kind::Tube) {
+      if (!(sd.length > 0.0)) throw sectionError(sd, i, "length must be > 0");
+      add(Portion::Kind::Plain, sd.length, tube, tube_law, i, -1, sd.rest_curvature);
+      return;
+    }
+    validateNotches(sd, i);
+    const double needed = sd.notch_offset + sd.notch_count * (sd.notch_height + sd.notch_spacing);
+    const SectionProperties cut = notchedSection(ro, ri, sd.notch_depth);
+    SectionLaw cut_law = elasticLaw(cut, mat, sd.inextensible);
+    attachBendingTable(cut_law, cut, tube, mat, sd, i, cache);
+    const Vec3& k0 = sd.rest_curvature;
+    add(Portion::Kind::Plain, sd.notch_offset, tube, tube_law, i, -1, k0);
+    // Portion III of a notch and portion I of the next have the same uncut section: they form one
+    // uncut link of length c between two cuts (c/2 before the first cut and after the last).
+    for (int k = 0; k < sd.notch_count; ++k) {
+      add(Portion::Kind::NotchUncut, k == 0 ? sd.notch_spacing / 2 : sd.notch_spacing, tube, tube_law, i, k, k0);
+      const double cut_begin = s;
+      add(Portion::Kind::NotchCut, sd.notch_height, cut, cut_law, i, k, k0);
+      notch_edges.emplace_back(cut_begin, s);
+    }
+    add(Portion::Kind::NotchUncut, sd.notch_spacing / 2, tube, tube_law, i, sd.notch_count - 1, k0);
+    add(Portion::Kind::Plain, std::max(0.0, sd.length - needed), tube, tube_law, i, -1, k0);
+  }
+
+  static void validateNotches(const SectionDescription& sd, int i) {
+    if (sd.notch_count < 1) throw sectionError(sd, i, "notch count must be >= 1");
+    if (!(sd.notch_depth > 0.0) || sd.notch_depth >= sd.outer_diameter)
+      throw sectionError(sd, i, "notch depth must be > 0 and less than the outer diameter");
+    if (!(sd.notch_height > 0.0)) throw sectionError(sd, i, "notch height must be > 0");
+    if (!(sd.notch_spacing >= 0.0)) throw sectionError(sd, i, "notch spacing must be >= 0");
+    if (!(sd.notch_offset >= 0.0)) throw sectionError(sd, i, "notch offset must be >= 0");
+    const double needed = sd.notch_offset + sd.notch_count * (sd.notch_height + sd.notch_spacing);
+    if (sd.length > 0.0 && sd.length < needed - 1e-12)
+      throw sectionError(sd, i, "length is shorter than offset + count * (height + spacing)");
+  }
+};
+
+/// The guides of cable `c` (MODEL.md §5) over the laid-out sections, with the continuous spans they open:
+/// notch edges on notched sections (`notch_edges`), spacer disks every guide_spacing, or one continuous
+/// span per section, up to the anchor.
+CableRoute cableRoute(const CableDescription& cd, int c, const RobotDescription& d, const PortionLayout& layout) {
+  const std::string cname = cd.name.empty() ? "#" + std::to_string(c) : "'" + cd.name + "'";
+  CableRoute route;
+  route.description = cd;
+  route.offset = Vec3(cd.offset.x(), cd.offset.y(), 0.0);
+  route.anchor_s = cd.anchor_s ? *cd.anchor_s : layout.s;
+  if (!(route.anchor_s > 0.0) || route.anchor_s > layout.s + 1e-12)
+    throw std::invalid_argument("cable " + cname + ": anchor must lie in (0, L]");
+  if (cd.friction < 0.0 || !std::isfinite(cd.friction)) throw std::invalid_argument("cable " + cname + ": friction must be >= 0");
+  if (cd.routing == CableRouting::GuideSpacing && !(cd.guide_spacing > 0.0))
+    throw std::invalid_argument("cable " + cname + ": routing guide_spacing needs guide_spacing > 0");
+  std::vector<std::pair<double, bool>> guides = {{0.0, false}};
+  auto addGuide = [&](double sg, bool opens) {
+    if (sg >= route.anchor_s - 1e-12) return;
+    if (std::abs(sg - guides.back().first) < 1e-12) {
+      guides.back().second = guides.back().second || opens;
+      return;
+    }
+    guides.emplace_back(sg, opens);
+  };
+  for (int i = 0; i < static_cast<int>(d.sections.size()); ++i) {
+    const auto [a, b] = layout.section_spans[i];
+    const bool notched = d.sections[i].kind == SectionDescription::Kind::Notched;
+    const bool spaced = cd.routing == CableRouting::GuideSpacing ||
+                        (cd.routing == CableRouting::NotchEdges && !notched && cd.guide_spacing > 0.0);
+    if (cd.routing == CableRouting::Continuous || (cd.routing == CableRouting::NotchEdges && !notched && !spaced)) {
+      addGuide(a, true);
+      addGuide(b, false);
+    } else if (spaced) {
+      const int n = std::max(1, static_cast<int>(std::round((b - a) / cd.guide_spacing)));
+      for (int k = 0; k <= n; ++k) addGuide(a + (b - a) * k / n, false);
+    } else {  // notch edges of this section
+      addGuide(a, false);
+      for (const auto& [e0, e1] : layout.notch_edges)
+        if (e0 >= a - 1e-12 && e1 <= b + 1e-12) {
+          addGuide(e0, false);
+          addGuide(e1, false);
+        }
+    }
+  }
+  for (const auto& [sg, opens] : guides) {
+    route.guides.push_back(sg);
+    route.opens_continuous.push_back(opens);
+  }
+  return route;
+}
+
 }  // namespace
 
 const char* toString(Portion::Kind kind) {
@@ -126,131 +271,20 @@ Robot Robot::build(const RobotDescription& d) {
   Robot robot;
   robot.description_ = d;
   if (d.sections.empty()) throw std::invalid_argument("robot: at least one section is needed");
-  TableCache cache;
-  std::vector<std::pair<double, double>> notch_edges;  // (s_begin, s_end) of each cut portion
-  std::vector<std::pair<double, double>> section_spans;
-  double s = 0.0;
+  PortionLayout layout;
   for (int i = 0; i < static_cast<int>(d.sections.size()); ++i) {
     const SectionDescription& sd = d.sections[i];
-    const MaterialDescription& mat = sd.material ? *sd.material : d.material;
-    const double start = s;
-    auto add = [&](Portion::Kind kind, double len, const SectionProperties& g, const SectionLaw& law, int notch) {
-      if (len <= 0.0) return;
-      Portion p;
-      p.kind = kind;
-      p.section = i;
-      p.notch = notch;
-      p.s0 = s;
-      p.length = len;
-      p.geometry = g;
-      p.law = law;
-      p.law.rest_curvature = sd.rest_curvature;
-      robot.portions_.push_back(p);
-      s += len;
-    };
-    if (sd.kind == SectionDescription::Kind::Generic) {
-      if (!(sd.length > 0.0)) throw sectionError(sd, i, "length must be > 0");
-      for (double k : {sd.EI_x, sd.EI_y, sd.GJ, sd.EA, sd.GA})
-        if (!(k > 0.0)) throw sectionError(sd, i, "generic stiffnesses EI_x, EI_y, GJ, EA, GA must be > 0");
-      SectionProperties g;
-      g.outer_radius = g.y_extent = sd.generic_outer_radius;
-      g.x_min = -sd.generic_outer_radius;
-      g.x_max = sd.generic_outer_radius;
-      SectionLaw law;
-      law.shear_extension_compliance = Vec3(inverseOrZero(sd.GA), inverseOrZero(sd.GA), inverseOrZero(sd.EA));
-      law.bending_stiffness = Vec3(sd.EI_x, sd.EI_y, sd.GJ);
-      add(Portion::Kind::Generic, sd.length, g, law, -1);
-    } else {
-      validateTubeSizes(sd, i);
-      if (!(youngsModulus(mat) > 0.0)) throw sectionError(sd, i, "material needs a Young's modulus > 0");
-      const double ro = sd.outer_diameter / 2, ri = sd.inner_diameter / 2;
-      const SectionProperties tube = tubeSection(ro, ri);
-      SectionLaw tube_law = elasticLaw(tube, mat, sd.inextensible);
-      attachBendingTable(tube_law, tube, tube, mat, sd, i, cache);
-      if (sd.kind == SectionDescription::Kind::Tube) {
-        if (!(sd.length > 0.0)) throw sectionError(sd, i, "length must be > 0");
-        add(Portion::Kind::Plain, sd.length, tube, tube_law, -1);
-      } else {
-        if (sd.notch_count < 1) throw sectionError(sd, i, "notch count must be >= 1");
-        if (!(sd.notch_depth > 0.0) || sd.notch_depth >= sd.outer_diameter)
-          throw sectionError(sd, i, "notch depth must be > 0 and less than the outer diameter");
-        if (!(sd.notch_height > 0.0)) throw sectionError(sd, i, "notch height must be > 0");
-        if (!(sd.notch_spacing >= 0.0)) throw sectionError(sd, i, "notch spacing must be >= 0");
-        if (!(sd.notch_offset >= 0.0)) throw sectionError(sd, i, "notch offset must be >= 0");
-        const double needed = sd.notch_offset + sd.notch_count * (sd.notch_height + sd.notch_spacing);
-        if (sd.length > 0.0 && sd.length < needed - 1e-12)
-          throw sectionError(sd, i, "length is shorter than offset + count * (height + spacing)");
-        const SectionProperties cut = notchedSection(ro, ri, sd.notch_depth);
-        SectionLaw cut_law = elasticLaw(cut, mat, sd.inextensible);
-        attachBendingTable(cut_law, cut, tube, mat, sd, i, cache);
-        add(Portion::Kind::Plain, sd.notch_offset, tube, tube_law, -1);
-        // Portion III of a notch and portion I of the next have the same uncut section: they form one
-        // uncut link of length c between two cuts (c/2 before the first cut and after the last).
-        for (int k = 0; k < sd.notch_count; ++k) {
-          add(Portion::Kind::NotchUncut, k == 0 ? sd.notch_spacing / 2 : sd.notch_spacing, tube, tube_law, k);
-          const double cut_begin = s;
-          add(Portion::Kind::NotchCut, sd.notch_height, cut, cut_law, k);
-          notch_edges.emplace_back(cut_begin, s);
-        }
-        add(Portion::Kind::NotchUncut, sd.notch_spacing / 2, tube, tube_law, sd.notch_count - 1);
-        add(Portion::Kind::Plain, std::max(0.0, sd.length - needed), tube, tube_law, -1);
-      }
-    }
-    section_spans.emplace_back(start, s);
+    layout.section(sd, sd.material ? *sd.material : d.material, i);
   }
-  robot.length_ = s;
+  robot.portions_ = layout.portions;
+  robot.length_ = layout.s;
+  // The reference stiffness of the scaled residuals: the length-weighted harmonic mean of EI_y (the
+  // portions in series).
   double compliance = 0.0;
   for (const Portion& p : robot.portions_) compliance += p.length / p.law.bending_stiffness.y();
   robot.reference_EI_ = robot.length_ / compliance;
 
-  for (int c = 0; c < static_cast<int>(d.cables.size()); ++c) {
-    const CableDescription& cd = d.cables[c];
-    const std::string cname = cd.name.empty() ? "#" + std::to_string(c) : "'" + cd.name + "'";
-    CableRoute route;
-    route.description = cd;
-    route.offset = Vec3(cd.offset.x(), cd.offset.y(), 0.0);
-    route.anchor_s = cd.anchor_s ? *cd.anchor_s : robot.length_;
-    if (!(route.anchor_s > 0.0) || route.anchor_s > robot.length_ + 1e-12)
-      throw std::invalid_argument("cable " + cname + ": anchor must lie in (0, L]");
-    if (cd.friction < 0.0 || !std::isfinite(cd.friction)) throw std::invalid_argument("cable " + cname + ": friction must be >= 0");
-    if (cd.routing == CableRouting::GuideSpacing && !(cd.guide_spacing > 0.0))
-      throw std::invalid_argument("cable " + cname + ": routing guide_spacing needs guide_spacing > 0");
-    // Guides and continuous spans, section by section.
-    std::vector<std::pair<double, bool>> guides = {{0.0, false}};
-    auto addGuide = [&](double sg, bool opens) {
-      if (sg >= route.anchor_s - 1e-12) return;
-      if (std::abs(sg - guides.back().first) < 1e-12) {
-        guides.back().second = guides.back().second || opens;
-        return;
-      }
-      guides.emplace_back(sg, opens);
-    };
-    for (int i = 0; i < static_cast<int>(d.sections.size()); ++i) {
-      const auto [a, b] = section_spans[i];
-      const bool notched = d.sections[i].kind == SectionDescription::Kind::Notched;
-      const bool spaced = cd.routing == CableRouting::GuideSpacing ||
-                          (cd.routing == CableRouting::NotchEdges && !notched && cd.guide_spacing > 0.0);
-      if (cd.routing == CableRouting::Continuous || (cd.routing == CableRouting::NotchEdges && !notched && !spaced)) {
-        addGuide(a, true);
-        addGuide(b, false);
-      } else if (spaced) {
-        const int n = std::max(1, static_cast<int>(std::round((b - a) / cd.guide_spacing)));
-        for (int k = 0; k <= n; ++k) addGuide(a + (b - a) * k / n, false);
-      } else {  // notch edges of this section
-        addGuide(a, false);
-        for (const auto& [e0, e1] : notch_edges)
-          if (e0 >= a - 1e-12 && e1 <= b + 1e-12) {
-            addGuide(e0, false);
-            addGuide(e1, false);
-          }
-      }
-    }
-    for (const auto& [sg, opens] : guides) {
-      route.guides.push_back(sg);
-      route.opens_continuous.push_back(opens);
-    }
-    robot.cables_.push_back(route);
-  }
+  for (int c = 0; c < static_cast<int>(d.cables.size()); ++c) robot.cables_.push_back(cableRoute(d.cables[c], c, d, layout));
   checkSharedGuides(robot.cables_);
   int discrete = 0;
   for (const CableRoute& c : robot.cables_)
