@@ -58,14 +58,7 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   out.tip_direction_sigma = m.tip_direction_sigma;
   const UncertainParameters params(setup_, friction_, stiffness_, m, index);
   const int P = params.size();
-  std::vector<double> theta = params.initial();
-  // Warm start along the sequence: the quantities of the step before (not the tensions: measured anew).
-  for (int k = 0; k < P; ++k) {
-    const auto& e = params.entries()[k];
-    if (e.kind == Kind::Tension) continue;
-    for (const EstimatedQuantity& q : last_)
-      if (q.name == e.name) theta[k] = std::clamp(q.value, e.lower, e.upper);
-  }
+  std::vector<double> theta = initialGuess(params);
   predict(m, params, theta);
   // The model at the initial guess (contact-free shape, candidate regions, contact solve), and its
   // sensitivity when the contact solve differentiated it on the way (Ceres asks for it first). Ceres needs
@@ -83,75 +76,23 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
     out.solution = std::move(start);
     return out;
   }
-
-  ceres::Solver::Summary summary;
-  std::unique_ptr<ceres::Problem> problem;
-  TipMeasurementCost* tip = nullptr;
-  ContactSet contacts;
-  Solution final_solution;
-  // At most two rounds: a second one when the candidate nodes at the estimate differ from those at the start.
-  for (int round = 0; round < 2; ++round) {
-    contacts = initial_.contactSet();
-    problem = stepProblem(params, m, contacts, theta, round == 0 ? start : final_solution,
-                          round == 0 ? start_sensitivity : Sensitivity{}, &tip);
-    ceres::Solver::Options options = solverOptions(setup_.max_iterations);
-    std::vector<const ceres::CostFunction*> costs;
-    std::vector<ceres::ResidualBlockId> blocks;
-    problem->GetResidualBlocks(&blocks);
-    for (ceres::ResidualBlockId b : blocks) costs.push_back(problem->GetCostFunctionForResidualBlock(b));
-    PredictedChiSquareConvergence predicted(std::move(costs), theta.data(), P);
-    options.update_state_every_iteration = true;
-    options.callbacks.push_back(&predicted);
-    ceres::Solve(options, problem.get(), &summary);
-    out.iterations += static_cast<int>(summary.iterations.size()) - 1;
-    out.forward_solves += tip->forwardSolves();
-    // The reported model at the estimate, with the candidate nodes it selects itself: the trial solve's
-    // equilibrium there, which is that model when the nodes are the same (given regions), or the start of
-    // its solve. A start that ended to first order (the estimate stayed at the initial guess) has no shape:
-    // accept() solves it anew from its state.
-    const LoadCase at_estimate = params.apply(theta.data());
-    if (const Solution* eq = tip->equilibrium(theta.data()))
-      final_solution = initial_.accept(*eq, tip->warmStart(), at_estimate, contacts);
-    else
-      final_solution = initial_.step(at_estimate);
-    if (!final_solution.converged() || initial_.contactSet().sameNodes(contacts)) break;
-  }
+  StepProblem sp;
+  solveStep(params, m, theta, start, start_sensitivity, sp, out);
   out.loads = params.apply(theta.data());
-  out.solution = final_solution;
-  if (!final_solution.converged()) {
+  out.solution = sp.solution;
+  if (!sp.solution.converged()) {
     out.status = EstimateStatus::Failed;
-    out.message = std::string("the model fails at the estimate: ") + final_solution.message;
+    out.message = std::string("the model fails at the estimate: ") + sp.solution.message;
     return out;
   }
   // The covariance problem uses the final candidate nodes.
-  if (!initial_.contactSet().sameNodes(contacts)) {
-    contacts = initial_.contactSet();
-    problem = stepProblem(params, m, contacts, theta, final_solution, Sensitivity{}, &tip);
+  if (!initial_.contactSet().sameNodes(sp.contacts)) {
+    sp.contacts = initial_.contactSet();
+    sp.problem = stepProblem(params, m, sp.contacts, theta, sp.solution, Sensitivity{}, &sp.tip);
   }
-  out.tip_residual = final_solution.tip().position - m.tip;
-  out.tip_direction_residual = tipDirectionResidual(final_solution, m);
-
-  // Observability: the whitened Jacobian at the estimate.
-  const std::vector<int> fixed = undeterminedCoordinates(params, theta);
-  std::vector<int> kept;
-  for (int k = 0; k < P; ++k)
-    if (std::find(fixed.begin(), fixed.end(), k) == fixed.end()) kept.push_back(k);
-  const Eigen::MatrixXd J = denseJacobian(*problem, &out.cost);
-  out.observability = observe(J, kept, 0, tip->num_residuals());  // the tip's block is added first
-  const bool ill_posed = out.observability.rank < out.observability.parameters;
-
-  // Covariance of theta (Gauss-Newton, ceres::Covariance), undetermined coordinates held fixed.
-  Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(P, P);
-  const bool have_cov = !ill_posed && P > 0 && covarianceOf(*problem, theta, fixed, cov);
-  // The contact sensitivities of the report: those the covariance was taken with, when that equilibrium
-  // loads the same candidate nodes as the reported one (the same solution on the same grid, reached from
-  // another start); else they are differentiated anew at the reported one.
-  Sensitivity known;
-  if (P > 0)
-    if (const Solution* eq = tip->equilibrium(theta.data()); eq && sameLoadedNodes(*eq, final_solution))
-      known = tip->sensitivity(theta.data());
-  report(out, params, theta, cov, have_cov, fixed, initial_.contactSet(), initial_.warmStart(), ill_posed,
-         converged(summary) ? std::string() : summary.message, &known);
+  out.tip_residual = sp.solution.tip().position - m.tip;
+  out.tip_direction_residual = tipDirectionResidual(sp.solution, m);
+  const Sensitivity known = uncertainty(params, theta, sp, out);
   remember(m, params, theta, known);
   if (out.status == EstimateStatus::Converged && setup_.carry_posterior) carryPosterior(out);
   // The next step starts from this one's quantities, unless they contradict its measurements.
@@ -161,6 +102,83 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   return out;
 }
 
+// Warm start along the sequence: the quantities of the step before (not the tensions: measured anew),
+// else the initial values of `params` (their priors' means and the measured tensions).
+std::vector<double> Estimator::initialGuess(const UncertainParameters& params) const {
+  std::vector<double> theta = params.initial();
+  for (int k = 0; k < params.size(); ++k) {
+    const auto& e = params.entries()[k];
+    if (e.kind == Kind::Tension) continue;
+    for (const EstimatedQuantity& q : last_)
+      if (q.name == e.name) theta[k] = std::clamp(q.value, e.lower, e.upper);
+  }
+  return theta;
+}
+
+// The step's problem solved from theta (the model there is `start`), into `sp`: the estimate in theta, the
+// model at it with the candidate nodes it selects itself. At most two rounds: a second one when the
+// candidate nodes at the estimate differ from those at the start.
+void Estimator::solveStep(const UncertainParameters& params, const StepMeasurement& m, std::vector<double>& theta,
+                          const Solution& start, const Sensitivity& start_sensitivity, StepProblem& sp,
+                          StepEstimate& out) {
+  const int P = params.size();
+  ceres::Solver::Summary summary;
+  for (int round = 0; round < 2; ++round) {
+    sp.contacts = initial_.contactSet();
+    sp.problem = stepProblem(params, m, sp.contacts, theta, round == 0 ? start : sp.solution,
+                             round == 0 ? start_sensitivity : Sensitivity{}, &sp.tip);
+    ceres::Solver::Options options = solverOptions(setup_.max_iterations);
+    std::vector<const ceres::CostFunction*> costs;
+    std::vector<ceres::ResidualBlockId> blocks;
+    sp.problem->GetResidualBlocks(&blocks);
+    for (ceres::ResidualBlockId b : blocks) costs.push_back(sp.problem->GetCostFunctionForResidualBlock(b));
+    PredictedChiSquareConvergence predicted(std::move(costs), theta.data(), P);
+    options.update_state_every_iteration = true;
+    options.callbacks.push_back(&predicted);
+    ceres::Solve(options, sp.problem.get(), &summary);
+    out.iterations += static_cast<int>(summary.iterations.size()) - 1;
+    out.forward_solves += sp.tip->forwardSolves();
+    // The reported model at the estimate, with the candidate nodes it selects itself: the trial solve's
+    // equilibrium there, which is that model when the nodes are the same (given regions), or the start of
+    // its solve. A start that ended to first order (the estimate stayed at the initial guess) has no shape:
+    // accept() solves it anew from its state.
+    const LoadCase at_estimate = params.apply(theta.data());
+    if (const Solution* eq = sp.tip->equilibrium(theta.data()))
+      sp.solution = initial_.accept(*eq, sp.tip->warmStart(), at_estimate, sp.contacts);
+    else
+      sp.solution = initial_.step(at_estimate);
+    if (!sp.solution.converged() || initial_.contactSet().sameNodes(sp.contacts)) break;
+  }
+  sp.not_converged = converged(summary) ? std::string() : summary.message;
+}
+
+// The uncertainty of a converged step (MODEL.md §8) and its report: the observability of the whitened
+// Jacobian at the estimate, the Gauss-Newton covariance of theta (ceres::Covariance) with the undetermined
+// coordinates held fixed, and through it the sigmas of the contacts. Returns the contact sensitivities
+// the report used when they were the covariance's (else not ok).
+Sensitivity Estimator::uncertainty(const UncertainParameters& params, std::vector<double>& theta,
+                                   StepProblem& sp, StepEstimate& out) {
+  const int P = params.size();
+  const std::vector<int> fixed = undeterminedCoordinates(params, theta);
+  std::vector<int> kept;
+  for (int k = 0; k < P; ++k)
+    if (std::find(fixed.begin(), fixed.end(), k) == fixed.end()) kept.push_back(k);
+  const Eigen::MatrixXd J = denseJacobian(*sp.problem, &out.cost);
+  out.observability = observe(J, kept, 0, sp.tip->num_residuals());  // the tip's block is added first
+  const bool ill_posed = out.observability.rank < out.observability.parameters;
+  Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(P, P);
+  const bool have_cov = !ill_posed && P > 0 && covarianceOf(*sp.problem, theta, fixed, cov);
+  // The contact sensitivities of the report: those the covariance was taken with, when that equilibrium
+  // loads the same candidate nodes as the reported one (the same solution on the same grid, reached from
+  // another start); else they are differentiated anew at the reported one.
+  Sensitivity known;
+  if (P > 0)
+    if (const Solution* eq = sp.tip->equilibrium(theta.data()); eq && sameLoadedNodes(*eq, sp.solution))
+      known = sp.tip->sensitivity(theta.data());
+  report(out, params, theta, cov, have_cov, fixed, initial_.contactSet(), initial_.warmStart(), ill_posed,
+         sp.not_converged, &known);
+  return known;
+}
 
 void Estimator::remember(const StepMeasurement& m, const UncertainParameters& params, const std::vector<double>& theta,
                          const Sensitivity& sensitivity) {
@@ -223,33 +241,43 @@ void Estimator::carryPosterior(const StepEstimate& out) {
   }
 }
 
-// What a step reports at its estimate theta with covariance `cov` (MODEL.md §8): the estimated quantities,
-// the free loads and the contacts with their 1-sigma (linear propagation through the exact sensitivities of
-// the contact forces), and the status.
-void Estimator::report(StepEstimate& out, const UncertainParameters& params, const std::vector<double>& theta,
-                       const Eigen::MatrixXd& cov, bool have_cov, const std::vector<int>& fixed,
-                       const ContactSet& set, const WarmStart& warm, bool ill_posed,
-                       const std::string& not_converged, const Sensitivity* known) const {
-  const int P = params.size();
-  auto sigmaOf = [&](const Eigen::RowVectorXd& g) -> std::optional<double> {
+namespace {
+
+/// The 1-sigma of a linear function g theta of the estimate, from its covariance (none without one).
+struct LinearPropagation {
+  const Eigen::MatrixXd& cov;
+  bool have_cov;
+  std::optional<double> operator()(const Eigen::RowVectorXd& g) const {
     if (!have_cov) return std::nullopt;
     return std::sqrt(std::max(0.0, (g * cov * g.transpose())(0, 0)));
-  };
+  }
+};
 
-  // Estimated quantities.
+bool isFixed(const std::vector<int>& fixed, int k) { return std::find(fixed.begin(), fixed.end(), k) != fixed.end(); }
+
+/// The estimated quantities with their sigma (none for an undetermined one, held fixed) and priors.
+void reportQuantities(StepEstimate& out, const UncertainParameters& params, const std::vector<double>& theta,
+                      const std::vector<int>& fixed, const LinearPropagation& sigmaOf) {
+  const int P = params.size();
   for (int k = 0; k < P; ++k) {
     const auto& e = params.entries()[k];
     EstimatedQuantity q;
     q.name = e.name;
     q.value = theta[k];
-    if (std::find(fixed.begin(), fixed.end(), k) == fixed.end()) q.sigma = sigmaOf(Eigen::RowVectorXd::Unit(P, k));
+    if (!isFixed(fixed, k)) q.sigma = sigmaOf(Eigen::RowVectorXd::Unit(P, k));
     if (e.prior) {
       q.prior = e.prior->mean;
       q.prior_sigma = e.prior->sigma;
     }
     out.quantities.push_back(q);
   }
-  // Free loads: force, magnitude and location with their sigmas.
+}
+
+/// The free loads: force, magnitude and location with their sigmas (the magnitude's through the unit
+/// direction of a load whose force components are estimated).
+void reportFreeLoads(StepEstimate& out, const UncertainParameters& params, const std::vector<int>& fixed,
+                     const LinearPropagation& sigmaOf) {
+  const int P = params.size();
   for (int j = 0; j < static_cast<int>(params.freeLoads().size()); ++j) {
     FreeLoadEstimate f;
     f.id = params.freeLoads()[j]->id;
@@ -264,66 +292,91 @@ void Estimator::report(StepEstimate& out, const UncertainParameters& params, con
         g[k] = pl.force[axis] / f.magnitude;
     f.magnitude_sigma = sigmaOf(g);
     if (const int k = params.find(Kind::LoadLocation, j); k >= 0) {
-      if (std::find(fixed.begin(), fixed.end(), k) == fixed.end()) f.location_sigma = sigmaOf(Eigen::RowVectorXd::Unit(P, k));
+      if (!isFixed(fixed, k)) f.location_sigma = sigmaOf(Eigen::RowVectorXd::Unit(P, k));
     } else {
       f.location_sigma = 0.0;  // a known location
     }
     out.free_loads.push_back(f);
   }
-  // Contacts: the covariance through the exact sensitivities d lambda / d theta.
-  out.contact_uncertainty.assign(out.solution.contacts.size(), {});
-  const Sensitivity sens = known && known->ok ? *known
-                           : P > 0             ? solver_.sensitivity(out.loads, warm, &set, params.seeds(), P)
-                                               : Sensitivity{};
-  if (have_cov && sens.ok) {
-    for (std::size_t w = 0; w < out.solution.contacts.size(); ++w) {
-      const WallContact& c = out.solution.contacts[w];
-      ContactUncertainty& u = out.contact_uncertainty[w];
-      if (c.active_nodes == 0 || c.magnitude <= 0.0) {
-        u.magnitude_sigma = 0.0;  // no contact; a one-sided quantity at its bound
-        continue;
-      }
-      const Vec3 dir = c.force / c.magnitude;
-      Eigen::RowVectorXd g_mag = Eigen::RowVectorXd::Zero(P), g_loc = Eigen::RowVectorXd::Zero(P);
-      double total = 0.0, spacing = robot_.length();
-      double prev_s = -1.0;
-      for (std::size_t i = 0; i < set.nodes().size(); ++i) {
-        const ContactNode& node = set.nodes()[i];
-        if (node.wall != static_cast<int>(w) || i >= out.solution.contact_force.size()) continue;
-        if (prev_s >= 0.0) spacing = std::min(spacing, node.s - prev_s);
-        prev_s = node.s;
-        const double lambda = out.solution.contact_force[i];
-        if (!(lambda > 0.0)) continue;
-        Vec3 p = Vec3::Zero();
-        for (const RodNode& rn : out.solution.nodes)
-          if (std::abs(rn.s - node.s) < 1e-12) p = rn.position;
-        const Vec3 n = set.walls()[node.wall]->query(p).normal;
-        g_mag += dir.dot(n) * sens.contact_force.row(static_cast<Eigen::Index>(i));
-        g_loc += (node.s - c.location) * sens.contact_force.row(static_cast<Eigen::Index>(i));
-        total += lambda;
-      }
-      u.magnitude_sigma = sigmaOf(g_mag);
-      if (total > 0.0) {
-        const std::optional<double> s = sigmaOf(g_loc / total);
-        if (s) u.location_sigma = std::sqrt(*s * *s + spacing * spacing / 12.0);
-      }
-    }
-  }
+}
 
-  // Status.
-  const double residual_sigmas = out.tip_residual.norm() / out.tip_sigma;
-  // The quantities of a measured or prior value (tension, friction, stiffness scale) farther from it than
-  // the bound, in its prior sigma, farthest first. Free loads' magnitude priors are the regularisation of
-  // MODEL.md §8, not a belief.
+/// The 1-sigma of wall w's magnitude and location (MODEL.md §8): the covariance through the exact
+/// sensitivities d lambda / d theta of its loaded nodes, the magnitude along the resultant's direction,
+/// the location as the force-weighted mean s, with the node spacing's own uniform error (h^2 / 12) added.
+ContactUncertainty wallUncertainty(const StepEstimate& out, std::size_t w, const ContactSet& set,
+                                   const Sensitivity& sens, const LinearPropagation& sigmaOf, double L, int P) {
+  const WallContact& c = out.solution.contacts[w];
+  ContactUncertainty u;
+  if (c.active_nodes == 0 || c.magnitude <= 0.0) {
+    u.magnitude_sigma = 0.0;  // no contact; a one-sided quantity at its bound
+    return u;
+  }
+  const Vec3 dir = c.force / c.magnitude;
+  Eigen::RowVectorXd g_mag = Eigen::RowVectorXd::Zero(P), g_loc = Eigen::RowVectorXd::Zero(P);
+  double total = 0.0, spacing = L;
+  double prev_s = -1.0;
+  for (std::size_t i = 0; i < set.nodes().size(); ++i) {
+    const ContactNode& node = set.nodes()[i];
+    if (node.wall != static_cast<int>(w) || i >= out.solution.contact_force.size()) continue;
+    if (prev_s >= 0.0) spacing = std::min(spacing, node.s - prev_s);
+    prev_s = node.s;
+    const double lambda = out.solution.contact_force[i];
+    if (!(lambda > 0.0)) continue;
+    Vec3 p = Vec3::Zero();
+    for (const RodNode& rn : out.solution.nodes)
+      if (std::abs(rn.s - node.s) < 1e-12) p = rn.position;
+    const Vec3 n = set.walls()[node.wall]->query(p).normal;
+    g_mag += dir.dot(n) * sens.contact_force.row(static_cast<Eigen::Index>(i));
+    g_loc += (node.s - c.location) * sens.contact_force.row(static_cast<Eigen::Index>(i));
+    total += lambda;
+  }
+  u.magnitude_sigma = sigmaOf(g_mag);
+  if (total > 0.0) {
+    const std::optional<double> s = sigmaOf(g_loc / total);
+    if (s) u.location_sigma = std::sqrt(*s * *s + spacing * spacing / 12.0);
+  }
+  return u;
+}
+
+/// The quantities of a measured or prior value (tension, friction, stiffness scale) farther from it than
+/// `bound` prior sigmas, farthest first, as (z, index). Free loads' magnitude priors are the
+/// regularisation of MODEL.md §8, not a belief.
+std::vector<std::pair<double, int>> priorConflicts(const UncertainParameters& params, const std::vector<double>& theta,
+                                                   double bound) {
   std::vector<std::pair<double, int>> conflicts;
-  for (int k = 0; k < P; ++k) {
+  for (int k = 0; k < params.size(); ++k) {
     const auto& e = params.entries()[k];
     if (!e.prior || !(e.prior->sigma > 0.0)) continue;
     if (e.kind != Kind::Tension && e.kind != Kind::Friction && e.kind != Kind::StiffnessScale) continue;
     const double z = std::abs(theta[k] - e.prior->mean) / e.prior->sigma;
-    if (z > setup_.inconsistent_sigmas) conflicts.emplace_back(z, k);
+    if (z > bound) conflicts.emplace_back(z, k);
   }
   std::sort(conflicts.rbegin(), conflicts.rend());
+  return conflicts;
+}
+
+/// "the tip is reached only with tension[0] = ... (... sigma from its measured ...) and ...: ...".
+std::string conflictMessage(const UncertainParameters& params, const std::vector<double>& theta,
+                            const std::vector<std::pair<double, int>>& conflicts) {
+  std::string message = "the tip is reached only with ";
+  for (std::size_t c = 0; c < conflicts.size(); ++c) {
+    const auto& e = params.entries()[conflicts[c].second];
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "%s%s = %.4g (%.1f sigma from its %s %.4g, sigma %.3g)",
+                  c == 0 ? "" : c + 1 == conflicts.size() ? " and " : ", ", e.name.c_str(),
+                  theta[conflicts[c].second], conflicts[c].first, e.kind == Kind::Tension ? "measured" : "prior",
+                  e.prior->mean, e.prior->sigma);
+    message += buf;
+  }
+  return message + ": the measurements and the priors contradict each other";
+}
+
+/// The step's status and message, in order of precedence: ill-posed, not converged, a tip (or tip
+/// direction) the model cannot reach, quantities that contradict their measurements or priors, converged.
+void reportStatus(StepEstimate& out, const UncertainParameters& params, const std::vector<double>& theta,
+                  bool ill_posed, const std::string& not_converged, double inconsistent_sigmas) {
+  const double residual_sigmas = out.tip_residual.norm() / out.tip_sigma;
+  const std::vector<std::pair<double, int>> conflicts = priorConflicts(params, theta, inconsistent_sigmas);
   if (ill_posed) {  // first: an ill-posed problem need not converge, and that is not the news
     out.status = EstimateStatus::IllPosed;
     out.message = "the tip and the priors determine only " + std::to_string(out.observability.rank) + " of " +
@@ -335,13 +388,13 @@ void Estimator::report(StepEstimate& out, const UncertainParameters& params, con
     std::snprintf(buf, sizeof buf, " (tip residual %.3g mm = %.1f sigma)", out.tip_residual.norm() * 1e3,
                   residual_sigmas);
     out.message = not_converged + buf;
-  } else if (residual_sigmas > setup_.inconsistent_sigmas) {
+  } else if (residual_sigmas > inconsistent_sigmas) {
     out.status = EstimateStatus::Inconsistent;
     char buf[160];
     std::snprintf(buf, sizeof buf, "the model cannot reach the measured tip: residual %.3g mm = %.1f sigma",
                   out.tip_residual.norm() * 1e3, residual_sigmas);
     out.message = buf;
-  } else if (out.tipDirectionResidualSigmas() > setup_.inconsistent_sigmas) {
+  } else if (out.tipDirectionResidualSigmas() > inconsistent_sigmas) {
     out.status = EstimateStatus::Inconsistent;
     char buf[160];
     std::snprintf(buf, sizeof buf, "the model cannot reach the measured tip direction: %.3g deg = %.1f sigma",
@@ -351,20 +404,33 @@ void Estimator::report(StepEstimate& out, const UncertainParameters& params, con
     // The tip is reached, but only by quantities far from their measurements or priors: the measurements
     // contradict each other (a wrong tension reading, a wrong scene), and the estimate is no result.
     out.status = EstimateStatus::Inconsistent;
-    out.message = "the tip is reached only with ";
-    for (std::size_t c = 0; c < conflicts.size(); ++c) {
-      const auto& e = params.entries()[conflicts[c].second];
-      char buf[200];
-      std::snprintf(buf, sizeof buf, "%s%s = %.4g (%.1f sigma from its %s %.4g, sigma %.3g)",
-                    c == 0 ? "" : c + 1 == conflicts.size() ? " and " : ", ", e.name.c_str(),
-                    theta[conflicts[c].second], conflicts[c].first, e.kind == Kind::Tension ? "measured" : "prior",
-                    e.prior->mean, e.prior->sigma);
-      out.message += buf;
-    }
-    out.message += ": the measurements and the priors contradict each other";
+    out.message = conflictMessage(params, theta, conflicts);
   } else {
     out.status = EstimateStatus::Converged;
   }
+}
+
+}  // namespace
+
+// What a step reports at its estimate theta with covariance `cov` (MODEL.md §8): the estimated quantities,
+// the free loads and the contacts with their 1-sigma (linear propagation through the exact sensitivities of
+// the contact forces), and the status.
+void Estimator::report(StepEstimate& out, const UncertainParameters& params, const std::vector<double>& theta,
+                       const Eigen::MatrixXd& cov, bool have_cov, const std::vector<int>& fixed,
+                       const ContactSet& set, const WarmStart& warm, bool ill_posed,
+                       const std::string& not_converged, const Sensitivity* known) const {
+  const int P = params.size();
+  const LinearPropagation sigmaOf{cov, have_cov};
+  reportQuantities(out, params, theta, fixed, sigmaOf);
+  reportFreeLoads(out, params, fixed, sigmaOf);
+  out.contact_uncertainty.assign(out.solution.contacts.size(), {});
+  const Sensitivity sens = known && known->ok ? *known
+                           : P > 0             ? solver_.sensitivity(out.loads, warm, &set, params.seeds(), P)
+                                               : Sensitivity{};
+  if (have_cov && sens.ok)
+    for (std::size_t w = 0; w < out.solution.contacts.size(); ++w)
+      out.contact_uncertainty[w] = wallUncertainty(out, w, set, sens, sigmaOf, robot_.length(), P);
+  reportStatus(out, params, theta, ill_posed, not_converged, setup_.inconsistent_sigmas);
 }
 
 }  // namespace contactrod

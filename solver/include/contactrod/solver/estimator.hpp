@@ -59,6 +59,23 @@ class Estimator {
   const std::vector<JointStart>& jointStarts() const { return joint_starts_; }
 
  private:
+  /// A step's least-squares problem as solved (step()). Not movable: the tip residual points to `contacts`.
+  struct StepProblem {
+    StepProblem() = default;
+    StepProblem(const StepProblem&) = delete;
+    StepProblem& operator=(const StepProblem&) = delete;
+    std::unique_ptr<ceres::Problem> problem;
+    TipMeasurementCost* tip = nullptr;  ///< the tip residual, owned by `problem`
+    ContactSet contacts;                ///< its candidate nodes
+    Solution solution;                  ///< the model at the estimate
+    std::string not_converged;          ///< Ceres' message when it did not converge, else empty
+  };
+  std::vector<double> initialGuess(const UncertainParameters& params) const;
+  void solveStep(const UncertainParameters& params, const StepMeasurement& m, std::vector<double>& theta,
+                 const Solution& start, const Sensitivity& start_sensitivity, StepProblem& sp, StepEstimate& out);
+  /// (theta is the problem's parameter block.)
+  Sensitivity uncertainty(const UncertainParameters& params, std::vector<double>& theta, StepProblem& sp,
+                          StepEstimate& out);
   std::unique_ptr<ceres::Problem> stepProblem(const UncertainParameters& params, const StepMeasurement& m,
                                               const ContactSet& contacts, std::vector<double>& theta,
                                               const Solution& at_theta, const Sensitivity& at_theta_sensitivity,
