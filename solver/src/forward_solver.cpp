@@ -299,20 +299,13 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm, const Contact
     sol.message = att.message;
     return finish();
   };
-  if (std::string why = validate(robot_, lc); !why.empty()) {
+  const bool with_contacts = contacts && !contacts->empty();
+  std::string why = validate(robot_, lc);
+  if (why.empty() && with_contacts) why = infeasibleBase(lc, *contacts);
+  if (!why.empty()) {
     sol.status = SolveStatus::InvalidInput;
     sol.message = why;
     return finish();
-  }
-  const bool with_contacts = contacts && !contacts->empty();
-  if (with_contacts) {
-    // A robot whose base already lies past a wall has no admissible shape.
-    for (const WallConstraint* wall : contacts->walls())
-      if (wall->actsOn(0.0) && wall->gap(lc.base_position, robot_.outerRadiusAt(0.0)) < 0.0) {
-        sol.status = SolveStatus::InvalidInput;
-        sol.message = "the robot base lies past wall '" + wall->id() + "' (infeasible start)";
-        return finish();
-      }
   }
   PassRecord rec;
   WarmStart st = warm;
@@ -329,32 +322,7 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm, const Contact
   }
   std::vector<double> gaps;
   if (with_contacts) {
-    if (st.contact_forces.size() != n_nodes) {
-      st.contact_forces.assign(n_nodes, 0.0);
-      st.contact_jacobian.clear();
-    }
-    // From the contact-free shape, a start inside a wall goes straight to the load continuation below. A
-    // warm start (a sequence) may follow an equilibrium branch that ends at a fold: it may restart past it.
-    using LoadContinuation = SensitivityRequest::LoadContinuation;
-    const LoadContinuation continuation =
-        request && warm_contacts ? request->load_continuation : LoadContinuation::AfterWarmSolve;
-    Attempt att;  // not converged: straight to the load continuation when it is the only one asked for
-    if (continuation != LoadContinuation::Only) {
-      att = newtonContact(lc, *contacts, st, &rec, gaps, !warm_contacts, warm_contacts, request, sensitivity);
-      sol.iterations += att.iterations;
-    }
-    if (!att.converged && continuation != LoadContinuation::None && att.status != SolveStatus::InvalidInput &&
-        att.status != SolveStatus::FrictionLock) {
-      // Too far from the solution (a deep penetration of the contact-free shape, or a warm start from far
-      // away): load continuation with the walls present, from the unloaded straight rod.
-      st = straightStart(lc.scaled(0.0));
-      st.contact_forces.assign(n_nodes, 0.0);
-      st.contact_jacobian.clear();
-      if (sensitivity) *sensitivity = Sensitivity{};
-      att = continueLoads(lc, st, sol, [&](const LoadCase& scaled, WarmStart& trial) {
-        return newtonContact(scaled, *contacts, trial, &rec, gaps);
-      });
-    }
+    const Attempt att = contactEquilibrium(lc, *contacts, warm_contacts, st, rec, gaps, sol, request, sensitivity);
     if (!att.converged) return failWith(att);
     sol.residual = att.residual;
     sol.cable_consistency = att.piece_residual;
@@ -376,8 +344,58 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm, const Contact
     sol.peak_strain = std::move(rec.peak_strain);
     if (with_contacts) fillContacts(*contacts, st, gaps, sol);
   }
-  // Base reaction (derivation in docs/model.md): the fixture balances the external loads (contacts
-  // included) and the cable, which pulls the tube back along the base axis at its entry point.
+  baseReaction(lc, st, sol);
+  warm = st;
+  return finish();
+}
+
+// A robot whose base already lies past a wall has no admissible shape: the message, or empty.
+std::string ForwardSolver::infeasibleBase(const LoadCase& lc, const ContactSet& contacts) const {
+  for (const WallConstraint* wall : contacts.walls())
+    if (wall->actsOn(0.0) && wall->gap(lc.base_position, robot_.outerRadiusAt(0.0)) < 0.0)
+      return "the robot base lies past wall '" + wall->id() + "' (infeasible start)";
+  return {};
+}
+
+// The contact equilibrium from `st`: the warm state of a sequence (`warm_contacts`) or the contact-free
+// shape, by the contact solve (newtonContact), else by load continuation with the walls present.
+ForwardSolver::Attempt ForwardSolver::contactEquilibrium(const LoadCase& lc, const ContactSet& contacts,
+                                                         bool warm_contacts, WarmStart& st, PassRecord& rec,
+                                                         std::vector<double>& gaps, Solution& sol,
+                                                         const SensitivityRequest* request,
+                                                         Sensitivity* sensitivity) const {
+  const std::size_t n_nodes = contacts.nodes().size();
+  if (st.contact_forces.size() != n_nodes) {
+    st.contact_forces.assign(n_nodes, 0.0);
+    st.contact_jacobian.clear();
+  }
+  // From the contact-free shape, a start inside a wall goes straight to the load continuation below. A
+  // warm start (a sequence) may follow an equilibrium branch that ends at a fold: it may restart past it.
+  using LoadContinuation = SensitivityRequest::LoadContinuation;
+  const LoadContinuation continuation =
+      request && warm_contacts ? request->load_continuation : LoadContinuation::AfterWarmSolve;
+  Attempt att;  // not converged: straight to the load continuation when it is the only one asked for
+  if (continuation != LoadContinuation::Only) {
+    att = newtonContact(lc, contacts, st, &rec, gaps, !warm_contacts, warm_contacts, request, sensitivity);
+    sol.iterations += att.iterations;
+  }
+  if (att.converged || continuation == LoadContinuation::None || att.status == SolveStatus::InvalidInput ||
+      att.status == SolveStatus::FrictionLock)
+    return att;
+  // Too far from the solution (a deep penetration of the contact-free shape, or a warm start from far
+  // away): load continuation with the walls present, from the unloaded straight rod.
+  st = straightStart(lc.scaled(0.0));
+  st.contact_forces.assign(n_nodes, 0.0);
+  st.contact_jacobian.clear();
+  if (sensitivity) *sensitivity = Sensitivity{};
+  return continueLoads(lc, st, sol, [&](const LoadCase& scaled, WarmStart& trial) {
+    return newtonContact(scaled, contacts, trial, &rec, gaps);
+  });
+}
+
+// Base reaction (derivation in docs/model.md): the fixture balances the external loads (contacts
+// included) and the cable, which pulls the tube back along the base axis at its entry point.
+void ForwardSolver::baseReaction(const LoadCase& lc, const WarmStart& st, Solution& sol) const {
   const Mat3 R0 = quatToRotation(lc.base_orientation);
   sol.base_force = -st.E0;
   sol.base_moment = -st.M0;
@@ -386,8 +404,6 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm, const Contact
     sol.base_force += pull;
     sol.base_moment += (R0 * robot_.cables()[c].offset).cross(pull);
   }
-  warm = st;
-  return finish();
 }
 
 // The contact solve (contact_solver.cpp) runs its value passes through the same function.

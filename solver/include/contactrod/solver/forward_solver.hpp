@@ -240,6 +240,13 @@ class ForwardSolver {
                   const Eigen::VectorXd& z, const CableDirections& directions, Attempt& out) const;
   void fillContacts(const ContactSet& contacts, const WarmStart& state, const std::vector<double>& gaps,
                     Solution& sol) const;
+  /// Parts of solve(): a base past a wall (the message, or empty), the contact equilibrium from `state`,
+  /// and the base reaction of the solution.
+  std::string infeasibleBase(const LoadCase& loads, const ContactSet& contacts) const;
+  Attempt contactEquilibrium(const LoadCase& loads, const ContactSet& contacts, bool warm_contacts, WarmStart& state,
+                             PassRecord& record, std::vector<double>& gaps, Solution& sol,
+                             const SensitivityRequest* request, Sensitivity* sensitivity) const;
+  void baseReaction(const LoadCase& loads, const WarmStart& state, Solution& sol) const;
   WarmStart straightStart(const LoadCase& loads) const;
   Attempt freeSpace(const LoadCase& loads, const ShootingGrid& grid, WarmStart& state, PassRecord& record,
                     Solution& sol) const;

@@ -432,37 +432,13 @@ class ShootingPass {
     RodState<J>& start = unit_start_;
     start = st;  // copy-assignment reuses the capacity of the vectors held
     const std::size_t start_cursor = cursor;
-    std::vector<Vec3T<J>>& dir_body = dir_body_;
-    dir_body.resize(m);
-    // Predictor along a sequence: neighbouring pieces of one cable in portions of the same kind change
-    // their direction (relative to the warm-start guess) by nearly the same amount, so the initial guess
-    // is the warm-start direction plus the change the previous such piece needed in this pass. It only
-    // moves the start of the local Newton iteration (same acceptance test and tolerance), which saves
-    // about one re-integration for pieces whose warm guess misses the tolerance by a small factor.
-    // "Same kind" means the same portion kind and the same bending stiffness (e.g. the cuts of one section).
-    const Portion& start_portion =
-        robot_.portions()[grid_.intervals[std::min(cursor, grid_.intervals.size() - 1)].portion];
-    std::vector<Vec3>& warm_dir = warm_dir_;
-    std::vector<std::size_t>& change = change_;  // indices: pieceChange may grow the table
-    warm_dir.resize(m);
-    change.resize(m);
-    const bool cable_only = cableOnly(st);
-    for (int j = 0; j < m; ++j) {
-      warm_dir[j] = out_.directions[pieces[j].cable][pieces[j].guide].normalized();
-      change[j] = pieceChange(pieces[j].cable, start_portion);
-      const PieceChange& pc = piece_change_[change[j]];
-      Vec3 guess = pc.valid ? Vec3((warm_dir[j] + pc.change).normalized()) : warm_dir[j];
-      if (cable_only) tensionGuess(pieces[j], pc, warm_dir[j], guess);
-      if constexpr (P == 1) guess = Vec3(guess.x(), 0.0, guess.z()).normalized();  // into the bending plane
-      dir_body[j] = guess.template cast<J>();
-    }
+    const bool cable_only = predictDirections(st, pieces, cursor);
     next.clear();
     if (record_) flushNodes(pending_nodes_);  // what was recorded before this piece is final
     commitGuides();
     in_unit_ = true;
     // Backtracking: the last direction that reduced the mismatch and its Newton step.
-    std::vector<Vec3T<J>>& best_dir = best_dir_;
-    best_dir = dir_body;
+    best_dir_ = dir_body_;
     double best_g = std::numeric_limits<double>::infinity();
     LocalVector best_shift;
     GainMatrix<B> best_gain;
@@ -471,82 +447,13 @@ class ShootingPass {
     for (int iter = 0; iter < 40; ++iter) {
       if (iter > 0) st = start;  // the first iteration starts from st itself
       cursor = start_cursor;
-      pending_guides_.clear();
-      clearPendingNodes();
-      unit_gaps_.clear();
-      // Seed the local unknowns: d_j(alpha) = normalize(d_j + alpha_1 e1 + alpha_2 e2).
-      std::vector<std::pair<Vec3, Vec3>>& basis = basis_;
-      std::vector<Vec3T<J>>& d = d_;
-      basis.resize(m);
-      d.resize(m);
-      for (int j = 0; j < m; ++j) {
-        Vec3 dv;
-        for (int i = 0; i < 3; ++i) dv[i] = dir_body[j][i].a;
-        basis[j] = pieceBasis(dv);
-        Vec3T<J> w = dir_body[j] + J(0.0, B + P * j) * basis[j].first.cast<J>();
-        if constexpr (P == 2) w += J(0.0, B + 2 * j + 1) * basis[j].second.cast<J>();
-        d[j] = w / w.norm();
-        if (!openPiece(st, pieces[j], mulMat(st.R, d[j]))) {
-          next.clear();
-          return;
-        }
-      }
-      // Integrate until every piece of this guide has closed.
-      std::vector<Closing>& closed = closed_;
-      closed.clear();
-      while (ok() && static_cast<int>(closed.size()) < m) {
-        if (cursor >= grid_.intervals.size()) {
-          fail(SolveStatus::InvalidInput, "a cable piece runs past the tip");
-          return;
-        }
-        std::vector<Opening>& reached = reached_;
-        integrateInterval(st, cursor++, &closed, reached);
-        next.clear();
-        for (const Opening& o : reached) {
-          if (robot_.cables()[o.cable].opens_continuous[o.guide]) {
-            openSpan(st, o);  // spans open at once; pieces wait for the next local problem
-          } else {
-            next.push_back(o);
-          }
-        }
-        if (!next.empty() && static_cast<int>(closed.size()) < m) {
-          fail(SolveStatus::InvalidInput, "cables routed through discrete guides must share the guide positions (cable " +
-                                              std::to_string(next.front().cable) + ")");
-          next.clear();  // a failed unit leaves nothing to open
-          return;
-        }
-      }
-      if (!ok()) {
-        next.clear();
-        return;
-      }
-      // Residual g = chord - d(alpha) in the tangent plane of d(0), its local Jacobian and y-derivatives.
-      // It also vanishes for a chord opposite to d: such an inverted piece (an overshooting iterate) is
-      // treated like a failed step.
       LocalVector g(P * m);
       LocalMatrix Jl(P * m, P * m);
       GainMatrix<B> Gy(P * m, B);
       bool inverted = false;
-      for (const Closing& c : closed) {
-        const int j = pieceIndex(pieces, c.cable);
-        inverted = inverted || c.chord_body.dot(d[j]).a < 0.5;
-        const Vec3T<J> diff = c.chord_body - d[j];
-        for (int k = 0; k < P; ++k) {
-          const J gk = diff.dot((k == 0 ? basis[j].first : basis[j].second).template cast<J>());
-          g[P * j + k] = gk.a;
-          Jl.row(P * j + k) = gk.v.segment(B, P * m).transpose();
-          if constexpr (B > 0) Gy.row(P * j + k) = gk.v.template head<B>().transpose();
-        }
-        if constexpr (P == 1) {
-          // The mismatch normal to the bending plane is not an unknown here: it must vanish (to the
-          // rounding of a mirror-symmetric problem), or the caller repeats the pass with P = 2.
-          if (!(std::abs(diff.dot(basis[j].second.template cast<J>()).a) <= piece_tol_ * piece_tol_)) {
-            fail(SolveStatus::InvalidInput, "a cable piece left the bending plane of a planar pass");
-            out_.off_plane = true;
-            next.clear();
-            return;
-          }
-        }
+      if (!integrateUnit(st, pieces, cursor, next) || !pieceMismatch(pieces, g, Jl, Gy, inverted)) {
+        next.clear();  // a failed unit leaves nothing to open
+        return;
       }
       LocalVector shift;
       GainMatrix<B> gain;
@@ -557,41 +464,11 @@ class ShootingPass {
         return;
       }
       const double gnorm = inverted ? std::numeric_limits<double>::infinity() : g.lpNorm<Eigen::Infinity>();
-      if (stepped_from > 0.0 && std::isfinite(gnorm)) observeCurvature(change, gnorm / (stepped_from * stepped_from));
+      if (stepped_from > 0.0 && std::isfinite(gnorm)) observeCurvature(change_, gnorm / (stepped_from * stepped_from));
       // Accept once the remaining step is small enough that its first-order correction is exact to
       // rounding (its error, c |g|^2, below piece_tolerance^2; see acceptsMismatch).
-      if (acceptsMismatch(change, gnorm)) {
-        out_.piece_residual = std::max(out_.piece_residual, gnorm);
-        const LocalCorrection<B, N - B> corr(shift, gain);
-        correctState<B>(st, corr);
-        for (int j = 0; j < m; ++j) {
-          Vec3T<J> dj = d[j];
-          correctJet<B>(dj, corr);
-          const Opening& o = pieces[j];
-          for (int i = 0; i < 3; ++i) out_.directions[o.cable][o.guide][i] = dj[i].a;
-          if constexpr (B > 0)
-            for (int i = 0; i < 3; ++i)
-              out_.direction_slots[o.cable].row(3 * o.guide + i) = dj[i].v.template head<B>().transpose();
-          out_.tensions[o.cable][o.guide] = o.tension_in.a;
-          PieceChange& pc = piece_change_[change[j]];
-          pc.change = out_.directions[o.cable][o.guide] - warm_dir[j];
-          pc.valid = true;
-          pc.last = {};
-          const double warm_tension = guess_tensions_ ? (*guess_tensions_)[o.cable][o.guide] : 0.0;
-          if (cable_only && warm_tension > 0.0)
-            pc.last = {true, o.tension_in.a, out_.directions[o.cable][o.guide], warm_tension, warm_dir[j]};
-        }
-        for (Opening& o : next) {
-          correctJet<B>(o.t_in, corr);
-          correctJet<B>(o.tension_in, corr);
-        }
-        for (PendingNode& pn : pending_nodes_) correctNode(pn, corr);
-        for (int node : unit_gaps_) correctJet<B>((*gaps_)[node], corr);
-        unit_gaps_.clear();
-        for (auto& pg : pending_guides_) correctGuide(pg.second, corr);
-        in_unit_ = false;
-        commitGuides();
-        if (record_) flushNodes(pending_nodes_);
+      if (acceptsMismatch(change_, gnorm)) {
+        acceptPieces(st, pieces, LocalCorrection<B, N - B>(shift, gain), gnorm, cable_only, next);
         return;
       }
       if (std::isinf(gnorm) && std::isinf(best_g)) {
@@ -601,7 +478,7 @@ class ShootingPass {
       }
       if (gnorm < best_g) {
         best_g = gnorm;
-        best_dir = dir_body;
+        best_dir_ = dir_body_;
         best_shift = shift;
         best_gain = gain;
         damping = 1.0;
@@ -609,29 +486,182 @@ class ShootingPass {
         damping *= 0.5;  // the full step overshot: retry a shorter step from the best point
       }
       stepped_from = damping == 1.0 ? best_g : -1.0;
-      std::vector<std::pair<Vec3, Vec3>>& best_basis = best_basis_;
-      best_basis.resize(m);
-      for (int j = 0; j < m; ++j) best_basis[j] = pieceBasis(values(best_dir[j]));
-      // Newton step on the directions, carrying the y-derivatives of the step (implicit function).
-      for (int j = 0; j < m; ++j) {
-        Vec3T<J> w = best_dir[j];
-        for (int i = 0; i < 3; ++i) {
-          J step(0.0);
-          const Vec3& e1 = best_basis[j].first;
-          const Vec3& e2 = best_basis[j].second;
-          step.a = damping * best_shift[P * j] * e1[i];
-          if constexpr (B > 0) step.v.template head<B>() = damping * best_gain.row(P * j).transpose() * e1[i];
-          if constexpr (P == 2) {
-            step.a += damping * best_shift[2 * j + 1] * e2[i];
-            if constexpr (B > 0) step.v.template head<B>() += damping * best_gain.row(2 * j + 1).transpose() * e2[i];
-          }
-          w[i] -= step;
-        }
-        dir_body[j] = w / w.norm();
-      }
+      stepDirections(best_shift, best_gain, damping);
     }
     fail(SolveStatus::NotConverged, "a cable piece direction did not converge");
     next.clear();
+  }
+
+  /// The initial body-frame directions of the pieces (dir_body_), their warm-start directions (warm_dir_)
+  /// and their entries of the predictor's table (change_); true when the stretch carries cable loads only
+  /// (cableOnly, the tension predictor of tensionGuess). Predictor along a sequence: neighbouring pieces of
+  /// one cable in portions of the same kind change their direction (relative to the warm-start guess) by
+  /// nearly the same amount, so the initial guess is the warm-start direction plus the change the previous
+  /// such piece needed in this pass. It only moves the start of the local Newton iteration (same acceptance
+  /// test and tolerance), which saves about one re-integration for pieces whose warm guess misses the
+  /// tolerance by a small factor. "Same kind" means the same portion kind and the same bending stiffness
+  /// (e.g. the cuts of one section).
+  // solvePieces' parts below are inlined into it (gnu::always_inline), as when they were one function: as
+  // calls they cost 1.8 % more instructions in case 1's warm fifth step (callgrind).
+  [[gnu::always_inline]]
+  bool predictDirections(const RodState<J>& st, const std::vector<Opening>& pieces, std::size_t cursor) {
+    const int m = static_cast<int>(pieces.size());
+    const Portion& start_portion =
+        robot_.portions()[grid_.intervals[std::min(cursor, grid_.intervals.size() - 1)].portion];
+    dir_body_.resize(m);
+    warm_dir_.resize(m);
+    change_.resize(m);  // indices: pieceChange may grow the table
+    const bool cable_only = cableOnly(st);
+    for (int j = 0; j < m; ++j) {
+      warm_dir_[j] = out_.directions[pieces[j].cable][pieces[j].guide].normalized();
+      change_[j] = pieceChange(pieces[j].cable, start_portion);
+      const PieceChange& pc = piece_change_[change_[j]];
+      Vec3 guess = pc.valid ? Vec3((warm_dir_[j] + pc.change).normalized()) : warm_dir_[j];
+      if (cable_only) tensionGuess(pieces[j], pc, warm_dir_[j], guess);
+      if constexpr (P == 1) guess = Vec3(guess.x(), 0.0, guess.z()).normalized();  // into the bending plane
+      dir_body_[j] = guess.template cast<J>();
+    }
+    return cable_only;
+  }
+
+  /// One integration of the unit: the pieces opened along dir_body_ with their local unknowns seeded
+  /// (d_, in the tangent bases basis_), integrated from `cursor` until every piece has closed (closed_).
+  /// `next` receives the guides reached there; false when the pass failed.
+  [[gnu::always_inline]]
+  bool integrateUnit(RodState<J>& st, const std::vector<Opening>& pieces, std::size_t& cursor,
+                     std::vector<Opening>& next) {
+    const int m = static_cast<int>(pieces.size());
+    pending_guides_.clear();
+    clearPendingNodes();
+    unit_gaps_.clear();
+    // Seed the local unknowns: d_j(alpha) = normalize(d_j + alpha_1 e1 + alpha_2 e2).
+    basis_.resize(m);
+    d_.resize(m);
+    for (int j = 0; j < m; ++j) {
+      Vec3 dv;
+      for (int i = 0; i < 3; ++i) dv[i] = dir_body_[j][i].a;
+      basis_[j] = pieceBasis(dv);
+      Vec3T<J> w = dir_body_[j] + J(0.0, B + P * j) * basis_[j].first.cast<J>();
+      if constexpr (P == 2) w += J(0.0, B + 2 * j + 1) * basis_[j].second.cast<J>();
+      d_[j] = w / w.norm();
+      if (!openPiece(st, pieces[j], mulMat(st.R, d_[j]))) return false;
+    }
+    closed_.clear();
+    while (ok() && static_cast<int>(closed_.size()) < m) {
+      if (cursor >= grid_.intervals.size()) {
+        fail(SolveStatus::InvalidInput, "a cable piece runs past the tip");
+        return false;
+      }
+      integrateInterval(st, cursor++, &closed_, reached_);
+      next.clear();
+      for (const Opening& o : reached_) {
+        if (robot_.cables()[o.cable].opens_continuous[o.guide]) {
+          openSpan(st, o);  // spans open at once; pieces wait for the next local problem
+        } else {
+          next.push_back(o);
+        }
+      }
+      if (!next.empty() && static_cast<int>(closed_.size()) < m) {
+        fail(SolveStatus::InvalidInput, "cables routed through discrete guides must share the guide positions (cable " +
+                                            std::to_string(next.front().cable) + ")");
+        return false;
+      }
+    }
+    return ok();
+  }
+
+  /// The residual g = chord - d(alpha) of the closed pieces in the tangent plane of d(0), its local
+  /// Jacobian Jl and its derivatives Gy in the pass's B slots. It also vanishes for a chord opposite to d:
+  /// such an inverted piece (an overshooting iterate) is flagged, to be treated like a failed step. False
+  /// when a planar pass's piece left its plane.
+  [[gnu::always_inline]]
+  bool pieceMismatch(const std::vector<Opening>& pieces, LocalVector& g, LocalMatrix& Jl, GainMatrix<B>& Gy,
+                     bool& inverted) {
+    const int m = static_cast<int>(pieces.size());
+    for (const Closing& c : closed_) {
+      const int j = pieceIndex(pieces, c.cable);
+      inverted = inverted || c.chord_body.dot(d_[j]).a < 0.5;
+      const Vec3T<J> diff = c.chord_body - d_[j];
+      for (int k = 0; k < P; ++k) {
+        const J gk = diff.dot((k == 0 ? basis_[j].first : basis_[j].second).template cast<J>());
+        g[P * j + k] = gk.a;
+        Jl.row(P * j + k) = gk.v.segment(B, P * m).transpose();
+        if constexpr (B > 0) Gy.row(P * j + k) = gk.v.template head<B>().transpose();
+      }
+      if constexpr (P == 1) {
+        // The mismatch normal to the bending plane is not an unknown here: it must vanish (to the
+        // rounding of a mirror-symmetric problem), or the caller repeats the pass with P = 2.
+        if (!(std::abs(diff.dot(basis_[j].second.template cast<J>()).a) <= piece_tol_ * piece_tol_)) {
+          fail(SolveStatus::InvalidInput, "a cable piece left the bending plane of a planar pass");
+          out_.off_plane = true;
+          return false;
+        }
+      }
+    }
+    return true;
+  }
+
+  /// An accepted unit: its first-order correction `corr` applied to the state, the pieces' directions
+  /// (into the pass's output and the predictor's table), the guides reached (`next`) and everything
+  /// recorded on the way, which is final from here.
+  [[gnu::always_inline]]
+  void acceptPieces(RodState<J>& st, const std::vector<Opening>& pieces, const LocalCorrection<B, N - B>& corr,
+                    double gnorm, bool cable_only, std::vector<Opening>& next) {
+    out_.piece_residual = std::max(out_.piece_residual, gnorm);
+    correctState<B>(st, corr);
+    for (int j = 0; j < static_cast<int>(pieces.size()); ++j) {
+      Vec3T<J> dj = d_[j];
+      correctJet<B>(dj, corr);
+      const Opening& o = pieces[j];
+      for (int i = 0; i < 3; ++i) out_.directions[o.cable][o.guide][i] = dj[i].a;
+      if constexpr (B > 0)
+        for (int i = 0; i < 3; ++i)
+          out_.direction_slots[o.cable].row(3 * o.guide + i) = dj[i].v.template head<B>().transpose();
+      out_.tensions[o.cable][o.guide] = o.tension_in.a;
+      PieceChange& pc = piece_change_[change_[j]];
+      pc.change = out_.directions[o.cable][o.guide] - warm_dir_[j];
+      pc.valid = true;
+      pc.last = {};
+      const double warm_tension = guess_tensions_ ? (*guess_tensions_)[o.cable][o.guide] : 0.0;
+      if (cable_only && warm_tension > 0.0)
+        pc.last = {true, o.tension_in.a, out_.directions[o.cable][o.guide], warm_tension, warm_dir_[j]};
+    }
+    for (Opening& o : next) {
+      correctJet<B>(o.t_in, corr);
+      correctJet<B>(o.tension_in, corr);
+    }
+    for (PendingNode& pn : pending_nodes_) correctNode(pn, corr);
+    for (int node : unit_gaps_) correctJet<B>((*gaps_)[node], corr);
+    unit_gaps_.clear();
+    for (auto& pg : pending_guides_) correctGuide(pg.second, corr);
+    in_unit_ = false;
+    commitGuides();
+    if (record_) flushNodes(pending_nodes_);
+  }
+
+  /// The (damped) Newton step on the directions from the best point best_dir_ into dir_body_, carrying
+  /// the step's derivatives in the B slots (the implicit function of the local problem).
+  [[gnu::always_inline]]
+  void stepDirections(const LocalVector& shift, const GainMatrix<B>& gain, double damping) {
+    const int m = static_cast<int>(best_dir_.size());
+    best_basis_.resize(m);
+    for (int j = 0; j < m; ++j) best_basis_[j] = pieceBasis(values(best_dir_[j]));
+    for (int j = 0; j < m; ++j) {
+      Vec3T<J> w = best_dir_[j];
+      for (int i = 0; i < 3; ++i) {
+        J step(0.0);
+        const Vec3& e1 = best_basis_[j].first;
+        const Vec3& e2 = best_basis_[j].second;
+        step.a = damping * shift[P * j] * e1[i];
+        if constexpr (B > 0) step.v.template head<B>() = damping * gain.row(P * j).transpose() * e1[i];
+        if constexpr (P == 2) {
+          step.a += damping * shift[2 * j + 1] * e2[i];
+          if constexpr (B > 0) step.v.template head<B>() += damping * gain.row(2 * j + 1).transpose() * e2[i];
+        }
+        w[i] -= step;
+      }
+      dir_body_[j] = w / w.norm();
+    }
   }
 
   /// shift = Jl^-1 g and gain = Jl^-1 Gy. One piece (2 x 2, the common case) in closed form; a singular
