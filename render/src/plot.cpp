@@ -32,99 +32,125 @@ std::string tickText(double v) {
   return buf;
 }
 
-}  // namespace
+/// The axes of a plot: the data range [x0, x1] x [y0, y1] (y from 0) and its place in pixels.
+struct PlotFrame {
+  int unit;
+  double left, right, top, bottom;
+  double x0 = 1e300, x1 = -1e300, y0 = 0.0, y1 = 0.0;
+  double X(double v) const { return left + (v - x0) / (x1 - x0) * (right - left); }
+  double Y(double v) const { return bottom - (v - y0) / (y1 - y0) * (bottom - top); }
+};
 
-Image linePlot(const PlotSpec& spec) {
-  Canvas c(spec.width, spec.height, 3);
+const Rgba kGrid{0.88f, 0.88f, 0.90f, 1}, kAxis{0.15f, 0.15f, 0.18f, 1};
+
+/// The frame of `spec`: every series' x and finite y (and band tops), y from 0 with 8 % headroom.
+PlotFrame plotFrame(const PlotSpec& spec) {
   const int unit = std::max(1, static_cast<int>(std::lround(spec.height / 400.0)));
-  const double left = 62.0 * unit, right = spec.width - 16.0 * unit, top = 34.0 * unit, bottom = spec.height - 44.0 * unit;
-  double x0 = 1e300, x1 = -1e300, y1 = 0.0;
+  PlotFrame f{unit, 62.0 * unit, spec.width - 16.0 * unit, 34.0 * unit, spec.height - 44.0 * unit};
   for (const Series& s : spec.series)
     for (std::size_t i = 0; i < s.x.size(); ++i) {
-      x0 = std::min(x0, s.x[i]);
-      x1 = std::max(x1, s.x[i]);
-      if (std::isfinite(s.y[i])) y1 = std::max(y1, s.y[i]);
-      if (i < s.hi.size() && std::isfinite(s.hi[i])) y1 = std::max(y1, s.hi[i]);
+      f.x0 = std::min(f.x0, s.x[i]);
+      f.x1 = std::max(f.x1, s.x[i]);
+      if (std::isfinite(s.y[i])) f.y1 = std::max(f.y1, s.y[i]);
+      if (i < s.hi.size() && std::isfinite(s.hi[i])) f.y1 = std::max(f.y1, s.hi[i]);
     }
-  if (!(x0 <= x1)) x0 = 0, x1 = 1;
-  if (x1 - x0 < 1e-12) x0 -= 0.5, x1 += 0.5;
-  if (!(y1 > 0.0)) y1 = 1.0;
-  y1 *= 1.08;
-  const double y0 = 0.0;
-  auto X = [&](double v) { return left + (v - x0) / (x1 - x0) * (right - left); };
-  auto Y = [&](double v) { return bottom - (v - y0) / (y1 - y0) * (bottom - top); };
-  const Rgba grid{0.88f, 0.88f, 0.90f, 1}, axis{0.15f, 0.15f, 0.18f, 1};
-  for (double t : ticks(y0, y1, 6)) {
-    c.line(left, Y(t), right, Y(t), 1.0, grid);
-    c.text(left - 6 * unit, Y(t) - 4 * unit, tickText(t), unit, axis, 2);
+  if (!(f.x0 <= f.x1)) f.x0 = 0, f.x1 = 1;
+  if (f.x1 - f.x0 < 1e-12) f.x0 -= 0.5, f.x1 += 0.5;
+  if (!(f.y1 > 0.0)) f.y1 = 1.0;
+  f.y1 *= 1.08;
+  return f;
+}
+
+/// Grid lines and tick labels; x ticks at integers only when the range is short (steps).
+void drawGrid(Canvas& c, const PlotFrame& f) {
+  const int unit = f.unit;
+  for (double t : ticks(f.y0, f.y1, 6)) {
+    c.line(f.left, f.Y(t), f.right, f.Y(t), 1.0, kGrid);
+    c.text(f.left - 6 * unit, f.Y(t) - 4 * unit, tickText(t), unit, kAxis, 2);
   }
-  std::vector<double> xt = ticks(x0, x1, 8);
-  if (x1 - x0 < 30) {  // integer steps
+  std::vector<double> xt = ticks(f.x0, f.x1, 8);
+  if (f.x1 - f.x0 < 30) {  // integer steps
     xt.erase(std::remove_if(xt.begin(), xt.end(), [](double v) { return std::abs(v - std::round(v)) > 1e-9; }), xt.end());
   }
   for (double t : xt) {
-    c.line(X(t), top, X(t), bottom, 1.0, grid);
-    c.text(X(t), bottom + 6 * unit, tickText(t), unit, axis, 1);
+    c.line(f.X(t), f.top, f.X(t), f.bottom, 1.0, kGrid);
+    c.text(f.X(t), f.bottom + 6 * unit, tickText(t), unit, kAxis, 1);
   }
-  // bands, then lines and markers
-  for (const Series& s : spec.series) {
-    if (s.lo.size() != s.y.size() || s.hi.size() != s.y.size()) continue;
-    Rgba band = s.color;
-    band.a = 0.22f;
-    std::vector<std::array<double, 2>> poly;
-    auto flush = [&] {
-      if (poly.size() >= 4) c.polygon(poly, band);
+}
+
+/// A series' band [lo, hi]: one polygon per run of finite values, a bar for a run of one.
+void drawBand(Canvas& c, const PlotFrame& f, const Series& s) {
+  if (s.lo.size() != s.y.size() || s.hi.size() != s.y.size()) return;
+  Rgba band = s.color;
+  band.a = 0.22f;
+  std::vector<std::array<double, 2>> poly;
+  std::vector<std::size_t> run;
+  for (std::size_t i = 0; i <= s.y.size(); ++i) {
+    if (i < s.y.size() && std::isfinite(s.lo[i]) && std::isfinite(s.hi[i])) {
+      run.push_back(i);
+      continue;
+    }
+    for (std::size_t k : run) poly.push_back({f.X(s.x[k]), f.Y(std::max(f.y0, s.lo[k]))});
+    for (auto it = run.rbegin(); it != run.rend(); ++it) poly.push_back({f.X(s.x[*it]), f.Y(s.hi[*it])});
+    if (run.size() == 1) {  // a single step: a bar
+      const std::size_t k = run[0];
+      c.rect(f.X(s.x[k]) - 3 * f.unit, f.Y(s.hi[k]), f.X(s.x[k]) + 3 * f.unit, f.Y(std::max(f.y0, s.lo[k])), band);
       poly.clear();
-    };
-    std::vector<std::size_t> run;
-    for (std::size_t i = 0; i <= s.y.size(); ++i) {
-      if (i < s.y.size() && std::isfinite(s.lo[i]) && std::isfinite(s.hi[i])) {
-        run.push_back(i);
-        continue;
-      }
-      for (std::size_t k : run) poly.push_back({X(s.x[k]), Y(std::max(y0, s.lo[k]))});
-      for (auto it = run.rbegin(); it != run.rend(); ++it) poly.push_back({X(s.x[*it]), Y(s.hi[*it])});
-      if (run.size() == 1) {  // a single step: a bar
-        const std::size_t k = run[0];
-        c.rect(X(s.x[k]) - 3 * unit, Y(s.hi[k]), X(s.x[k]) + 3 * unit, Y(std::max(y0, s.lo[k])), band);
-        poly.clear();
-      }
-      flush();
-      run.clear();
     }
+    if (poly.size() >= 4) c.polygon(poly, band);
+    poly.clear();
+    run.clear();
   }
-  for (const Series& s : spec.series) {
-    std::vector<std::array<double, 2>> pts;
-    for (std::size_t i = 0; i <= s.y.size(); ++i) {
-      if (i < s.y.size() && std::isfinite(s.y[i])) {
-        pts.push_back({X(s.x[i]), Y(s.y[i])});
-        continue;
-      }
-      c.polyline(pts, 2.2 * unit, s.color);
-      pts.clear();
+}
+
+/// A series' line through its finite values (broken at the others), and its markers.
+void drawLine(Canvas& c, const PlotFrame& f, const Series& s) {
+  std::vector<std::array<double, 2>> pts;
+  for (std::size_t i = 0; i <= s.y.size(); ++i) {
+    if (i < s.y.size() && std::isfinite(s.y[i])) {
+      pts.push_back({f.X(s.x[i]), f.Y(s.y[i])});
+      continue;
     }
-    if (s.markers)
-      for (std::size_t i = 0; i < s.y.size(); ++i)
-        if (std::isfinite(s.y[i])) c.disc(X(s.x[i]), Y(s.y[i]), 3.2 * unit, s.color);
+    c.polyline(pts, 2.2 * f.unit, s.color);
+    pts.clear();
   }
-  c.line(left, bottom, right, bottom, 1.5 * unit, axis);
-  c.line(left, top, left, bottom, 1.5 * unit, axis);
-  c.text(spec.width / 2.0, 9.0 * unit, spec.title, unit + 1, axis, 1);
-  c.text((left + right) / 2, bottom + 24 * unit, spec.x_label, unit, axis, 1);
-  c.textVertical(12.0 * unit, (top + bottom) / 2, spec.y_label, unit, axis);
-  // legend, top right inside the axes
-  double ly = top + 10 * unit;
-  for (const Series& s : spec.series) {
-    const double lx = left + 16 * unit;  // top left: curves of a loading sequence rise to the right
+  if (s.markers)
+    for (std::size_t i = 0; i < s.y.size(); ++i)
+      if (std::isfinite(s.y[i])) c.disc(f.X(s.x[i]), f.Y(s.y[i]), 3.2 * f.unit, s.color);
+}
+
+/// The legend, top left inside the axes (curves of a loading sequence rise to the right).
+void drawLegend(Canvas& c, const PlotFrame& f, const std::vector<Series>& series) {
+  const int unit = f.unit;
+  double ly = f.top + 10 * unit;
+  for (const Series& s : series) {
+    const double lx = f.left + 16 * unit;
     c.line(lx, ly + 4 * unit, lx + 24 * unit, ly + 4 * unit, 2.0 * unit, s.color);
     if (s.lo.size() == s.y.size() && !s.lo.empty()) {
       Rgba band = s.color;
       band.a = 0.22f;
       c.rect(lx, ly - 1 * unit, lx + 24 * unit, ly + 9 * unit, band);
     }
-    c.text(lx + 30 * unit, ly, s.name, unit, axis, 0);
+    c.text(lx + 30 * unit, ly, s.name, unit, kAxis, 0);
     ly += 14 * unit;
   }
+}
+
+}  // namespace
+
+Image linePlot(const PlotSpec& spec) {
+  Canvas c(spec.width, spec.height, 3);
+  const PlotFrame f = plotFrame(spec);
+  drawGrid(c, f);
+  for (const Series& s : spec.series) drawBand(c, f, s);  // bands first, then lines and markers over them
+  for (const Series& s : spec.series) drawLine(c, f, s);
+  const int unit = f.unit;
+  c.line(f.left, f.bottom, f.right, f.bottom, 1.5 * unit, kAxis);
+  c.line(f.left, f.top, f.left, f.bottom, 1.5 * unit, kAxis);
+  c.text(spec.width / 2.0, 9.0 * unit, spec.title, unit + 1, kAxis, 1);
+  c.text((f.left + f.right) / 2, f.bottom + 24 * unit, spec.x_label, unit, kAxis, 1);
+  c.textVertical(12.0 * unit, (f.top + f.bottom) / 2, spec.y_label, unit, kAxis);
+  drawLegend(c, f, spec.series);
   return c.finish();
 }
 
