@@ -519,19 +519,35 @@ std::optional<std::pair<double, double>> shapeError(const StepFrames& step, cons
 
 SequenceGeometry::SequenceGeometry(const ResultDocument& doc, const ResultDocument* truth, const ContentOptions& options)
     : doc_(doc), truth_(truth), options_(options) {
+  double r_max = 0.0;
+  for (const SectionGeometry& s : doc.sections) r_max = std::max(r_max, s.outer_radius);
+  const double max_force = focusOnShapes(r_max);
+  force_scale_ = options.force_scale > 0.0 ? options.force_scale : (max_force > 0.0 ? 0.35 * doc.length / max_force : 0.0);
+  focusOnArrows();
+  const std::vector<std::unique_ptr<WallConstraint>> walls = drawableWalls();
+  if (!focus_.valid()) {
+    focus_.add(Vec3::Zero());
+    focus_.add(Vec3::Constant(doc.length));
+  }
+  if (!doc.steps.empty()) base_frame_ = quaternionToRotation(doc.steps.front().base_quaternion);
+  // Wall patches: the focus box grown by a quarter of its diagonal (and at least a robot length).
+  const double margin = std::max(0.25 * focus_.diagonal(), 0.3 * doc.length);
+  wall_box_.add(focus_.lo - Vec3::Constant(margin));
+  wall_box_.add(focus_.hi + Vec3::Constant(margin));
+  addWallParts(walls, r_max);
+}
+
+// The focus box around every converged shape of the estimate and the truth (grown by the largest outer
+// radius) and the base of every failed step; returns the largest contact force of the sequence.
+double SequenceGeometry::focusOnShapes(double r_max) {
   double max_force = 0.0;
-  const double r_max = [&] {
-    double r = 0.0;
-    for (const SectionGeometry& s : doc.sections) r = std::max(r, s.outer_radius);
-    return r;
-  }();
   auto addShape = [&](const StepFrames& st) {
     for (const Vec3& p : st.position) {
       focus_.add(p + Vec3::Constant(r_max));
       focus_.add(p - Vec3::Constant(r_max));
     }
   };
-  for (const StepFrames& st : doc.steps) {
+  for (const StepFrames& st : doc_.steps) {
     if (!st.converged) {
       focus_.add(st.base_position);
       continue;
@@ -539,24 +555,32 @@ SequenceGeometry::SequenceGeometry(const ResultDocument& doc, const ResultDocume
     addShape(st);
     for (const ContactForce& c : st.contacts) max_force = std::max(max_force, c.magnitude);
   }
-  if (truth)
-    for (const StepFrames& st : truth->steps)
+  if (truth_)
+    for (const StepFrames& st : truth_->steps)
       if (st.converged) addShape(st);
-  force_scale_ = options.force_scale > 0.0 ? options.force_scale : (max_force > 0.0 ? 0.35 * doc.length / max_force : 0.0);
-  // Arrows and point markers belong in the picture too.
-  for (const StepFrames& st : doc.steps) {
+  return max_force;
+}
+
+// The contact arrows' tails belong in the picture too (their length is the force times force_scale_).
+void SequenceGeometry::focusOnArrows() {
+  for (const StepFrames& st : doc_.steps) {
     if (!st.converged) continue;
     const Centreline line(st);
     for (const ContactForce& c : st.contacts)
       if (c.magnitude > 0.0 && c.location) {
         const Vec3 dir = c.force / c.magnitude;
-        const Vec3 head = line.position(*c.location) - doc.outerRadiusAt(*c.location) * dir;
+        const Vec3 head = line.position(*c.location) - doc_.outerRadiusAt(*c.location) * dir;
         focus_.add(head - dir * c.magnitude * force_scale_);
       }
   }
+}
+
+// The walls drawn from their constraints, one entry per environment entry: none for a mesh (drawn from its
+// triangles) and for a kind this build cannot draw (listed in undrawn_). Point markers join the focus.
+std::vector<std::unique_ptr<WallConstraint>> SequenceGeometry::drawableWalls() {
   std::vector<std::unique_ptr<WallConstraint>> walls;
-  for (const WallEntry& w : doc.environment) {
-    if (w.mesh) {  // drawn from its triangles, below
+  for (const WallEntry& w : doc_.environment) {
+    if (w.mesh) {
       walls.push_back(nullptr);
       continue;
     }
@@ -568,23 +592,20 @@ SequenceGeometry::SequenceGeometry(const ResultDocument& doc, const ResultDocume
     walls.push_back(makeConstraint(w.description));
     if (w.description.kind == "point") focus_.add(w.description.vectors.at("position"));
   }
-  if (!focus_.valid()) {
-    focus_.add(Vec3::Zero());
-    focus_.add(Vec3::Constant(doc.length));
-  }
-  if (!doc.steps.empty()) base_frame_ = quaternionToRotation(doc.steps.front().base_quaternion);
-  // Wall patches: the focus box grown by a quarter of its diagonal (and at least a robot length).
-  const double margin = std::max(0.25 * focus_.diagonal(), 0.3 * doc.length);
-  wall_box_.add(focus_.lo - Vec3::Constant(margin));
-  wall_box_.add(focus_.hi + Vec3::Constant(margin));
+  return walls;
+}
+
+// The parts of the environment, cut to wall_box_: vessel meshes, a point's marker (and its solid's cone),
+// the other constraints' transparent patches.
+void SequenceGeometry::addWallParts(const std::vector<std::unique_ptr<WallConstraint>>& walls, double r_max) {
   for (std::size_t i = 0; i < walls.size(); ++i) {
-    if (const WallEntry& w = doc.environment[i]; w.mesh) {
+    if (const WallEntry& w = doc_.environment[i]; w.mesh) {
       // Cut to the same box as the patches: a whole carotid would fill the picture in front of the robot.
       walls_.push_back(Part{"wall " + w.description.id, Layer::Wall, true, wallMeshSurface(*w.mesh, wall_box_, colors::kWall)});
       continue;
     }
     if (!walls[i]) continue;
-    const ConstraintDescription& d = doc.environment[i].description;
+    const ConstraintDescription& d = doc_.environment[i].description;
     Part part;
     part.name = "constraint " + d.id;
     part.layer = Layer::Constraint;
@@ -592,11 +613,11 @@ SequenceGeometry::SequenceGeometry(const ResultDocument& doc, const ResultDocume
       part.mesh = sphereMesh(d.vectors.at("position"), 0.6 * r_max, colors::kPointMarker, 12);
       if (d.vectors.count("solid_axis")) {  // the solid behind the corner: its cone, like any other wall
         walls_.push_back(Part{"constraint " + d.id + " solid", Layer::Constraint, true,
-                              wallSurface(*walls[i], wall_box_, options.wall_cells, colors::kConstraint)});
+                              wallSurface(*walls[i], wall_box_, options_.wall_cells, colors::kConstraint)});
       }
     } else {
       part.transparent = true;
-      part.mesh = wallSurface(*walls[i], wall_box_, options.wall_cells, colors::kConstraint);
+      part.mesh = wallSurface(*walls[i], wall_box_, options_.wall_cells, colors::kConstraint);
     }
     walls_.push_back(std::move(part));
   }

@@ -5,11 +5,16 @@
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "contactrod/render/result_document.hpp"
+
+namespace contactrod {
+class WallConstraint;
+}
 
 namespace contactrod::render {
 
@@ -163,6 +168,11 @@ class SequenceGeometry {
   const std::vector<std::string>& undrawnWalls() const { return undrawn_; }
 
  private:
+  double focusOnShapes(double r_max);
+  void focusOnArrows();
+  std::vector<std::unique_ptr<WallConstraint>> drawableWalls();
+  void addWallParts(const std::vector<std::unique_ptr<WallConstraint>>& walls, double r_max);
+
   const ResultDocument& doc_;
   const ResultDocument* truth_;
   ContentOptions options_;
