@@ -104,39 +104,18 @@ json freeLoadJson(const FreeLoadEstimate& f, const FreeLoad& d) {
           {"location_std", loaded ? optionalNumber(f.location_sigma) : json(nullptr)}};
 }
 
-json stepJson(std::size_t index, const StepResult& st, const Robot& robot, bool timing,
-              const std::vector<FreeLoad>& free_loads) {
-  const Solution& sol = st.solution;
-  json j;
-  j["index"] = index;
-  j["label"] = st.label;
-  j["status"] = sol.converged() ? std::string("converged") : std::string(toString(sol.status)) + ": " + sol.message;
-  j["converged"] = sol.converged();
-  j["iterations"] = sol.iterations;
-  j["continuation_stages"] = sol.continuation_stages;
-  j["solve_time_s"] = timing ? sol.solve_time_s : 0.0;
-  j["branch"] = branchName(st.loads.branch);
-  j["input"] = {{"tension", st.loads.tensions},
-                {"base_position", vec(st.loads.base_position)},
-                {"base_quaternion_wxyz", vec(st.loads.base_orientation)},
-                {"tip_force", vec(st.loads.tip_force)},
-                {"tip_moment", vec(st.loads.tip_moment)},
-                {"point_loads", pointLoadsJson(st.loads.point_loads)}};
-  if (st.estimate) {
-    j["estimate"] = estimateJson(*st.estimate, timing);
-    j["measured_tip"] = vec(st.estimate->measured_tip);
-  }
-  if (!sol.converged()) return j;  // a failed solve reports its status, never numbers that look valid
-  j["residual"] = sol.residual;
-  const RodNode& tip = sol.tip();
-  j["tip"] = {{"s", tip.s},
-              {"position", vec(tip.position)},
-              {"quaternion_wxyz", vec(tip.quaternion)},
-              {"bend_angle_deg", tipBendAngle(sol, st.loads) * 180.0 / M_PI}};
-  j["base"] = {{"position", vec(st.loads.base_position)},
-               {"quaternion_wxyz", vec(st.loads.base_orientation)},
-               {"force", vec(sol.base_force)},
-               {"moment", vec(sol.base_moment)}};
+/// The step's loads as solved (`input`).
+json inputJson(const LoadCase& loads) {
+  return {{"tension", loads.tensions},
+          {"base_position", vec(loads.base_position)},
+          {"base_quaternion_wxyz", vec(loads.base_orientation)},
+          {"tip_force", vec(loads.tip_force)},
+          {"tip_moment", vec(loads.tip_moment)},
+          {"point_loads", pointLoadsJson(loads.point_loads)}};
+}
+
+/// The centreline and its internal wrench at every node (`shape`).
+json shapeJson(const Solution& sol) {
   json s = json::array(), p = json::array(), q = json::array(), n = json::array(), m = json::array();
   for (const RodNode& node : sol.nodes) {
     s.push_back(node.s);
@@ -145,11 +124,11 @@ json stepJson(std::size_t index, const StepResult& st, const Robot& robot, bool 
     n.push_back(vec(node.force));
     m.push_back(vec(node.moment));
   }
-  j["shape"] = {{"s", s}, {"position", p}, {"quaternion_wxyz", q}, {"internal_force", n}, {"internal_moment", m}};
-  json cables = json::array();
-  for (const auto& g : sol.guides) cables.push_back(cableJson(g));
-  j["cables"] = cables;
-  if (!cables.empty()) j["cable"] = cables.front();
+  return {{"s", s}, {"position", p}, {"quaternion_wxyz", q}, {"internal_force", n}, {"internal_moment", m}};
+}
+
+/// The peak strain of the robot and of each portion (`strain`).
+json strainJson(const Solution& sol, const Robot& robot) {
   json portions = json::array();
   double peak = 0.0;
   for (std::size_t i = 0; i < robot.portions().size(); ++i) {
@@ -161,7 +140,12 @@ json stepJson(std::size_t index, const StepResult& st, const Robot& robot, bool 
                         {"peak_strain", sol.peak_strain[i]}});
     peak = std::max(peak, sol.peak_strain[i]);
   }
-  j["strain"] = {{"peak", peak}, {"portions", portions}};
+  return {{"peak", peak}, {"portions", portions}};
+}
+
+/// Every wall's contact (with its sigmas in an estimate), then the estimate's free loads (`contacts`).
+json contactsJson(const StepResult& st, const std::vector<FreeLoad>& free_loads) {
+  const Solution& sol = st.solution;
   json contacts = json::array();
   for (std::size_t w = 0; w < sol.contacts.size(); ++w) {
     const WallContact& c = sol.contacts[w];
@@ -183,7 +167,44 @@ json stepJson(std::size_t index, const StepResult& st, const Robot& robot, bool 
     for (const FreeLoadEstimate& f : st.estimate->free_loads)
       for (const FreeLoad& d : free_loads)
         if (d.id == f.id) contacts.push_back(freeLoadJson(f, d));
-  j["contacts"] = contacts;
+  return contacts;
+}
+
+json stepJson(std::size_t index, const StepResult& st, const Robot& robot, bool timing,
+              const std::vector<FreeLoad>& free_loads) {
+  const Solution& sol = st.solution;
+  json j;
+  j["index"] = index;
+  j["label"] = st.label;
+  j["status"] = sol.converged() ? std::string("converged") : std::string(toString(sol.status)) + ": " + sol.message;
+  j["converged"] = sol.converged();
+  j["iterations"] = sol.iterations;
+  j["continuation_stages"] = sol.continuation_stages;
+  j["solve_time_s"] = timing ? sol.solve_time_s : 0.0;
+  j["branch"] = branchName(st.loads.branch);
+  j["input"] = inputJson(st.loads);
+  if (st.estimate) {
+    j["estimate"] = estimateJson(*st.estimate, timing);
+    j["measured_tip"] = vec(st.estimate->measured_tip);
+  }
+  if (!sol.converged()) return j;  // a failed solve reports its status, never numbers that look valid
+  j["residual"] = sol.residual;
+  const RodNode& tip = sol.tip();
+  j["tip"] = {{"s", tip.s},
+              {"position", vec(tip.position)},
+              {"quaternion_wxyz", vec(tip.quaternion)},
+              {"bend_angle_deg", tipBendAngle(sol, st.loads) * 180.0 / M_PI}};
+  j["base"] = {{"position", vec(st.loads.base_position)},
+               {"quaternion_wxyz", vec(st.loads.base_orientation)},
+               {"force", vec(sol.base_force)},
+               {"moment", vec(sol.base_moment)}};
+  j["shape"] = shapeJson(sol);
+  json cables = json::array();
+  for (const auto& g : sol.guides) cables.push_back(cableJson(g));
+  j["cables"] = cables;
+  if (!cables.empty()) j["cable"] = cables.front();
+  j["strain"] = strainJson(sol, robot);
+  j["contacts"] = contactsJson(st, free_loads);
   return j;
 }
 
