@@ -164,6 +164,60 @@ void addTrueLoads(const Reader& r, const json& step, const std::string& where,
   }
 }
 
+/// The contacts of one step compared by constraint id: every one that carries force in the estimate or
+/// the truth; the location only where both do.
+std::vector<ContactComparison> compareContacts(const std::map<std::string, ContactReading>& ec,
+                                               const std::map<std::string, ContactReading>& tc) {
+  std::map<std::string, int> ids;  // 1: loaded in the estimate, 2: in the truth
+  for (const auto& [id, c] : ec) ids[id] |= c.magnitude > 0.0 ? 1 : 0;
+  for (const auto& [id, c] : tc) ids[id] |= c.magnitude > 0.0 ? 2 : 0;
+  std::vector<ContactComparison> out;
+  for (const auto& [id, loaded] : ids) {
+    if (!loaded) continue;
+    ContactComparison cc;
+    cc.constraint = id;
+    if (auto it = ec.find(id); it != ec.end()) {
+      cc.magnitude_estimate = it->second.magnitude;
+      cc.magnitude_std = it->second.magnitude_std;
+    }
+    if (auto it = tc.find(id); it != tc.end()) cc.magnitude_truth = it->second.magnitude;
+    cc.magnitude_error = std::abs(cc.magnitude_estimate - cc.magnitude_truth);
+    if (loaded == 3 && ec.at(id).location && tc.at(id).location)
+      cc.location_error = std::abs(*ec.at(id).location - *tc.at(id).location);
+    if (cc.magnitude_std && *cc.magnitude_std > 0.0)
+      cc.magnitude_z = (cc.magnitude_estimate - cc.magnitude_truth) / *cc.magnitude_std;
+    out.push_back(cc);
+  }
+  return out;
+}
+
+/// One step of both files (MODEL.md §8 metrics): the shape error at the estimate's nodes against the
+/// truth's centreline, and the contacts (an estimate's free loads against the truth's point loads).
+StepComparison compareStep(const Reader& est, const Reader& tru, const json& e, const json& t, std::size_t i) {
+  const std::string where = "steps[" + std::to_string(i) + "].";
+  StepComparison sc;
+  sc.index = static_cast<int>(i);
+  const bool e_ok = e.value("converged", false), t_ok = t.value("converged", false);
+  if (!e_ok || !t_ok) {
+    sc.why = !e_ok ? "estimate did not converge" : "truth did not converge";
+    return sc;
+  }
+  const Centreline ce = readCentreline(est, e, where), ct = readCentreline(tru, t, where);
+  double sum = 0.0;
+  for (std::size_t k = 0; k < ce.s.size(); ++k) {
+    const double err = (ce.p[k] - pointAt(ct, ce.s[k])).norm();
+    sum += err;
+    sc.shape_error_max = std::max(sc.shape_error_max, err);
+  }
+  sc.shape_error_mean = sum / static_cast<double>(ce.s.size());
+  const auto ec = readContacts(est, e, where);
+  auto tc = readContacts(tru, t, where);
+  addTrueLoads(tru, t, where, ec, tc);
+  sc.contacts = compareContacts(ec, tc);
+  sc.comparable = true;
+  return sc;
+}
+
 }  // namespace
 
 Comparison compareResultFiles(const std::string& estimate_path, const std::string& truth_path) {
@@ -178,62 +232,29 @@ Comparison compareResultFiles(const std::string& estimate_path, const std::strin
   if (std::abs(L_est - L_tru) > 1e-9 * std::max(L_est, L_tru))
     throw ResultReadError("the robots differ in length (" + std::to_string(L_est) + " m and " +
                           std::to_string(L_tru) + " m)");
+  // The overall metrics: means over the comparable steps, the compared contacts and the compared locations.
   Comparison out;
   double shape_sum = 0.0, force_sum = 0.0, location_sum = 0.0, z2_sum = 0.0;
   for (std::size_t i = 0; i < es.size(); ++i) {
-    const std::string where = "steps[" + std::to_string(i) + "].";
-    StepComparison sc;
-    sc.index = static_cast<int>(i);
-    const bool e_ok = es[i].value("converged", false), t_ok = ts[i].value("converged", false);
-    if (!e_ok || !t_ok) {
-      sc.why = !e_ok ? "estimate did not converge" : "truth did not converge";
-      out.steps.push_back(sc);
-      continue;
-    }
-    const Centreline ce = readCentreline(est, es[i], where), ct = readCentreline(tru, ts[i], where);
-    double sum = 0.0;
-    for (std::size_t k = 0; k < ce.s.size(); ++k) {
-      const double e = (ce.p[k] - pointAt(ct, ce.s[k])).norm();
-      sum += e;
-      sc.shape_error_max = std::max(sc.shape_error_max, e);
-    }
-    sc.shape_error_mean = sum / static_cast<double>(ce.s.size());
-    const auto ec = readContacts(est, es[i], where);
-    auto tc = readContacts(tru, ts[i], where);
-    addTrueLoads(tru, ts[i], where, ec, tc);
-    std::map<std::string, int> ids;
-    for (const auto& [id, c] : ec) ids[id] |= c.magnitude > 0.0 ? 1 : 0;
-    for (const auto& [id, c] : tc) ids[id] |= c.magnitude > 0.0 ? 2 : 0;
-    for (const auto& [id, loaded] : ids) {
-      if (!loaded) continue;
-      ContactComparison cc;
-      cc.constraint = id;
-      if (auto it = ec.find(id); it != ec.end()) {
-        cc.magnitude_estimate = it->second.magnitude;
-        cc.magnitude_std = it->second.magnitude_std;
+    StepComparison sc = compareStep(est, tru, es[i], ts[i], i);
+    if (sc.comparable) {
+      for (const ContactComparison& cc : sc.contacts) {
+        force_sum += cc.magnitude_error;
+        ++out.contacts_compared;
+        if (cc.magnitude_z) {
+          z2_sum += *cc.magnitude_z * *cc.magnitude_z;
+          ++out.z_compared;
+        }
+        if (cc.location_error) {
+          location_sum += *cc.location_error;
+          ++out.locations_compared;
+        }
       }
-      if (auto it = tc.find(id); it != tc.end()) cc.magnitude_truth = it->second.magnitude;
-      cc.magnitude_error = std::abs(cc.magnitude_estimate - cc.magnitude_truth);
-      if (loaded == 3 && ec.at(id).location && tc.at(id).location)
-        cc.location_error = std::abs(*ec.at(id).location - *tc.at(id).location);
-      force_sum += cc.magnitude_error;
-      ++out.contacts_compared;
-      if (cc.magnitude_std && *cc.magnitude_std > 0.0) {
-        cc.magnitude_z = (cc.magnitude_estimate - cc.magnitude_truth) / *cc.magnitude_std;
-        z2_sum += *cc.magnitude_z * *cc.magnitude_z;
-        ++out.z_compared;
-      }
-      if (cc.location_error) {
-        location_sum += *cc.location_error;
-        ++out.locations_compared;
-      }
-      sc.contacts.push_back(cc);
+      ++out.comparable_steps;
+      shape_sum += sc.shape_error_mean;
+      out.shape_error_max = std::max(out.shape_error_max, sc.shape_error_max);
     }
-    sc.comparable = true;
-    ++out.comparable_steps;
-    shape_sum += sc.shape_error_mean;
-    out.shape_error_max = std::max(out.shape_error_max, sc.shape_error_max);
-    out.steps.push_back(sc);
+    out.steps.push_back(std::move(sc));
   }
   if (out.comparable_steps) out.shape_error_mean = shape_sum / out.comparable_steps;
   if (out.contacts_compared) out.force_error_mean = force_sum / out.contacts_compared;
