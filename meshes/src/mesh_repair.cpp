@@ -82,25 +82,21 @@ void rejectStrayVertices(const TriangleMesh& mesh, const std::string& name) {
   }
 }
 
-}  // namespace
-
-RepairedMesh repairMesh(const TriangleMesh& input, const std::string& name, double weld_tolerance,
-                        bool keep_largest_component) {
-  RepairedMesh out;
-  MeshReport& report = out.report;
-  report.input_triangles = input.triangles.size();
-  report.input_vertices = input.vertices.size();
+/// Refuse what no repair can use: no triangles, non-finite or stray vertices, zero extent.
+void checkUsable(const TriangleMesh& input, const std::string& name) {
   if (input.triangles.empty()) throw MeshError(name, "the mesh has no triangles");
   for (const auto& v : input.vertices)
     if (!v.allFinite()) throw MeshError(name, "a vertex has a NaN or infinite coordinate");
   rejectStrayVertices(input, name);
   const double diag = input.diagonal();
   if (!(diag > 0.0) || !std::isfinite(diag)) throw MeshError(name, "the mesh has zero extent");
+}
 
-  TriangleMesh welded = input;
-  report.welded_vertices = weldVertices(welded, weld_tolerance * diag);
-
-  // Polygon soup -> repaired soup -> consistently oriented soup -> halfedge mesh.
+/// Polygon soup -> repaired soup -> consistently oriented soup -> halfedge mesh; then the geometrically
+/// degenerate faces (collinear corners) removed by edge collapses and flips, and the connected components
+/// counted (all but the largest dropped when asked).
+Mesh orientedMesh(const TriangleMesh& welded, std::size_t input_triangles, const std::string& name,
+                  bool keep_largest_component, MeshReport& report) {
   std::vector<Point> points;
   points.reserve(welded.vertices.size());
   for (const auto& v : welded.vertices) points.emplace_back(v.x(), v.y(), v.z());
@@ -109,7 +105,7 @@ RepairedMesh repairMesh(const TriangleMesh& input, const std::string& name, doub
   for (const auto& f : welded.triangles)
     polygons.push_back({static_cast<std::size_t>(f[0]), static_cast<std::size_t>(f[1]), static_cast<std::size_t>(f[2])});
   PMP::repair_polygon_soup(points, polygons);
-  report.removed_triangles = input.triangles.size() - polygons.size();
+  report.removed_triangles = input_triangles - polygons.size();
   if (polygons.empty()) throw MeshError(name, "every triangle is degenerate");
   const std::size_t points_before = points.size();
   PMP::orient_polygon_soup(points, polygons);
@@ -119,7 +115,6 @@ RepairedMesh repairMesh(const TriangleMesh& input, const std::string& name, doub
   Mesh mesh;
   PMP::polygon_soup_to_polygon_mesh(points, polygons, mesh);
 
-  // Geometrically degenerate faces (collinear corners) by edge collapses and flips.
   const std::size_t faces_before = mesh.number_of_faces();
   PMP::remove_degenerate_faces(mesh);
   mesh.collect_garbage();
@@ -132,8 +127,11 @@ RepairedMesh repairMesh(const TriangleMesh& input, const std::string& name, doub
     mesh.collect_garbage();
   }
   if (mesh.number_of_faces() < 4) throw MeshError(name, "fewer than 4 usable triangles remain after repair");
+  return mesh;
+}
 
-  // Open ends: report and cap them. The caps are appended after the wall faces.
+/// The open ends (boundary loops) of `mesh`, each reported with its centroid, mean radius and edge count.
+std::vector<Mesh::Halfedge_index> openEnds(const Mesh& mesh, MeshReport& report) {
   std::vector<Mesh::Halfedge_index> cycles;
   PMP::extract_boundary_cycles(mesh, std::back_inserter(cycles));
   report.was_closed = cycles.empty();
@@ -151,7 +149,11 @@ RepairedMesh repairMesh(const TriangleMesh& input, const std::string& name, doub
     loop.edges = ring.size();
     report.boundary_loops.push_back(loop);
   }
-  out.wall = toTriangleMesh(mesh);
+  return cycles;
+}
+
+/// `mesh` with every open end capped; the caps' faces follow the wall's.
+Mesh capped(const Mesh& mesh, const std::vector<Mesh::Halfedge_index>& cycles, const std::string& name) {
   Mesh closed = mesh;
   // The caps must not depend on the process's allocation history. CGAL's default search (the triangles of a 3D
   // Delaunay triangulation of the loop) tries the candidates of each edge in the order of the heap addresses of the
@@ -168,22 +170,43 @@ RepairedMesh repairMesh(const TriangleMesh& input, const std::string& name, doub
     if (patch.empty()) throw MeshError(name, "an open end (boundary loop) could not be capped");
   }
   if (!CGAL::is_closed(closed)) throw MeshError(name, "the surface could not be closed by capping its open ends");
-  out.closed = toTriangleMesh(closed);
+  return closed;
+}
+
+/// Both surfaces turned so that the closed one encloses a positive volume (normals outward).
+void turnOutward(RepairedMesh& out, const std::string& name) {
+  double volume = out.closed.signedVolume();
+  if (volume < 0.0) {
+    out.wall.flip();
+    out.closed.flip();
+    out.report.flipped = true;
+    volume = -volume;
+  }
+  out.report.volume = volume;
+  if (!(volume > 0.0)) throw MeshError(name, "the closed surface encloses no volume");
+}
+
+}  // namespace
+
+RepairedMesh repairMesh(const TriangleMesh& input, const std::string& name, double weld_tolerance,
+                        bool keep_largest_component) {
+  RepairedMesh out;
+  MeshReport& report = out.report;
+  report.input_triangles = input.triangles.size();
+  report.input_vertices = input.vertices.size();
+  checkUsable(input, name);
+  TriangleMesh welded = input;
+  report.welded_vertices = weldVertices(welded, weld_tolerance * input.diagonal());
+  const Mesh mesh = orientedMesh(welded, input.triangles.size(), name, keep_largest_component, report);
+  const std::vector<Mesh::Halfedge_index> cycles = openEnds(mesh, report);
+  out.wall = toTriangleMesh(mesh);
+  out.closed = toTriangleMesh(capped(mesh, cycles, name));
   // Surface_mesh keeps face order and appends new faces; check that the wall is the prefix of the closed mesh.
   if (out.closed.triangles.size() < out.wall.triangles.size() || out.closed.vertices.size() != out.wall.vertices.size())
     throw MeshError(name, "internal: capping changed the vertices");
   for (std::size_t t = 0; t < out.wall.triangles.size(); ++t)
     if (out.closed.triangles[t] != out.wall.triangles[t]) throw MeshError(name, "internal: capping reordered faces");
-
-  double volume = out.closed.signedVolume();
-  if (volume < 0.0) {
-    out.wall.flip();
-    out.closed.flip();
-    report.flipped = true;
-    volume = -volume;
-  }
-  report.volume = volume;
-  if (!(volume > 0.0)) throw MeshError(name, "the closed surface encloses no volume");
+  turnOutward(out, name);
   return out;
 }
 
