@@ -29,38 +29,11 @@ class VtpReader {
     std::ifstream in(path_, std::ios::binary);
     if (!in) fail("cannot open the file");
     file_.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-    // The appended section is raw binary, which no XML parser accepts: cut it off and close the document.
-    std::string xml = file_;
-    const std::size_t app = file_.find("<AppendedData");
-    if (app != std::string::npos) {
-      const std::size_t close = file_.find('>', app);
-      if (close == std::string::npos) fail("truncated <AppendedData> element");
-      const std::string tag = file_.substr(app, close - app);
-      if (tag.find("\"raw\"") == std::string::npos) fail("only raw encoding of <AppendedData> is supported");
-      const std::size_t underscore = file_.find('_', close);
-      if (underscore == std::string::npos) fail("<AppendedData> has no '_' marker");
-      appended_ = underscore + 1;
-      xml = file_.substr(0, app) + "</VTKFile>";
-    }
+    const std::string xml = xmlPart();
     tinyxml2::XMLDocument doc;
     if (doc.Parse(xml.c_str(), xml.size()) != tinyxml2::XML_SUCCESS)
       fail(std::string("not a VTK XML file (") + doc.ErrorStr() + ")");
-    const tinyxml2::XMLElement* root = doc.FirstChildElement("VTKFile");
-    if (!root) fail("no <VTKFile> element");
-    const char* type = root->Attribute("type");
-    if (!type || std::string(type) != "PolyData") fail("not PolyData (type='" + std::string(type ? type : "") + "')");
-    const char* order = root->Attribute("byte_order");
-    if (order && std::string(order) != "LittleEndian") fail("only little-endian files are supported");
-    const char* header = root->Attribute("header_type");
-    header_size_ = header && std::string(header) == "UInt64" ? 8 : 4;
-    const char* compressor = root->Attribute("compressor");
-    if (compressor) {
-      if (std::string(compressor) != "vtkZLibDataCompressor") fail("unsupported compressor '" + std::string(compressor) + "'");
-      compressed_ = true;
-    }
-    const tinyxml2::XMLElement* piece = root->FirstChildElement("PolyData");
-    piece = piece ? piece->FirstChildElement("Piece") : nullptr;
-    if (!piece) fail("no <PolyData><Piece> element");
+    const tinyxml2::XMLElement* piece = polyDataPiece(doc);
     const std::int64_t n_points = piece->Int64Attribute("NumberOfPoints", -1);
     const std::int64_t n_polys = piece->Int64Attribute("NumberOfPolys", 0);
     if (n_points <= 0) fail("the piece has no points");
@@ -83,8 +56,49 @@ class VtpReader {
     if (!conn || !offs) fail("<Polys> needs 'connectivity' and 'offsets' arrays");
     const std::vector<double> offsets = values(offs, static_cast<std::size_t>(n_polys));
     const std::size_t n_conn = offsets.empty() ? 0 : static_cast<std::size_t>(offsets.back());
-    const std::vector<double> connectivity = values(conn, n_conn);
+    return triangles(xyz, n_points, offsets, values(conn, n_conn));
+  }
 
+ private:
+  /// The file up to its appended section, closed as a document: the appended section is raw binary, which no
+  /// XML parser accepts (its start, past the '_' marker, is kept in appended_).
+  std::string xmlPart() {
+    const std::size_t app = file_.find("<AppendedData");
+    if (app == std::string::npos) return file_;
+    const std::size_t close = file_.find('>', app);
+    if (close == std::string::npos) fail("truncated <AppendedData> element");
+    const std::string tag = file_.substr(app, close - app);
+    if (tag.find("\"raw\"") == std::string::npos) fail("only raw encoding of <AppendedData> is supported");
+    const std::size_t underscore = file_.find('_', close);
+    if (underscore == std::string::npos) fail("<AppendedData> has no '_' marker");
+    appended_ = underscore + 1;
+    return file_.substr(0, app) + "</VTKFile>";
+  }
+
+  /// The <PolyData><Piece> of a little-endian PolyData file, with its header size and compressor read.
+  const tinyxml2::XMLElement* polyDataPiece(const tinyxml2::XMLDocument& doc) {
+    const tinyxml2::XMLElement* root = doc.FirstChildElement("VTKFile");
+    if (!root) fail("no <VTKFile> element");
+    const char* type = root->Attribute("type");
+    if (!type || std::string(type) != "PolyData") fail("not PolyData (type='" + std::string(type ? type : "") + "')");
+    const char* order = root->Attribute("byte_order");
+    if (order && std::string(order) != "LittleEndian") fail("only little-endian files are supported");
+    const char* header = root->Attribute("header_type");
+    header_size_ = header && std::string(header) == "UInt64" ? 8 : 4;
+    const char* compressor = root->Attribute("compressor");
+    if (compressor) {
+      if (std::string(compressor) != "vtkZLibDataCompressor") fail("unsupported compressor '" + std::string(compressor) + "'");
+      compressed_ = true;
+    }
+    const tinyxml2::XMLElement* piece = root->FirstChildElement("PolyData");
+    piece = piece ? piece->FirstChildElement("Piece") : nullptr;
+    if (!piece) fail("no <PolyData><Piece> element");
+    return piece;
+  }
+
+  /// The mesh of the points and polygons (each split into a fan of triangles from its first corner).
+  TriangleMesh triangles(const std::vector<double>& xyz, std::int64_t n_points, const std::vector<double>& offsets,
+                         const std::vector<double>& connectivity) const {
     TriangleMesh mesh;
     for (std::int64_t i = 0; i < n_points; ++i)
       mesh.vertices.emplace_back(xyz[static_cast<std::size_t>(3 * i)], xyz[static_cast<std::size_t>(3 * i + 1)],
@@ -105,7 +119,6 @@ class VtpReader {
     return mesh;
   }
 
- private:
   [[noreturn]] void fail(const std::string& why) const { throw MeshError(path_, "VTP: " + why); }
 
   std::uint64_t readHeader(const unsigned char* p) const {
