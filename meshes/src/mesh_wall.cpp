@@ -370,9 +370,17 @@ std::vector<CacheEntry>& cache() {
   return c;
 }
 
-}  // namespace
+/// A mesh wall's parameters (docs/scene-format.md, `mesh`), checked.
+struct MeshParameters {
+  std::string path;
+  double scale = 1.0;
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();
+  WallSide side = WallSide::Inside;
+  bool caps_are_walls = false;
+  MeshSmoothing smoothing;
+};
 
-std::unique_ptr<WallConstraint> makeMeshConstraint(const ConstraintDescription& desc) {
+MeshParameters meshParameters(const ConstraintDescription& desc) {
   const std::string& id = desc.id;
   auto fail = [&](const std::string& parameter, const std::string& problem) -> void {
     throw std::invalid_argument("constraint '" + id + "' (mesh): parameter '" + parameter + "' " + problem);
@@ -386,66 +394,74 @@ std::unique_ptr<WallConstraint> makeMeshConstraint(const ConstraintDescription& 
   for (const auto& e : desc.options)
     if (e.first != "file" && e.first != "side" && e.first != "caps" && e.first != "smooth_normals")
       fail(e.first, "(option) is not used by this kind");
+  MeshParameters m;
   const auto file_it = desc.options.find("file");
   if (file_it == desc.options.end()) fail("file", "is required (an option: the mesh file)");
+  m.path = file_it->second;
   const auto scale_it = desc.scalars.find("scale");
   if (scale_it == desc.scalars.end())
     fail("scale", "is required (a scalar: file units to metres, e.g. 0.001 for a file in mm)");
-  const double scale = scale_it->second;
-  if (!(std::isfinite(scale) && scale > 0.0)) fail("scale", "must be a finite number > 0");
-  Eigen::Vector3d offset = Eigen::Vector3d::Zero();
-  if (const auto it = desc.vectors.find("offset"); it != desc.vectors.end()) offset = it->second;
-  if (!offset.allFinite()) fail("offset", "must be finite (NaN or infinite component)");
-  WallSide side = WallSide::Inside;
+  m.scale = scale_it->second;
+  if (!(std::isfinite(m.scale) && m.scale > 0.0)) fail("scale", "must be a finite number > 0");
+  if (const auto it = desc.vectors.find("offset"); it != desc.vectors.end()) m.offset = it->second;
+  if (!m.offset.allFinite()) fail("offset", "must be finite (NaN or infinite component)");
   if (const auto it = desc.options.find("side"); it != desc.options.end()) {
-    if (it->second == "outside") side = WallSide::Outside;
+    if (it->second == "outside") m.side = WallSide::Outside;
     else if (it->second != "inside") fail("side", "must be 'inside' or 'outside' (got '" + it->second + "')");
   }
-  bool caps_are_walls = false;
   if (const auto it = desc.options.find("caps"); it != desc.options.end()) {
-    if (it->second == "walls") caps_are_walls = true;
+    if (it->second == "walls") m.caps_are_walls = true;
     else if (it->second != "open") fail("caps", "must be 'open' or 'walls' (got '" + it->second + "')");
   }
-  MeshSmoothing smoothing;
   if (const auto it = desc.options.find("smooth_normals"); it != desc.options.end()) {
-    if (it->second == "false") smoothing.enabled = false;
+    if (it->second == "false") m.smoothing.enabled = false;
     else if (it->second != "true") fail("smooth_normals", "must be true or false (got '" + it->second + "')");
   }
   if (const auto it = desc.scalars.find("smoothing"); it != desc.scalars.end()) {
     if (!(std::isfinite(it->second) && it->second > 0.0)) fail("smoothing", "must be a finite length > 0 (m)");
-    if (!smoothing.enabled) fail("smoothing", "is given but smooth_normals is false");
-    smoothing.length = it->second;
+    if (!m.smoothing.enabled) fail("smoothing", "is given but smooth_normals is false");
+    m.smoothing.length = it->second;
   }
-  const std::string& path = file_it->second;
+  return m;
+}
+
+/// The imported wall's data, shared by every constraint of the same file (path and modification time),
+/// scale, offset, side and caps: the last 8 are kept, so a scene loaded again does not import anew.
+std::shared_ptr<const MeshWallConstraint::Data> meshData(const MeshParameters& m, const std::string& id) {
   std::error_code ec;
-  const auto stamp = std::filesystem::last_write_time(path, ec);
+  const auto stamp = std::filesystem::last_write_time(m.path, ec);
   std::ostringstream key;
   key.precision(17);
-  key << std::filesystem::absolute(path, ec).string() << '|' << (ec ? 0 : stamp.time_since_epoch().count()) << '|'
-      << scale << '|' << offset.transpose() << '|' << (side == WallSide::Inside) << caps_are_walls;
-  std::shared_ptr<const MeshWallConstraint::Data> data;
+  key << std::filesystem::absolute(m.path, ec).string() << '|' << (ec ? 0 : stamp.time_since_epoch().count()) << '|'
+      << m.scale << '|' << m.offset.transpose() << '|' << (m.side == WallSide::Inside) << m.caps_are_walls;
   {
     const std::lock_guard<std::mutex> lock(cacheMutex());
     for (const auto& e : cache())
-      if (e.key == key.str()) data = e.data;
+      if (e.key == key.str()) return e.data;
   }
-  if (!data) {
-    RepairedMesh mesh;
-    try {
-      mesh = importMesh(path, ImportOptions{scale});
-    } catch (const MeshError& e) {
-      fail("file", "cannot be used: " + std::string(e.what()));
-    }
-    if (offset != Eigen::Vector3d::Zero()) {
-      for (auto& v : mesh.wall.vertices) v += offset;
-      for (auto& v : mesh.closed.vertices) v += offset;
-    }
-    data = buildData(mesh, side, caps_are_walls);
-    const std::lock_guard<std::mutex> lock(cacheMutex());
-    cache().push_back({key.str(), data});
-    if (cache().size() > 8) cache().erase(cache().begin());
+  RepairedMesh mesh;
+  try {
+    mesh = importMesh(m.path, ImportOptions{m.scale});
+  } catch (const MeshError& e) {
+    throw std::invalid_argument("constraint '" + id + "' (mesh): parameter 'file' cannot be used: " +
+                                std::string(e.what()));
   }
-  return std::unique_ptr<WallConstraint>(new MeshWallConstraint(id, data, desc.region, smoothing));
+  if (m.offset != Eigen::Vector3d::Zero()) {
+    for (auto& v : mesh.wall.vertices) v += m.offset;
+    for (auto& v : mesh.closed.vertices) v += m.offset;
+  }
+  std::shared_ptr<const MeshWallConstraint::Data> data = buildData(mesh, m.side, m.caps_are_walls);
+  const std::lock_guard<std::mutex> lock(cacheMutex());
+  cache().push_back({key.str(), data});
+  if (cache().size() > 8) cache().erase(cache().begin());
+  return data;
+}
+
+}  // namespace
+
+std::unique_ptr<WallConstraint> makeMeshConstraint(const ConstraintDescription& desc) {
+  const MeshParameters m = meshParameters(desc);
+  return std::unique_ptr<WallConstraint>(new MeshWallConstraint(desc.id, meshData(m, desc.id), desc.region, m.smoothing));
 }
 
 void registerMeshConstraintKind() {
