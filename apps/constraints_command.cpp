@@ -54,14 +54,14 @@ std::string g(double v) {
   return buf;
 }
 
-int runConstraints(const ConstraintsArgs& args) {
-  ExtractionOptions options;
+/// The extraction options of the arguments; false (with a message) for a malformed --roi.
+bool extractionOptions(const ConstraintsArgs& args, ExtractionOptions& options) {
   if (!args.roi.empty()) {
     Eigen::Vector3d lo, hi;
     if (!parseRoi(args.roi, lo, hi)) {
       std::fprintf(stderr, "contactrod: --roi must be six numbers x0,y0,z0,x1,y1,z1 (mesh file units), got '%s'\n",
                    args.roi.c_str());
-      return kExitBadInput;
+      return false;
     }
     options.roi = std::make_pair(Eigen::Vector3d(lo * args.scale), Eigen::Vector3d(hi * args.scale));
   }
@@ -74,16 +74,12 @@ int runConstraints(const ConstraintsArgs& args) {
   options.cylinders = !args.no_cylinders;
   options.quadrics = !args.no_quadrics;
   options.corners = !args.no_corners;
+  return true;
+}
 
-  RepairedMesh mesh;
-  std::vector<FittedConstraint> fitted;
-  try {
-    mesh = importMesh(args.mesh, ImportOptions{args.scale});
-    fitted = extractConstraints(mesh, options);
-  } catch (const MeshError& e) {
-    std::fprintf(stderr, "contactrod: %s\n", e.what());
-    return kExitBadInput;
-  }
+/// The comment lines above the environment block: the command, the mesh repair report, the side, how
+/// to use the block, and the open ends that were capped.
+std::vector<std::string> headerLines(const ConstraintsArgs& args, const RepairedMesh& mesh) {
   const MeshReport& r = mesh.report;
   std::vector<std::string> header = {
       "contactrod constraints " + std::filesystem::path(args.mesh).filename().string() + " --scale " + g(args.scale) +
@@ -100,10 +96,23 @@ int runConstraints(const ConstraintsArgs& args) {
     header.push_back("open end " + std::to_string(i + 1) + ": centre [" + g(loop.centroid.x()) + ", " +
                      g(loop.centroid.y()) + ", " + g(loop.centroid.z()) + "] m, mean radius " + g(loop.mean_radius) + " m");
   }
-  const std::string text = environmentYaml(fitted, header);
+  return header;
+}
 
+int runConstraints(const ConstraintsArgs& args) {
+  ExtractionOptions options;
+  if (!extractionOptions(args, options)) return kExitBadInput;
+  RepairedMesh mesh;
+  std::vector<FittedConstraint> fitted;
   try {
-    writeFileAtomically(args.out, text);
+    mesh = importMesh(args.mesh, ImportOptions{args.scale});
+    fitted = extractConstraints(mesh, options);
+  } catch (const MeshError& e) {
+    std::fprintf(stderr, "contactrod: %s\n", e.what());
+    return kExitBadInput;
+  }
+  try {
+    writeFileAtomically(args.out, environmentYaml(fitted, headerLines(args, mesh)));
   } catch (const ResultWriteError& e) {
     std::fprintf(stderr, "contactrod: %s\n", e.what());
     return kExitInternal;

@@ -41,8 +41,8 @@ bool parseTruth(const std::string& text, SyntheticTruth& truth) {
   return true;
 }
 
-int runSynth(const SynthArgs& args) {
-  SyntheticTruth truth;
+/// The true values of --true, the noise and the seed; false (with a message) for a malformed --true.
+bool syntheticTruth(const SynthArgs& args, SyntheticTruth& truth) {
   truth.tip_noise = args.tip_noise;
   truth.tension_noise = args.tension_noise;
   if (args.tip_direction_noise >= 0.0) truth.tip_direction_noise = args.tip_direction_noise;
@@ -53,8 +53,33 @@ int runSynth(const SynthArgs& args) {
       std::fprintf(stderr,
                    "contactrod: --true %s: expected friction=VALUE (>= 0) or stiffness_scale=VALUE (> 0)\n",
                    t.c_str());
-      return kExitBadInput;
+      return false;
     }
+  return true;
+}
+
+/// The forward model of every step with the true values into `results`: kExitOk, or the exit status of
+/// the first step that does not converge (a truth with a failed step is no truth: nothing is written).
+int solveTruth(const SynthArgs& args, const SceneSetup& setup, const SyntheticTruth& truth,
+               std::vector<StepResult>& results) {
+  const Scene& scene = setup.scene;
+  NavigationSolver solver(*setup.robot, setup.options, setup.wall_list, setup.contact);
+  const std::vector<LoadCase> cases = trueLoadCases(scene, truth);
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    StepResult st{scene.steps[i].label, cases[i], solver.step(cases[i]), nullptr};
+    if (!st.solution.converged()) {
+      std::fprintf(stderr, "contactrod: %s: steps[%zu]: the true model does not converge: %s: %s\n",
+                   args.scene.c_str(), i, toString(st.solution.status), st.solution.message.c_str());
+      return st.solution.status == SolveStatus::InvalidInput ? kExitBadInput : kExitSolveFailed;
+    }
+    results.push_back(std::move(st));
+  }
+  return kExitOk;
+}
+
+int runSynth(const SynthArgs& args) {
+  SyntheticTruth truth;
+  if (!syntheticTruth(args, truth)) return kExitBadInput;
   SceneSetup setup;
   if (const int status = setUpScene(args.scene, args.max_step, setup); status != kExitOk) return status;
   if (!args.estimation.empty()) {
@@ -65,22 +90,10 @@ int runSynth(const SynthArgs& args) {
       return kExitBadInput;
     }
   }
-  const Scene& scene = setup.scene;
-  NavigationSolver solver(*setup.robot, setup.options, setup.wall_list, setup.contact);
   std::vector<StepResult> results;
+  if (const int status = solveTruth(args, setup, truth, results); status != kExitOk) return status;
   std::vector<Vec3> tips;
-  const std::vector<LoadCase> cases = trueLoadCases(scene, truth);
-  for (std::size_t i = 0; i < cases.size(); ++i) {
-    StepResult st{scene.steps[i].label, cases[i], solver.step(cases[i]), nullptr};
-    if (!st.solution.converged()) {
-      // A truth with a failed step is no truth: nothing is written.
-      std::fprintf(stderr, "contactrod: %s: steps[%zu]: the true model does not converge: %s: %s\n",
-                   args.scene.c_str(), i, toString(st.solution.status), st.solution.message.c_str());
-      return st.solution.status == SolveStatus::InvalidInput ? kExitBadInput : kExitSolveFailed;
-    }
-    tips.push_back(st.solution.tip().position);
-    results.push_back(std::move(st));
-  }
+  for (const StepResult& st : results) tips.push_back(st.solution.tip().position);
   const std::vector<Vec3> measured = noisyTips(tips, args.tip_noise, args.seed);
   std::vector<Vec3> directions;  // the true tips' tangents, noised, when asked for
   if (truth.tip_direction_noise) {
@@ -88,9 +101,9 @@ int runSynth(const SynthArgs& args) {
     directions = noisyDirections(directions, *truth.tip_direction_noise, args.seed);
   }
   try {
-    const std::string yaml = estimationSceneYaml(scene, measured, truth, args.estimation, directions);
+    const std::string yaml = estimationSceneYaml(setup.scene, measured, truth, args.estimation, directions);
     RunInfo info{"synth", args.scene, false};
-    writeResultFiles(args.out + "/truth", info, scene, *setup.robot, results);
+    writeResultFiles(args.out + "/truth", info, setup.scene, *setup.robot, results);
     writeFileAtomically(args.out + "/estimate.yaml", yaml);
   } catch (const SceneError& e) {
     std::fprintf(stderr, "contactrod: %s\n", e.what());

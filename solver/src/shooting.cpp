@@ -17,9 +17,14 @@ const char* toString(SolveStatus status) {
   return "?";
 }
 
-ShootingGrid ShootingGrid::build(const Robot& robot, const LoadCase& loads, double max_step,
-                                 const ContactSet* contacts, const std::vector<char>* breakpoints) {
-  constexpr double kTol = 1e-12;
+namespace {
+
+constexpr double kTol = 1e-12;
+
+/// Where the grid breaks: the ends, every portion start, every guide and anchor, every point load, and
+/// the candidate nodes that are breakpoints (`isBreak`); sorted, duplicates within kTol merged.
+template <class IsBreak>
+std::vector<double> gridBreaks(const Robot& robot, const LoadCase& loads, const ContactSet* contacts, IsBreak isBreak) {
   const double L = robot.length();
   std::vector<double> breaks = {0.0, L};
   for (const Portion& p : robot.portions()) breaks.push_back(p.s0);
@@ -29,34 +34,51 @@ ShootingGrid ShootingGrid::build(const Robot& robot, const LoadCase& loads, doub
   }
   for (const PointLoad& pl : loads.point_loads) breaks.push_back(pl.s);
   const int n_nodes = contacts ? static_cast<int>(contacts->nodes().size()) : 0;
-  auto isBreak = [&](int j) {
-    return !breakpoints || (j < static_cast<int>(breakpoints->size()) && (*breakpoints)[j]);
-  };
   for (int j = 0; j < n_nodes; ++j)
     if (isBreak(j)) breaks.push_back(contacts->nodes()[j].s);
   std::sort(breaks.begin(), breaks.end());
   std::vector<double> unique;
   for (double b : breaks)
     if (unique.empty() || b > unique.back() + kTol) unique.push_back(std::min(b, L));
+  return unique;
+}
 
-  // The step of a portion grows with its bending stiffness: under a moment of similar size its curvature
-  // is smaller in proportion, and the RKMK4 error per step scales with (kappa h)^4. The softest portion
-  // takes max_step; no portion takes more than L/8.
-  double ei_min = std::numeric_limits<double>::infinity();
-  for (const Portion& p : robot.portions()) ei_min = std::min(ei_min, p.law.bending_stiffness.head<2>().minCoeff());
-  // Against walls, the cut portions of notched sections take at least kContactCutSteps steps: a contact force
-  // makes the moment, and so the curvature, vary along the portion, and the superelastic law with notch
-  // closure is only C1 there, so RK4 is about second order. (Without a wall, a cable-only load keeps the
-  // curvature nearly constant over a portion, which RKMK4 follows almost exactly.) On the contact scenes of
-  // the reference robot this keeps the tip within 0.05 um of a 32x finer grid (one step per cut portion:
-  // 5.5 um; docs/model.md §7). The step depends on the portion, not on the breakpoints: a node that loads
-  // splits the interval it falls in, and both parts keep the portion's step.
-  constexpr int kContactCutSteps = 3;
-  auto stepOf = [&](const Portion& p) {
+// The step of a portion grows with its bending stiffness: under a moment of similar size its curvature
+// is smaller in proportion, and the RKMK4 error per step scales with (kappa h)^4. The softest portion
+// takes max_step; no portion takes more than L/8.
+// Against walls, the cut portions of notched sections take at least kContactCutSteps steps: a contact force
+// makes the moment, and so the curvature, vary along the portion, and the superelastic law with notch
+// closure is only C1 there, so RK4 is about second order. (Without a wall, a cable-only load keeps the
+// curvature nearly constant over a portion, which RKMK4 follows almost exactly.) On the contact scenes of
+// the reference robot this keeps the tip within 0.05 um of a 32x finer grid (one step per cut portion:
+// 5.5 um; docs/model.md §7). The step depends on the portion, not on the breakpoints: a node that loads
+// splits the interval it falls in, and both parts keep the portion's step.
+constexpr int kContactCutSteps = 3;
+struct PortionStep {
+  double L, max_step, ei_min;
+  bool contacts;
+  PortionStep(const Robot& robot, double max_step_, bool contacts_)
+      : L(robot.length()), max_step(max_step_), ei_min(std::numeric_limits<double>::infinity()), contacts(contacts_) {
+    for (const Portion& p : robot.portions()) ei_min = std::min(ei_min, p.law.bending_stiffness.head<2>().minCoeff());
+  }
+  double operator()(const Portion& p) const {
     const double h = std::min(L / 8.0, max_step * p.law.bending_stiffness.head<2>().minCoeff() / ei_min);
     if (contacts && p.kind == Portion::Kind::NotchCut) return std::min(h, p.length / kContactCutSteps);
     return h;
+  }
+};
+
+}  // namespace
+
+ShootingGrid ShootingGrid::build(const Robot& robot, const LoadCase& loads, double max_step,
+                                 const ContactSet* contacts, const std::vector<char>* breakpoints) {
+  const double L = robot.length();
+  const int n_nodes = contacts ? static_cast<int>(contacts->nodes().size()) : 0;
+  auto isBreak = [&](int j) {
+    return !breakpoints || (j < static_cast<int>(breakpoints->size()) && (*breakpoints)[j]);
   };
+  const std::vector<double> unique = gridBreaks(robot, loads, contacts, isBreak);
+  const PortionStep stepOf(robot, max_step, contacts != nullptr);
   ShootingGrid grid;
   grid.intervals.reserve(unique.size());
   std::size_t event_count = loads.point_loads.size() + static_cast<std::size_t>(n_nodes);
