@@ -111,8 +111,9 @@ void checkSharedGuides(const std::vector<CableRoute>& cables) {
 }
 
 /// The portions of a robot, laid out section by section from s = 0 (MODEL.md §2): a tube section is one
-/// plain portion; a notched section is its offset, then per notch an uncut link and a cut portion, then
-/// the rest of its length; a generic section is one portion of the given stiffnesses.
+/// plain portion; a notched section is its offset, then per notch an uncut link (half a spacing before the
+/// first cut) and a cut portion, then half a spacing of uncut link and the rest of its length; a generic
+/// section is one portion of the given stiffnesses.
 struct PortionLayout {
   std::vector<Portion> portions;
   std::vector<std::pair<double, double>> notch_edges;    ///< (s_begin, s_end) of each cut portion

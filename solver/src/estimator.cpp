@@ -103,7 +103,7 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
 }
 
 // Warm start along the sequence: the quantities of the step before (not the tensions: measured anew),
-// else the initial values of `params` (their priors' means and the measured tensions).
+// clamped to their bounds, else the initial values of `params` (UncertainParameters::initial).
 std::vector<double> Estimator::initialGuess(const UncertainParameters& params) const {
   std::vector<double> theta = params.initial();
   for (int k = 0; k < params.size(); ++k) {

@@ -164,52 +164,29 @@ struct StageOut {
   bool ok = true;
 };
 
-/// Strains and internal wrench at one point (MODEL.md §3 constitutive law plus the cable term above).
+/// The constitutive law of the (stiffness-scaled) body wrench (nb, mb): the strains into out.v, out.u.
 template <typename T>
-void evaluatePoint(const Robot& robot, const Portion& portion, const LoadCase& lc, const PassModel<T>& model,
-                   const Vec3T<T>& p, const Mat3T<T>& R, const Vec3T<T>& E, const Vec3T<T>& M,
-                   const std::vector<CableRun<T>>& runs, const std::vector<T>& span_tension, StageOut<T>& out) {
-  out.ok = true;
-  Vec3T<T> n = E, m = M;
-  for (const CableRun<T>& r : runs)
-    if (r.active && !r.continuous) {
-      const Vec3T<T> f = r.tension * r.dir;
-      n -= f;
-      m -= cross3<T>(r.from - p, f);
-    }
-  const Vec3T<T> nb0 = mulMatT(R, n), mb0 = mulMatT(R, m);
+void sectionStrains(const Portion& portion, const LoadCase& lc, const PassModel<T>& model, const Vec3T<T>& nb,
+                    const Vec3T<T>& mb, StageOut<T>& out) {
+  if (model.scaled) {
+    portion.law.strains(Vec3T<T>(nb * model.inverse_stiffness), Vec3T<T>(mb * model.inverse_stiffness), lc.branch,
+                        out.v, out.u);
+  } else {
+    portion.law.strains(nb, mb, lc.branch, out.v, out.u);
+  }
+}
+
+/// The continuously routed spans at a point whose body wrench without them is (nb0, mb0): the local fixed
+/// point of their body tangents t = w/|w|, w = v + u x r, which sets the body wrench out.n_body, out.m_body
+/// and the strains out.v, out.u. It contracts by about T r^2/EI. Derivatives converge with the same
+/// contraction as values, one iterate behind: with none in the inputs or the stiffness scale (a value pass
+/// before its first cable piece opens) the first iterate that stopped changing is final.
+template <typename T>
+void spanTangents(const Robot& robot, const Portion& portion, const LoadCase& lc, const PassModel<T>& model,
+                  const std::vector<CableRun<T>>& runs, const std::vector<T>& span_tension, const Vec3T<T>& nb0,
+                  const Vec3T<T>& mb0, StageOut<T>& out) {
   const std::size_t nc = runs.size();
-  // The constitutive law of the (stiffness-scaled) wrench in the body frame.
-  auto strainsOf = [&](const Vec3T<T>& nb, const Vec3T<T>& mb) {
-    if (model.scaled) {
-      portion.law.strains(Vec3T<T>(nb * model.inverse_stiffness), Vec3T<T>(mb * model.inverse_stiffness), lc.branch,
-                          out.v, out.u);
-    } else {
-      portion.law.strains(nb, mb, lc.branch, out.v, out.u);
-    }
-  };
-  bool any_span = false;
-  for (const CableRun<T>& r : runs) any_span = any_span || (r.active && r.continuous);
-  if (!any_span) {
-    // No continuously routed span here (e.g. inside a cable piece): the law at once. tangent_body and
-    // dtension are then not read (StageOut).
-    strainsOf(nb0, mb0);
-    out.n_body = nb0;
-    out.m_body = mb0;
-    return;
-  }
-  // Sized once, then reset in place.
-  out.tangent_body.resize(nc);
-  out.dtension.resize(nc);
-  for (std::size_t c = 0; c < nc; ++c) {
-    out.tangent_body[c] = Vec3T<T>(T(0), T(0), T(1));
-    out.dtension[c] = T(0);
-  }
   Vec3T<T> nb = nb0, mb = mb0;
-  // Local fixed point for the tangents of continuously routed cables; it contracts by about T r^2/EI.
-  // Derivatives converge with the same contraction as values, one iterate behind: with none in the inputs
-  // or the stiffness scale (a value pass before its first cable piece opens) the first iterate that stopped
-  // changing is final.
   bool derivatives = model.scaled && hasDerivative(model.inverse_stiffness);
   for (int i = 0; i < 3; ++i) derivatives = derivatives || hasDerivative(nb0[i]) || hasDerivative(mb0[i]);
   for (std::size_t c = 0; c < nc; ++c)
@@ -224,7 +201,7 @@ void evaluatePoint(const Robot& robot, const Portion& portion, const LoadCase& l
         nb -= f;
         mb -= cross3(r, f);
       }
-    strainsOf(nb, mb);
+    sectionStrains(portion, lc, model, nb, mb, out);
     double change = 0.0;
     for (std::size_t c = 0; c < nc; ++c)
       if (runs[c].active && runs[c].continuous) {
@@ -241,9 +218,14 @@ void evaluatePoint(const Robot& robot, const Portion& portion, const LoadCase& l
   }
   out.n_body = nb;
   out.m_body = mb;
-  // Capstan law along a span: dT/ds = -/+ mu T |dt/ds|, with the cable turning rate |u x t| of the frame
-  // (the variation of t in the body frame is neglected; it vanishes on arcs of constant curvature).
-  for (std::size_t c = 0; c < nc; ++c)
+}
+
+/// Capstan law along a span: dT/ds = -/+ mu T |dt/ds|, with the cable turning rate |u x t| of the frame
+/// (the variation of t in the body frame is neglected; it vanishes on arcs of constant curvature).
+template <typename T>
+void spanTensionRates(const LoadCase& lc, const PassModel<T>& model, const std::vector<CableRun<T>>& runs,
+                      const std::vector<T>& span_tension, StageOut<T>& out) {
+  for (std::size_t c = 0; c < runs.size(); ++c)
     if (runs[c].active && runs[c].continuous) {
       const T& mu = model.friction[c];
       if (isExactZero(mu)) continue;
@@ -253,6 +235,43 @@ void evaluatePoint(const Robot& robot, const Portion& portion, const LoadCase& l
       const T rate = valueOf(t2) < 1e-300 ? T(0) : sqrt(t2);
       out.dtension[c] = (lc.branch == Branch::Loading ? -mu : mu) * span_tension[c] * rate;
     }
+}
+
+/// Strains and internal wrench at one point (MODEL.md §3 constitutive law plus the cable term above).
+template <typename T>
+void evaluatePoint(const Robot& robot, const Portion& portion, const LoadCase& lc, const PassModel<T>& model,
+                   const Vec3T<T>& p, const Mat3T<T>& R, const Vec3T<T>& E, const Vec3T<T>& M,
+                   const std::vector<CableRun<T>>& runs, const std::vector<T>& span_tension, StageOut<T>& out) {
+  out.ok = true;
+  // The wrench less the pull of the straight cable pieces that span this point, in the body frame.
+  Vec3T<T> n = E, m = M;
+  for (const CableRun<T>& r : runs)
+    if (r.active && !r.continuous) {
+      const Vec3T<T> f = r.tension * r.dir;
+      n -= f;
+      m -= cross3<T>(r.from - p, f);
+    }
+  const Vec3T<T> nb0 = mulMatT(R, n), mb0 = mulMatT(R, m);
+  bool any_span = false;
+  for (const CableRun<T>& r : runs) any_span = any_span || (r.active && r.continuous);
+  if (!any_span) {
+    // No continuously routed span here (e.g. inside a cable piece): the law at once. tangent_body and
+    // dtension are then not read (StageOut).
+    sectionStrains(portion, lc, model, nb0, mb0, out);
+    out.n_body = nb0;
+    out.m_body = mb0;
+    return;
+  }
+  // Sized once, then reset in place.
+  const std::size_t nc = runs.size();
+  out.tangent_body.resize(nc);
+  out.dtension.resize(nc);
+  for (std::size_t c = 0; c < nc; ++c) {
+    out.tangent_body[c] = Vec3T<T>(T(0), T(0), T(1));
+    out.dtension[c] = T(0);
+  }
+  spanTangents(robot, portion, lc, model, runs, span_tension, nb0, mb0, out);
+  spanTensionRates(lc, model, runs, span_tension, out);
 }
 
 template <typename T>
