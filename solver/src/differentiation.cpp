@@ -75,6 +75,25 @@ const std::vector<int>& ForwardSolver::inPlaneBase() {
   return base;
 }
 
+namespace {
+
+/// The order of a wide Jacobian's passes (ForwardSolver::differentiate): the columns that act from the
+/// base (base unknowns, parameters) first, in the caller's order, then the contact nodes by increasing s.
+std::vector<int> passOrder(const std::vector<int>& columns, const ContactSet& contacts) {
+  const int m = 6 + static_cast<int>(contacts.nodes().size());
+  auto isNode = [&](int c) { return c >= 6 && c < m; };
+  std::vector<int> order(columns.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int x, int y) {
+    const int cx = columns[x], cy = columns[y];
+    if (isNode(cx) != isNode(cy)) return !isNode(cx);
+    return isNode(cx) && contacts.nodes()[cx - 6].s < contacts.nodes()[cy - 6].s;
+  });
+  return order;
+}
+
+}  // namespace
+
 template <int NC>
 bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, const ContactSet& contacts,
                                   const CableDirections& dirs, const Eigen::VectorXd& z,
@@ -94,13 +113,7 @@ bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, 
   std::vector<int> order, sorted_columns;
   Eigen::MatrixXd sorted_rows;
   if (sorted) {
-    order.resize(static_cast<std::size_t>(mc));
-    std::iota(order.begin(), order.end(), 0);
-    std::stable_sort(order.begin(), order.end(), [&](int x, int y) {
-      const int cx = columns[x], cy = columns[y];
-      if (isNode(cx) != isNode(cy)) return !isNode(cx);
-      return isNode(cx) && contacts.nodes()[cx - 6].s < contacts.nodes()[cy - 6].s;
-    });
+    order = passOrder(columns, contacts);
     sorted_columns.resize(static_cast<std::size_t>(mc));
     for (int k = 0; k < mc; ++k) sorted_columns[k] = columns[order[k]];
     sorted_rows.resize(m + 6, mc);
@@ -183,6 +196,63 @@ bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, 
   }
 }
 
+namespace {
+
+/// What one differentiated pass gives at its tip (E(L), M(L), the tip position and tangent) and at the
+/// candidate nodes (gaps), with the pass's own output, to be copied into the caller's rows.
+template <class J>
+struct ChunkPass {
+  const Vec3T<J>&EL, &ML, &PL, &AL;
+  const std::vector<J>& gaps;  ///< of the n candidate nodes
+  int n;
+  const PassOutput& pass;
+
+  /// Slots 0 .. `count` into rows' columns c0 .. c0 + count: (scaled tip balance 6, g_i / L, tip position
+  /// 3, tip tangent 3).
+  void intoRows(Eigen::MatrixXd& rows, int c0, int count, double force_scale, double moment_scale, double L) const {
+    const int m = 6 + n;
+    for (int k = 0; k < count; ++k) {
+      for (int i = 0; i < 3; ++i) {
+        rows(i, c0 + k) = EL[i].v[k] / force_scale;
+        rows(3 + i, c0 + k) = ML[i].v[k] / moment_scale;
+        rows(m + i, c0 + k) = PL[i].v[k];
+        rows(m + 3 + i, c0 + k) = AL[i].v[k];
+      }
+      for (int i = 0; i < n; ++i) rows(6 + i, c0 + k) = gaps[i].v[k] / L;
+    }
+  }
+  /// The pieces' directions, per cable, over the same columns (of `columns` in all).
+  void intoDirectionRows(std::vector<Eigen::MatrixXd>& direction_rows, int c0, int count, int columns) const {
+    if (direction_rows.size() != pass.direction_slots.size()) {
+      direction_rows.resize(pass.direction_slots.size());
+      for (std::size_t c = 0; c < pass.direction_slots.size(); ++c)
+        direction_rows[c].setZero(pass.direction_slots[c].rows(), columns);
+    }
+    for (std::size_t c = 0; c < pass.direction_slots.size(); ++c)
+      for (int k = 0; k < count; ++k) direction_rows[c].col(c0 + k) = pass.direction_slots[c].col(k);
+  }
+  /// The values a value pass at the same state would give.
+  template <class PassValues>  // ForwardSolver::PassValues
+  void intoValues(PassValues& values, const LoadCase& lc, double force_scale, double moment_scale, double L) const {
+    const int m = 6 + n;
+    values.F.resize(m);
+    values.gaps.resize(n);
+    for (int i = 0; i < 3; ++i) {
+      values.F[i] = (EL[i].a - lc.tip_force[i]) / force_scale;
+      values.F[3 + i] = (ML[i].a - lc.tip_moment[i]) / moment_scale;
+    }
+    for (int i = 0; i < n; ++i) {
+      values.gaps[i] = gaps[i].a;
+      values.F[6 + i] = gaps[i].a / L;
+    }
+    values.directions = pass.directions;
+    values.piece_residual = pass.piece_residual;
+    for (int i = 0; i < 3; ++i) values.tip[i] = PL[i].a;
+  }
+};
+
+}  // namespace
+
 template <int NC, int K, int P>
 bool ForwardSolver::differentiateChunk(const LoadCase& lc, const ShootingGrid& grid, const ContactSet& contacts,
                                        const CableDirections& dirs, const Eigen::VectorXd& z,
@@ -229,39 +299,10 @@ bool ForwardSolver::differentiateChunk(const LoadCase& lc, const ShootingGrid& g
     off_plane = pass.off_plane;
     return false;
   }
-  for (int k = 0; k < K && c0 + k < mc; ++k) {
-    for (int i = 0; i < 3; ++i) {
-      rows(i, c0 + k) = EL[i].v[k] / force_scale_;
-      rows(3 + i, c0 + k) = ML[i].v[k] / moment_scale_;
-      rows(m + i, c0 + k) = PL[i].v[k];
-      rows(m + 3 + i, c0 + k) = AL[i].v[k];
-    }
-    for (int i = 0; i < n; ++i) rows(6 + i, c0 + k) = gj[i].v[k] / L;
-  }
-  if (direction_rows) {  // the pieces' directions, per cable, over the same columns
-    if (direction_rows->size() != pass.direction_slots.size()) {
-      direction_rows->resize(pass.direction_slots.size());
-      for (std::size_t c = 0; c < pass.direction_slots.size(); ++c)
-        (*direction_rows)[c].setZero(pass.direction_slots[c].rows(), mc);
-    }
-    for (std::size_t c = 0; c < pass.direction_slots.size(); ++c)
-      for (int k = 0; k < K && c0 + k < mc; ++k) (*direction_rows)[c].col(c0 + k) = pass.direction_slots[c].col(k);
-  }
-  if (values) {
-    values->F.resize(m);
-    values->gaps.resize(n);
-    for (int i = 0; i < 3; ++i) {
-      values->F[i] = (EL[i].a - lc.tip_force[i]) / force_scale_;
-      values->F[3 + i] = (ML[i].a - lc.tip_moment[i]) / moment_scale_;
-    }
-    for (int i = 0; i < n; ++i) {
-      values->gaps[i] = gj[i].a;
-      values->F[6 + i] = gj[i].a / L;
-    }
-    values->directions = pass.directions;
-    values->piece_residual = pass.piece_residual;
-    for (int i = 0; i < 3; ++i) values->tip[i] = PL[i].a;
-  }
+  const ChunkPass<J> out{EL, ML, PL, AL, gj, n, pass};
+  out.intoRows(rows, c0, std::min(K, mc - c0), force_scale_, moment_scale_, L);
+  if (direction_rows) out.intoDirectionRows(*direction_rows, c0, std::min(K, mc - c0), mc);
+  if (values) out.intoValues(*values, lc, force_scale_, moment_scale_, L);
   return true;
 }
 
