@@ -206,53 +206,15 @@ struct PrincipalFoot {
   Eigen::Vector3d nearPole(int k) const {
     const double mk = mu[k];
     Pole pole(*this, mk);
-    const auto lambdaOf = [&](double t) { return (t - 1.0) / (2.0 * mk); };
-    const double dlambda = 1.0 / (2.0 * mk);
-    const auto evaluate = [&](double t, double& G, double& dG, double& G_scale) {
-      const double lambda = lambdaOf(t);
-      G = c * t * t;
-      dG = 2.0 * c * t;
-      G_scale = std::abs(G);
-      for (int i = 0; i < 3; ++i) {
-        const double num = q[i] - lambda * beta[i], dnum = -beta[i] * dlambda;
-        if (pole.group[i]) {  // t^2 (mu z^2 + beta z) with z = num/t
-          G += mk * num * num + beta[i] * num * t;
-          dG += 2.0 * mk * num * dnum + beta[i] * (dnum * t + num);
-          G_scale += std::abs(mk * num * num) + std::abs(beta[i] * num * t);
-        } else {
-          const double r = mu[i] / mk, delta = 1.0 + (t - 1.0) * r;
-          const double z = num / delta, dz = (dnum * delta - num * r) / (delta * delta);
-          const double term = (mu[i] * z + beta[i]) * z;
-          G += t * t * term;
-          dG += 2.0 * t * term + t * t * (2.0 * mu[i] * z + beta[i]) * dz;
-          G_scale += t * t * (std::abs(mu[i] * z * z) + std::abs(beta[i] * z));
-        }
-      }
+    const auto evaluate = [&](double t, double& G, double& dG, double& G_scale) { scaledPhi(pole, mk, t, G, dG, G_scale); };
+    const auto evaluateReduced = [&](double t, double& f, double& df, double& f_scale) {
+      reducedPhi(pole, mk, t, f, df, f_scale);
     };
     // q on the pivot-eigenspace line/plane through the centre (ray = 0, e.g. p on the axis of a cylinder or on a
     // principal axis of an ellipse): the pivot components stay at the centre for every t, and phi itself is
     // smooth. If phi(0+) still has the sign of F(p) there is no root before the pole: the hard case, where the
     // multiplier is the pole itself (t = 0) and the nearest point is not unique. Otherwise iterate on phi.
     const bool on_centre_line = pole.ray.squaredNorm() <= pole.ray_noise;
-    const auto evaluateReduced = [&](double tt, double& f, double& df, double& f_scale) {
-      const double lambda = lambdaOf(tt);
-      f = c;
-      df = 0.0;
-      f_scale = std::abs(c);
-      for (int i = 0; i < 3; ++i) {
-        if (pole.group[i]) {  // z = centre, independent of t
-          f += (mk * pole.centre[i] + beta[i]) * pole.centre[i];
-          f_scale += std::abs(mk * pole.centre[i] * pole.centre[i]) + std::abs(beta[i] * pole.centre[i]);
-        } else {
-          const double num = q[i] - lambda * beta[i], dnum = -beta[i] * dlambda;
-          const double r = mu[i] / mk, delta = 1.0 + (tt - 1.0) * r;
-          const double z = num / delta, dz = (dnum * delta - num * r) / (delta * delta);
-          f += (mu[i] * z + beta[i]) * z;
-          df += (2.0 * mu[i] * z + beta[i]) * dz;
-          f_scale += std::abs(mu[i] * z * z) + std::abs(beta[i] * z);
-        }
-      }
-    };
     bool hard = false;
     double t = 0.0;
     if (on_centre_line) {
@@ -265,7 +227,7 @@ struct PrincipalFoot {
     } else {
       t = F0 > 0.0 ? safeguardedNewton(1.0, 1.0, 0.0, 1.0, evaluate) : safeguardedNewton(1.0, 0.0, 1.0, 1.0, evaluate);
     }
-    const double lambda = lambdaOf(t);
+    const double lambda = lambdaOf(mk, t);
     Eigen::Vector3d z;
     for (int i = 0; i < 3; ++i) {
       const double delta = pole.group[i] ? t : 1.0 + (t - 1.0) * (mu[i] / mk);
@@ -273,6 +235,56 @@ struct PrincipalFoot {
     }
     rebuildOnPivotSphere(pole, mk, t, lambda, hard, on_centre_line, z);
     return z;
+  }
+
+  /// The multiplier of t = delta_k = 1 + 2 lambda mu_k.
+  static double lambdaOf(double mk, double t) { return (t - 1.0) / (2.0 * mk); }
+
+  struct Pole;
+  /// G(t) = t^2 phi(lambda(t)) and dG/dt, with the size of its terms (nearPole).
+  void scaledPhi(const Pole& pole, double mk, double t, double& G, double& dG, double& G_scale) const {
+    const double lambda = lambdaOf(mk, t);
+    const double dlambda = 1.0 / (2.0 * mk);
+    G = c * t * t;
+    dG = 2.0 * c * t;
+    G_scale = std::abs(G);
+    for (int i = 0; i < 3; ++i) {
+      const double num = q[i] - lambda * beta[i], dnum = -beta[i] * dlambda;
+      if (pole.group[i]) {  // t^2 (mu z^2 + beta z) with z = num/t
+        G += mk * num * num + beta[i] * num * t;
+        dG += 2.0 * mk * num * dnum + beta[i] * (dnum * t + num);
+        G_scale += std::abs(mk * num * num) + std::abs(beta[i] * num * t);
+      } else {
+        const double r = mu[i] / mk, delta = 1.0 + (t - 1.0) * r;
+        const double z = num / delta, dz = (dnum * delta - num * r) / (delta * delta);
+        const double term = (mu[i] * z + beta[i]) * z;
+        G += t * t * term;
+        dG += 2.0 * t * term + t * t * (2.0 * mu[i] * z + beta[i]) * dz;
+        G_scale += t * t * (std::abs(mu[i] * z * z) + std::abs(beta[i] * z));
+      }
+    }
+  }
+
+  /// phi(lambda(t)) and d phi/dt with the pivot components at the centre (q on the centre line; nearPole).
+  void reducedPhi(const Pole& pole, double mk, double t, double& f, double& df, double& f_scale) const {
+    const double lambda = lambdaOf(mk, t);
+    const double dlambda = 1.0 / (2.0 * mk);
+    f = c;
+    df = 0.0;
+    f_scale = std::abs(c);
+    for (int i = 0; i < 3; ++i) {
+      if (pole.group[i]) {  // z = centre, independent of t
+        f += (mk * pole.centre[i] + beta[i]) * pole.centre[i];
+        f_scale += std::abs(mk * pole.centre[i] * pole.centre[i]) + std::abs(beta[i] * pole.centre[i]);
+      } else {
+        const double num = q[i] - lambda * beta[i], dnum = -beta[i] * dlambda;
+        const double r = mu[i] / mk, delta = 1.0 + (t - 1.0) * r;
+        const double z = num / delta, dz = (dnum * delta - num * r) / (delta * delta);
+        f += (mu[i] * z + beta[i]) * z;
+        df += (2.0 * mu[i] * z + beta[i]) * dz;
+        f_scale += std::abs(mu[i] * z * z) + std::abs(beta[i] * z);
+      }
+    }
   }
 
   /// The pivot eigenspace K (eigenvalues equal to mu_k, denominators exactly t), its centre and q's ray from it.
