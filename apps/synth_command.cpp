@@ -125,14 +125,14 @@ Command addSynthCommand(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand(
       "synth",
       "Write a synthetic ground truth for an estimation study: the forward model of every step of\n"
-      "SCENE with the true values given by --true (OUTDIR/truth/result.json, in the format simulate writes),\n"
-      "and the matching estimation scene OUTDIR/estimate.yaml whose steps carry the true tip plus\n"
-      "Gaussian noise of --tip-noise per axis, and its measured tensions with the Gaussian noise of\n"
-      "--tension-noise (then also the block's tension_sigma). The estimation block (priors, free loads) is the\n"
-      "one of --estimation, else the scene's, else the defaults. When it declares free loads, the steps' point loads are left out of\n"
-      "estimate.yaml (the free loads stand for them) unless --keep-point-loads.\n"
-      "Then: contactrod estimate OUTDIR/estimate.yaml -o EST; contactrod compare EST/result.json\n"
-      "OUTDIR/truth/result.json.");
+      "SCENE with the true values given by --true (OUTDIR/truth/result.json, in the format simulate\n"
+      "writes), and the matching estimation scene OUTDIR/estimate.yaml whose steps carry the true tip\n"
+      "plus Gaussian noise of --tip-noise per axis, and its measured tensions with the Gaussian noise of\n"
+      "--tension-noise (then also the block's tension_sigma). The estimation block (priors, free loads)\n"
+      "is the one of --estimation, else the scene's, else the defaults. When it declares free loads, the\n"
+      "steps' point loads are left out of estimate.yaml (the free loads stand for them) unless\n"
+      "--keep-point-loads. Then: contactrod estimate OUTDIR/estimate.yaml -o EST; contactrod compare\n"
+      "EST/result.json OUTDIR/truth/result.json.");
   cmd->add_option("scene", args->scene, "Scene file (YAML), e.g. scenes/case1_point_plane.yaml")->required();
   cmd->add_option("-o,--out", args->out, "Output folder (created if missing)")->required();
   cmd->add_option("--true", args->truths,
