@@ -162,6 +162,17 @@ struct StageOut {
   std::vector<T> dtension;                   ///< d tension / ds of continuous spans
   std::vector<Vec3T<T>> tangent_body;        ///< continuous-span cable tangents
   bool ok = true;
+
+  /// The spans' tangents along the body axis and their tension rates zero, for `cables` cables (sized
+  /// once, then reset in place): the start of the spans' fixed point.
+  void resetSpans(std::size_t cables) {
+    tangent_body.resize(cables);
+    dtension.resize(cables);
+    for (std::size_t c = 0; c < cables; ++c) {
+      tangent_body[c] = Vec3T<T>(T(0), T(0), T(1));
+      dtension[c] = T(0);
+    }
+  }
 };
 
 /// The constitutive law of the (stiffness-scaled) body wrench (nb, mb): the strains into out.v, out.u.
@@ -262,14 +273,7 @@ void evaluatePoint(const Robot& robot, const Portion& portion, const LoadCase& l
     out.m_body = mb0;
     return;
   }
-  // Sized once, then reset in place.
-  const std::size_t nc = runs.size();
-  out.tangent_body.resize(nc);
-  out.dtension.resize(nc);
-  for (std::size_t c = 0; c < nc; ++c) {
-    out.tangent_body[c] = Vec3T<T>(T(0), T(0), T(1));
-    out.dtension[c] = T(0);
-  }
+  out.resetSpans(runs.size());
   spanTangents(robot, portion, lc, model, runs, span_tension, nb0, mb0, out);
   spanTensionRates(lc, model, runs, span_tension, out);
 }

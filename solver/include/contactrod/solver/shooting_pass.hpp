@@ -976,12 +976,7 @@ class ShootingPass {
   void planarSpans(const Portion& por, const std::vector<CableRun<J>>& runs, const std::vector<J>& tension,
                    const InPlane& wrench, InPlane& body, InPlane& strains, StageOut<J>& out) const {
     const std::size_t nc = runs.size();
-    out.tangent_body.resize(nc);
-    out.dtension.resize(nc);
-    for (std::size_t c = 0; c < nc; ++c) {
-      out.tangent_body[c] = Vec3T<J>(J(0), J(0), J(1));
-      out.dtension[c] = J(0);
-    }
+    out.resetSpans(nc);
     bool derivatives = model_.scaled && hasDerivative(model_.inverse_stiffness);
     derivatives = derivatives || hasDerivative(wrench.x) || hasDerivative(wrench.z) || hasDerivative(wrench.y);
     for (std::size_t c = 0; c < nc; ++c)
