@@ -102,9 +102,12 @@ int runSynth(const SynthArgs& args) {
   }
   try {
     const std::string yaml = estimationSceneYaml(setup.scene, measured, truth, args.estimation, directions);
+    // The truth and the estimation scene as one unit: a failure leaves neither half of the study.
     RunInfo info{"synth", args.scene, false};
-    writeResultFiles(args.out + "/truth", info, setup.scene, *setup.robot, results);
-    writeFileAtomically(args.out + "/estimate.yaml", yaml);
+    std::vector<std::pair<std::string, std::string>> files =
+        resultFiles(args.out + "/truth", info, setup.scene, *setup.robot, results);
+    files.emplace_back(args.out + "/estimate.yaml", yaml);
+    writeFilesAtomically(files);
   } catch (const SceneError& e) {
     std::fprintf(stderr, "contactrod: %s\n", e.what());
     return kExitBadInput;

@@ -134,6 +134,28 @@ TEST_F(CliEstimate, SynthIsDeterministicForTheSameSeed) {
   EXPECT_NE(readFile(dir / "a/estimate.yaml"), readFile(dir / "c/estimate.yaml"));
 }
 
+// synth writes its truth and its estimation scene as one unit: when estimate.yaml cannot be written (here a
+// folder is in its place), the truth of a study written before stays as it was, and no half study is left.
+TEST_F(CliEstimate, SynthThatCannotWriteItsEstimationSceneLeavesNoHalfStudy) {
+  const fs::path fresh = dir / "fresh";
+  fs::create_directories(fresh / "estimate.yaml");
+  const CliRun r = run({"synth", kScene, "--tip-noise", "1e-4", "-o", fresh.string(), "-q"});
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_NE(r.err.find("estimate.yaml"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(fresh / "truth/result.json"));
+  EXPECT_FALSE(fs::exists(fresh / "truth/shape.csv"));
+
+  const fs::path old = dir / "old";
+  ASSERT_EQ(run({"synth", kScene, "--tip-noise", "1e-4", "--seed", "1", "-o", old.string(), "-q"}).code, 0);
+  const std::string truth_before = readFile(old / "truth/result.json");
+  fs::remove(old / "estimate.yaml");
+  fs::create_directories(old / "estimate.yaml");
+  EXPECT_EQ(run({"synth", kScene, "--tip-noise", "1e-4", "--seed", "2", "-o", old.string(), "-q"}).code, 1);
+  EXPECT_EQ(readFile(old / "truth/result.json"), truth_before);
+  for (const auto& e : fs::directory_iterator(old / "truth"))
+    EXPECT_TRUE(e.path().filename() == "result.json" || e.path().filename() == "shape.csv") << e.path();
+}
+
 TEST_F(CliEstimate, ASceneWithoutMeasuredTipsIsAClearError) {
   const CliRun e = run({"estimate", kScene, "-o", (dir / "est").string()});
   EXPECT_EQ(e.code, 2);

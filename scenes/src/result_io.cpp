@@ -313,22 +313,46 @@ void commitFiles(const std::vector<std::pair<std::filesystem::path, std::filesys
 
 }  // namespace
 
-void writeFileAtomically(const std::string& path, const std::string& text) {
-  const std::filesystem::path target(path);
+namespace {
+/// The folder of `path`, created if missing.
+void createFolderOf(const std::filesystem::path& target, const std::string& path) {
   std::error_code ec;
-  // Its folder is created if missing, as the commands' output folders are.
   if (target.has_parent_path() && !std::filesystem::is_directory(target.parent_path(), ec)) {
     std::filesystem::create_directories(target.parent_path(), ec);
     if (ec) throw ResultWriteError("cannot create the folder " + target.parent_path().string() + " for " + path + ": " +
                                    ec.message());
   }
+}
+}  // namespace
+
+void writeFileAtomically(const std::string& path, const std::string& text) {
+  const std::filesystem::path target(path);
+  // Its folder is created if missing, as the commands' output folders are.
+  createFolderOf(target, path);
   const std::filesystem::path tmp = writeTemporary(target, text);
+  std::error_code ec;
   std::filesystem::rename(tmp, target, ec);
   if (ec) {
     std::error_code ignored;
     std::filesystem::remove(tmp, ignored);
     throw ResultWriteError("cannot write " + path + ": " + ec.message());
   }
+}
+
+void writeFilesAtomically(const std::vector<std::pair<std::string, std::string>>& files) {
+  std::vector<std::pair<std::filesystem::path, std::filesystem::path>> moves;
+  try {
+    for (const auto& [path, text] : files) {
+      const std::filesystem::path target(path);
+      createFolderOf(target, path);
+      moves.emplace_back(writeTemporary(target, text), target);
+    }
+  } catch (...) {
+    std::error_code ignored;
+    for (const auto& m : moves) std::filesystem::remove(m.first, ignored);
+    throw;
+  }
+  commitFiles(moves);
 }
 
 double tipBendAngle(const Solution& sol, const LoadCase& loads) {
@@ -398,26 +422,20 @@ std::string shapeCsv(const std::vector<StepResult>& steps) {
   return out.str();
 }
 
+std::vector<std::pair<std::string, std::string>> resultFiles(const std::string& dir, const RunInfo& info,
+                                                             const Scene& scene, const Robot& robot,
+                                                             const std::vector<StepResult>& steps) {
+  return {{(std::filesystem::path(dir) / "shape.csv").string(), shapeCsv(steps)},
+          {(std::filesystem::path(dir) / "result.json").string(), resultJson(info, scene, robot, steps)}};
+}
+
 void writeResultFiles(const std::string& dir, const RunInfo& info, const Scene& scene, const Robot& robot,
                       const std::vector<StepResult>& steps) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec || !std::filesystem::is_directory(dir)) throw ResultWriteError("cannot create the output folder " + dir);
   // Both texts are complete before either file is touched.
-  const std::string json_text = resultJson(info, scene, robot, steps);
-  const std::string csv_text = shapeCsv(steps);
-  const std::filesystem::path csv = std::filesystem::path(dir) / "shape.csv";
-  const std::filesystem::path result = std::filesystem::path(dir) / "result.json";
-  const std::filesystem::path csv_tmp = writeTemporary(csv, csv_text);
-  std::filesystem::path result_tmp;
-  try {
-    result_tmp = writeTemporary(result, json_text);
-  } catch (...) {
-    std::error_code ignored;
-    std::filesystem::remove(csv_tmp, ignored);
-    throw;
-  }
-  commitFiles({{csv_tmp, csv}, {result_tmp, result}});
+  writeFilesAtomically(resultFiles(dir, info, scene, robot, steps));
 }
 
 std::string resultFileAt(const std::string& path) {

@@ -4,6 +4,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "contactrod/model/robot.hpp"
@@ -49,6 +50,16 @@ void writeResultFiles(const std::string& dir, const RunInfo& info, const Scene& 
 /// Write one text file atomically: a temporary beside it, renamed into place; on failure nothing changes
 /// (a missing folder of `path` is created first). Throws ResultWriteError.
 void writeFileAtomically(const std::string& path, const std::string& text);
+
+/// The same for several files (path, text) as one unit: every temporary is complete before any file is
+/// replaced, and a failure puts the previous files back, so that a reader sees all the old files or all
+/// the new ones (missing folders are created first). Throws ResultWriteError.
+void writeFilesAtomically(const std::vector<std::pair<std::string, std::string>>& files);
+
+/// The files writeResultFiles writes into `dir`, as (path, text): shape.csv, then result.json.
+std::vector<std::pair<std::string, std::string>> resultFiles(const std::string& dir, const RunInfo& info,
+                                                             const Scene& scene, const Robot& robot,
+                                                             const std::vector<StepResult>& steps);
 
 /// The result file that a path names: the path itself, or PATH/result.json when PATH is a folder (the
 /// OUTDIR that simulate and estimate write, or synth's OUTDIR/truth). Empty for a folder without one.
