@@ -151,14 +151,17 @@ Tally runCase(const Case& c, const Study& study, const std::string& out_dir) {
       continue;
     }
     const std::string dir = out_dir + "/" + c.name + "/seed" + std::to_string(seed);
-    writeResultFiles(dir + "/truth", {"synth", c.scene, false}, scene, robot, truth_steps);
     std::vector<Vec3> directions;  // --tip-direction-noise
     if (truth.tip_direction_noise) {
       for (const StepResult& st : truth_steps) directions.push_back(st.solution.tip().tangent());
       directions = noisyDirections(directions, *truth.tip_direction_noise, truth.seed);
     }
-    writeFileAtomically(dir + "/estimate.yaml", estimationSceneYaml(scene, noisyTips(tips, truth.tip_noise, truth.seed),
-                                                                    truth, c.block, directions));
+    // The truth and its estimation scene as one unit, as contactrod synth writes them.
+    std::vector<std::pair<std::string, std::string>> files =
+        resultFiles(dir + "/truth", {"synth", c.scene, false}, scene, robot, truth_steps);
+    files.emplace_back(dir + "/estimate.yaml", estimationSceneYaml(scene, noisyTips(tips, truth.tip_noise, truth.seed),
+                                                                   truth, c.block, directions));
+    writeFilesAtomically(files);
     const Scene est_scene = loadScene(dir + "/estimate.yaml");
     EstimationSetup setup = est_scene.estimation->setup;
     setup.joint = study.joint;

@@ -203,14 +203,13 @@ namespace {
 template <class J>
 struct ChunkPass {
   const Vec3T<J>&EL, &ML, &PL, &AL;
-  const std::vector<J>& gaps;  ///< of the n candidate nodes
-  int n;
+  const std::vector<J>& gaps;  ///< of every candidate node
   const PassOutput& pass;
 
   /// Slots 0 .. `count` into rows' columns c0 .. c0 + count: (scaled tip balance 6, g_i / L, tip position
   /// 3, tip tangent 3).
   void intoRows(Eigen::MatrixXd& rows, int c0, int count, double force_scale, double moment_scale, double L) const {
-    const int m = 6 + n;
+    const int n = static_cast<int>(gaps.size()), m = 6 + n;
     for (int k = 0; k < count; ++k) {
       for (int i = 0; i < 3; ++i) {
         rows(i, c0 + k) = EL[i].v[k] / force_scale;
@@ -234,7 +233,7 @@ struct ChunkPass {
   /// The values a value pass at the same state would give.
   template <class PassValues>  // ForwardSolver::PassValues
   void intoValues(PassValues& values, const LoadCase& lc, double force_scale, double moment_scale, double L) const {
-    const int m = 6 + n;
+    const int n = static_cast<int>(gaps.size()), m = 6 + n;
     values.F.resize(m);
     values.gaps.resize(n);
     for (int i = 0; i < 3; ++i) {
@@ -299,7 +298,7 @@ bool ForwardSolver::differentiateChunk(const LoadCase& lc, const ShootingGrid& g
     off_plane = pass.off_plane;
     return false;
   }
-  const ChunkPass<J> out{EL, ML, PL, AL, gj, n, pass};
+  const ChunkPass<J> out{EL, ML, PL, AL, gj, pass};  // the pass sized gj to the n candidate nodes
   out.intoRows(rows, c0, std::min(K, mc - c0), force_scale_, moment_scale_, L);
   if (direction_rows) out.intoDirectionRows(*direction_rows, c0, std::min(K, mc - c0), mc);
   if (values) out.intoValues(*values, lc, force_scale_, moment_scale_, L);

@@ -28,6 +28,8 @@ namespace {
 using Kind = UncertainParameters::Kind;
 using namespace estimation_detail;
 
+bool isFixed(const std::vector<int>& fixed, int k) { return std::find(fixed.begin(), fixed.end(), k) != fixed.end(); }
+
 /// Two converged solutions on the same candidate nodes that load the same nodes.
 bool sameLoadedNodes(const Solution& a, const Solution& b) {
   if (a.contact_force.size() != b.contact_force.size()) return false;
@@ -162,7 +164,7 @@ Sensitivity Estimator::uncertainty(const UncertainParameters& params, std::vecto
   const std::vector<int> fixed = undeterminedCoordinates(params, theta);
   std::vector<int> kept;
   for (int k = 0; k < P; ++k)
-    if (std::find(fixed.begin(), fixed.end(), k) == fixed.end()) kept.push_back(k);
+    if (!isFixed(fixed, k)) kept.push_back(k);
   const Eigen::MatrixXd J = denseJacobian(*sp.problem, &out.cost);
   out.observability = observe(J, kept, 0, sp.tip->num_residuals());  // the tip's block is added first
   const bool ill_posed = out.observability.rank < out.observability.parameters;
@@ -252,8 +254,6 @@ struct LinearPropagation {
     return std::sqrt(std::max(0.0, (g * cov * g.transpose())(0, 0)));
   }
 };
-
-bool isFixed(const std::vector<int>& fixed, int k) { return std::find(fixed.begin(), fixed.end(), k) != fixed.end(); }
 
 /// The estimated quantities with their sigma (none for an undetermined one, held fixed) and priors.
 void reportQuantities(StepEstimate& out, const UncertainParameters& params, const std::vector<double>& theta,
@@ -375,7 +375,7 @@ std::string conflictMessage(const UncertainParameters& params, const std::vector
 /// direction) the model cannot reach, quantities that contradict their measurements or priors, converged.
 void reportStatus(StepEstimate& out, const UncertainParameters& params, const std::vector<double>& theta,
                   bool ill_posed, const std::string& not_converged, double inconsistent_sigmas) {
-  const double residual_sigmas = out.tip_residual.norm() / out.tip_sigma;
+  const double residual_sigmas = out.tipResidualSigmas();
   const std::vector<std::pair<double, int>> conflicts = priorConflicts(params, theta, inconsistent_sigmas);
   if (ill_posed) {  // first: an ill-posed problem need not converge, and that is not the news
     out.status = EstimateStatus::IllPosed;
