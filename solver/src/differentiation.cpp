@@ -79,17 +79,79 @@ namespace {
 
 /// The order of a wide Jacobian's passes (ForwardSolver::differentiate): the columns that act from the
 /// base (base unknowns, parameters) first, in the caller's order, then the contact nodes by increasing s.
-std::vector<int> passOrder(const std::vector<int>& columns, const ContactSet& contacts) {
-  const int m = 6 + static_cast<int>(contacts.nodes().size());
+/// A pass whose columns are all nodes farther along than a unit start of the first pass starts there
+/// (PassCheckpoint), since its derivative slots are exactly zero before its first node. A cold contact
+/// solve's Jacobian has dozens of node columns, often far along the rod (case 1's fifth step: 44 nodes at
+/// s > 0.74 L). Up to 16 columns (one pass of a single-cable robot) keep the caller's order.
+class PassColumns {
+ public:
+  PassColumns(const std::vector<int>& columns, const ContactSet& contacts, Eigen::MatrixXd& rows, int row_count)
+      : caller_(columns), rows_(rows), sorted_(static_cast<int>(columns.size()) > kWideJacobianChunk) {
+    const int mc = static_cast<int>(columns.size());
+    if (!sorted_) {
+      rows.resize(row_count, mc);
+      return;
+    }
+    const int m = 6 + static_cast<int>(contacts.nodes().size());
+    auto isNode = [&](int c) { return c >= 6 && c < m; };
+    order_.resize(static_cast<std::size_t>(mc));
+    std::iota(order_.begin(), order_.end(), 0);
+    std::stable_sort(order_.begin(), order_.end(), [&](int x, int y) {
+      const int cx = columns[x], cy = columns[y];
+      if (isNode(cx) != isNode(cy)) return !isNode(cx);
+      return isNode(cx) && contacts.nodes()[cx - 6].s < contacts.nodes()[cy - 6].s;
+    });
+    sorted_columns_.resize(static_cast<std::size_t>(mc));
+    for (int k = 0; k < mc; ++k) sorted_columns_[k] = columns[order_[k]];
+    sorted_rows_.resize(row_count, mc);
+  }
+
+  /// The columns in the passes' order, and the rows the passes fill.
+  const std::vector<int>& columns() const { return sorted_ ? sorted_columns_ : caller_; }
+  Eigen::MatrixXd& rows() { return sorted_ ? sorted_rows_ : rows_; }
+
+  /// The rows (and the directions' rows) in the caller's column order.
+  void unsort(std::vector<Eigen::MatrixXd>* direction_rows) {
+    if (!sorted_) return;
+    const int mc = static_cast<int>(order_.size());
+    rows_.resize(sorted_rows_.rows(), mc);
+    for (int k = 0; k < mc; ++k) rows_.col(order_[k]) = sorted_rows_.col(k);
+    if (direction_rows)
+      for (Eigen::MatrixXd& d : *direction_rows) {
+        const Eigen::MatrixXd s = d;
+        for (int k = 0; k < mc; ++k) d.col(order_[k]) = s.col(k);
+      }
+  }
+
+ private:
+  const std::vector<int>& caller_;
+  Eigen::MatrixXd& rows_;
+  bool sorted_;
+  std::vector<int> order_, sorted_columns_;
+  Eigen::MatrixXd sorted_rows_;
+};
+
+/// The slot counts of a Jacobian's passes: of `mid` slots for more than `small` columns left, of `wide`
+/// for more than `mid`, else of `small`.
+struct ChunkWidths {
+  int small, mid, wide;
+  int operator()(int left) const { return left > mid ? wide : left > small ? mid : small; }
+};
+
+/// One checkpoint per pass over `columns`: a pass of node columns alone may start at the last unit start
+/// before its first node; one with a base or parameter column starts at the base (never taken).
+std::vector<detail::PassCheckpoint> passCheckpoints(const std::vector<int>& columns, const ContactSet& contacts,
+                                                    ChunkWidths width) {
+  const int mc = static_cast<int>(columns.size()), m = 6 + static_cast<int>(contacts.nodes().size());
   auto isNode = [&](int c) { return c >= 6 && c < m; };
-  std::vector<int> order(columns.size());
-  std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(), [&](int x, int y) {
-    const int cx = columns[x], cy = columns[y];
-    if (isNode(cx) != isNode(cy)) return !isNode(cx);
-    return isNode(cx) && contacts.nodes()[cx - 6].s < contacts.nodes()[cy - 6].s;
-  });
-  return order;
+  std::vector<detail::PassCheckpoint> checkpoints;
+  for (int c0 = 0; c0 < mc; c0 += width(mc - c0)) {
+    detail::PassCheckpoint& cp = checkpoints.emplace_back();
+    cp.before_s = -1.0;
+    if (std::all_of(columns.begin() + c0, columns.begin() + std::min(mc, c0 + width(mc - c0)), isNode))
+      cp.before_s = contacts.nodes()[columns[c0] - 6].s;
+  }
+  return checkpoints;
 }
 
 }  // namespace
@@ -100,99 +162,53 @@ bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, 
                                   const std::vector<int>& columns, const ParameterSeeds* seeds,
                                   Eigen::MatrixXd& rows, Attempt& a, PassValues* values, bool* planar_passes,
                                   std::vector<Eigen::MatrixXd>* direction_rows) const {
-  const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
   const int mc = static_cast<int>(columns.size());
-  // The passes take the columns that act from the base (the base unknowns, the parameters) first, then the
-  // contact nodes in increasing s: a pass whose columns are all nodes farther along than a unit start of
-  // the first pass starts there (PassCheckpoint), since its derivative slots are exactly zero before its
-  // first node. A cold contact solve's Jacobian has dozens of node columns, often far along the rod
-  // (case 1's fifth step: 44 nodes at s > 0.74 L).
-  auto isNode = [&](int c) { return c >= 6 && c < m; };
-  // Up to 16 columns (one pass of a single-cable robot) keep the caller's order.
-  const bool sorted = mc > kWideJacobianChunk;
-  std::vector<int> order, sorted_columns;
-  Eigen::MatrixXd sorted_rows;
-  if (sorted) {
-    order = passOrder(columns, contacts);
-    sorted_columns.resize(static_cast<std::size_t>(mc));
-    for (int k = 0; k < mc; ++k) sorted_columns[k] = columns[order[k]];
-    sorted_rows.resize(m + 6, mc);
-  } else {
-    rows.resize(m + 6, mc);
-  }
-  const std::vector<int>& cols = sorted ? sorted_columns : columns;
-  Eigen::MatrixXd& pass_rows = sorted ? sorted_rows : rows;
+  PassColumns ordered(columns, contacts, rows, 6 + static_cast<int>(contacts.nodes().size()) + 6);
+  const std::vector<int>& cols = ordered.columns();
   if (direction_rows) direction_rows->clear();
   bool off_plane = false;
   if (planar_passes) *planar_passes = false;
   std::vector<detail::PassCheckpoint> checkpoints;
-  // One differentiated pass of K slots (P local slots per piece) over cols [c0, c0 + K), then on to the
-  // next chunk; the first pass takes the checkpoints of the others.
-  auto pass = [&](auto slots, auto pieces, int& c0, std::size_t chunk) {
+  // One differentiated pass of K slots (P local slots per piece) over cols [c0, c0 + K); the first pass
+  // takes the checkpoints of the others.
+  auto pass = [&](auto slots, auto pieces, int c0, std::size_t chunk) {
     constexpr int K = decltype(slots)::value, P = decltype(pieces)::value;
-    const detail::PassCheckpoint* resume =
-        chunk > 0 && checkpoints[chunk].taken ? &checkpoints[chunk] : nullptr;
-    const bool ok = differentiateChunk<NC, K, P>(lc, grid, contacts, dirs, z, cols, c0, seeds, pass_rows, a,
-                                                 c0 == 0 ? values : nullptr, off_plane, direction_rows,
-                                                 chunk == 0 && checkpoints.size() > 1 ? &checkpoints : nullptr,
-                                                 resume);
-    c0 += K;
-    return ok;
+    const detail::PassCheckpoint* resume = chunk > 0 && checkpoints[chunk].taken ? &checkpoints[chunk] : nullptr;
+    return differentiateChunk<NC, K, P>(lc, grid, contacts, dirs, z, cols, c0, seeds, ordered.rows(), a,
+                                        c0 == 0 ? values : nullptr, off_plane, direction_rows,
+                                        chunk == 0 && checkpoints.size() > 1 ? &checkpoints : nullptr, resume);
   };
-  // Every column in passes of P local slots per piece: of `mid` slots for more than `small` columns left,
-  // of `wide` for more than `mid`, else of `small`.
+  // Every column in passes of P local slots per piece, of the widths small < mid < wide.
   auto chunks = [&](auto pieces, auto small, auto mid, auto wide) {
-    constexpr int kSmall = decltype(small)::value, kMid = decltype(mid)::value, kWide = decltype(wide)::value;
-    auto width = [&](int left) { return left > kMid ? kWide : left > kSmall ? kMid : kSmall; };
-    std::size_t count = 0;
-    for (int c0 = 0; c0 < mc; c0 += width(mc - c0)) ++count;
-    checkpoints.clear();
-    checkpoints.resize(count);
+    const ChunkWidths width{decltype(small)::value, decltype(mid)::value, decltype(wide)::value};
+    checkpoints = passCheckpoints(cols, contacts, width);
     std::size_t chunk = 0;
     for (int c0 = 0; c0 < mc; c0 += width(mc - c0), ++chunk) {
-      detail::PassCheckpoint& cp = checkpoints[chunk];
-      cp.before_s = -1.0;  // never taken: a pass with a base or parameter column starts at the base
-      if (std::all_of(cols.begin() + c0, cols.begin() + std::min(mc, c0 + width(mc - c0)), isNode))
-        cp.before_s = contacts.nodes()[cols[c0] - 6].s;
-    }
-    chunk = 0;
-    for (int c0 = 0; c0 < mc; ++chunk) {
       const int slots = width(mc - c0);
-      const bool ok = slots == kWide  ? pass(wide, pieces, c0, chunk)
-                      : slots == kMid ? pass(mid, pieces, c0, chunk)
-                                      : pass(small, pieces, c0, chunk);
+      const bool ok = slots == width.wide  ? pass(wide, pieces, c0, chunk)
+                      : slots == width.mid ? pass(mid, pieces, c0, chunk)
+                                           : pass(small, pieces, c0, chunk);
       if (!ok) return false;
     }
-    return true;
-  };
-  // The rows in the caller's column order.
-  auto unsort = [&](bool ok) {
-    if (!ok || !sorted) return ok;
-    rows.resize(m + 6, mc);
-    for (int k = 0; k < mc; ++k) rows.col(order[k]) = sorted_rows.col(k);
-    if (direction_rows)
-      for (Eigen::MatrixXd& d : *direction_rows) {
-        const Eigen::MatrixXd s = d;
-        for (int k = 0; k < mc; ++k) d.col(order[k]) = s.col(k);
-      }
+    ordered.unsort(direction_rows);
     return true;
   };
   using Planar = std::integral_constant<int, 1>;
   using General = std::integral_constant<int, 2>;
   using Eight = std::integral_constant<int, kJacobianChunk>;
+  using Twelve = std::integral_constant<int, kMidJacobianChunk>;
   using Wide = std::integral_constant<int, kWideJacobianChunk>;
   if constexpr (NC == 1) {
     if (planarColumns(lc, z, columns, seeds)) {
       const bool ok = chunks(Planar{}, std::integral_constant<int, kPlanarJacobianChunk>{},
                              std::integral_constant<int, kPlanarMidJacobianChunk>{}, Wide{});
       if (ok && planar_passes) *planar_passes = true;
-      if (ok) return unsort(true);
-      if (!off_plane) return false;
+      if (ok || !off_plane) return ok;
       a = Attempt{};  // the state is not planar after all: the general passes below
     }
-    return unsort(chunks(General{}, Eight{}, std::integral_constant<int, kMidJacobianChunk>{}, Wide{}));
+    return chunks(General{}, Eight{}, Twelve{}, Wide{});
   } else {
-    return unsort(chunks(General{}, Eight{}, Eight{}, Eight{}));
+    return chunks(General{}, Eight{}, Eight{}, Eight{});
   }
 }
 
