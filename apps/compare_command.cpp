@@ -1,4 +1,5 @@
-// `contactrod compare ESTIMATE TRUTH`: the paper's accuracy metrics (MODEL.md §8) between two result files.
+// `contactrod compare ESTIMATE TRUTH`: the paper's accuracy metrics (MODEL.md §8) between two result files,
+// or between a result file and an experiment's measurement.
 #include <cstdio>
 #include <memory>
 
@@ -44,9 +45,15 @@ Command addCompareCommand(CLI::App& app) {
       "and scene): shape error |p_est(s) - p_true(s)| at the estimate's arc lengths (mean and max; the\n"
       "truth's centreline is interpolated by cubic Hermite), and per wall with force in either file the\n"
       "force magnitude error ||F_est| - |F_true|| and the location error |s_est - s_true| (MODEL.md §8).\n"
+      "The truth may instead be an experiment's measurement (a JSON file of format\n"
+      "contactrod-measurement: per step, measured centreline points with or without their arc length,\n"
+      "and measured contact forces by wall id; docs/metrics.md): the shape error is then taken at the\n"
+      "measured points, and only the listed contacts are compared.\n"
       "Prints a table in mm and mN; -o writes the same numbers as JSON in SI units.");
   compare->add_option("estimate", args->estimate, "Result file of the estimate (or any run), or the folder that holds it as result.json")->required();
-  compare->add_option("truth", args->truth, "Result file of the ground truth, or its folder (synth's OUTDIR/truth)")->required();
+  compare->add_option("truth", args->truth,
+                      "Result file of the ground truth, or its folder (synth's OUTDIR/truth), or a measurement file")
+      ->required();
   compare->add_option("-o,--out", args->out, "Also write the metrics as JSON to this file (written atomically; its folder is created if missing)");
   compare->add_flag("-q,--quiet", args->quiet, "Do not print the table");
   return {compare, [args] { return runCompare(*args); }};

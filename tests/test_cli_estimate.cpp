@@ -227,4 +227,37 @@ TEST_F(CliEstimate, BadTruthAndBadEstimationBlocksAreRejected) {
   EXPECT_FALSE(fs::exists(dir / "x/estimate.yaml"));
 }
 
+// compare takes an experiment's measurement as the truth (docs/metrics.md, "Comparing with an
+// experiment"): points of a run's own centreline, with their arc length, read no shape error; a point moved
+// by 1 mm reads 1 mm; a contact the run does not know is a bad input that names the file and the field.
+TEST_F(CliEstimate, CompareTakesAnExperimentsMeasurement) {
+  ASSERT_EQ(run({"simulate", kScene, "-o", (dir / "sim").string(), "-q", "--no-timing"}).code, 0);
+  const json sim = json::parse(readFile(dir / "sim/result.json"));
+  json steps = json::array();
+  for (const json& st : sim["steps"]) {
+    json shape = json::array();
+    const json& s = st["shape"]["s"];
+    for (std::size_t k = 0; k < s.size(); k += 10) shape.push_back({{"s", s[k]}, {"position", st["shape"]["position"][k]}});
+    steps.push_back({{"shape", shape}});
+  }
+  json measurement = {{"format", "contactrod-measurement"}, {"format_version", 1}, {"steps", steps}};
+  const fs::path own = write("own.json", measurement.dump());
+  const CliRun same = run({"compare", (dir / "sim").string(), own.string(), "-o", (dir / "m.json").string()});
+  ASSERT_EQ(same.code, 0) << same.err;
+  const json m = json::parse(readFile(dir / "m.json"));
+  EXPECT_EQ(m["truth_format"], "contactrod-measurement");
+  EXPECT_EQ(m["overall"]["shape_steps"], sim["steps"].size());
+  EXPECT_LT(m["overall"]["shape_error_max"].get<double>(), 1e-12);
+  measurement["steps"][3]["shape"][1]["position"][1] = measurement["steps"][3]["shape"][1]["position"][1].get<double>() + 1e-3;
+  const CliRun moved = run({"compare", (dir / "sim").string(), write("moved.json", measurement.dump()).string(), "-o",
+                            (dir / "m.json").string()});
+  ASSERT_EQ(moved.code, 0) << moved.err;
+  EXPECT_NEAR(json::parse(readFile(dir / "m.json"))["overall"]["shape_error_max"].get<double>(), 1e-3, 1e-12);
+  measurement["steps"][0]["contacts"] = {{{"constraint", "vessel"}, {"magnitude", 0.1}}};
+  const CliRun bad = run({"compare", (dir / "sim").string(), write("bad.json", measurement.dump()).string()});
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("bad.json: steps[0].contacts[0].constraint: 'vessel' is no wall"), std::string::npos)
+      << bad.err;
+}
+
 }  // namespace

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "contactrod/scenes/result_compare.hpp"
 
@@ -203,6 +204,150 @@ TEST(Compare, AFolderNamesTheResultFileInIt) {
     EXPECT_NE(std::string(e.what()).find("empty: a folder without result.json"), std::string::npos) << e.what();
   }
   std::filesystem::remove_all(root);
+}
+
+
+// An experiment's measurement as the truth (docs/metrics.md, "Comparing with an experiment").
+std::string writeMeasurement(const std::string& name, const json& steps) {
+  const json doc = {{"format", "contactrod-measurement"}, {"format_version", 1}, {"steps", steps}};
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("contactrod_measurement_" + name + ".json")).string();
+  std::ofstream(path) << doc.dump();
+  return path;
+}
+
+// Measured centreline points against an estimated arc: a point with its arc length is compared with the
+// estimate's point at that s, one without with the nearest point of the estimated centreline. The
+// Hermite interpolation and the subdivided polyline reproduce the arc to about 1e-8 m (the test above).
+TEST(CompareWithMeasurement, PointsGiveTheirDistanceToTheEstimate) {
+  const double L = 0.026, rho = 0.01;
+  auto arc = [rho](double s) { return Eigen::Vector3d(rho * (1 - std::cos(s / rho)), 0.0, rho * std::sin(s / rho)); };
+  auto outward = [rho](double s) { return Eigen::Vector3d(-std::cos(s / rho), 0.0, std::sin(s / rho)); };
+  auto angle = [rho](double s) { return s / rho; };
+  const std::string est = writeResult("meas_arc", L, {{grid(L, 30), arc, angle, {}}});
+  auto point = [](std::optional<double> s, const Eigen::Vector3d& p) {
+    json j = {{"position", {p.x(), p.y(), p.z()}}};
+    if (s) j["s"] = *s;
+    return j;
+  };
+  const double d = 3e-4, ds = 2e-3;
+  const json shape = {
+      point(0.0071, arc(0.0071) + d * outward(0.0071)),                         // off the arc, radially: d
+      point(0.0123, arc(0.0123) + Eigen::Vector3d(0.0, 5e-4, 0.0)),             // out of the plane: 0.5 mm
+      point(std::nullopt, arc(0.0177) - d * outward(0.0177)),                   // nearest point, inside: d
+      point(0.0150 + ds, arc(0.0150)),                                          // its s off by ds: the chord
+      point(std::nullopt, arc(0.0150)),                                         // on the arc without s: 0
+  };
+  const Comparison c = compareResultFiles(est, writeMeasurement("arc", {{{"shape", shape}}}));
+  ASSERT_EQ(c.steps.size(), 1u);
+  ASSERT_TRUE(c.steps[0].comparable);
+  EXPECT_EQ(c.steps[0].shape_points, 5);
+  const double chord = 2 * rho * std::sin(ds / (2 * rho));
+  EXPECT_NEAR(c.shape_error_max, chord, 5e-8);
+  EXPECT_NEAR(c.shape_error_mean, (d + 5e-4 + d + chord + 0.0) / 5, 5e-8);
+  EXPECT_EQ(c.truth_format, "contactrod-measurement");
+  EXPECT_TRUE(c.steps[0].contacts.empty());
+}
+
+// A force gauge measures some contacts: those listed are compared (a listed zero is a measured absence,
+// against which an estimated force counts in full), the others are not; a step with nothing measured is
+// not compared, and one with forces alone has no shape error.
+TEST(CompareWithMeasurement, ContactsAreComparedWhereListed) {
+  const double L = 0.026;
+  auto straight = [](double s) { return Eigen::Vector3d(0.0, 0.0, s); };
+  auto zero = [](double) { return 0.0; };
+  StepSpec est{grid(L, 10), straight, zero, {{"wall", {0.25, 0.021}}, {"corner", {0.1, 0.01}}, {"roof", {0.05, 0.005}}}};
+  const std::string est_path = writeResult("meas_contacts", L, {est, est, est});
+  const json on_axis = {{{"s", 0.01}, {"position", {0.0, 0.0, 0.01}}}};
+  const json steps = {
+      {{"shape", on_axis},
+       {"contacts", {{{"constraint", "wall"}, {"magnitude", 0.2}, {"location", 0.02}},
+                     {{"constraint", "roof"}, {"magnitude", 0.0}}}}},
+      json::object(),
+      {{"contacts", {{{"constraint", "corner"}, {"magnitude", 0.13}}}}},
+  };
+  const Comparison c = compareResultFiles(est_path, writeMeasurement("contacts", steps));
+  ASSERT_EQ(c.steps.size(), 3u);
+  ASSERT_EQ(c.steps[0].contacts.size(), 2u);
+  std::map<std::string, const ContactComparison*> by;
+  for (const ContactComparison& cc : c.steps[0].contacts) by[cc.constraint] = &cc;
+  ASSERT_TRUE(by.count("wall") && by.count("roof"));
+  EXPECT_NEAR(by.at("wall")->magnitude_error, 0.05, 1e-15);
+  ASSERT_TRUE(by.at("wall")->location_error);
+  EXPECT_NEAR(*by.at("wall")->location_error, 1e-3, 1e-15);
+  EXPECT_NEAR(by.at("roof")->magnitude_error, 0.05, 1e-15);
+  EXPECT_FALSE(by.at("roof")->location_error);
+  EXPECT_FALSE(c.steps[1].comparable);
+  EXPECT_EQ(c.steps[1].why, "nothing measured");
+  ASSERT_TRUE(c.steps[2].comparable);
+  EXPECT_EQ(c.steps[2].shape_points, 0);
+  ASSERT_EQ(c.steps[2].contacts.size(), 1u);  // the corner alone: wall and roof are not listed
+  EXPECT_NEAR(c.steps[2].contacts[0].magnitude_error, 0.03, 1e-15);
+  EXPECT_FALSE(c.steps[2].contacts[0].location_error);  // no measured location
+  EXPECT_EQ(c.comparable_steps, 2);
+  EXPECT_EQ(c.shape_steps, 1);
+  EXPECT_EQ(c.shape_error_mean, 0.0);
+  EXPECT_EQ(c.contacts_compared, 3);
+  EXPECT_NEAR(c.force_error_mean, (0.05 + 0.05 + 0.03) / 3, 1e-15);
+  EXPECT_EQ(c.locations_compared, 1);
+  const std::string table = comparisonTable(c);
+  EXPECT_NE(table.find("over 1 steps with a shape"), std::string::npos) << table;
+  const json out = json::parse(comparisonJson(c, "a", "b"));
+  EXPECT_EQ(out["truth_format"], "contactrod-measurement");
+  EXPECT_TRUE(out["steps"][2]["shape_error_mean"].is_null());
+  EXPECT_EQ(out["steps"][2]["shape_points"], 0);
+  EXPECT_EQ(out["overall"]["shape_steps"], 1);
+}
+
+TEST(CompareWithMeasurement, BadMeasurementsAreClearErrors) {
+  const double L = 0.026;
+  auto straight = [](double s) { return Eigen::Vector3d(0.0, 0.0, s); };
+  auto zero = [](double) { return 0.0; };
+  const std::string est = writeResult("meas_bad", L, {{grid(L, 10), straight, zero, {{"wall", {0.2, 0.02}}}}});
+  auto message = [&](const std::string& name, const json& steps) {
+    try {
+      compareResultFiles(est, writeMeasurement(name, steps));
+    } catch (const ResultReadError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  auto contact = [](const json& c) { return json::array({{{"contacts", json::array({c})}}}); };
+  auto shape = [](const json& p) { return json::array({{{"shape", json::array({p})}}}); };
+  const std::vector<std::pair<json, std::string>> cases = {
+      {contact({{"constraint", "walls"}, {"magnitude", 0.2}}),
+       "steps[0].contacts[0].constraint: 'walls' is no wall or free load of the estimate's step"},
+      {contact({{"constraint", "wall"}, {"magnitude", -0.2}}), "steps[0].contacts[0].magnitude: negative"},
+      {contact({{"constraint", "wall"}}), "steps[0].contacts[0].magnitude: missing"},
+      {contact({{"constraint", "wall"}, {"magnitude", 0.0}, {"location", 0.01}}),
+       "steps[0].contacts[0].location: given for a contact measured without force"},
+      {shape({{"s", 0.03}, {"position", {0.0, 0.0, 0.03}}}), "steps[0].shape[0].s: outside the estimate's centreline"},
+      {shape({{"s", 0.01}, {"position", {0.0, 0.01}}}), "steps[0].shape[0].position: not an array of 3 numbers"},
+      {shape({{"position", {0.0, "x", 0.01}}}), "steps[0].shape[0].position: not a finite number"},
+      {json::array({json::object(), json::object()}), "steps are compared one to one"},
+      {json::array({1.0}), "steps[0]: not an object"},
+  };
+  for (const auto& [steps, expected] : cases) {
+    const std::string what = message("bad", steps);
+    EXPECT_NE(what.find("contactrod_measurement_bad.json"), std::string::npos) << what;  // the file is named
+    EXPECT_NE(what.find(expected), std::string::npos) << what;
+  }
+  // A file of neither format is named as such; a measurement cannot be the estimate.
+  const std::string other = (std::filesystem::temp_directory_path() / "contactrod_measurement_other.json").string();
+  std::ofstream(other) << R"({"format": "something", "steps": []})";
+  try {
+    compareResultFiles(est, other);
+    ADD_FAILURE() << "a file of another format was read";
+  } catch (const ResultReadError& e) {
+    EXPECT_NE(std::string(e.what()).find("format: not a contactrod-result or contactrod-measurement file"),
+              std::string::npos) << e.what();
+  }
+  try {
+    compareResultFiles(writeMeasurement("as_estimate", json::array({json::object()})), est);
+    ADD_FAILURE() << "a measurement was read as the estimate";
+  } catch (const ResultReadError& e) {
+    EXPECT_NE(std::string(e.what()).find("format: not a contactrod-result file"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

@@ -1,7 +1,10 @@
-// Accuracy metrics between two result files (MODEL.md §8), see result_compare.hpp.
+// Accuracy metrics between two result files, or a result file and a measurement (MODEL.md §8), see
+// result_compare.hpp.
 #include "contactrod/scenes/result_compare.hpp"
 
 #include "contactrod/scenes/result_io.hpp"
+#include "json_file_reader.hpp"
+#include "measurement.hpp"
 
 #include <Eigen/Core>
 #include <algorithm>
@@ -18,56 +21,7 @@ namespace {
 
 using json = nlohmann::json;
 
-/// Reads fields of one result file with messages that name the file and the field.
-class Reader {
- public:
-  explicit Reader(const std::string& path) : path_(resultFileAt(path)) {
-    if (path_.empty()) throw ResultReadError(path + ": a folder without result.json");
-    std::ifstream in(path_, std::ios::binary);
-    if (!in) throw ResultReadError(path_ + ": cannot open the file");
-    try {
-      doc_ = json::parse(in);
-    } catch (const json::parse_error& e) {
-      throw ResultReadError(path_ + ": not valid JSON (" + e.what() + ")");
-    }
-    if (!doc_.is_object() || doc_.value("format", "") != "contactrod-result")
-      throw ResultReadError(path_ + ": format: not a contactrod result file");
-  }
-  const json& doc() const { return doc_; }
-  const std::string& path() const { return path_; }
-
-  const json& at(const json& parent, const std::string& key, const std::string& where) const {
-    if (!parent.is_object() || !parent.contains(key)) fail(where + key, "missing");
-    return parent[key];
-  }
-  double number(const json& parent, const std::string& key, const std::string& where) const {
-    const json& v = at(parent, key, where);
-    if (!v.is_number() || !std::isfinite(v.get<double>())) fail(where + key, "not a finite number");
-    return v.get<double>();
-  }
-  const json& array(const json& parent, const std::string& key, const std::string& where) const {
-    const json& v = at(parent, key, where);
-    if (!v.is_array()) fail(where + key, "not an array");
-    return v;
-  }
-  template <int N>
-  Eigen::Matrix<double, N, 1> vector(const json& v, const std::string& field) const {
-    if (!v.is_array() || v.size() != N) fail(field, "not an array of " + std::to_string(N) + " numbers");
-    Eigen::Matrix<double, N, 1> out;
-    for (int i = 0; i < N; ++i) {
-      if (!v[i].is_number() || !std::isfinite(v[i].get<double>())) fail(field, "not a finite number");
-      out[i] = v[i].get<double>();
-    }
-    return out;
-  }
-  [[noreturn]] void fail(const std::string& field, const std::string& what) const {
-    throw ResultReadError(path_ + ": " + field + ": " + what);
-  }
-
- private:
-  std::string path_;
-  json doc_;
-};
+using Reader = detail::JsonFileReader;
 
 /// The centreline of one converged step: arc lengths, points and unit tangents.
 struct Centreline {
@@ -108,6 +62,24 @@ Eigen::Vector3d pointAt(const Centreline& c, double s) {
   const double h00 = (1 + 2 * u) * (1 - u) * (1 - u), h10 = u * (1 - u) * (1 - u), h01 = u * u * (3 - 2 * u),
                h11 = u * u * (u - 1);
   return h00 * c.p[k] + h10 * h * stretch * c.t[k] + h01 * c.p[k + 1] + h11 * h * stretch * c.t[k + 1];
+}
+
+/// The distance from p to the centreline: to the polyline through the Hermite curve's points at sixteen
+/// subdivisions of every interval, whose chords depart from the curve by (h/16)^2 kappa / 8 (below 1e-9 m
+/// for nodes 0.3 mm apart at a curvature of 200 1/m).
+double distanceToCentreline(const Centreline& c, const Eigen::Vector3d& p) {
+  constexpr int kSubdivisions = 16;
+  double best = (c.p.front() - p).norm();
+  Eigen::Vector3d a = c.p.front();
+  for (std::size_t k = 0; k + 1 < c.s.size(); ++k)
+    for (int j = 1; j <= kSubdivisions; ++j) {
+      const Eigen::Vector3d b = pointAt(c, c.s[k] + (c.s[k + 1] - c.s[k]) * j / kSubdivisions);
+      const Eigen::Vector3d ab = b - a;
+      const double u = ab.squaredNorm() > 0.0 ? std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
+      best = std::min(best, (a + u * ab - p).norm());
+      a = b;
+    }
+  return best;
 }
 
 struct ContactReading {
@@ -165,12 +137,15 @@ void addTrueLoads(const Reader& r, const json& step, const std::string& where,
 }
 
 /// The contacts of one step compared by constraint id: every one that carries force in the estimate or
-/// the truth; the location only where both do.
+/// the truth (with `listed_only`, only those the truth lists: a measurement's); the location only where both
+/// do.
 std::vector<ContactComparison> compareContacts(const std::map<std::string, ContactReading>& ec,
-                                               const std::map<std::string, ContactReading>& tc) {
+                                               const std::map<std::string, ContactReading>& tc,
+                                               bool listed_only = false) {
   std::map<std::string, int> ids;  // 1: loaded in the estimate, 2: in the truth
-  for (const auto& [id, c] : ec) ids[id] |= c.magnitude > 0.0 ? 1 : 0;
   for (const auto& [id, c] : tc) ids[id] |= c.magnitude > 0.0 ? 2 : 0;
+  for (const auto& [id, c] : ec)
+    if (!listed_only || tc.count(id)) ids[id] |= c.magnitude > 0.0 ? 1 : 0;
   std::vector<ContactComparison> out;
   for (const auto& [id, loaded] : ids) {
     if (!loaded) continue;
@@ -209,6 +184,7 @@ StepComparison compareStep(const Reader& est, const Reader& tru, const json& e, 
     sum += err;
     sc.shape_error_max = std::max(sc.shape_error_max, err);
   }
+  sc.shape_points = static_cast<int>(ce.s.size());
   sc.shape_error_mean = sum / static_cast<double>(ce.s.size());
   const auto ec = readContacts(est, e, where);
   auto tc = readContacts(tru, t, where);
@@ -218,10 +194,111 @@ StepComparison compareStep(const Reader& est, const Reader& tru, const json& e, 
   return sc;
 }
 
+/// One step of an estimate against an experiment's measurement of it (docs/metrics.md, "Comparing with an
+/// experiment"): the shape error at the measured points, at their arc length on the estimate's centreline
+/// or to its nearest point, and the contacts the measurement lists.
+StepComparison compareMeasuredStep(const Reader& est, const Reader& meas, const json& e, const detail::MeasuredStep& m,
+                                   std::size_t i) {
+  const std::string where = "steps[" + std::to_string(i) + "].";
+  StepComparison sc;
+  sc.index = static_cast<int>(i);
+  if (m.shape.empty() && m.contacts.empty()) {
+    sc.why = "nothing measured";
+    return sc;
+  }
+  if (!e.value("converged", false)) {
+    sc.why = "estimate did not converge";
+    return sc;
+  }
+  const Centreline ce = readCentreline(est, e, where);
+  double sum = 0.0;
+  for (std::size_t k = 0; k < m.shape.size(); ++k) {
+    const detail::MeasuredPoint& mp = m.shape[k];
+    const double tol = 1e-9 * ce.s.back();
+    if (mp.s && (*mp.s < ce.s.front() - tol || *mp.s > ce.s.back() + tol))
+      meas.fail(where + "shape[" + std::to_string(k) + "].s",
+                "outside the estimate's centreline (" + std::to_string(ce.s.front()) + " to " +
+                    std::to_string(ce.s.back()) + " m)");
+    const double err = mp.s ? (pointAt(ce, *mp.s) - mp.position).norm() : distanceToCentreline(ce, mp.position);
+    sum += err;
+    sc.shape_error_max = std::max(sc.shape_error_max, err);
+  }
+  sc.shape_points = static_cast<int>(m.shape.size());
+  if (sc.shape_points) sc.shape_error_mean = sum / sc.shape_points;
+  const auto ec = readContacts(est, e, where);
+  std::map<std::string, ContactReading> tc;
+  for (std::size_t k = 0; k < m.contacts.size(); ++k) {
+    const detail::MeasuredContact& mc = m.contacts[k];
+    if (!ec.count(mc.constraint))
+      meas.fail(where + "contacts[" + std::to_string(k) + "].constraint",
+                "'" + mc.constraint + "' is no wall or free load of the estimate's step");
+    tc[mc.constraint] = ContactReading{mc.magnitude, mc.location, std::nullopt, std::nullopt};
+  }
+  sc.contacts = compareContacts(ec, tc, true);
+  sc.comparable = true;
+  return sc;
+}
+
+/// The overall metrics: means over the comparable steps (the shape's over those with a compared shape),
+/// the compared contacts and the compared locations.
+class Overall {
+ public:
+  void add(StepComparison sc) {
+    if (sc.comparable) {
+      for (const ContactComparison& cc : sc.contacts) {
+        force_sum_ += cc.magnitude_error;
+        ++out_.contacts_compared;
+        if (cc.magnitude_z) {
+          z2_sum_ += *cc.magnitude_z * *cc.magnitude_z;
+          ++out_.z_compared;
+        }
+        if (cc.location_error) {
+          location_sum_ += *cc.location_error;
+          ++out_.locations_compared;
+        }
+      }
+      ++out_.comparable_steps;
+      if (sc.shape_points > 0) {
+        ++out_.shape_steps;
+        shape_sum_ += sc.shape_error_mean;
+        out_.shape_error_max = std::max(out_.shape_error_max, sc.shape_error_max);
+      }
+    }
+    out_.steps.push_back(std::move(sc));
+  }
+  Comparison result() const {
+    Comparison out = out_;
+    if (out.shape_steps) out.shape_error_mean = shape_sum_ / out.shape_steps;
+    if (out.contacts_compared) out.force_error_mean = force_sum_ / out.contacts_compared;
+    if (out.locations_compared) out.location_error_mean = location_sum_ / out.locations_compared;
+    if (out.z_compared) out.force_z_rms = std::sqrt(z2_sum_ / out.z_compared);
+    return out;
+  }
+
+ private:
+  Comparison out_;
+  double shape_sum_ = 0.0, force_sum_ = 0.0, location_sum_ = 0.0, z2_sum_ = 0.0;
+};
+
+Comparison compareWithMeasurement(const Reader& est, const Reader& meas) {
+  const json& es = est.array(est.doc(), "steps", "");
+  const std::vector<detail::MeasuredStep> ms = detail::readMeasurementSteps(meas);
+  if (es.size() != ms.size())
+    throw ResultReadError(est.path() + " has " + std::to_string(es.size()) + " steps, " + meas.path() + " has " +
+                          std::to_string(ms.size()) + ": steps are compared one to one");
+  Overall overall;
+  for (std::size_t i = 0; i < es.size(); ++i) overall.add(compareMeasuredStep(est, meas, es[i], ms[i], i));
+  Comparison out = overall.result();
+  out.truth_format = detail::kMeasurementFormat;
+  return out;
+}
+
 }  // namespace
 
 Comparison compareResultFiles(const std::string& estimate_path, const std::string& truth_path) {
-  const Reader est(estimate_path), tru(truth_path);
+  const Reader est(estimate_path, {"contactrod-result"});
+  const Reader tru(truth_path, {"contactrod-result", detail::kMeasurementFormat});
+  if (tru.format() == detail::kMeasurementFormat) return compareWithMeasurement(est, tru);
   const json& es = est.array(est.doc(), "steps", "");
   const json& ts = tru.array(tru.doc(), "steps", "");
   if (es.size() != ts.size())
@@ -232,35 +309,9 @@ Comparison compareResultFiles(const std::string& estimate_path, const std::strin
   if (std::abs(L_est - L_tru) > 1e-9 * std::max(L_est, L_tru))
     throw ResultReadError("the robots differ in length (" + std::to_string(L_est) + " m and " +
                           std::to_string(L_tru) + " m)");
-  // The overall metrics: means over the comparable steps, the compared contacts and the compared locations.
-  Comparison out;
-  double shape_sum = 0.0, force_sum = 0.0, location_sum = 0.0, z2_sum = 0.0;
-  for (std::size_t i = 0; i < es.size(); ++i) {
-    StepComparison sc = compareStep(est, tru, es[i], ts[i], i);
-    if (sc.comparable) {
-      for (const ContactComparison& cc : sc.contacts) {
-        force_sum += cc.magnitude_error;
-        ++out.contacts_compared;
-        if (cc.magnitude_z) {
-          z2_sum += *cc.magnitude_z * *cc.magnitude_z;
-          ++out.z_compared;
-        }
-        if (cc.location_error) {
-          location_sum += *cc.location_error;
-          ++out.locations_compared;
-        }
-      }
-      ++out.comparable_steps;
-      shape_sum += sc.shape_error_mean;
-      out.shape_error_max = std::max(out.shape_error_max, sc.shape_error_max);
-    }
-    out.steps.push_back(std::move(sc));
-  }
-  if (out.comparable_steps) out.shape_error_mean = shape_sum / out.comparable_steps;
-  if (out.contacts_compared) out.force_error_mean = force_sum / out.contacts_compared;
-  if (out.locations_compared) out.location_error_mean = location_sum / out.locations_compared;
-  if (out.z_compared) out.force_z_rms = std::sqrt(z2_sum / out.z_compared);
-  return out;
+  Overall overall;
+  for (std::size_t i = 0; i < es.size(); ++i) overall.add(compareStep(est, tru, es[i], ts[i], i));
+  return overall.result();
 }
 
 std::string comparisonTable(const Comparison& c) {
@@ -275,7 +326,10 @@ std::string comparisonTable(const Comparison& c) {
       os << line;
       continue;
     }
-    std::snprintf(line, sizeof line, "%5d  %14.4f  %13.4f", s.index, s.shape_error_mean * 1e3, s.shape_error_max * 1e3);
+    if (s.shape_points > 0)
+      std::snprintf(line, sizeof line, "%5d  %14.4f  %13.4f", s.index, s.shape_error_mean * 1e3, s.shape_error_max * 1e3);
+    else
+      std::snprintf(line, sizeof line, "%5d  %14s  %13s", s.index, "-", "-");
     os << line;
     if (s.contacts.empty()) os << "  -\n";
     for (std::size_t k = 0; k < s.contacts.size(); ++k) {
@@ -290,10 +344,12 @@ std::string comparisonTable(const Comparison& c) {
       os << line;
     }
   }
-  std::snprintf(line, sizeof line, "overall (%d steps): shape mean %.4f mm, max %.4f mm; force %.3f mN mean over %d contacts; "
-                "location %.4f mm mean over %d\n",
-                c.comparable_steps, c.shape_error_mean * 1e3, c.shape_error_max * 1e3, c.force_error_mean * 1e3,
-                c.contacts_compared, c.location_error_mean * 1e3, c.locations_compared);
+  std::snprintf(line, sizeof line, "overall (%d steps): shape mean %.4f mm, max %.4f mm", c.comparable_steps,
+                c.shape_error_mean * 1e3, c.shape_error_max * 1e3);
+  os << line;
+  if (c.shape_steps != c.comparable_steps) os << " over " << c.shape_steps << " steps with a shape";
+  std::snprintf(line, sizeof line, "; force %.3f mN mean over %d contacts; location %.4f mm mean over %d\n",
+                c.force_error_mean * 1e3, c.contacts_compared, c.location_error_mean * 1e3, c.locations_compared);
   os << line;
   if (c.force_z_rms) {
     std::snprintf(line, sizeof line,
@@ -312,8 +368,9 @@ std::string comparisonJson(const Comparison& c, const std::string& estimate_path
     if (!s.comparable) {
       j["why"] = s.why;
     } else {
-      j["shape_error_mean"] = s.shape_error_mean;
-      j["shape_error_max"] = s.shape_error_max;
+      j["shape_points"] = s.shape_points;
+      j["shape_error_mean"] = s.shape_points ? json(s.shape_error_mean) : json(nullptr);
+      j["shape_error_max"] = s.shape_points ? json(s.shape_error_max) : json(nullptr);
       json contacts = json::array();
       for (const ContactComparison& cc : s.contacts)
         contacts.push_back({{"constraint", cc.constraint},
@@ -332,9 +389,11 @@ std::string comparisonJson(const Comparison& c, const std::string& estimate_path
                     {"units", "SI (m, N)"},
                     {"estimate", estimate_path},
                     {"truth", truth_path},
+                    {"truth_format", c.truth_format},
                     {"steps", steps},
                     {"overall",
                      {{"comparable_steps", c.comparable_steps},
+                      {"shape_steps", c.shape_steps},
                       {"shape_error_mean", c.shape_error_mean},
                       {"shape_error_max", c.shape_error_max},
                       {"force_error_mean", c.force_error_mean},

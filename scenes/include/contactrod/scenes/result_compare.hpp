@@ -2,7 +2,8 @@
 // The paper's accuracy metrics (MODEL.md §8) between an estimate and a ground truth, both result files
 // (docs/result-format.md): shape error |p_est(s) - p_true(s)| at matched arc lengths (mean and max), force
 // magnitude error ||F_est| - |F_true|| and location error |s_est - s_true| per contact, per step and overall;
-// and, where the estimate reports its own sigma, the force error in units of it.
+// and, where the estimate reports its own sigma, the force error in units of it. The truth may also be an
+// experiment's measurement (docs/metrics.md): measured centreline points and contact forces.
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -30,14 +31,17 @@ struct StepComparison {
   int index = 0;
   bool comparable = false;  ///< false when either step did not converge
   std::string why;          ///< why not comparable
-  double shape_error_mean = 0.0, shape_error_max = 0.0;  ///< m, over the estimate's nodes
-  std::vector<ContactComparison> contacts;  ///< walls with force in the estimate or the truth
+  int shape_points = 0;     ///< the points of the shape error: the estimate's nodes, or the measured points
+  double shape_error_mean = 0.0, shape_error_max = 0.0;  ///< m, over those points (0 without any)
+  std::vector<ContactComparison> contacts;  ///< walls with force in the estimate or the truth (a measurement's: listed)
 };
 
 struct Comparison {
+  std::string truth_format = "contactrod-result";  ///< or "contactrod-measurement"
   std::vector<StepComparison> steps;
   int comparable_steps = 0;
-  double shape_error_mean = 0.0;      ///< mean over comparable steps of their mean, m
+  int shape_steps = 0;                ///< comparable steps with shape points
+  double shape_error_mean = 0.0;      ///< mean over the shape steps of their mean, m
   double shape_error_max = 0.0;       ///< max over all compared nodes, m
   double force_error_mean = 0.0;      ///< mean over compared contacts, N
   double location_error_mean = 0.0;   ///< mean over contacts with a location in both, m
@@ -48,7 +52,8 @@ struct Comparison {
   int z_compared = 0;
 };
 
-/// Compares two result files step by step (the same number of steps, the same robot length and walls).
+/// Compares two result files step by step (the same number of steps, the same robot length and walls), or
+/// a result file with a measurement file (format "contactrod-measurement", the same number of steps).
 /// Throws ResultReadError.
 Comparison compareResultFiles(const std::string& estimate_path, const std::string& truth_path);
 

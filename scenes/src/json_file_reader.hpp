@@ -1,0 +1,76 @@
+#pragma once
+// Reading a contactrod JSON file (a result, docs/result-format.md, or an experiment's measurement,
+// docs/metrics.md) field by field, with messages that name the file and the field.
+#include <Eigen/Core>
+#include <cmath>
+#include <fstream>
+#include <initializer_list>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "contactrod/scenes/result_compare.hpp"
+#include "contactrod/scenes/result_io.hpp"
+
+namespace contactrod::detail {
+
+class JsonFileReader {
+ public:
+  using json = nlohmann::json;
+
+  /// Opens `path` (or the result.json in a folder) and checks that its "format" is one of `formats`.
+  JsonFileReader(const std::string& path, std::initializer_list<const char*> formats) : path_(resultFileAt(path)) {
+    if (path_.empty()) throw ResultReadError(path + ": a folder without result.json");
+    std::ifstream in(path_, std::ios::binary);
+    if (!in) throw ResultReadError(path_ + ": cannot open the file");
+    try {
+      doc_ = json::parse(in);
+    } catch (const json::parse_error& e) {
+      throw ResultReadError(path_ + ": not valid JSON (" + e.what() + ")");
+    }
+    if (doc_.is_object() && doc_.contains("format") && doc_["format"].is_string())
+      format_ = doc_["format"].get<std::string>();
+    std::string names;
+    for (const char* f : formats) {
+      if (format_ == f) return;
+      names += (names.empty() ? "" : " or ") + std::string(f);
+    }
+    throw ResultReadError(path_ + ": format: not a " + names + " file");
+  }
+  const json& doc() const { return doc_; }
+  const std::string& path() const { return path_; }
+  const std::string& format() const { return format_; }
+
+  const json& at(const json& parent, const std::string& key, const std::string& where) const {
+    if (!parent.is_object() || !parent.contains(key)) fail(where + key, "missing");
+    return parent[key];
+  }
+  double number(const json& parent, const std::string& key, const std::string& where) const {
+    const json& v = at(parent, key, where);
+    if (!v.is_number() || !std::isfinite(v.get<double>())) fail(where + key, "not a finite number");
+    return v.get<double>();
+  }
+  const json& array(const json& parent, const std::string& key, const std::string& where) const {
+    const json& v = at(parent, key, where);
+    if (!v.is_array()) fail(where + key, "not an array");
+    return v;
+  }
+  template <int N>
+  Eigen::Matrix<double, N, 1> vector(const json& v, const std::string& field) const {
+    if (!v.is_array() || v.size() != N) fail(field, "not an array of " + std::to_string(N) + " numbers");
+    Eigen::Matrix<double, N, 1> out;
+    for (int i = 0; i < N; ++i) {
+      if (!v[i].is_number() || !std::isfinite(v[i].get<double>())) fail(field, "not a finite number");
+      out[i] = v[i].get<double>();
+    }
+    return out;
+  }
+  [[noreturn]] void fail(const std::string& field, const std::string& what) const {
+    throw ResultReadError(path_ + ": " + field + ": " + what);
+  }
+
+ private:
+  std::string path_, format_;
+  json doc_;
+};
+
+}  // namespace contactrod::detail

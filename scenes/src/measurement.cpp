@@ -1,0 +1,65 @@
+// An experiment's measurement file (docs/metrics.md, "Comparing with an experiment"), see measurement.hpp.
+#include "measurement.hpp"
+
+#include <set>
+
+namespace contactrod::detail {
+namespace {
+
+using json = nlohmann::json;
+
+std::vector<MeasuredPoint> readShape(const JsonFileReader& r, const json& step, const std::string& where) {
+  std::vector<MeasuredPoint> out;
+  if (!step.contains("shape")) return out;
+  const json& shape = r.array(step, "shape", where);
+  for (std::size_t k = 0; k < shape.size(); ++k) {
+    const std::string at = where + "shape[" + std::to_string(k) + "].";
+    MeasuredPoint p;
+    p.position = r.vector<3>(r.at(shape[k], "position", at), at + "position");
+    if (shape[k].contains("s") && !shape[k]["s"].is_null()) {
+      p.s = r.number(shape[k], "s", at);
+      if (*p.s < 0.0) r.fail(at + "s", "negative (the arc length from the base)");
+    }
+    out.push_back(p);
+  }
+  return out;
+}
+
+std::vector<MeasuredContact> readContacts(const JsonFileReader& r, const json& step, const std::string& where) {
+  std::vector<MeasuredContact> out;
+  if (!step.contains("contacts")) return out;
+  const json& list = r.array(step, "contacts", where);
+  std::set<std::string> seen;
+  for (std::size_t k = 0; k < list.size(); ++k) {
+    const std::string at = where + "contacts[" + std::to_string(k) + "].";
+    MeasuredContact c;
+    const json& id = r.at(list[k], "constraint", at);
+    if (!id.is_string() || id.get<std::string>().empty()) r.fail(at + "constraint", "not a non-empty string");
+    c.constraint = id.get<std::string>();
+    if (!seen.insert(c.constraint).second) r.fail(at + "constraint", "'" + c.constraint + "' is listed twice");
+    c.magnitude = r.number(list[k], "magnitude", at);
+    if (c.magnitude < 0.0) r.fail(at + "magnitude", "negative (a force magnitude, N)");
+    if (list[k].contains("location") && !list[k]["location"].is_null()) {
+      c.location = r.number(list[k], "location", at);
+      if (*c.location < 0.0) r.fail(at + "location", "negative (the arc length from the base)");
+      if (c.magnitude == 0.0) r.fail(at + "location", "given for a contact measured without force");
+    }
+    out.push_back(c);
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<MeasuredStep> readMeasurementSteps(const JsonFileReader& r) {
+  const json& steps = r.array(r.doc(), "steps", "");
+  std::vector<MeasuredStep> out;
+  for (std::size_t i = 0; i < steps.size(); ++i) {
+    const std::string where = "steps[" + std::to_string(i) + "].";
+    if (!steps[i].is_object()) r.fail("steps[" + std::to_string(i) + "]", "not an object");
+    out.push_back({readShape(r, steps[i], where), readContacts(r, steps[i], where)});
+  }
+  return out;
+}
+
+}  // namespace contactrod::detail
