@@ -15,6 +15,7 @@ struct RenderArgs {
   std::string result;
   std::string out;
   std::string truth;
+  std::string measurement;
   render::RunOptions run;
   std::vector<double> eye, target;
   bool no_plots = false, no_export = false, no_labels = false, quiet = false;
@@ -44,11 +45,12 @@ int runRender(RenderArgs& args) {
     std::fprintf(stderr, "contactrod: --width/--height times --samples must stay within 16384 pixels\n");
     return kExitBadInput;
   }
-  // Both documents are read and checked in full before anything is written.
+  // The documents (and the measurement) are read and checked in full before anything is written.
   std::optional<render::ResultDocument> doc, truth;
   try {
     doc = render::readResultDocument(args.result);
     if (!args.truth.empty()) truth = render::readResultDocument(args.truth);
+    if (!args.measurement.empty()) render::attachMeasurement(*doc, args.measurement);
   } catch (const render::ResultFormatError& e) {
     std::fprintf(stderr, "contactrod: %s\n", e.what());
     return kExitBadInput;
@@ -93,13 +95,17 @@ Command addRenderCommand(CLI::App& app) {
       "render",
       "Draw every step of a result file off-screen (OSMesa, no display or GPU needed) into\n"
       "DIR/step_NNN.png: the walls and fitted constraints, the robot as a tube with its notches,\n"
-      "each contact force as an arrow with its value in mN, the tip, and the ground truth when\n"
-      "--truth is given. Also DIR/forces.png (force per constraint against step), DIR/shape_error.png\n"
-      "(with --truth), and per step DIR/step_NNN.glb (glTF) and DIR/step_NNN.ply (+ _centreline.ply).\n"
+      "each contact force as an arrow with its value in mN, the tip, the ground truth when --truth\n"
+      "is given, and an experiment's measured centreline points with --measurement. Also\n"
+      "DIR/forces.png (force per constraint against step), DIR/shape_error.png (with --truth), and\n"
+      "per step DIR/step_NNN.glb (glTF) and DIR/step_NNN.ply (+ _centreline.ply).\n"
       "The same input gives the same pixels. See docs/rendering.md.");
   cmd->add_option("result", args->result, "Result file (result.json of simulate or estimate), or the folder that holds it")->required();
   cmd->add_option("-o,--out", args->out, "Output folder (created if missing)")->required();
   cmd->add_option("--truth", args->truth, "Ground-truth result file (or its folder): drawn as a green tube, and the shape error plotted");
+  cmd->add_option("--measurement", args->measurement,
+                  "An experiment's measurement file (format contactrod-measurement, docs/metrics.md): its measured\n"
+                  "centreline points drawn as orange dots on every step");
   cmd->add_option("--width", args->run.view.width, "Image width in pixels (default 1024)")->check(CLI::Range(16, 8192));
   cmd->add_option("--height", args->run.view.height, "Image height in pixels (default 768)")->check(CLI::Range(16, 8192));
   cmd->add_option("--samples", args->run.view.samples,

@@ -105,6 +105,32 @@ TEST(CliRender, DefaultSizeAndTruthAndStepSelection) {
   EXPECT_EQ(pngSize(dir / "out" / "step_007.png"), std::make_pair(1024, 768));
 }
 
+// render --measurement draws an experiment's measured centreline points (docs/rendering.md); a bad
+// measurement is bad input that names the file and the field, and nothing is written.
+TEST(CliRender, AMeasurementIsDrawnAndABadOneIsBadInput) {
+  TempDir dir;
+  const json sim = json::parse(readFile(wallResult()));
+  json steps = json::array();
+  for (const json& st : sim["steps"]) steps.push_back({{"shape", {{{"position", st["shape"]["position"][3]}}}}});
+  json m = {{"format", "contactrod-measurement"}, {"format_version", 1}, {"steps", steps}};
+  std::ofstream(dir / "m.json") << m.dump();
+  const CliRun plain = run({"render", wallResult().string(), "-o", (dir / "plain").string(), "--step", "7", "--no-export",
+                            "--no-plots", "--width", "320", "--height", "240", "-q"}, dir);
+  const CliRun r = run({"render", wallResult().string(), "-o", (dir / "out").string(), "--measurement",
+                        (dir / "m.json").string(), "--step", "7", "--no-export", "--no-plots", "--width", "320",
+                        "--height", "240", "-q"}, dir);
+  ASSERT_EQ(plain.code, 0) << plain.err;
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(readFile(dir / "out" / "step_007.png"), readFile(dir / "plain" / "step_007.png"));
+  m["steps"][2]["shape"][0]["position"] = {0.0, 0.0};
+  std::ofstream(dir / "bad.json") << m.dump();
+  const CliRun b = run({"render", wallResult().string(), "-o", (dir / "bad").string(), "--measurement",
+                        (dir / "bad.json").string()}, dir);
+  EXPECT_EQ(b.code, 2);
+  EXPECT_NE(b.err.find("bad.json: steps[2].shape[0].position: not an array of 3 numbers"), std::string::npos) << b.err;
+  EXPECT_FALSE(fs::exists(dir / "bad"));
+}
+
 TEST(CliRender, SameInputGivesTheSameBytes) {
   TempDir dir;
   for (const char* out : {"a", "b"})

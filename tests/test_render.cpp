@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -207,6 +208,46 @@ TEST(RenderImage, NotchesAndTruthChangeThePicture) {
   ASSERT_TRUE(e);
   EXPECT_LT(e->second, 1e-12);
   EXPECT_GT(shapeError(doc.steps[7], truth.steps[0])->second, 1e-4);
+}
+
+// An experiment's measured centreline points (render --measurement, docs/rendering.md) are drawn as beads
+// where they are: one off the robot by 2 mm shows its translucent cyan at its projection (over the white
+// background: blue and green well above red), where the frame without it shows the background.
+TEST(RenderImage, MeasuredPointsAreDrawnWhereTheyAre) {
+  ResultDocument doc = parseResultDocument(freeText(), "vsnc.json");
+  const StepFrames& st = doc.steps[5];
+  const Vec3 off = st.position[st.position.size() / 2] + 2e-3 * Vec3::UnitX();
+  json steps = json::array();
+  for (std::size_t i = 0; i < doc.steps.size(); ++i)
+    steps.push_back(i == 5 ? json{{"shape", {{{"position", {off.x(), off.y(), off.z()}}}}}} : json::object());
+  const std::string path = (std::filesystem::temp_directory_path() / "contactrod_render_measurement.json").string();
+  std::ofstream(path) << json{{"format", "contactrod-measurement"}, {"format_version", 1}, {"steps", steps}}.dump();
+  ViewOptions view = idView();
+  view.id_image = false;
+  view.labels = false;
+  auto colourAt = [](const Rendered& r, const Vec3& p) {
+    const Eigen::Vector2d px = r.camera.project(p);
+    return r.image.pixel(static_cast<int>(px.x()), static_cast<int>(px.y()));
+  };
+  const auto before = colourAt(renderStep(doc, 5, view), off);
+  attachMeasurement(doc, path);
+  ASSERT_EQ(doc.steps[5].measured_shape.size(), 1u);
+  EXPECT_TRUE(doc.steps[4].measured_shape.empty());
+  const auto after = colourAt(renderStep(doc, 5, view), off);
+  EXPECT_EQ(before, (std::array<std::uint8_t, 3>{255, 255, 255}));
+  EXPECT_GT(after[1], after[0] + 60);
+  EXPECT_GT(after[2], after[0] + 60);
+  const FrameGeometry f = SequenceGeometry(doc, nullptr).frame(5);
+  EXPECT_TRUE(std::any_of(f.legend.begin(), f.legend.end(), [](const auto& e) { return e.first == "measured shape"; }));
+  // A measurement of another step count is refused, naming the file.
+  std::ofstream(path) << json{{"format", "contactrod-measurement"}, {"steps", json::array({json::object()})}}.dump();
+  try {
+    attachMeasurement(doc, path);
+    ADD_FAILURE() << "a measurement of one step was attached to " << doc.steps.size();
+  } catch (const ResultFormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("contactrod_render_measurement.json: steps: has 1 steps"), std::string::npos)
+        << e.what();
+  }
 }
 
 TEST(RenderImage, CurvedConstraintsAreDrawnAsPatches) {

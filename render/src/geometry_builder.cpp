@@ -537,8 +537,9 @@ SequenceGeometry::SequenceGeometry(const ResultDocument& doc, const ResultDocume
   addWallParts(walls, r_max);
 }
 
-// The focus box around every converged shape of the estimate and the truth (grown by the largest outer
-// radius) and the base of every failed step; returns the largest contact force of the sequence.
+// The focus box around every converged shape of the estimate and the truth and every measured point (grown
+// by the largest outer radius) and the base of every failed step; returns the largest contact force of the
+// sequence.
 double SequenceGeometry::focusOnShapes(double r_max) {
   double max_force = 0.0;
   auto addShape = [&](const StepFrames& st) {
@@ -548,6 +549,10 @@ double SequenceGeometry::focusOnShapes(double r_max) {
     }
   };
   for (const StepFrames& st : doc_.steps) {
+    for (const Vec3& p : st.measured_shape) {  // an experiment's points, drawn for every step
+      focus_.add(p + Vec3::Constant(r_max));
+      focus_.add(p - Vec3::Constant(r_max));
+    }
     if (!st.converged) {
       focus_.add(st.base_position);
       continue;
@@ -662,6 +667,12 @@ FrameGeometry SequenceGeometry::frame(std::size_t i) const {
     }
     f.lines.push_back(Polyline{"centreline", Layer::Robot, st.position, colors::kRobotInner});
   }
+  // An experiment's measured centreline points (render --measurement): translucent beads wider than the
+  // tube, so that they show around it where the estimate meets them and the tube shows through them.
+  const double r_dot = 1.3 * doc_.outerRadiusAt(doc_.length);
+  Mesh dots;
+  for (const Vec3& p : st.measured_shape) dots.append(sphereMesh(p, r_dot, colors::kMeasured, 10));
+  if (!st.measured_shape.empty()) f.parts.push_back(Part{"measured shape", Layer::Truth, true, std::move(dots)});
   bool truth_drawn = false;
   if (truth_ && i < truth_->steps.size() && truth_->steps[i].converged) {
     TubeStyle ts{false, 24, colors::kTruth, colors::kTruth, colors::kTruth, 1.12};
@@ -684,6 +695,7 @@ FrameGeometry SequenceGeometry::frame(std::size_t i) const {
   if (shows(Layer::Wall)) f.legend.push_back({"vessel wall", Rgba{0.95f, 0.70f, 0.70f, 1.0f}});
   if (shows(Layer::Constraint)) f.legend.push_back({"constraint", Rgba{0.35f, 0.55f, 0.90f, 1.0f}});
   if (truth_drawn) f.legend.push_back({"ground truth", Rgba{0.15f, 0.65f, 0.30f, 1.0f}});
+  if (!st.measured_shape.empty()) f.legend.push_back({"measured shape", Rgba{0.05f, 0.72f, 0.85f, 1.0f}});
   return f;
 }
 

@@ -8,6 +8,8 @@
 #include <sstream>
 
 #include "contactrod/meshes/triangle_mesh.hpp"
+#include "contactrod/scenes/measurement.hpp"
+#include "contactrod/scenes/result_compare.hpp"
 #include "contactrod/scenes/result_io.hpp"
 
 namespace contactrod::render {
@@ -279,6 +281,23 @@ ResultDocument readResultDocument(const std::string& named) {
   ss << in.rdbuf();
   if (!in.good() && !in.eof()) throw ResultFormatError(path, "", "cannot be read");
   return parseResultDocument(ss.str(), path);
+}
+
+void attachMeasurement(ResultDocument& doc, const std::string& path) {
+  std::vector<MeasuredStep> steps;
+  try {
+    steps = readMeasurement(path);
+  } catch (const ResultReadError& e) {  // "FILE: FIELD: MESSAGE" already
+    const std::string what = e.what(), prefix = path + ": ";
+    throw ResultFormatError(path, "", what.rfind(prefix, 0) == 0 ? what.substr(prefix.size()) : what);
+  }
+  if (steps.size() != doc.steps.size())
+    throw ResultFormatError(path, "steps", "has " + std::to_string(steps.size()) + " steps, the result " +
+                                               std::to_string(doc.steps.size()) + ": they are matched one to one");
+  for (std::size_t i = 0; i < steps.size(); ++i) {
+    doc.steps[i].measured_shape.clear();
+    for (const MeasuredPoint& p : steps[i].shape) doc.steps[i].measured_shape.push_back(p.position);
+  }
 }
 
 }  // namespace contactrod::render

@@ -1,4 +1,5 @@
-// An experiment's measurement file (docs/metrics.md, "Comparing with an experiment"), see measurement.hpp.
+// An experiment's measurement file (docs/metrics.md, "Comparing with an experiment"), see
+// contactrod/scenes/measurement.hpp.
 #include "measurement.hpp"
 
 #include <set>
@@ -63,3 +64,11 @@ std::vector<MeasuredStep> readMeasurementSteps(const JsonFileReader& r) {
 }
 
 }  // namespace contactrod::detail
+
+namespace contactrod {
+
+std::vector<MeasuredStep> readMeasurement(const std::string& path) {
+  return detail::readMeasurementSteps(detail::JsonFileReader(path, {kMeasurementFormat}));
+}
+
+}  // namespace contactrod

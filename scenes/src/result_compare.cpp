@@ -197,7 +197,7 @@ StepComparison compareStep(const Reader& est, const Reader& tru, const json& e, 
 /// One step of an estimate against an experiment's measurement of it (docs/metrics.md, "Comparing with an
 /// experiment"): the shape error at the measured points, at their arc length on the estimate's centreline
 /// or to its nearest point, and the contacts the measurement lists.
-StepComparison compareMeasuredStep(const Reader& est, const Reader& meas, const json& e, const detail::MeasuredStep& m,
+StepComparison compareMeasuredStep(const Reader& est, const Reader& meas, const json& e, const MeasuredStep& m,
                                    std::size_t i) {
   const std::string where = "steps[" + std::to_string(i) + "].";
   StepComparison sc;
@@ -213,7 +213,7 @@ StepComparison compareMeasuredStep(const Reader& est, const Reader& meas, const 
   const Centreline ce = readCentreline(est, e, where);
   double sum = 0.0;
   for (std::size_t k = 0; k < m.shape.size(); ++k) {
-    const detail::MeasuredPoint& mp = m.shape[k];
+    const MeasuredPoint& mp = m.shape[k];
     const double tol = 1e-9 * ce.s.back();
     if (mp.s && (*mp.s < ce.s.front() - tol || *mp.s > ce.s.back() + tol))
       meas.fail(where + "shape[" + std::to_string(k) + "].s",
@@ -228,7 +228,7 @@ StepComparison compareMeasuredStep(const Reader& est, const Reader& meas, const 
   const auto ec = readContacts(est, e, where);
   std::map<std::string, ContactReading> tc;
   for (std::size_t k = 0; k < m.contacts.size(); ++k) {
-    const detail::MeasuredContact& mc = m.contacts[k];
+    const MeasuredContact& mc = m.contacts[k];
     if (!ec.count(mc.constraint))
       meas.fail(where + "contacts[" + std::to_string(k) + "].constraint",
                 "'" + mc.constraint + "' is no wall or free load of the estimate's step");
@@ -282,14 +282,14 @@ class Overall {
 
 Comparison compareWithMeasurement(const Reader& est, const Reader& meas) {
   const json& es = est.array(est.doc(), "steps", "");
-  const std::vector<detail::MeasuredStep> ms = detail::readMeasurementSteps(meas);
+  const std::vector<MeasuredStep> ms = detail::readMeasurementSteps(meas);
   if (es.size() != ms.size())
     throw ResultReadError(est.path() + " has " + std::to_string(es.size()) + " steps, " + meas.path() + " has " +
                           std::to_string(ms.size()) + ": steps are compared one to one");
   Overall overall;
   for (std::size_t i = 0; i < es.size(); ++i) overall.add(compareMeasuredStep(est, meas, es[i], ms[i], i));
   Comparison out = overall.result();
-  out.truth_format = detail::kMeasurementFormat;
+  out.truth_format = kMeasurementFormat;
   return out;
 }
 
@@ -297,8 +297,8 @@ Comparison compareWithMeasurement(const Reader& est, const Reader& meas) {
 
 Comparison compareResultFiles(const std::string& estimate_path, const std::string& truth_path) {
   const Reader est(estimate_path, {"contactrod-result"});
-  const Reader tru(truth_path, {"contactrod-result", detail::kMeasurementFormat});
-  if (tru.format() == detail::kMeasurementFormat) return compareWithMeasurement(est, tru);
+  const Reader tru(truth_path, {"contactrod-result", kMeasurementFormat});
+  if (tru.format() == kMeasurementFormat) return compareWithMeasurement(est, tru);
   const json& es = est.array(est.doc(), "steps", "");
   const json& ts = tru.array(tru.doc(), "steps", "");
   if (es.size() != ts.size())

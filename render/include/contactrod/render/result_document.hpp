@@ -51,6 +51,7 @@ struct StepFrames {
   Vec3 tip = Vec3::Zero();
   std::optional<Vec3> measured_tip;  ///< step key `measured_tip` when present (estimation input)
   std::vector<ContactForce> contacts;
+  std::vector<Vec3> measured_shape;  ///< an experiment's measured centreline points (attachMeasurement)
 };
 
 /// The triangles of a `type: mesh` wall as the solver saw them: imported and repaired like the scene loader does
@@ -98,5 +99,9 @@ class ResultFormatError : public std::runtime_error {
 ResultDocument parseResultDocument(const std::string& text, const std::string& file);
 /// Reads and parses a result file. Throws ResultFormatError (also when the file cannot be read).
 ResultDocument readResultDocument(const std::string& path);
+/// Gives every step of `doc` the centreline points of the same step of a measurement file (format
+/// contactrod-measurement, docs/metrics.md). Throws ResultFormatError when the file cannot be read or its
+/// step count differs from the document's.
+void attachMeasurement(ResultDocument& doc, const std::string& path);
 
 }  // namespace contactrod::render

@@ -81,6 +81,7 @@ inline constexpr Rgba kArrow{0.85f, 0.12f, 0.10f, 1.0f};
 inline constexpr Rgba kWall{0.95f, 0.70f, 0.70f, 0.22f};        ///< vessel wall (mesh)
 inline constexpr Rgba kConstraint{0.35f, 0.55f, 0.90f, 0.30f};  ///< fitted / analytic constraint patch
 inline constexpr Rgba kPointMarker{0.15f, 0.30f, 0.75f, 1.0f};
+inline constexpr Rgba kMeasured{0.05f, 0.72f, 0.85f, 0.55f};     ///< an experiment's measured points
 inline constexpr Rgba kText{0.10f, 0.10f, 0.12f, 1.0f};
 }  // namespace colors
 
