@@ -2,6 +2,8 @@
 // bad input is rejected with a SceneError naming the right field and line (docs/scene-format.md).
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -467,6 +469,20 @@ TEST(SceneRejects, GuideSpacingRules) {
   expectRejected(replaced(kMinimal, "- offset: [0.7e-3, 0]",
                           "- {offset: [0.7e-3, 0], routing: continuous, guide_spacing: 1e-3}"),
                  "robot.cables[0].guide_spacing", "routing: continuous", "no effect");
+}
+
+// A spacing of guides or candidate contact nodes below L/2000 is a typo, not a model: 1e-9 m hung the
+// solve or exhausted the memory (bad_alloc, an internal error), and 1e-12 m dropped a wall silently.
+TEST(SceneRejects, SpacingsThatWouldPlaceMillionsOfGuidesOrNodes) {
+  expectRejected(replaced(kMinimal, "- offset: [0.7e-3, 0]",
+                          "- {offset: [0.7e-3, 0], routing: guide_spacing, guide_spacing: 1e-9}"),
+                 "robot.cables[0].guide_spacing", "routing: guide_spacing", "more than 2000 guides");
+  expectRejected(kMinimal + "solver: {contact_spacing: 1e-9}\n", "solver.contact_spacing", "contact_spacing",
+                 "more than 2000 candidate nodes");
+  // L/2000 itself is allowed.
+  char spacing[64];
+  std::snprintf(spacing, sizeof spacing, "%.17g", kMinimalLength / 2000.0 * 1.0001);
+  EXPECT_NO_THROW(parseScene(kMinimal + "solver: {contact_spacing: " + spacing + "}\n", "ok.yaml"));
 }
 
 TEST(SceneRejects, NonUnitQuaternion) {

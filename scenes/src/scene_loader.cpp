@@ -368,6 +368,19 @@ double parseArcLength(const Field& f, double length) {
   return std::min(s, length);
 }
 
+/// A spacing along the robot (of cable guides, of candidate contact nodes): positive, and at least
+/// L / kMostAlongTheRobot, so that a typo cannot ask for millions of guides or nodes (their dense algebra
+/// would exhaust the memory, or take hours).
+constexpr double kMostAlongTheRobot = 2000.0;
+double atLeastFraction(const Field& f, double length, const char* what) {
+  const double v = f.positive();
+  if (v < length / kMostAlongTheRobot)
+    f.fail(formatNumber(v) + " m would place more than " + formatNumber(kMostAlongTheRobot) + " " + what +
+           " along the " + formatNumber(length) + " m robot (the least spacing is L/" + formatNumber(kMostAlongTheRobot) +
+           " = " + formatNumber(length / kMostAlongTheRobot) + " m)");
+  return v;
+}
+
 CableDescription parseCable(const Field& f, double length) {
   f.checkKeys({"name", "offset", "anchor", "friction", "routing", "guide_spacing"}, "a cable");
   CableDescription c;
@@ -384,7 +397,7 @@ CableDescription parseCable(const Field& f, double length) {
                                                {"continuous", CableRouting::Continuous}});
   }
   const std::optional<Field> spacing = f.optional("guide_spacing");
-  if (spacing) c.guide_spacing = spacing->positive();
+  if (spacing) c.guide_spacing = atLeastFraction(*spacing, length, "guides");
   // Continuous routing has no guides, so a spacing would be silently ignored: refuse it instead.
   if (spacing && c.routing == CableRouting::Continuous) spacing->fail("has no effect with routing: continuous");
   if (!spacing && c.routing == CableRouting::GuideSpacing) f.missing("guide_spacing", "routing: guide_spacing");
@@ -437,12 +450,12 @@ void parseLoads(const Field& f, double length, Scene& scene) {
   if (auto v = f.optional("point_loads")) scene.point_loads = parsePointLoads(*v, length);
 }
 
-SolverSettings parseSolver(const Field& f) {
+SolverSettings parseSolver(const Field& f, double length) {
   f.checkKeys({"max_step", "tolerance", "contact_spacing"}, "solver");
   SolverSettings settings;
   if (auto v = f.optional("max_step")) settings.max_step = v->positive();
   if (auto v = f.optional("tolerance")) settings.tolerance = v->positive();
-  if (auto v = f.optional("contact_spacing")) settings.contact_spacing = v->positive();
+  if (auto v = f.optional("contact_spacing")) settings.contact_spacing = atLeastFraction(*v, length, "candidate nodes");
   return settings;
 }
 
@@ -702,7 +715,7 @@ Scene parseDocument(const Field& root, const std::string& name) {
   if (auto b = root.optional("base")) parseBase(*b, scene);
   if (auto l = root.optional("loads")) parseLoads(*l, totalLength(scene.robot), scene);
   if (auto e = root.optional("environment")) scene.environment = parseEnvironment(*e, totalLength(scene.robot));
-  if (auto s = root.optional("solver")) scene.solver = parseSolver(*s);
+  if (auto s = root.optional("solver")) scene.solver = parseSolver(*s, totalLength(scene.robot));
   scene.steps = parseSteps(root.required("steps"), scene.robot);
   if (auto e = root.optional("estimation")) scene.estimation = parseEstimation(*e, scene.robot, scene.steps.size());
   return scene;
