@@ -21,8 +21,13 @@ struct Command {
   std::function<int()> run;
 };
 
-// A finite number > 0 (CLI11's PositiveNumber lets NaN through and prints an unreadable range).
-const CLI::Validator& finitePositive();
+// Checks of numeric options. CLI11's PositiveNumber, NonNegativeNumber and Range let NaN through (and
+// print an unreadable range), and an unsigned option takes "-1" as 2^64 - 1.
+const CLI::Validator& finitePositive();      ///< a finite number > 0
+const CLI::Validator& finiteNonNegative();   ///< a finite number >= 0
+const CLI::Validator& finiteNumber();        ///< any finite number
+CLI::Validator finiteIn(double lo, double hi);  ///< a finite number in [lo, hi]
+const CLI::Validator& nonNegativeInteger();  ///< digits only, at most 2^64 - 1 (a seed)
 
 // `render` lives in render_command.cpp; simulate --render calls renderResultFile() on its own result.json.
 Command addRenderCommand(CLI::App& app);

@@ -1,7 +1,12 @@
 // contactrod: command-line front end. It only wires scenes, model and solver together; each
 // subcommand lives in its own <name>_command.cpp and registers itself here.
 #include <CLI/CLI.hpp>
+#include <cerrno>
 #include <cmath>
+#include <cstdint>
+#include <functional>
+#include <limits>
+#include <string>
 #include <cstdio>
 #include <cstdlib>
 #include <exception>
@@ -10,16 +15,58 @@
 
 namespace contactrod::cli {
 
-const CLI::Validator& finitePositive() {
-  static const CLI::Validator validator(
-      [](std::string& text) -> std::string {
+namespace {
+
+/// The number `text` holds, or why it holds none: a finite number, `accept` tells whether its value is
+/// allowed (CLI11's own range checks let NaN through).
+CLI::Validator finiteValidator(std::function<bool(double)> accept, std::string what, std::string name) {
+  return CLI::Validator(
+      [accept = std::move(accept), what](std::string& text) -> std::string {
         char* end = nullptr;
         const double v = std::strtod(text.c_str(), &end);
         if (end == text.c_str() || *end != '\0') return "'" + text + "' is not a number";
-        if (!std::isfinite(v) || v <= 0.0) return "'" + text + "' must be a finite number > 0";
+        if (!std::isfinite(v) || !accept(v)) return "'" + text + "' must be " + what;
         return {};
       },
-      "POSITIVE");
+      std::move(name));
+}
+
+}  // namespace
+
+const CLI::Validator& finitePositive() {
+  static const CLI::Validator validator = finiteValidator([](double v) { return v > 0.0; }, "a finite number > 0", "POSITIVE");
+  return validator;
+}
+
+const CLI::Validator& finiteNonNegative() {
+  static const CLI::Validator validator =
+      finiteValidator([](double v) { return v >= 0.0; }, "a finite number >= 0", "NONNEGATIVE");
+  return validator;
+}
+
+const CLI::Validator& finiteNumber() {
+  static const CLI::Validator validator = finiteValidator([](double) { return true; }, "a finite number", "NUMBER");
+  return validator;
+}
+
+CLI::Validator finiteIn(double lo, double hi) {
+  char range[96];
+  std::snprintf(range, sizeof range, "a finite number in [%g, %g]", lo, hi);
+  return finiteValidator([lo, hi](double v) { return v >= lo && v <= hi; }, range, "NUMBER");
+}
+
+const CLI::Validator& nonNegativeInteger() {
+  static const CLI::Validator validator(
+      [](std::string& text) -> std::string {
+        // Digits only: strtoull would turn "-1" into 2^64 - 1 without a word.
+        if (text.empty() || text.find_first_not_of("0123456789") != std::string::npos)
+          return "'" + text + "' is not a whole number >= 0";
+        errno = 0;
+        std::strtoull(text.c_str(), nullptr, 10);
+        if (errno == ERANGE) return "'" + text + "' is larger than " + std::to_string(std::numeric_limits<std::uint64_t>::max());
+        return {};
+      },
+      "UINT");
   return validator;
 }
 

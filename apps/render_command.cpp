@@ -114,12 +114,13 @@ Command addRenderCommand(CLI::App& app) {
   cmd->add_option("--step", args->run.steps, "Render only these step indices (from 0; repeatable)");
   cmd->add_option("--azimuth", args->run.view.azimuth_deg,
                   "View direction about the base z axis, degrees from base -y toward base +x (default 35)")
-      ->check(CLI::Range(-360.0, 360.0));
+      ->check(finiteIn(-360.0, 360.0));
   cmd->add_option("--elevation", args->run.view.elevation_deg, "View elevation above the base x-y plane, degrees (default 20)")
-      ->check(CLI::Range(-90.0, 90.0));
+      ->check(finiteIn(-90.0, 90.0));
   cmd->add_option("--eye", args->eye, "Camera position x,y,z in m (with --target; replaces azimuth/elevation)")
-      ->expected(3)->delimiter(',');
-  cmd->add_option("--target", args->target, "Point the camera looks at, x,y,z in m (with --eye)")->expected(3)->delimiter(',');
+      ->expected(3)->delimiter(',')->check(finiteNumber());
+  cmd->add_option("--target", args->target, "Point the camera looks at, x,y,z in m (with --eye)")->expected(3)->delimiter(',')
+      ->check(finiteNumber());
   cmd->add_option("--zoom", args->run.view.zoom, "Magnification of the automatic framing (default 1)")->check(finitePositive());
   cmd->add_option("--force-scale", args->run.content.force_scale,
                   "Arrow length per force, m/N (default: the largest force of the run is 35 % of the robot length)")

@@ -145,19 +145,20 @@ Command addSynthCommand(CLI::App& app) {
                   "A YAML file holding an estimation block (docs/scene-format.md) to use instead of the\n"
                   "scene's own");
   cmd->add_option("--tip-noise", args->tip_noise, "Sigma of the tip noise per axis, m (default 0: exact tips)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(finiteNonNegative());
   cmd->add_option("--tension-noise", args->tension_noise,
                   "Sigma of the noise of each measured tension, N (default 0: the true tensions); it becomes\n"
                   "the estimation block's tension_sigma")
-      ->check(CLI::NonNegativeNumber);
+      ->check(finiteNonNegative());
   cmd->add_option("--tip-direction-noise", args->tip_direction_noise,
                   "Also measure the tip direction (the tip's tangent, as a 5-DOF EM sensor's axis): each step\n"
                   "gets tip_direction with Gaussian noise of this sigma per component, rad (0: exact), and it\n"
                   "becomes the estimation block's tip_direction_sigma (1e-3 rad for exact directions)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(finiteNonNegative());
   cmd->add_option("--seed", args->seed,
                   "Seed of the noise (default 1); the same seed gives the same tips, with or without\n"
-                  "tension noise");
+                  "tension noise")
+      ->check(nonNegativeInteger());
   cmd->add_flag("--keep-point-loads", args->keep_point_loads,
                 "Keep the steps' point loads in estimate.yaml as known loads");
   cmd->add_option("--max-step", args->max_step, "Integration step of the softest portion, m (as simulate)")

@@ -294,6 +294,32 @@ TEST(CliUsage, NanMaxStepIsBadInput) {
   EXPECT_TRUE(entries(out).empty()) << "result files were written for --max-step nan: " << describe(entries(out));
 }
 
+// CLI11's range checks let NaN through, and an unsigned option took "-1" as 2^64 - 1 (fuzz audit F6):
+// synth wrote NaN tips, render drew an empty picture, constraints failed as an internal error. Every
+// numeric option is now checked for a finite value before anything runs.
+TEST(CliUsage, NanAndNegativeSeedsInNumericOptionsAreBadInput) {
+  TempDir tmp;
+  writeFile(tmp / "small.yaml", kSmallScene);
+  const std::string scene = (tmp / "small.yaml").string(), out = (tmp / "out").string();
+  const std::vector<std::pair<std::vector<std::string>, std::string>> cases = {
+      {{"synth", scene, "--true", "friction=0.1", "--tip-noise", "nan", "-o", out}, "--tip-noise: 'nan' must be"},
+      {{"synth", scene, "--true", "friction=0.1", "--tension-noise", "nan", "-o", out}, "--tension-noise: 'nan'"},
+      {{"synth", scene, "--true", "friction=0.1", "--tip-direction-noise", "nan", "-o", out}, "--tip-direction-noise"},
+      {{"synth", scene, "--true", "friction=0.1", "--seed", "-1", "-o", out}, "--seed: '-1' is not a whole number"},
+      {{"render", "r.json", "--azimuth", "nan", "-o", out}, "--azimuth: 'nan' must be a finite number in [-360, 360]"},
+      {{"render", "r.json", "--elevation", "nan", "-o", out}, "--elevation: 'nan'"},
+      {{"render", "r.json", "--eye", "nan,0,0", "--target", "0,0,0", "-o", out}, "--eye: 'nan' must be a finite number"},
+      {{"constraints", "m.stl", "--epsilon", "nan", "-o", out}, "--epsilon: 'nan'"},
+      {{"constraints", "m.stl", "--sharp-angle", "nan", "-o", out}, "--sharp-angle: 'nan'"},
+  };
+  for (const auto& [args, message] : cases) {
+    const CliRun r = runCli(args, tmp.path());
+    EXPECT_EQ(r.code, 2) << args[0] << " " << message << ": " << r.err;
+    EXPECT_NE(r.err.find(message), std::string::npos) << r.err;
+  }
+  EXPECT_FALSE(fs::exists(tmp / "out"));
+}
+
 TEST(CliUsage, MaxStepRefinesTheShape) {
   TempDir tmp;
   writeFile(tmp / "small.yaml", kSmallScene);
