@@ -225,6 +225,19 @@ TEST_F(CliEstimate, BadTruthAndBadEstimationBlocksAreRejected) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("estimation.friction.sigma"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(dir / "x/estimate.yaml"));
+  // The error names the block's own file and line (it named the scene, at a line of neither file: fuzz
+  // audit F8), and a folder given as the block is bad input (it was an internal error).
+  const fs::path far = write("far.yaml", "tip_sigma: 1e-4\nfree_loads:\n  - {id: f, interval: [0.001, 0.5]}\n");
+  const CliRun f = run({"synth", kScene, "--true", "friction=0.1", "--estimation", far.string(), "-o", (dir / "x").string()});
+  EXPECT_EQ(f.code, 2);
+  EXPECT_NE(f.err.find(far.string() + ":3:"), std::string::npos) << f.err;
+  EXPECT_NE(f.err.find("estimation.free_loads[0].interval[1]"), std::string::npos) << f.err;
+  fs::create_directories(dir / "folder");
+  const CliRun d = run({"synth", kScene, "--true", "friction=0.1", "--estimation", (dir / "folder").string(), "-o",
+                        (dir / "x").string()});
+  EXPECT_EQ(d.code, 2);
+  EXPECT_NE(d.err.find("is a directory"), std::string::npos) << d.err;
+  EXPECT_FALSE(fs::exists(dir / "x/estimate.yaml"));
 }
 
 // compare takes an experiment's measurement as the truth (docs/metrics.md, "Comparing with an

@@ -721,28 +721,22 @@ Scene parseDocument(const Field& root, const std::string& name) {
   return scene;
 }
 
-}  // namespace
-
-Scene parseScene(const std::string& yaml_text, const std::string& name) {
+/// The one YAML document of a file's text (`what` names its kind in the messages).
+YAML::Node singleDocument(const std::string& yaml_text, const std::string& name, const std::string& what) {
   std::vector<YAML::Node> documents;
   try {
     documents = YAML::LoadAll(yaml_text);
   } catch (const YAML::ParserException& e) {
     throw errorAt(name, e.mark, "(syntax)", e.msg);
   }
-  if (documents.empty()) throw SceneError(name, 1, 1, "(document)", "the file is empty; expected a scene map");
+  if (documents.empty()) throw SceneError(name, 1, 1, "(document)", "the file is empty; expected " + what);
   if (documents.size() > 1) {
     throw errorAt(name, documents[1].Mark(), "(document)", "only one YAML document is allowed in a scene file");
   }
-  try {
-    return parseDocument(Field(name, documents.front(), ""), name);
-  } catch (const YAML::Exception& e) {
-    // Field checks every type before yaml-cpp sees it; this only keeps an unforeseen case from escaping.
-    throw errorAt(name, e.mark, "(yaml)", e.msg);
-  }
+  return documents.front();
 }
 
-Scene loadScene(const std::string& path) {
+std::string readText(const std::string& path) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) throw SceneError(path, 0, 0, "(file)", "is a directory, not a file");
   std::ifstream in(path, std::ios::binary);
@@ -750,7 +744,32 @@ Scene loadScene(const std::string& path) {
   std::ostringstream text;
   text << in.rdbuf();
   if (in.bad()) throw SceneError(path, 0, 0, "(file)", "cannot read the file");
-  return parseScene(text.str(), path);
+  return text.str();
+}
+
+}  // namespace
+
+Scene parseScene(const std::string& yaml_text, const std::string& name) {
+  const YAML::Node document = singleDocument(yaml_text, name, "a scene map");
+  try {
+    return parseDocument(Field(name, document, ""), name);
+  } catch (const YAML::Exception& e) {
+    // Field checks every type before yaml-cpp sees it; this only keeps an unforeseen case from escaping.
+    throw errorAt(name, e.mark, "(yaml)", e.msg);
+  }
+}
+
+Scene loadScene(const std::string& path) { return parseScene(readText(path), path); }
+
+EstimationDescription loadEstimationBlock(const std::string& path, const Scene& scene) {
+  const YAML::Node document = singleDocument(readText(path), path, "the keys of an estimation block");
+  try {
+    const Field block(path, document, "estimation");
+    if (!block.isMap()) block.fail("expected a map: the keys of an estimation block");
+    return parseEstimation(block, scene.robot, scene.steps.size());
+  } catch (const YAML::Exception& e) {
+    throw errorAt(path, e.mark, "(yaml)", e.msg);
+  }
 }
 
 }  // namespace contactrod

@@ -14,11 +14,15 @@ namespace contactrod {
 namespace {
 
 YAML::Node loadYaml(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw SceneError(path, 0, 0, "(file)", "is a directory, not a file");
   try {
     return YAML::LoadFile(path);
   } catch (const YAML::ParserException& e) {
     throw SceneError(path, e.mark.line + 1, e.mark.column + 1, "(syntax)", e.msg);
   } catch (const YAML::Exception& e) {
+    throw SceneError(path, 0, 0, "(file)", std::string("cannot read the file: ") + e.what());
+  } catch (const std::exception& e) {  // the stream's own failures (an unreadable file)
     throw SceneError(path, 0, 0, "(file)", std::string("cannot read the file: ") + e.what());
   }
 }
@@ -37,10 +41,11 @@ YAML::Node mergedScene(const std::string& scene_path, const std::string& block_p
 }  // namespace
 
 Scene loadSceneWithEstimation(const std::string& scene_path, const std::string& block_path) {
-  YAML::Emitter out;
-  out.SetDoublePrecision(17);
-  out << mergedScene(scene_path, block_path);
-  return parseScene(out.c_str(), scene_path);
+  // The block on its own, so that its errors name its file and line (the merged document's lines are
+  // the emitter's, in neither file).
+  Scene scene = loadScene(scene_path);
+  scene.estimation = loadEstimationBlock(block_path, scene);
+  return scene;
 }
 
 std::vector<LoadCase> trueLoadCases(const Scene& scene, const SyntheticTruth& truth) {

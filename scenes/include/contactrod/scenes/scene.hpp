@@ -80,6 +80,10 @@ class SceneError : public std::runtime_error {
 Scene loadScene(const std::string& path);
 /// The same from text; `name` stands for the file name in errors.
 Scene parseScene(const std::string& yaml_text, const std::string& name);
+/// The estimation block of the YAML file at `path` (the block's keys at its top level, docs/scene-format.md)
+/// for `scene`'s robot and steps: `synth --estimation`. Throws SceneError naming `path`, its line and
+/// the field (estimation.free_loads[0].interval, ...).
+EstimationDescription loadEstimationBlock(const std::string& path, const Scene& scene);
 
 /// The load case of every step: base pose moved by the step's insertion and rotation, the step's loads
 /// or the defaults, and the branch (explicit, or from the change of the first cable's tension: rising or
