@@ -178,6 +178,23 @@ TEST(Compare, BadFilesAreClearErrors) {
       << message(broken, one);
   std::ofstream(broken) << "{not json";
   EXPECT_NE(message(broken, one).find("not valid JSON"), std::string::npos);
+  // Fields of the wrong type were internal errors (a JSON type exception, fuzz audit F7); a version this
+  // program does not read was accepted.
+  const std::vector<std::pair<std::function<void(json&)>, std::string>> edits = {
+      {[](json& d) { d["steps"][0]["converged"] = "abc"; }, "steps[0].converged: not true or false"},
+      {[](json& d) { d["steps"][0] = 3; }, "steps[0]: not an object"},
+      {[](json& d) { d["steps"][0]["contacts"] = {{{"constraint", "w"}, {"magnitude", 0.1}, {"kind", 7}}}; },
+       "steps[0].contacts[0].kind: not a string"},
+      {[](json& d) { d["format_version"] = 99; }, "format_version: this program reads version 1"},
+      {[](json& d) { d["format_version"] = "1"; }, "format_version: this program reads version 1"},
+  };
+  for (const auto& [edit, expected] : edits) {
+    json d = json::parse(std::ifstream(one));
+    edit(d);
+    std::ofstream(broken) << d.dump();
+    EXPECT_NE(message(broken, one).find("contactrod_compare_broken.json: " + expected), std::string::npos)
+        << message(broken, one);
+  }
 }
 
 // simulate and estimate write OUTDIR/result.json, synth OUTDIR/truth/result.json: a folder stands for the

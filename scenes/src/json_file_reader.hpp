@@ -31,7 +31,10 @@ class JsonFileReader {
       format_ = doc_["format"].get<std::string>();
     std::string names;
     for (const char* f : formats) {
-      if (format_ == f) return;
+      if (format_ == f) {
+        checkVersion();
+        return;
+      }
       names += (names.empty() ? "" : " or ") + std::string(f);
     }
     throw ResultReadError(path_ + ": format: not a " + names + " file");
@@ -54,6 +57,20 @@ class JsonFileReader {
     if (!v.is_array()) fail(where + key, "not an array");
     return v;
   }
+  /// An optional boolean (`fallback` when absent).
+  bool flag(const json& parent, const std::string& key, const std::string& where, bool fallback) const {
+    if (!parent.is_object()) fail(where.empty() ? "(document)" : where.substr(0, where.size() - 1), "not an object");
+    if (!parent.contains(key)) return fallback;
+    if (!parent[key].is_boolean()) fail(where + key, "not true or false");
+    return parent[key].get<bool>();
+  }
+  /// An optional string (`fallback` when absent).
+  std::string text(const json& parent, const std::string& key, const std::string& where, std::string fallback) const {
+    if (!parent.is_object()) fail(where.empty() ? "(document)" : where.substr(0, where.size() - 1), "not an object");
+    if (!parent.contains(key)) return fallback;
+    if (!parent[key].is_string()) fail(where + key, "not a string");
+    return parent[key].get<std::string>();
+  }
   template <int N>
   Eigen::Matrix<double, N, 1> vector(const json& v, const std::string& field) const {
     if (!v.is_array() || v.size() != N) fail(field, "not an array of " + std::to_string(N) + " numbers");
@@ -69,6 +86,13 @@ class JsonFileReader {
   }
 
  private:
+  /// The files of both formats are at version 1; a file without a version is read as version 1.
+  void checkVersion() const {
+    if (!doc_.contains("format_version")) return;
+    const json& v = doc_["format_version"];
+    if (!v.is_number_integer() || v.get<long long>() != 1) fail("format_version", "this program reads version 1");
+  }
+
   std::string path_, format_;
   json doc_;
 };

@@ -102,7 +102,7 @@ std::map<std::string, ContactReading> readContacts(const Reader& r, const json& 
     if (list[i].contains("location") && !list[i]["location"].is_null()) c.location = r.number(list[i], "location", at);
     if (list[i].contains("magnitude_std") && !list[i]["magnitude_std"].is_null())
       c.magnitude_std = r.number(list[i], "magnitude_std", at);
-    if (list[i].value("kind", std::string()) == "free_load") {
+    if (r.text(list[i], "kind", at, std::string()) == "free_load") {
       const json& iv = r.array(list[i], "interval", at);
       if (iv.size() != 2 || !iv[0].is_number() || !iv[1].is_number()) r.fail(at + "interval", "expected [s_min, s_max]");
       c.interval = std::make_pair(iv[0].get<double>(), iv[1].get<double>());
@@ -172,7 +172,7 @@ StepComparison compareStep(const Reader& est, const Reader& tru, const json& e, 
   const std::string where = "steps[" + std::to_string(i) + "].";
   StepComparison sc;
   sc.index = static_cast<int>(i);
-  const bool e_ok = e.value("converged", false), t_ok = t.value("converged", false);
+  const bool e_ok = est.flag(e, "converged", where, false), t_ok = tru.flag(t, "converged", where, false);
   if (!e_ok || !t_ok) {
     sc.why = !e_ok ? "estimate did not converge" : "truth did not converge";
     return sc;
@@ -206,7 +206,7 @@ StepComparison compareMeasuredStep(const Reader& est, const Reader& meas, const 
     sc.why = "nothing measured";
     return sc;
   }
-  if (!e.value("converged", false)) {
+  if (!est.flag(e, "converged", where, false)) {
     sc.why = "estimate did not converge";
     return sc;
   }
@@ -293,9 +293,21 @@ Comparison compareWithMeasurement(const Reader& est, const Reader& meas) {
   return out;
 }
 
+Comparison compareFiles(const std::string& estimate_path, const std::string& truth_path);
+
 }  // namespace
 
 Comparison compareResultFiles(const std::string& estimate_path, const std::string& truth_path) {
+  try {
+    return compareFiles(estimate_path, truth_path);
+  } catch (const nlohmann::json::exception& e) {  // a field of an unforeseen type: still the files' fault
+    throw ResultReadError(estimate_path + " or " + truth_path + ": a field of the wrong type (" + e.what() + ")");
+  }
+}
+
+namespace {
+
+Comparison compareFiles(const std::string& estimate_path, const std::string& truth_path) {
   const Reader est(estimate_path, {"contactrod-result"});
   const Reader tru(truth_path, {"contactrod-result", kMeasurementFormat});
   if (tru.format() == kMeasurementFormat) return compareWithMeasurement(est, tru);
@@ -313,6 +325,8 @@ Comparison compareResultFiles(const std::string& estimate_path, const std::strin
   for (std::size_t i = 0; i < es.size(); ++i) overall.add(compareStep(est, tru, es[i], ts[i], i));
   return overall.result();
 }
+
+}  // namespace
 
 std::string comparisonTable(const Comparison& c) {
   std::ostringstream os;
