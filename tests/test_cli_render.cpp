@@ -131,6 +131,35 @@ TEST(CliRender, AMeasurementIsDrawnAndABadOneIsBadInput) {
   EXPECT_FALSE(fs::exists(dir / "bad"));
 }
 
+// A render run is one unit (docs/rendering.md): a file that cannot be put in place fails the run, and the
+// folder keeps what it held before, an earlier run's frames included; none of the failed run's frames
+// stay behind (fuzz audit F9: they did, and an earlier run's frames were replaced before the failure).
+TEST(CliRender, AFailedRunLeavesTheFolderAsItWas) {
+  TempDir dir;
+  const std::vector<std::string> small = {"--no-export", "--width", "160", "--height", "120", "-q"};
+  auto render = [&](const fs::path& out, std::vector<std::string> extra) {
+    std::vector<std::string> args = {"render", wallResult().string(), "-o", out.string()};
+    args.insert(args.end(), small.begin(), small.end());
+    args.insert(args.end(), extra.begin(), extra.end());
+    return run(args, dir);
+  };
+  // A new folder holding a folder where step_003.png goes.
+  fs::create_directories(dir / "fresh" / "step_003.png");
+  const CliRun f = render(dir / "fresh", {});
+  EXPECT_EQ(f.code, 1);
+  EXPECT_NE(f.err.find("step_003.png"), std::string::npos) << f.err;
+  EXPECT_EQ(entries(dir / "fresh"), (std::set<std::string>{"step_003.png"}));
+  // An earlier run's folder, whose forces.png is then made a folder: its frames stay as they were.
+  ASSERT_EQ(render(dir / "earlier", {"--step", "2"}).code, 0);
+  const std::string before = readFile(dir / "earlier" / "step_002.png");
+  fs::remove(dir / "earlier" / "forces.png");
+  fs::create_directories(dir / "earlier" / "forces.png");
+  const CliRun e = render(dir / "earlier", {"--azimuth", "80"});
+  EXPECT_EQ(e.code, 1);
+  EXPECT_EQ(readFile(dir / "earlier" / "step_002.png"), before);
+  EXPECT_EQ(entries(dir / "earlier"), (std::set<std::string>{"step_002.png", "forces.png"}));
+}
+
 TEST(CliRender, SameInputGivesTheSameBytes) {
   TempDir dir;
   for (const char* out : {"a", "b"})

@@ -355,6 +355,12 @@ void writeFilesAtomically(const std::vector<std::pair<std::string, std::string>>
   commitFiles(moves);
 }
 
+void moveFilesIntoPlace(const std::vector<std::pair<std::string, std::string>>& staged) {
+  std::vector<std::pair<std::filesystem::path, std::filesystem::path>> moves;
+  for (const auto& [from, to] : staged) moves.emplace_back(from, to);
+  commitFiles(moves);
+}
+
 double tipBendAngle(const Solution& sol, const LoadCase& loads) {
   const Vec3 base_axis = quatToRotation(loads.base_orientation).col(2);
   const Vec3 tip_axis = sol.tip().tangent();

@@ -56,6 +56,11 @@ void writeFileAtomically(const std::string& path, const std::string& text);
 /// the new ones (missing folders are created first). Throws ResultWriteError.
 void writeFilesAtomically(const std::vector<std::pair<std::string, std::string>>& files);
 
+/// Files already written elsewhere (staged, target) moved into place as one unit, as writeFilesAtomically
+/// does with its temporaries: a failure puts the previous targets back and removes the staged files. The
+/// staged files must be on the targets' filesystem (a folder beside them). Throws ResultWriteError.
+void moveFilesIntoPlace(const std::vector<std::pair<std::string, std::string>>& staged);
+
 /// The files writeResultFiles writes into `dir`, as (path, text): shape.csv, then result.json.
 std::vector<std::pair<std::string, std::string>> resultFiles(const std::string& dir, const RunInfo& info,
                                                              const Scene& scene, const Robot& robot,
