@@ -130,6 +130,25 @@ TEST(ContactStatus, ABasePastTheWallIsAClearError) {
   EXPECT_TRUE(sol.nodes.empty());
 }
 
+// A wall that acts only from s0 on, whose free side lies farther from the base than s0: no shape brings
+// its region out of it (the rod's points at s >= s0 are within s of the base, and the plane's distance is
+// 1-Lipschitz). The solve refuses the start at once; it searched for 28 s before (fuzz audit F12). A wall
+// as deep but within reach of its region is solved as before.
+TEST(ContactStatus, ARegionThatCannotReachTheFreeSideIsAClearError) {
+  const Robot robot = cantilever(0.1, 1e-3, 0.5e-3);
+  const PlaneConstraint far("wall", Vec3(-0.05, 0.0, 0.0), Vec3(-1.0, 0.0, 0.0), ArcLengthRegion{0.03, 0.1});
+  const ContactSet contacts(robot, {&far});
+  WarmStart warm;
+  const Solution sol = ForwardSolver(robot).solve(LoadCase{}, warm, &contacts);
+  EXPECT_EQ(sol.status, SolveStatus::InvalidInput);
+  EXPECT_NE(sol.message.find("wall 'wall' lies farther than its region's start"), std::string::npos) << sol.message;
+  // Within reach: the free side 20 mm away, the region from 30 mm on, pushed there by a tip force.
+  const PlaneConstraint near("wall", Vec3(-0.02, 0.0, 0.0), Vec3(-1.0, 0.0, 0.0), ArcLengthRegion{0.03, 0.1});
+  const ContactSet reachable(robot, {&near});
+  WarmStart again;
+  EXPECT_NE(ForwardSolver(robot).solve(LoadCase{}, again, &reachable).status, SolveStatus::InvalidInput);
+}
+
 #include "contactrod/geometry/sphere_constraint.hpp"
 
 TEST(ContactSphere, RobotInsideASphericalLumen) {

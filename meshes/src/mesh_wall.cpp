@@ -2,6 +2,7 @@
 // PointTree in mesh_wall_data.hpp) plus angle-weighted pseudo-normals.
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -425,6 +426,26 @@ MeshParameters meshParameters(const ConstraintDescription& desc) {
   return m;
 }
 
+/// A vessel wall lies within kFarthestWall of the world origin once scaled and offset. Far beyond it the
+/// coordinates swamp the wall's own extent in double precision: an offset of 1e20 m collapsed the wall (a
+/// success exit with the robot outside it), one of 1e300 m crashed the distance tree's fit.
+constexpr double kFarthestWall = 1e3;  // m
+void checkPlacement(const RepairedMesh& mesh, const MeshParameters& m, const std::string& id) {
+  double scaled = 0.0, placed = 0.0;
+  for (const Eigen::Vector3d& v : mesh.closed.vertices) {
+    scaled = std::max(scaled, v.cwiseAbs().maxCoeff());
+    placed = std::max(placed, (v + m.offset).cwiseAbs().maxCoeff());
+  }
+  auto fail = [&](const char* parameter, double distance) {
+    char where[160];
+    std::snprintf(where, sizeof where, "%g m from the origin (more than %g m", distance, kFarthestWall);
+    throw std::invalid_argument("constraint '" + id + "' (mesh): parameter '" + parameter + "' puts the wall " + where +
+                                ": check the mesh's scale and offset)");
+  };
+  if (!(scaled <= kFarthestWall)) fail("scale", scaled);
+  if (!(placed <= kFarthestWall)) fail("offset", placed);
+}
+
 /// The imported wall's data, shared by every constraint of the same file (path and modification time),
 /// scale, offset, side and caps: the last 8 are kept, so a scene loaded again does not import anew.
 std::shared_ptr<const MeshWallConstraint::Data> meshData(const MeshParameters& m, const std::string& id) {
@@ -446,6 +467,7 @@ std::shared_ptr<const MeshWallConstraint::Data> meshData(const MeshParameters& m
     throw std::invalid_argument("constraint '" + id + "' (mesh): parameter 'file' cannot be used: " +
                                 std::string(e.what()));
   }
+  checkPlacement(mesh, m, id);
   if (m.offset != Eigen::Vector3d::Zero()) {
     for (auto& v : mesh.wall.vertices) v += m.offset;
     for (auto& v : mesh.closed.vertices) v += m.offset;

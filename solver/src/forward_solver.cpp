@@ -351,9 +351,22 @@ Solution ForwardSolver::solve(const LoadCase& lc, WarmStart& warm, const Contact
 
 // A robot whose base already lies past a wall has no admissible shape: the message, or empty.
 std::string ForwardSolver::infeasibleBase(const LoadCase& lc, const ContactSet& contacts) const {
-  for (const WallConstraint* wall : contacts.walls())
-    if (wall->actsOn(0.0) && wall->gap(lc.base_position, robot_.outerRadiusAt(0.0)) < 0.0)
-      return "the robot base lies past wall '" + wall->id() + "' (infeasible start)";
+  for (const WallConstraint* wall : contacts.walls()) {
+    if (wall->actsOn(0.0)) {
+      if (wall->gap(lc.base_position, robot_.outerRadiusAt(0.0)) < 0.0)
+        return "the robot base lies past wall '" + wall->id() + "' (infeasible start)";
+      continue;
+    }
+    // A wall that acts from s0 on only: an exact signed distance is 1-Lipschitz, and no point of the rod at
+    // s >= s0 is nearer the base than s, so a base deeper than s0 inside the wall leaves the whole region
+    // inside it, whatever the shape (a misplaced mesh: the contact solve searched for minutes). A margin of
+    // L/100 keeps a nearly exact distance (a smoothed mesh's) from refusing a feasible start.
+    if (!wall->isExactDistance() || !wall->region()) continue;
+    const double s0 = wall->region()->first;
+    if (wall->gap(lc.base_position, robot_.outerRadiusAt(s0)) + s0 < -0.01 * robot_.length())
+      return "wall '" + wall->id() + "' lies farther than its region's start (s = " + std::to_string(s0) +
+             " m) beyond the robot base: no shape can bring that region out of it (infeasible start)";
+  }
   return {};
 }
 
