@@ -119,6 +119,25 @@ TEST_F(ConstraintsCli, BadInputsExitWithStatusTwoAndWriteNothing) {
   EXPECT_TRUE(fs::exists(path("new/dir/x.yaml")));
 }
 
+// A mesh wall scaled and offset beyond 1000 m of the origin is bad input naming the parameter: an offset
+// of 1e300 m crashed the distance tree's fit, one of 1e20 m collapsed the wall (every coordinate rounded
+// to the offset) and the run "succeeded" with the robot outside it (fuzz audit F3).
+TEST_F(ConstraintsCli, AMeshWallFarFromTheOriginIsBadInput) {
+  std::string scene = readFile(std::string(CONTACTROD_SOURCE_DIR) + "/meshes/scenes/case1_mesh.yaml");
+  const std::string file = "file: ../data/phantom_case1.stl, scale: 1.0e-3,";
+  const std::size_t at = scene.find(file);
+  ASSERT_NE(at, std::string::npos);
+  const std::string mesh = std::string(CONTACTROD_SOURCE_DIR) + "/meshes/data/phantom_case1.stl";
+  for (const char* offset : {"1.0e300", "1.0e20"}) {
+    std::string text = scene;
+    text.replace(at, file.size(), "file: " + mesh + ", scale: 1.0e-3, offset: [" + offset + ", 0, 0],");
+    std::ofstream(path("far.yaml")) << text;
+    EXPECT_EQ(run("simulate " + path("far.yaml") + " -o " + path("out") + " -q"), 2) << offset << ": " << err_;
+    EXPECT_NE(err_.find("parameter 'offset' puts the wall"), std::string::npos) << err_;
+    EXPECT_FALSE(fs::exists(path("out")));
+  }
+}
+
 TEST_F(ConstraintsCli, HelpExplains) {
   ASSERT_EQ(run("constraints --help"), 0);
   for (const char* word : {"environment", "--scale", "--roi", "RANSAC", "residual", "Exit status"})
