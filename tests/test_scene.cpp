@@ -668,6 +668,30 @@ TEST(Environment, BadConstraintsNameTheirLine) {
   expectRejected(replaced(base, "normal: [0, 0, -1]", "normal: [0, 0, .nan]"), "environment[1].normal[2]",
                  "normal: [0, 0, .nan]");
   expectRejected(replaced(base, "id: floor", "id: corner"), "environment[1].id", "id: corner, type: plane");
+  // A parameter of the wrong form was ignored (a scalar b where the quadric reads a vector ran as b = 0),
+  // and a repeated key in an entry kept its first value (fuzz audit F5).
+  EXPECT_NE(errorOf(replaced(base, "c: -9.0e-6", "b: 1.0e6\n    c: -9.0e-6")).message().find(
+                "parameter 'b' must be a vector (got a scalar)"),
+            std::string::npos);
+  EXPECT_NE(errorOf(replaced(base, "c: -9.0e-6", "b: abc\n    c: -9.0e-6")).message().find(
+                "parameter 'b' must be a vector (got an option)"),
+            std::string::npos);
+  expectRejected(replaced(base, "normal: [0, 0, -1]}", "normal: [0, 0, -1], normal: [0, 0, 1]}"),
+                 "environment[1].normal", "normal: [0, 0, -1], normal", "duplicate key 'normal'");
+}
+
+// Free loads are named in results by their id: an empty or repeated one is refused (it was accepted).
+TEST(Environment, FreeLoadIdsAreNonEmptyAndUnique) {
+  const std::string block = kMinimal + R"yaml(estimation:
+  free_loads:
+    - {id: w1, interval: [0.002, 0.01]}
+    - {id: w2, interval: [0.003, 0.012]}
+)yaml";
+  EXPECT_NO_THROW(parseScene(block, "ok.yaml"));
+  expectRejected(replaced(block, "id: w2", "id: w1"), "estimation.free_loads[1].id", "id: w1, interval: [0.003",
+                 "duplicate free load id 'w1'");
+  expectRejected(replaced(block, "id: w2", "id: ''"), "estimation.free_loads[1].id", "id: '', interval",
+                 "must not be empty");
 }
 
 }  // namespace

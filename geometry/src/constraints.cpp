@@ -1,5 +1,6 @@
 #include "contactrod/geometry/constraints.hpp"
 
+#include <map>
 #include <mutex>
 #include <set>
 #include <stdexcept>
@@ -24,19 +25,19 @@ class ParameterReader {
                                 problem);
   }
 
-  double scalar(const std::string& name) { return require(d_.scalars, name, "a scalar"); }
-  Eigen::Vector3d vector(const std::string& name) { return require(d_.vectors, name, "a vector"); }
-  Eigen::Matrix3d matrix(const std::string& name) { return require(d_.matrices, name, "a 3x3 matrix"); }
-  std::string option(const std::string& name) { return require(d_.options, name, "an option"); }
+  double scalar(const std::string& name) { return require(d_.scalars, name, kScalar); }
+  Eigen::Vector3d vector(const std::string& name) { return require(d_.vectors, name, kVector); }
+  Eigen::Matrix3d matrix(const std::string& name) { return require(d_.matrices, name, kMatrix); }
+  std::string option(const std::string& name) { return require(d_.options, name, kOption); }
 
-  std::optional<double> scalarIfGiven(const std::string& name) { return optional(d_.scalars, name); }
-  std::optional<Eigen::Vector3d> vectorIfGiven(const std::string& name) { return optional(d_.vectors, name); }
+  std::optional<double> scalarIfGiven(const std::string& name) { return optional(d_.scalars, name, kScalar); }
+  std::optional<Eigen::Vector3d> vectorIfGiven(const std::string& name) { return optional(d_.vectors, name, kVector); }
 
   Eigen::Vector3d vectorOr(const std::string& name, const Eigen::Vector3d& fallback) {
-    return optional(d_.vectors, name).value_or(fallback);
+    return optional(d_.vectors, name, kVector).value_or(fallback);
   }
   std::string optionOr(const std::string& name, const std::string& fallback) {
-    return optional(d_.options, name).value_or(fallback);
+    return optional(d_.options, name, kOption).value_or(fallback);
   }
 
   RobotSide side() {
@@ -55,38 +56,60 @@ class ParameterReader {
     fail("distance", "must be 'first_order' or 'exact' (got '" + s + "')");
   }
 
-  /// Throws on any parameter that was never read.
+  /// Throws on any parameter that was never read, or was given in another form than the one read (a
+  /// scalar `b` where the quadric reads a vector: it was ignored).
   void rejectUnused() const {
-    checkUnused(d_.scalars, "scalar");
-    checkUnused(d_.vectors, "vector");
-    checkUnused(d_.matrices, "matrix");
-    checkUnused(d_.options, "option");
+    checkUnused(d_.scalars, kScalar);
+    checkUnused(d_.vectors, kVector);
+    checkUnused(d_.matrices, kMatrix);
+    checkUnused(d_.options, kOption);
   }
 
  private:
+  static constexpr const char* kScalar = "a scalar";
+  static constexpr const char* kVector = "a vector";
+  static constexpr const char* kMatrix = "a 3x3 matrix";
+  static constexpr const char* kOption = "an option";
+
   template <class Map>
   typename Map::mapped_type require(const Map& map, const std::string& name, const char* what) {
-    used_.insert(name);
+    used_[name] = what;
     const auto it = map.find(name);
-    if (it == map.end()) fail(name, std::string("is required (") + what + ")");
+    if (it == map.end()) {
+      if (givenAs(name)) fail(name, std::string("must be ") + what + " (got " + givenAs(name) + ")");
+      fail(name, std::string("is required (") + what + ")");
+    }
     return it->second;
   }
   template <class Map>
-  std::optional<typename Map::mapped_type> optional(const Map& map, const std::string& name) {
-    used_.insert(name);
+  std::optional<typename Map::mapped_type> optional(const Map& map, const std::string& name, const char* what) {
+    used_[name] = what;
     const auto it = map.find(name);
     if (it == map.end()) return std::nullopt;
     return it->second;
   }
+  static const char* shortName(const char* what) {
+    return what == kScalar ? "scalar" : what == kVector ? "vector" : what == kMatrix ? "matrix" : "option";
+  }
+  /// The form `name` was given in, or null.
+  const char* givenAs(const std::string& name) const {
+    if (d_.scalars.count(name)) return kScalar;
+    if (d_.vectors.count(name)) return kVector;
+    if (d_.matrices.count(name)) return kMatrix;
+    if (d_.options.count(name)) return kOption;
+    return nullptr;
+  }
   template <class Map>
   void checkUnused(const Map& map, const char* what) const {
     for (const auto& entry : map) {
-      if (!used_.count(entry.first)) fail(entry.first, std::string("(") + what + ") is not used by this kind");
+      const auto it = used_.find(entry.first);
+      if (it == used_.end()) fail(entry.first, std::string("(") + shortName(what) + ") is not used by this kind");
+      if (it->second != what) fail(entry.first, std::string("must be ") + it->second + " (got " + what + ")");
     }
   }
 
   const ConstraintDescription& d_;
-  std::set<std::string> used_;
+  std::map<std::string, const char*> used_;  ///< every parameter read, and the form it was read in
 };
 
 }  // namespace

@@ -164,10 +164,18 @@ class Field {
     }
   }
   /// The keys of a map, in file order.
+  /// The keys of a map whose keys are open (a wall's parameters), each once: yaml-cpp keeps a repeated
+  /// key, and the first value would win silently.
   std::vector<std::string> keys() const {
     expectMap();
     std::vector<std::string> out;
-    for (const auto& entry : node_) out.push_back(entry.first.Scalar());
+    for (const auto& entry : node_) {
+      const YAML::Node& key = entry.first;
+      if (!key.IsScalar()) failAt(key.Mark(), displayPath(), "keys must be plain names, got " + describeNode(key));
+      if (std::find(out.begin(), out.end(), key.Scalar()) != out.end())
+        failAt(key.Mark(), childPath(key.Scalar()), "duplicate key '" + key.Scalar() + "'");
+      out.push_back(key.Scalar());
+    }
     return out;
   }
 
@@ -646,6 +654,7 @@ FreeLoad parseFreeLoad(const Field& f, double length, std::size_t steps) {
   f.checkKeys({"id", "interval", "s", "direction", "magnitude_sigma", "steps"}, "a free load");
   FreeLoad load;
   load.id = f.required("id").text();
+  if (load.id.empty()) f.required("id").fail("must not be empty (it names the load in results)");
   if (auto v = f.optional("s")) {
     if (f.optional("interval")) v->fail("give either s (a known location) or interval, not both");
     load.s_min = load.s_max = parseArcLength(*v, length);
@@ -692,7 +701,12 @@ EstimationDescription parseEstimation(const Field& f, const RobotDescription& ro
   if (e.setup.friction && e.setup.friction->lower < 0.0) f.fail("friction: min must be >= 0");
   if (e.setup.stiffness_scale && !(e.setup.stiffness_scale->lower > 0.0)) f.fail("stiffness_scale: min must be > 0");
   if (auto v = f.optional("free_loads"))
-    for (const Field& item : v->items()) e.setup.free_loads.push_back(parseFreeLoad(item, totalLength(robot), steps));
+    for (const Field& item : v->items()) {
+      e.setup.free_loads.push_back(parseFreeLoad(item, totalLength(robot), steps));
+      for (std::size_t k = 0; k + 1 < e.setup.free_loads.size(); ++k)
+        if (e.setup.free_loads[k].id == e.setup.free_loads.back().id)
+          item.required("id").fail("duplicate free load id '" + e.setup.free_loads.back().id + "'");
+    }
   if (auto v = f.optional("carry_posterior")) e.setup.carry_posterior = v->boolean();
   if (auto v = f.optional("joint")) e.setup.joint = v->boolean();
   if (auto v = f.optional("joint_search")) e.setup.joint_search = v->boolean();
