@@ -12,7 +12,7 @@ find_package(tinyxml2 REQUIRED)
 find_package(ZLIB REQUIRED)
 
 contactrod_add_library(NAME contactrod_meshes EXPORT_NAME meshes
-  SOURCES src/triangle_mesh.cpp src/mesh_read.cpp src/vtp_reader.cpp src/mesh_repair.cpp src/mesh_wall.cpp
+  SOURCES src/triangle_mesh.cpp src/mesh_read.cpp src/ply_off_check.cpp src/vtp_reader.cpp src/mesh_repair.cpp src/mesh_wall.cpp
           src/capsule_chain.cpp src/ransac.cpp src/quadric_fit.cpp src/extraction.cpp src/phantoms.cpp
   PUBLIC_DEPS contactrod_geometry Eigen3::Eigen
   PRIVATE_DEPS CGAL::CGAL Ceres::ceres fcl assimp::assimp tinyxml2::tinyxml2 ZLIB::ZLIB)

@@ -8,7 +8,9 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -245,6 +247,149 @@ TEST(MeshImport, EveryBrokenInputGivesAClearError) {
   EXPECT_NO_THROW(repairMesh(stray, "cylinder"));
   stray.vertices[17].z() = 5e20;
   expectMeshError([&] { repairMesh(stray, "stray"); }, "vertex 17 at");
+}
+
+// PLY and OFF files that assimp 5.2 crashed on, hung on or accepted (a fuzzing audit). Each gives a MeshError naming
+// the file and the reason, from a check run before assimp sees the file (meshes/src/ply_off_check.cpp).
+namespace {
+
+const std::string kTetVertices = "0 0 0\n1 0 0\n0 1 0\n0 0 1\n";
+
+std::string asciiPlyHeader(long long vertices, long long faces) {
+  return "ply\nformat ascii 1.0\nelement vertex " + std::to_string(vertices) +
+         "\nproperty float x\nproperty float y\nproperty float z\nelement face " + std::to_string(faces) +
+         "\nproperty list uchar int vertex_indices\nend_header\n";
+}
+
+/// The tetrahedron as a binary little-endian PLY, face list cut to `face_bytes` (-1: whole) and the last index of
+/// the last face replaced by `last_index`.
+std::string binaryTetPly(int last_index = 3, long face_bytes = -1) {
+  std::string out = "ply\nformat binary_little_endian 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+                    "property float z\nelement face 4\nproperty list uchar int vertex_indices\nend_header\n";
+  auto put32 = [&](std::uint32_t v) {
+    for (int k = 0; k < 4; ++k) out.push_back(static_cast<char>((v >> (8 * k)) & 0xFF));
+  };
+  const float one = 1.0f;
+  std::uint32_t one_bits;
+  std::memcpy(&one_bits, &one, 4);
+  const std::uint32_t v[4][3] = {{0, 0, 0}, {one_bits, 0, 0}, {0, one_bits, 0}, {0, 0, one_bits}};
+  for (const auto& p : v)
+    for (std::uint32_t c : p) put32(c);
+  const std::size_t face_list = out.size();
+  const int f[4][3] = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, last_index}};
+  for (const auto& t : f) {
+    out.push_back(3);
+    for (int i : t) put32(static_cast<std::uint32_t>(i));
+  }
+  if (face_bytes >= 0) out.resize(face_list + static_cast<std::size_t>(face_bytes));
+  return out;
+}
+
+/// Runs readMeshFile(path), expects a MeshError for that file whose reason contains `reason`.
+void expectRejected(const std::string& path, const std::string& reason) {
+  SCOPED_TRACE(path);
+  try {
+    readMeshFile(path);
+    ADD_FAILURE() << "no MeshError; expected one mentioning '" << reason << "'";
+  } catch (const MeshError& e) {
+    EXPECT_EQ(e.file(), path);
+    EXPECT_NE(std::string(e.what()).find(fs::path(path).filename().string()), std::string::npos) << e.what();
+    EXPECT_NE(e.reason().find(reason), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+
+TEST(MeshImport, PlyFaceIndexOutOfRangeOrCutShortIsAClearErrorNotASegfault) {
+  TempDir dir;
+  writeText(dir.file("neg.ply"), asciiPlyHeader(4, 4) + kTetVertices + "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 -5\n");
+  expectRejected(dir.file("neg.ply"), "face 3 refers to vertex -5 (the file has 4 vertices");
+  writeText(dir.file("big.ply"), asciiPlyHeader(4, 4) + kTetVertices + "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 300\n");
+  expectRejected(dir.file("big.ply"), "face 3 refers to vertex 300 (the file has 4 vertices");
+  writeText(dir.file("bin_big.ply"), binaryTetPly(1000000));
+  expectRejected(dir.file("bin_big.ply"), "face 3 refers to vertex 1000000 (the file has 4 vertices)");
+  writeText(dir.file("bin_cut.ply"), binaryTetPly(3, 20));  // 1 face and 7 bytes of the second
+  expectRejected(dir.file("bin_cut.ply"), "the file ends inside face 1 of 4");
+  // The same file whole loads.
+  writeText(dir.file("bin.ply"), binaryTetPly());
+  EXPECT_EQ(readMeshFile(dir.file("bin.ply")).triangles.size(), 4u);
+}
+
+TEST(MeshImport, PlyOrOffCountsThatDoNotMatchTheBodyAreAClearErrorNotAnAbort) {
+  TempDir dir;
+  const std::string faces = "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
+  writeText(dir.file("counts.off"), "OFF\n400 4 0\n" + kTetVertices + faces);
+  expectRejected(dir.file("counts.off"), "the header declares 400 vertices and 4 faces but only 8 lines follow");
+  writeText(dir.file("fewer_faces.off"), "OFF\n4 5 0\n" + kTetVertices + faces);
+  expectRejected(dir.file("fewer_faces.off"), "the header declares 4 vertices and 5 faces but only 8 lines follow");
+  // element vertex 2, the faces use vertex 3: the 4 vertex lines shift the faces (the first ones list 0 vertices)...
+  writeText(dir.file("lessv.ply"), asciiPlyHeader(2, 4) + kTetVertices + faces);
+  expectRejected(dir.file("lessv.ply"), "face 0 (line 12) has no vertices but its line holds 2 more values");
+  // ... and with only 2 vertex lines the index is out of range.
+  writeText(dir.file("two.ply"), asciiPlyHeader(2, 1) + "0 0 0\n1 0 0\n3 0 1 3\n");
+  expectRejected(dir.file("two.ply"), "face 0 refers to vertex 3 (the file has 2 vertices");
+  writeText(dir.file("more_faces.ply"), asciiPlyHeader(4, 1000) + kTetVertices + faces);
+  expectRejected(dir.file("more_faces.ply"), "the header declares 1000 faces but the file holds at most 4");
+}
+
+TEST(MeshImport, PlyWithoutEndHeaderOrWithHugeCountsIsAClearErrorNotAHang) {
+  TempDir dir;
+  writeText(dir.file("noend.ply"), "ply\nformat ascii 1.0\nelement vertex 4\n");
+  expectRejected(dir.file("noend.ply"), "the PLY header has no end_header");
+  writeText(dir.file("huge.ply"), asciiPlyHeader(2000000000, 2000000000) + kTetVertices +
+                                      "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n");
+  expectRejected(dir.file("huge.ply"), "the header declares 2000000000 vertices but the file holds at most 8");
+  std::string bin = binaryTetPly();
+  bin.replace(bin.find("vertex 4"), 8, "vertex 2000000000");
+  writeText(dir.file("huge_bin.ply"), bin);
+  expectRejected(dir.file("huge_bin.ply"), "the header declares 2000000000 vertices but the file holds at most 8");
+}
+
+TEST(MeshImport, OffFaceIndexOutOfRangeIsAClearErrorNotAccepted) {
+  TempDir dir;
+  writeText(dir.file("oor.off"), "OFF\n4 4 0\n" + kTetVertices + "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 9\n");
+  expectRejected(dir.file("oor.off"), "face 3 refers to vertex 9 (the file has 4 vertices; line 10)");
+  writeText(dir.file("neg.off"), "OFF\n4 4 0\n" + kTetVertices + "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 -1\n");
+  expectRejected(dir.file("neg.off"), "face 3 refers to vertex -1");
+}
+
+TEST(MeshImport, PlyAndOffVariantsStillLoad) {
+  TempDir dir;
+  // ascii PLY with CRLF line ends, comments, normals, colours, an extra face property and a trailing blank line.
+  std::string crlf =
+      "ply\nformat ascii 1.0\ncomment made by hand\nobj_info none\nelement vertex 4\nproperty float x\n"
+      "property float y\nproperty float z\nproperty float nx\nproperty float ny\nproperty float nz\n"
+      "property uchar red\nproperty uchar green\nproperty uchar blue\nelement face 4\n"
+      "property list uint8 int32 vertex_indices\nproperty int flags\nend_header\n"
+      "0 0 0 0 0 1 255 0 0\n1 0 0 0 0 1 255 0 0\n0 1 0 0 0 1 255 0 0\n0 0 1 0 0 1 255 0 0\n"
+      "3 0 2 1 7\n3 0 1 3 7\n3 0 3 2 7\n3 1 2 3 7\n\n";
+  for (std::size_t at = crlf.find('\n'); at != std::string::npos; at = crlf.find('\n', at + 2)) crlf.insert(at, "\r");
+  writeText(dir.file("crlf.ply"), crlf);
+  EXPECT_EQ(readMeshFile(dir.file("crlf.ply")).triangles.size(), 4u);
+  // Big-endian binary PLY, double coordinates, ushort list lengths, uint indices.
+  std::string be = "ply\nformat binary_big_endian 1.0\nelement vertex 4\nproperty double x\nproperty double y\n"
+                   "property double z\nelement face 4\nproperty list ushort uint vertex_indices\nend_header\n";
+  auto putBig = [&](std::uint64_t v, int bytes) {
+    for (int k = bytes - 1; k >= 0; --k) be.push_back(static_cast<char>((v >> (8 * k)) & 0xFF));
+  };
+  const double one = 1.0;
+  std::uint64_t one_bits;
+  std::memcpy(&one_bits, &one, 8);
+  for (int v = 0; v < 4; ++v)
+    for (int c = 0; c < 3; ++c) putBig(v == c + 1 ? one_bits : 0, 8);
+  const int tet_faces[4][3] = {{0, 2, 1}, {0, 1, 3}, {0, 3, 2}, {1, 2, 3}};
+  for (const auto& f : tet_faces) {
+    putBig(3, 2);
+    for (int i : f) putBig(static_cast<std::uint64_t>(i), 4);
+  }
+  writeText(dir.file("be.ply"), be);
+  EXPECT_EQ(readMeshFile(dir.file("be.ply")).triangles.size(), 4u);
+  // OFF with colours, comments and blank lines, and with the counts on the keyword's line.
+  writeText(dir.file("coff.off"), "# a comment\nCOFF\n# another\n4 4 6\n\n0 0 0 255 0 0 255\n1 0 0 255 0 0 255\n"
+                                  "0 1 0 255 0 0 255\n0 0 1 255 0 0 255\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n\n");
+  EXPECT_EQ(readMeshFile(dir.file("coff.off")).triangles.size(), 4u);
+  writeText(dir.file("one_line.off"), "OFF 4 4 0\n" + kTetVertices + "3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n");
+  EXPECT_EQ(readMeshFile(dir.file("one_line.off")).triangles.size(), 4u);
 }
 
 TEST(MeshImport, InwardAndOutwardFilesGiveTheSameSurface) {

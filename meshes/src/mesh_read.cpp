@@ -1,4 +1,7 @@
 // File reading: assimp for STL, OBJ, PLY and OFF; the built-in reader for VTP (vtp_reader.cpp).
+// PLY and OFF files are checked first (ply_off_check.cpp): assimp 5.2 writes bad PLY face indices through unchecked
+// (segfault), aborts in aiProcess_Triangulate when header counts exceed the body, loops forever on a PLY header
+// without end_header or a huge element count, and clamps out-of-range OFF indices.
 #include <assimp/Importer.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
@@ -9,6 +12,7 @@
 #include <filesystem>
 
 #include "contactrod/meshes/triangle_mesh.hpp"
+#include "ply_off_check.hpp"
 
 namespace contactrod {
 
@@ -38,6 +42,7 @@ TriangleMesh readMeshFile(const std::string& path) {
   } else {
     if (ext != ".stl" && ext != ".obj" && ext != ".ply" && ext != ".off")
       throw MeshError(path, "unsupported file type '" + ext + "' (supported: .stl, .obj, .ply, .off, .vtp)");
+    detail::checkPlyOrOffFile(path, ext);  // throws MeshError before assimp can crash or hang on the file
     Assimp::Importer importer;
     // Each STL facet carries its own normal; with normals removed identical positions can be joined.
     importer.SetPropertyInteger(AI_CONFIG_PP_RVC_FLAGS, aiComponent_NORMALS | aiComponent_TEXCOORDS | aiComponent_COLORS);
