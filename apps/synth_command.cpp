@@ -135,7 +135,8 @@ Command addSynthCommand(CLI::App& app) {
       "is the one of --estimation, else the scene's, else the defaults. When it declares free loads, the\n"
       "steps' point loads are left out of estimate.yaml (the free loads stand for them) unless\n"
       "--keep-point-loads. Then: contactrod estimate OUTDIR/estimate.yaml -o EST; contactrod compare\n"
-      "EST/result.json OUTDIR/truth/result.json.");
+      "EST/result.json OUTDIR/truth/result.json. Exit status 3, with nothing written, when the true\n"
+      "model of a step does not converge (the message names the step).");
   cmd->add_option("scene", args->scene, "Scene file (YAML), e.g. scenes/case1_point_plane.yaml")->required();
   cmd->add_option("-o,--out", args->out, "Output folder (created if missing)")->required();
   cmd->add_option("--true", args->truths,
