@@ -136,6 +136,12 @@ TEST_F(ConstraintsCli, AMeshWallFarFromTheOriginIsBadInput) {
     EXPECT_NE(err_.find("parameter 'offset' puts the wall"), std::string::npos) << err_;
     EXPECT_FALSE(fs::exists(path("out")));
   }
+  // A known parameter in another form is named as such (it read "(option) is not used by this kind").
+  std::string text = scene;
+  text.replace(at, file.size(), "file: " + mesh + ", scale: 1.0e-3, smoothing: abc,");
+  std::ofstream(path("form.yaml")) << text;
+  EXPECT_EQ(run("simulate " + path("form.yaml") + " -o " + path("out") + " -q"), 2);
+  EXPECT_NE(err_.find("parameter 'smoothing' must be a scalar (got an option)"), std::string::npos) << err_;
 }
 
 TEST_F(ConstraintsCli, HelpExplains) {

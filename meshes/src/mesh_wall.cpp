@@ -387,14 +387,22 @@ MeshParameters meshParameters(const ConstraintDescription& desc) {
     throw std::invalid_argument("constraint '" + id + "' (mesh): parameter '" + parameter + "' " + problem);
   };
   if (id.empty()) throw std::invalid_argument("constraint of kind 'mesh' needs a non-empty id");
-  for (const auto& e : desc.scalars)
-    if (e.first != "scale" && e.first != "smoothing") fail(e.first, "(scalar) is not used by this kind");
-  for (const auto& e : desc.vectors)
-    if (e.first != "offset") fail(e.first, "(vector) is not used by this kind");
-  for (const auto& e : desc.matrices) fail(e.first, "(matrix) is not used by this kind");
-  for (const auto& e : desc.options)
-    if (e.first != "file" && e.first != "side" && e.first != "caps" && e.first != "smooth_normals")
-      fail(e.first, "(option) is not used by this kind");
+  // Each parameter in its one form: a known name in another form is named as such (`smoothing: abc`
+  // read "not used by this kind").
+  const std::map<std::string, std::string> forms = {{"scale", "scalar"},  {"smoothing", "scalar"},
+                                                    {"offset", "vector"}, {"file", "option"},
+                                                    {"side", "option"},   {"caps", "option"},
+                                                    {"smooth_normals", "option"}};
+  auto check = [&](const std::string& name, const std::string& form) {
+    const auto it = forms.find(name);
+    if (it == forms.end()) fail(name, "(" + form + ") is not used by this kind");
+    auto a = [](const std::string& f) { return (f == "option" ? "an " : "a ") + f; };
+    if (it->second != form) fail(name, "must be " + a(it->second) + " (got " + a(form) + ")");
+  };
+  for (const auto& e : desc.scalars) check(e.first, "scalar");
+  for (const auto& e : desc.vectors) check(e.first, "vector");
+  for (const auto& e : desc.matrices) check(e.first, "matrix");
+  for (const auto& e : desc.options) check(e.first, "option");
   MeshParameters m;
   const auto file_it = desc.options.find("file");
   if (file_it == desc.options.end()) fail("file", "is required (an option: the mesh file)");
