@@ -28,6 +28,7 @@ const CLI::Validator& finiteNonNegative();   ///< a finite number >= 0
 const CLI::Validator& finiteNumber();        ///< any finite number
 CLI::Validator finiteIn(double lo, double hi);  ///< a finite number in [lo, hi]
 const CLI::Validator& nonNegativeInteger();  ///< digits only, at most 2^64 - 1 (a seed)
+const CLI::Validator& nonEmptyPath();        ///< an output path that is not "" (a bad input, not an I/O error)
 
 // `render` lives in render_command.cpp; simulate --render calls renderResultFile() on its own result.json.
 Command addRenderCommand(CLI::App& app);

@@ -54,7 +54,10 @@ Command addCompareCommand(CLI::App& app) {
   compare->add_option("truth", args->truth,
                       "Result file of the ground truth, or its folder (synth's OUTDIR/truth), or a measurement file")
       ->required();
-  compare->add_option("-o,--out", args->out, "Also write the metrics as JSON to this file (written atomically; its folder is created if missing)");
+  compare
+      ->add_option("-o,--out", args->out,
+                   "Also write the metrics as JSON to this file (written atomically; its folder is created if missing)")
+      ->check(nonEmptyPath());
   compare->add_flag("-q,--quiet", args->quiet, "Do not print the table");
   return {compare, [args] { return runCompare(*args); }};
 }

@@ -142,7 +142,9 @@ Command addConstraintsCommand(CLI::App& app) {
       "an `environment:` block (SI) for a scene; each entry has a comment with its fit residual and source\n"
       "region. See docs/meshes.md. Exit status 2 for a mesh that cannot be used (the reason is printed).");
   cmd->add_option("mesh", args->mesh, "Mesh file: .stl, .obj, .ply, .off or .vtp")->required();
-  cmd->add_option("-o,--out", args->out, "Output YAML file (written atomically; its folder is created if missing)")->required();
+  cmd->add_option("-o,--out", args->out, "Output YAML file (written atomically; its folder is created if missing)")
+      ->required()
+      ->check(nonEmptyPath());
   cmd->add_option("--scale", args->scale, "File units to metres (default 0.001: the file is in mm)")->capture_default_str()
       ->check(finitePositive());
   cmd->add_option("--roi", args->roi,

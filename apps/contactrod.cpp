@@ -55,6 +55,13 @@ CLI::Validator finiteIn(double lo, double hi) {
   return finiteValidator([lo, hi](double v) { return v >= lo && v <= hi; }, range, "NUMBER");
 }
 
+const CLI::Validator& nonEmptyPath() {
+  static const CLI::Validator validator(
+      [](std::string& text) -> std::string { return text.empty() ? "an empty path names no file or folder" : ""; },
+      "PATH");
+  return validator;
+}
+
 const CLI::Validator& nonNegativeInteger() {
   static const CLI::Validator validator(
       [](std::string& text) -> std::string {

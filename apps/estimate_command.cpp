@@ -151,7 +151,7 @@ Command addEstimateCommand(CLI::App& app) {
       "results (exit 0) and are counted in the summary line.");
   cmd->add_option("scene", args->scene, "Estimation scene (YAML) with measured tips, e.g. one written by synth")
       ->required();
-  cmd->add_option("-o,--out", args->out, "Output folder (created if missing)")->required();
+  cmd->add_option("-o,--out", args->out, "Output folder (created if missing)")->required()->check(nonEmptyPath());
   cmd->add_option("--max-step", args->max_step, "Integration step of the softest portion, m (as simulate)")
       ->check(finitePositive());
   cmd->add_flag("--joint", args->joint,

@@ -101,7 +101,7 @@ Command addRenderCommand(CLI::App& app) {
       "per step DIR/step_NNN.glb (glTF) and DIR/step_NNN.ply (+ _centreline.ply).\n"
       "The same input gives the same pixels. See docs/rendering.md.");
   cmd->add_option("result", args->result, "Result file (result.json of simulate or estimate), or the folder that holds it")->required();
-  cmd->add_option("-o,--out", args->out, "Output folder (created if missing)")->required();
+  cmd->add_option("-o,--out", args->out, "Output folder (created if missing)")->required()->check(nonEmptyPath());
   cmd->add_option("--truth", args->truth, "Ground-truth result file (or its folder): drawn as a green tube, and the shape error plotted");
   cmd->add_option("--measurement", args->measurement,
                   "An experiment's measurement file (format contactrod-measurement, docs/metrics.md): its measured\n"

@@ -89,7 +89,7 @@ Command addSimulateCommand(CLI::App& app) {
       "write OUTDIR/result.json (states, contacts, cable tensions, base reactions, strains) and\n"
       "OUTDIR/shape.csv (centreline of every step).");
   simulate->add_option("scene", args->scene, "Scene file (YAML), e.g. scenes/vsnc.yaml")->required();
-  simulate->add_option("-o,--out", args->out, "Output folder (created if missing)")->required();
+  simulate->add_option("-o,--out", args->out, "Output folder (created if missing)")->required()->check(nonEmptyPath());
   simulate
       ->add_option("--max-step", args->max_step,
                    "Integration step of the softest portion, m; stiffer portions take longer steps in\n"

@@ -138,7 +138,7 @@ Command addSynthCommand(CLI::App& app) {
       "EST/result.json OUTDIR/truth/result.json. Exit status 3, with nothing written, when the true\n"
       "model of a step does not converge (the message names the step).");
   cmd->add_option("scene", args->scene, "Scene file (YAML), e.g. scenes/case1_point_plane.yaml")->required();
-  cmd->add_option("-o,--out", args->out, "Output folder (created if missing)")->required();
+  cmd->add_option("-o,--out", args->out, "Output folder (created if missing)")->required()->check(nonEmptyPath());
   cmd->add_option("--true", args->truths,
                   "A true value, PARAM=VALUE with PARAM friction (the friction coefficient of every\n"
                   "cable) or stiffness_scale (every stiffness scaled by VALUE); repeatable");

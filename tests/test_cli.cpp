@@ -311,6 +311,9 @@ TEST(CliUsage, NanAndNegativeSeedsInNumericOptionsAreBadInput) {
       {{"render", "r.json", "--eye", "nan,0,0", "--target", "0,0,0", "-o", out}, "--eye: 'nan' must be a finite number"},
       {{"constraints", "m.stl", "--epsilon", "nan", "-o", out}, "--epsilon: 'nan'"},
       {{"constraints", "m.stl", "--sharp-angle", "nan", "-o", out}, "--sharp-angle: 'nan'"},
+      // An empty output path is bad input too (it was an I/O error, exit 1).
+      {{"simulate", scene, "-o", ""}, "--out: an empty path names no file or folder"},
+      {{"compare", "a.json", "b.json", "-o", ""}, "--out: an empty path"},
   };
   for (const auto& [args, message] : cases) {
     const CliRun r = runCli(args, tmp.path());
