@@ -87,7 +87,7 @@ int main(int argc, char** argv) {
       "All inputs and results are SI (m, N, N m, rad). Scene format: docs/scene-format.md;\n"
       "result format: docs/result-format.md.\n\n"
       "Exit status: 0 success, 1 internal or I/O error, 2 bad input (scene, options),\n"
-      "3 a step did not converge (its status is in result.json).",
+      "3 a step did not converge (its status is in result.json; synth writes nothing then).",
       "contactrod"};
   app.set_version_flag("--version", "contactrod 0.1.0");
   app.require_subcommand(1);

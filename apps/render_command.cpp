@@ -105,7 +105,7 @@ Command addRenderCommand(CLI::App& app) {
   cmd->add_option("--truth", args->truth, "Ground-truth result file (or its folder): drawn as a green tube, and the shape error plotted");
   cmd->add_option("--measurement", args->measurement,
                   "An experiment's measurement file (format contactrod-measurement, docs/metrics.md): its measured\n"
-                  "centreline points drawn as orange dots on every step");
+                  "centreline points drawn as translucent cyan beads on every step");
   cmd->add_option("--width", args->run.view.width, "Image width in pixels (default 1024)")->check(CLI::Range(16, 8192));
   cmd->add_option("--height", args->run.view.height, "Image height in pixels (default 768)")->check(CLI::Range(16, 8192));
   cmd->add_option("--samples", args->run.view.samples,

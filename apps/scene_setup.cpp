@@ -6,9 +6,9 @@
 
 namespace contactrod::cli {
 
-int setUpScene(const std::string& path, double max_step, SceneSetup& out) {
+int setUpScene(const std::string& path, double max_step, SceneSetup& out, const std::string& estimation_block) {
   try {
-    out.scene = loadScene(path);
+    out.scene = estimation_block.empty() ? loadScene(path) : loadSceneWithEstimation(path, estimation_block);
   } catch (const SceneError& e) {
     std::fprintf(stderr, "contactrod: %s\n", e.what());
     return kExitBadInput;

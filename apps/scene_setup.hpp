@@ -10,6 +10,7 @@
 
 #include "contactrod/scenes/result_io.hpp"
 #include "contactrod/scenes/scene.hpp"
+#include "contactrod/scenes/synthetic.hpp"
 #include "contactrod/solver/navigation_solver.hpp"
 
 namespace contactrod::cli {
@@ -25,7 +26,9 @@ struct SceneSetup {
 
 /// Loads `path` into `out`; `max_step` > 0 overrides the scene's solver.max_step. Returns kExitOk or the
 /// exit code of the error it printed.
-int setUpScene(const std::string& path, double max_step, SceneSetup& out);
+/// With `estimation_block`, the scene's own estimation block is replaced by that file's
+/// (loadSceneWithEstimation: synth --estimation).
+int setUpScene(const std::string& path, double max_step, SceneSetup& out, const std::string& estimation_block = "");
 
 /// Writes OUTDIR/result.json and OUTDIR/shape.csv, prints `summary` (unless quiet) and, with `render`, renders
 /// them into OUTDIR/render. Returns kExitOk or the exit code of the error it printed.

@@ -81,15 +81,8 @@ int runSynth(const SynthArgs& args) {
   SyntheticTruth truth;
   if (!syntheticTruth(args, truth)) return kExitBadInput;
   SceneSetup setup;
-  if (const int status = setUpScene(args.scene, args.max_step, setup); status != kExitOk) return status;
-  if (!args.estimation.empty()) {
-    try {
-      setup.scene = loadSceneWithEstimation(args.scene, args.estimation);
-    } catch (const SceneError& e) {
-      std::fprintf(stderr, "contactrod: %s\n", e.what());
-      return kExitBadInput;
-    }
-  }
+  if (const int status = setUpScene(args.scene, args.max_step, setup, args.estimation); status != kExitOk)
+    return status;
   std::vector<StepResult> results;
   if (const int status = solveTruth(args, setup, truth, results); status != kExitOk) return status;
   std::vector<Vec3> tips;

@@ -238,6 +238,12 @@ TEST_F(CliEstimate, BadTruthAndBadEstimationBlocksAreRejected) {
   EXPECT_EQ(d.code, 2);
   EXPECT_NE(d.err.find("is a directory"), std::string::npos) << d.err;
   EXPECT_FALSE(fs::exists(dir / "x/estimate.yaml"));
+  // The block replaces the scene's own, which is then neither read nor validated.
+  const fs::path own_bad = write("own_bad.yaml", readFile(kScene) + "estimation: {tip_sigma: -1}\n");
+  const fs::path good = write("good.yaml", "tip_sigma: 1e-4\n");
+  const CliRun g = run({"synth", own_bad.string(), "--true", "friction=0.1", "--estimation", good.string(), "-o",
+                        (dir / "y").string(), "-q"});
+  EXPECT_EQ(g.code, 0) << g.err;
 }
 
 // compare takes an experiment's measurement as the truth (docs/metrics.md, "Comparing with an

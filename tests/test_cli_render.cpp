@@ -158,6 +158,10 @@ TEST(CliRender, AFailedRunLeavesTheFolderAsItWas) {
   EXPECT_EQ(e.code, 1);
   EXPECT_EQ(readFile(dir / "earlier" / "step_002.png"), before);
   EXPECT_EQ(entries(dir / "earlier"), (std::set<std::string>{"step_002.png", "forces.png"}));
+  // A step given twice is drawn once (as one unit, the second copy failed the run).
+  const CliRun twice = render(dir / "twice", {"--step", "2", "--step", "2", "--no-plots"});
+  EXPECT_EQ(twice.code, 0) << twice.err;
+  EXPECT_EQ(entries(dir / "twice"), (std::set<std::string>{"step_002.png"}));
 }
 
 TEST(CliRender, SameInputGivesTheSameBytes) {

@@ -141,8 +141,11 @@ TEST(ContactStatus, ARegionThatCannotReachTheFreeSideIsAClearError) {
   WarmStart warm;
   const Solution sol = ForwardSolver(robot).solve(LoadCase{}, warm, &contacts);
   EXPECT_EQ(sol.status, SolveStatus::InvalidInput);
-  EXPECT_NE(sol.message.find("wall 'wall' lies farther than its region's start"), std::string::npos) << sol.message;
-  // Within reach: the free side 20 mm away, the region from 30 mm on, pushed there by a tip force.
+  EXPECT_NE(sol.message.find("wall 'wall' lies farther from the robot base than its first candidate node"),
+            std::string::npos)
+      << sol.message;
+  // Within reach (the free side 20 mm from the base, the region from 30 mm on) the start is not refused:
+  // the solve takes it up (whether it then finds the equilibrium is not this test's business).
   const PlaneConstraint near("wall", Vec3(-0.02, 0.0, 0.0), Vec3(-1.0, 0.0, 0.0), ArcLengthRegion{0.03, 0.1});
   const ContactSet reachable(robot, {&near});
   WarmStart again;

@@ -479,7 +479,7 @@ TEST(SceneRejects, SpacingsThatWouldPlaceMillionsOfGuidesOrNodes) {
                  "robot.cables[0].guide_spacing", "routing: guide_spacing", "more than 2000 guides");
   expectRejected(kMinimal + "solver: {contact_spacing: 1e-9}\n", "solver.contact_spacing", "contact_spacing",
                  "more than 2000 candidate nodes");
-  // L/2000 itself is allowed.
+  // Just above L/2000 is allowed.
   char spacing[64];
   std::snprintf(spacing, sizeof spacing, "%.17g", kMinimalLength / 2000.0 * 1.0001);
   EXPECT_NO_THROW(parseScene(kMinimal + "solver: {contact_spacing: " + spacing + "}\n", "ok.yaml"));

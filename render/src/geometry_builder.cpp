@@ -628,6 +628,14 @@ void SequenceGeometry::addWallParts(const std::vector<std::unique_ptr<WallConstr
   }
 }
 
+namespace {
+/// A colour at full opacity (a legend swatch of a translucent part).
+Rgba opaque(Rgba c) {
+  c.a = 1.0f;
+  return c;
+}
+}  // namespace
+
 FrameGeometry SequenceGeometry::frame(std::size_t i) const {
   FrameGeometry f;
   const StepFrames& st = doc_.steps.at(i);
@@ -671,7 +679,7 @@ FrameGeometry SequenceGeometry::frame(std::size_t i) const {
   // tube, so that they show around it where the estimate meets them and the tube shows through them.
   const double r_dot = 1.3 * doc_.outerRadiusAt(doc_.length);
   Mesh dots;
-  for (const Vec3& p : st.measured_shape) dots.append(sphereMesh(p, r_dot, colors::kMeasured, 10));
+  for (const Vec3& p : st.measured_shape) dots.append(sphereMesh(p, r_dot, colors::kMeasured, 10));  // 10 rings: small beads
   if (!st.measured_shape.empty()) f.parts.push_back(Part{"measured shape", Layer::Truth, true, std::move(dots)});
   bool truth_drawn = false;
   if (truth_ && i < truth_->steps.size() && truth_->steps[i].converged) {
@@ -695,7 +703,7 @@ FrameGeometry SequenceGeometry::frame(std::size_t i) const {
   if (shows(Layer::Wall)) f.legend.push_back({"vessel wall", Rgba{0.95f, 0.70f, 0.70f, 1.0f}});
   if (shows(Layer::Constraint)) f.legend.push_back({"constraint", Rgba{0.35f, 0.55f, 0.90f, 1.0f}});
   if (truth_drawn) f.legend.push_back({"ground truth", Rgba{0.15f, 0.65f, 0.30f, 1.0f}});
-  if (!st.measured_shape.empty()) f.legend.push_back({"measured shape", Rgba{0.05f, 0.72f, 0.85f, 1.0f}});
+  if (!st.measured_shape.empty()) f.legend.push_back({"measured shape", opaque(colors::kMeasured)});
   return f;
 }
 

@@ -1,5 +1,6 @@
 #include "contactrod/render/render_run.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -61,7 +62,9 @@ void renderFrames(const ResultDocument& doc, const ResultDocument* truth, const 
 RunReport renderResult(const ResultDocument& doc, const ResultDocument* truth, const RunOptions& options,
                        const std::string& out_dir, const std::function<void(std::size_t, std::size_t)>& progress) {
   RunReport report;
-  std::vector<std::size_t> steps = options.steps;
+  std::vector<std::size_t> steps;  // each once, in the order given (a repeated --step is drawn once)
+  for (std::size_t i : options.steps)
+    if (std::find(steps.begin(), steps.end(), i) == steps.end()) steps.push_back(i);
   if (steps.empty())
     for (std::size_t i = 0; i < doc.steps.size(); ++i) steps.push_back(i);
   for (std::size_t i : steps)

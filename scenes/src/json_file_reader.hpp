@@ -86,11 +86,12 @@ class JsonFileReader {
   }
 
  private:
-  /// The files of both formats are at version 1; a file without a version is read as version 1.
+  /// The files of both formats are at version 1 (the number 1, as render reads it too); a file without a
+  /// version, a measurement written by hand, is read as version 1.
   void checkVersion() const {
     if (!doc_.contains("format_version")) return;
     const json& v = doc_["format_version"];
-    if (!v.is_number_integer() || v.get<long long>() != 1) fail("format_version", "this program reads version 1");
+    if (!v.is_number() || v.get<double>() != 1.0) fail("format_version", "this program reads version 1");
   }
 
   std::string path_, format_;

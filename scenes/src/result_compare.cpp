@@ -65,7 +65,7 @@ Eigen::Vector3d pointAt(const Centreline& c, double s) {
 }
 
 /// The distance from p to the centreline: to the polyline through the Hermite curve's points at sixteen
-/// subdivisions of every interval, whose chords depart from the curve by (h/16)^2 kappa / 8 (below 1e-9 m
+/// subdivisions of every interval, whose chords depart from the curve by (h/16)^2 kappa / 8 (below 1e-8 m
 /// for nodes 0.3 mm apart at a curvature of 200 1/m).
 double distanceToCentreline(const Centreline& c, const Eigen::Vector3d& p) {
   constexpr int kSubdivisions = 16;
@@ -214,7 +214,7 @@ StepComparison compareMeasuredStep(const Reader& est, const Reader& meas, const 
   double sum = 0.0;
   for (std::size_t k = 0; k < m.shape.size(); ++k) {
     const MeasuredPoint& mp = m.shape[k];
-    const double tol = 1e-9 * ce.s.back();
+    const double tol = 1e-9 * ce.s.back();  // the rounding of a measured s at the centreline's ends
     if (mp.s && (*mp.s < ce.s.front() - tol || *mp.s > ce.s.back() + tol))
       meas.fail(where + "shape[" + std::to_string(k) + "].s",
                 "outside the estimate's centreline (" + std::to_string(ce.s.front()) + " to " +

@@ -163,8 +163,7 @@ class Field {
       return false;
     }
   }
-  /// The keys of a map, in file order.
-  /// The keys of a map whose keys are open (a wall's parameters), each once: yaml-cpp keeps a repeated
+  /// The keys, in file order, of a map whose keys are open (a wall's parameters), each once: yaml-cpp keeps a repeated
   /// key, and the first value would win silently.
   std::vector<std::string> keys() const {
     expectMap();
@@ -717,7 +716,7 @@ EstimationDescription parseEstimation(const Field& f, const RobotDescription& ro
   return e;
 }
 
-Scene parseDocument(const Field& root, const std::string& name) {
+Scene parseDocument(const Field& root, const std::string& name, bool with_estimation = true) {
   if (!root.isMap()) root.fail("a scene file must be a map with keys name, robot, steps, ...");
   root.checkKeys({"name", "description", "robot", "base", "loads", "environment", "solver", "estimation", "steps"},
                  "the scene");
@@ -731,7 +730,8 @@ Scene parseDocument(const Field& root, const std::string& name) {
   if (auto e = root.optional("environment")) scene.environment = parseEnvironment(*e, totalLength(scene.robot));
   if (auto s = root.optional("solver")) scene.solver = parseSolver(*s, totalLength(scene.robot));
   scene.steps = parseSteps(root.required("steps"), scene.robot);
-  if (auto e = root.optional("estimation")) scene.estimation = parseEstimation(*e, scene.robot, scene.steps.size());
+  if (auto e = root.optional("estimation"); e && with_estimation)
+    scene.estimation = parseEstimation(*e, scene.robot, scene.steps.size());
   return scene;
 }
 
@@ -745,7 +745,7 @@ YAML::Node singleDocument(const std::string& yaml_text, const std::string& name,
   }
   if (documents.empty()) throw SceneError(name, 1, 1, "(document)", "the file is empty; expected " + what);
   if (documents.size() > 1) {
-    throw errorAt(name, documents[1].Mark(), "(document)", "only one YAML document is allowed in a scene file");
+    throw errorAt(name, documents[1].Mark(), "(document)", "only one YAML document is allowed (" + what + ")");
   }
   return documents.front();
 }
@@ -774,6 +774,15 @@ Scene parseScene(const std::string& yaml_text, const std::string& name) {
 }
 
 Scene loadScene(const std::string& path) { return parseScene(readText(path), path); }
+
+Scene loadSceneWithoutEstimation(const std::string& path) {
+  const YAML::Node document = singleDocument(readText(path), path, "a scene map");
+  try {
+    return parseDocument(Field(path, document, ""), path, false);
+  } catch (const YAML::Exception& e) {
+    throw errorAt(path, e.mark, "(yaml)", e.msg);
+  }
+}
 
 EstimationDescription loadEstimationBlock(const std::string& path, const Scene& scene) {
   const YAML::Node document = singleDocument(readText(path), path, "the keys of an estimation block");

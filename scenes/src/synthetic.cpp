@@ -43,7 +43,7 @@ YAML::Node mergedScene(const std::string& scene_path, const std::string& block_p
 Scene loadSceneWithEstimation(const std::string& scene_path, const std::string& block_path) {
   // The block on its own, so that its errors name its file and line (the merged document's lines are
   // the emitter's, in neither file).
-  Scene scene = loadScene(scene_path);
+  Scene scene = loadSceneWithoutEstimation(scene_path);
   scene.estimation = loadEstimationBlock(block_path, scene);
   return scene;
 }

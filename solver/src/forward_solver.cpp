@@ -4,6 +4,7 @@
 #include <chrono>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <optional>
 #include <type_traits>
 
@@ -357,15 +358,20 @@ std::string ForwardSolver::infeasibleBase(const LoadCase& lc, const ContactSet& 
         return "the robot base lies past wall '" + wall->id() + "' (infeasible start)";
       continue;
     }
-    // A wall that acts from s0 on only: an exact signed distance is 1-Lipschitz, and no point of the rod at
-    // s >= s0 is nearer the base than s, so a base deeper than s0 inside the wall leaves the whole region
-    // inside it, whatever the shape (a misplaced mesh: the contact solve searched for minutes). A margin of
-    // L/100 keeps a nearly exact distance (a smoothed mesh's) from refusing a feasible start.
-    if (!wall->isExactDistance() || !wall->region()) continue;
-    const double s0 = wall->region()->first;
-    if (wall->gap(lc.base_position, robot_.outerRadiusAt(s0)) + s0 < -0.01 * robot_.length())
-      return "wall '" + wall->id() + "' lies farther than its region's start (s = " + std::to_string(s0) +
-             " m) beyond the robot base: no shape can bring that region out of it (infeasible start)";
+    // A wall that acts from its first candidate node s1 on only. An exact signed distance is 1-Lipschitz,
+    // and the rod's point at s1 is no farther than s1 (1 + e) from the base (e the centreline's axial
+    // strain, far below 1 %): a base deeper than 1.01 s1 inside the wall leaves that node inside it,
+    // whatever the shape, and no equilibrium exists (a misplaced plane: the contact solve searched for 28 s).
+    // Not for a mesh: with open ends its distance takes its sign from the capped surface and its size from
+    // the wall alone, so it jumps across an open end, and a smoothed one is not exact either.
+    if (!wall->isExactDistance() || !wall->region() || wall->kind() == "mesh") continue;
+    double s1 = std::numeric_limits<double>::infinity();
+    for (const ContactNode& node : contacts.nodes())
+      if (contacts.walls()[node.wall] == wall) s1 = std::min(s1, node.s);
+    if (!std::isfinite(s1)) continue;
+    if (wall->gap(lc.base_position, robot_.outerRadiusAt(s1)) + 1.01 * s1 < 0.0)
+      return "wall '" + wall->id() + "' lies farther from the robot base than its first candidate node (s = " +
+             std::to_string(s1) + " m) can reach: no shape brings that node out of it (infeasible start)";
   }
   return {};
 }

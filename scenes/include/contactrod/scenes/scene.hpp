@@ -80,6 +80,9 @@ class SceneError : public std::runtime_error {
 Scene loadScene(const std::string& path);
 /// The same from text; `name` stands for the file name in errors.
 Scene parseScene(const std::string& yaml_text, const std::string& name);
+/// The scene file at `path` without its estimation block (not read, not validated): the scene of
+/// `synth --estimation`, whose block replaces it.
+Scene loadSceneWithoutEstimation(const std::string& path);
 /// The estimation block of the YAML file at `path` (the block's keys at its top level, docs/scene-format.md)
 /// for `scene`'s robot and steps: `synth --estimation`. Throws SceneError naming `path`, its line and
 /// the field (estimation.free_loads[0].interval, ...).

@@ -27,7 +27,8 @@ struct SyntheticTruth {
 };
 
 /// The scene file `scene_path` with its `estimation` block replaced by the map in `block_path` (a YAML file
-/// holding just that block), validated as one scene. Throws SceneError naming the file it concerns.
+/// holding just that block): the scene without its own block, then the block validated on its own. Throws
+/// SceneError naming the file it concerns, its line and field.
 Scene loadSceneWithEstimation(const std::string& scene_path, const std::string& block_path);
 
 /// The scene's load cases with the true quantities applied.
