@@ -634,6 +634,15 @@ Rgba opaque(Rgba c) {
   c.a = 1.0f;
   return c;
 }
+
+/// An experiment's measured centreline points (render --measurement): translucent beads wider than the
+/// tube (`r_tip`, its outer radius at the tip), so that they show around it where the estimate meets them
+/// and the tube shows through them; 10 rings suffice for beads a few pixels wide.
+Part measuredShape(const StepFrames& st, double r_tip) {
+  Mesh beads;
+  for (const Vec3& p : st.measured_shape) beads.append(sphereMesh(p, 1.3 * r_tip, colors::kMeasured, 10));
+  return Part{"measured shape", Layer::Truth, true, std::move(beads)};
+}
 }  // namespace
 
 FrameGeometry SequenceGeometry::frame(std::size_t i) const {
@@ -675,12 +684,7 @@ FrameGeometry SequenceGeometry::frame(std::size_t i) const {
     }
     f.lines.push_back(Polyline{"centreline", Layer::Robot, st.position, colors::kRobotInner});
   }
-  // An experiment's measured centreline points (render --measurement): translucent beads wider than the
-  // tube, so that they show around it where the estimate meets them and the tube shows through them.
-  const double r_dot = 1.3 * doc_.outerRadiusAt(doc_.length);
-  Mesh dots;
-  for (const Vec3& p : st.measured_shape) dots.append(sphereMesh(p, r_dot, colors::kMeasured, 10));  // 10 rings: small beads
-  if (!st.measured_shape.empty()) f.parts.push_back(Part{"measured shape", Layer::Truth, true, std::move(dots)});
+  if (!st.measured_shape.empty()) f.parts.push_back(measuredShape(st, doc_.outerRadiusAt(doc_.length)));
   bool truth_drawn = false;
   if (truth_ && i < truth_->steps.size() && truth_->steps[i].converged) {
     TubeStyle ts{false, 24, colors::kTruth, colors::kTruth, colors::kTruth, 1.12};

@@ -239,6 +239,13 @@ StepComparison compareMeasuredStep(const Reader& est, const Reader& meas, const 
   return sc;
 }
 
+/// Steps are compared one to one: the two files must hold as many.
+void checkStepCounts(const std::string& a, std::size_t na, const std::string& b, std::size_t nb) {
+  if (na != nb)
+    throw ResultReadError(a + " has " + std::to_string(na) + " steps, " + b + " has " + std::to_string(nb) +
+                          ": steps are compared one to one");
+}
+
 /// The overall metrics: means over the comparable steps (the shape's over those with a compared shape),
 /// the compared contacts and the compared locations.
 class Overall {
@@ -283,9 +290,7 @@ class Overall {
 Comparison compareWithMeasurement(const Reader& est, const Reader& meas) {
   const json& es = est.array(est.doc(), "steps", "");
   const std::vector<MeasuredStep> ms = detail::readMeasurementSteps(meas);
-  if (es.size() != ms.size())
-    throw ResultReadError(est.path() + " has " + std::to_string(es.size()) + " steps, " + meas.path() + " has " +
-                          std::to_string(ms.size()) + ": steps are compared one to one");
+  checkStepCounts(est.path(), es.size(), meas.path(), ms.size());
   Overall overall;
   for (std::size_t i = 0; i < es.size(); ++i) overall.add(compareMeasuredStep(est, meas, es[i], ms[i], i));
   Comparison out = overall.result();
@@ -293,29 +298,13 @@ Comparison compareWithMeasurement(const Reader& est, const Reader& meas) {
   return out;
 }
 
-Comparison compareFiles(const std::string& estimate_path, const std::string& truth_path);
-
-}  // namespace
-
-Comparison compareResultFiles(const std::string& estimate_path, const std::string& truth_path) {
-  try {
-    return compareFiles(estimate_path, truth_path);
-  } catch (const nlohmann::json::exception& e) {  // a field of an unforeseen type: still the files' fault
-    throw ResultReadError(estimate_path + " or " + truth_path + ": a field of the wrong type (" + e.what() + ")");
-  }
-}
-
-namespace {
-
 Comparison compareFiles(const std::string& estimate_path, const std::string& truth_path) {
   const Reader est(estimate_path, {"contactrod-result"});
   const Reader tru(truth_path, {"contactrod-result", kMeasurementFormat});
   if (tru.format() == kMeasurementFormat) return compareWithMeasurement(est, tru);
   const json& es = est.array(est.doc(), "steps", "");
   const json& ts = tru.array(tru.doc(), "steps", "");
-  if (es.size() != ts.size())
-    throw ResultReadError(estimate_path + " has " + std::to_string(es.size()) + " steps, " + truth_path + " has " +
-                          std::to_string(ts.size()) + ": steps are compared one to one");
+  checkStepCounts(estimate_path, es.size(), truth_path, ts.size());
   const double L_est = est.number(est.at(est.doc(), "robot", ""), "length", "robot.");
   const double L_tru = tru.number(tru.at(tru.doc(), "robot", ""), "length", "robot.");
   if (std::abs(L_est - L_tru) > 1e-9 * std::max(L_est, L_tru))
@@ -327,6 +316,14 @@ Comparison compareFiles(const std::string& estimate_path, const std::string& tru
 }
 
 }  // namespace
+
+Comparison compareResultFiles(const std::string& estimate_path, const std::string& truth_path) {
+  try {
+    return compareFiles(estimate_path, truth_path);
+  } catch (const nlohmann::json::exception& e) {  // a field of an unforeseen type: still the files' fault
+    throw ResultReadError(estimate_path + " or " + truth_path + ": a field of the wrong type (" + e.what() + ")");
+  }
+}
 
 std::string comparisonTable(const Comparison& c) {
   std::ostringstream os;

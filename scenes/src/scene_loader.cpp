@@ -716,7 +716,7 @@ EstimationDescription parseEstimation(const Field& f, const RobotDescription& ro
   return e;
 }
 
-Scene parseDocument(const Field& root, const std::string& name, bool with_estimation = true) {
+Scene parseDocument(const Field& root, const std::string& name, bool with_estimation) {
   if (!root.isMap()) root.fail("a scene file must be a map with keys name, robot, steps, ...");
   root.checkKeys({"name", "description", "robot", "base", "loads", "environment", "solver", "estimation", "steps"},
                  "the scene");
@@ -761,28 +761,23 @@ std::string readText(const std::string& path) {
   return text.str();
 }
 
-}  // namespace
-
-Scene parseScene(const std::string& yaml_text, const std::string& name) {
+Scene parseSceneText(const std::string& yaml_text, const std::string& name, bool with_estimation) {
   const YAML::Node document = singleDocument(yaml_text, name, "a scene map");
   try {
-    return parseDocument(Field(name, document, ""), name);
+    return parseDocument(Field(name, document, ""), name, with_estimation);
   } catch (const YAML::Exception& e) {
     // Field checks every type before yaml-cpp sees it; this only keeps an unforeseen case from escaping.
     throw errorAt(name, e.mark, "(yaml)", e.msg);
   }
 }
 
-Scene loadScene(const std::string& path) { return parseScene(readText(path), path); }
+}  // namespace
 
-Scene loadSceneWithoutEstimation(const std::string& path) {
-  const YAML::Node document = singleDocument(readText(path), path, "a scene map");
-  try {
-    return parseDocument(Field(path, document, ""), path, false);
-  } catch (const YAML::Exception& e) {
-    throw errorAt(path, e.mark, "(yaml)", e.msg);
-  }
-}
+Scene parseScene(const std::string& yaml_text, const std::string& name) { return parseSceneText(yaml_text, name, true); }
+
+Scene loadScene(const std::string& path) { return parseSceneText(readText(path), path, true); }
+
+Scene loadSceneWithoutEstimation(const std::string& path) { return parseSceneText(readText(path), path, false); }
 
 EstimationDescription loadEstimationBlock(const std::string& path, const Scene& scene) {
   const YAML::Node document = singleDocument(readText(path), path, "the keys of an estimation block");

@@ -14,8 +14,6 @@ namespace contactrod {
 namespace {
 
 YAML::Node loadYaml(const std::string& path) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw SceneError(path, 0, 0, "(file)", "is a directory, not a file");
   try {
     return YAML::LoadFile(path);
   } catch (const YAML::ParserException& e) {
