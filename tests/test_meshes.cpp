@@ -675,8 +675,9 @@ TEST(MeshWall, GapDoesNotDependOnTheOrderOfQueries) {
   }
 }
 
-TEST(MeshWall, OpenEndsDecideTheSideButDoNotPush) {
-  // A cylinder without its end faces: the caps close it for the side test only (caps: open).
+namespace {
+/// The cylinder of radius 2 mm about the z axis, z in [0, 20] mm, without its end faces (two open ends).
+RepairedMesh openCylinder() {
   TriangleMesh open = toMetres(tessellatedCylinder(2.0, 20.0, 48, 0.5));
   std::vector<std::array<int, 3>> side;
   for (const auto& t : open.triangles) {
@@ -684,7 +685,13 @@ TEST(MeshWall, OpenEndsDecideTheSideButDoNotPush) {
     if (!(z0 == z1 && z1 == z2)) side.push_back(t);
   }
   open.triangles = side;
-  const RepairedMesh mesh = repairMesh(open, "open cylinder");
+  return repairMesh(open, "open cylinder");
+}
+}  // namespace
+
+TEST(MeshWall, OpenEndsDecideTheSideButDoNotPush) {
+  // A cylinder without its end faces: the caps close it for the side test only (caps: open).
+  const RepairedMesh mesh = openCylinder();
   ASSERT_EQ(mesh.report.boundary_loops.size(), 2u);
   const MeshWallConstraint wall("vessel", mesh);
   // Near the open end on the axis: the nearest wall is the side wall (about R away), not the cap.
@@ -695,6 +702,65 @@ TEST(MeshWall, OpenEndsDecideTheSideButDoNotPush) {
   // With caps: walls the cap pushes.
   const MeshWallConstraint capped("vessel", mesh, WallSide::Inside, std::nullopt, true);
   EXPECT_NEAR(capped.distance(near_end), 0.1e-3, 1e-9);
+}
+
+TEST(MeshWall, FreeSideDistanceIsTheDistanceToTheCappedSurface) {
+  const RepairedMesh mesh = openCylinder();
+  const MeshWallConstraint wall("vessel", mesh, WallSide::Inside, std::nullopt, false, MeshSmoothing{false, 0.0});
+  const double inner = 2e-3 * std::cos(M_PI / 48);  // the 48-gon's inner radius
+  // Near the open end on the axis the cap is nearer than the side wall; past it, the cap too.
+  EXPECT_NEAR(*wall.freeSideDistance(Vector3d(0, 0, 19.9e-3)), 0.1e-3, 1e-12);
+  EXPECT_NEAR(*wall.freeSideDistance(Vector3d(0, 0, 21e-3)), -1e-3, 1e-12);
+  EXPECT_NEAR(*wall.freeSideDistance(Vector3d(0, 0, 10e-3)), inner, 1e-12);
+  EXPECT_NEAR(*wall.freeSideDistance(Vector3d(0.05, 0, 10e-3)), -(0.05 - 2e-3), 1e-9);
+  // Along the axis through the open end the wall's own distance jumps from about +R to -R, the free side's
+  // distance is continuous and 1-Lipschitz (the property the infeasible-start test rests on); both have
+  // the same sign everywhere. Smoothing does not change it.
+  const MeshWallConstraint smooth("vessel", mesh, WallSide::Inside, std::nullopt, false, MeshSmoothing{true, 0.1e-3});
+  for (const WallConstraint* w : {static_cast<const WallConstraint*>(&wall), static_cast<const WallConstraint*>(&smooth)}) {
+    double jump = 0.0, steepest = 0.0;
+    const double h = 1e-5;
+    for (double z = 15e-3; z < 25e-3; z += h) {
+      const Vector3d a(0.3e-3, 0, z), b(0.3e-3, 0, z + h);
+      jump = std::max(jump, std::abs(w->distance(b) - w->distance(a)));
+      steepest = std::max(steepest, std::abs(*w->freeSideDistance(b) - *w->freeSideDistance(a)) / h);
+      EXPECT_EQ(*w->freeSideDistance(a) > 0.0, w->distance(a) > 0.0) << z;
+    }
+    EXPECT_GT(jump, 3e-3);
+    EXPECT_LE(steepest, 1.0 + 1e-9);
+  }
+  // With the caps as walls, the wall is the closed surface itself.
+  const MeshWallConstraint capped("vessel", mesh, WallSide::Inside, std::nullopt, true);
+  EXPECT_NEAR(*capped.freeSideDistance(Vector3d(0, 0, 21e-3)), capped.distance(Vector3d(0, 0, 21e-3)), 1e-15);
+}
+
+// A mesh wall acting from s1 on, placed so that the base lies farther outside the capped lumen than s1: no
+// shape brings the region into the lumen. The solve refuses the start at once (case 1's mesh scene offset
+// by 50 mm searched for 72 s, 10 s per step, before failing). Within reach, past the open end by less
+// than s1, the start is taken up.
+TEST(MeshWall, ARegionThatCannotReachTheLumenIsAClearError) {
+  const Scene scene = loadScene(std::string(CONTACTROD_SOURCE_DIR) + "/scenes/vsnc.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  const RepairedMesh mesh = openCylinder();
+  LoadCase lc = loadCases(scene).front();
+  lc.tensions.assign(lc.tensions.size(), 0.0);  // straight along the tube's axis
+  auto solveWith = [&](const Vector3d& offset) {
+    RepairedMesh moved = mesh;
+    for (auto* m : {&moved.wall, &moved.closed})
+      for (Vector3d& v : m->vertices) v += offset;
+    const MeshWallConstraint wall("vessel", moved, WallSide::Inside, ArcLengthRegion{0.013, 0.02});
+    const ContactSet contacts(robot, {&wall});
+    WarmStart warm;
+    return ForwardSolver(robot).solve(lc, warm, &contacts);
+  };
+  const Solution far = solveWith(Vector3d(0.05, 0, 0));
+  EXPECT_EQ(far.status, SolveStatus::InvalidInput);
+  EXPECT_NE(far.message.find("wall 'vessel' lies farther from the robot base than its first candidate node"),
+            std::string::npos)
+      << far.message;
+  // The tube over z in [5, 25] mm: the base lies 5 mm outside its capped end, the region's nodes inside it.
+  const Solution near = solveWith(Vector3d(0, 0, 5e-3));
+  EXPECT_TRUE(near.converged()) << near.message;
 }
 
 TEST(MeshWall, ASceneWithTypeMeshLoadsAndBuildsTheWall) {

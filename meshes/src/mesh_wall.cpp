@@ -353,6 +353,17 @@ SurfaceQuery MeshWallConstraint::query(const Eigen::Vector3d& p) const {
 
 double MeshWallConstraint::distance(const Eigen::Vector3d& p) const { return query(p).distance; }
 
+std::optional<double> MeshWallConstraint::freeSideDistance(const Eigen::Vector3d& p) const {
+  const Data& d = *data_;
+  // The nearest feature of the closed surface decides the side (its pseudo-normal test is exact there,
+  // Baerentzen & Aanaes 2005), and its distance is the distance to the boundary between the two sides.
+  const Nearest surface = nearestFeature(d, d.surface->nearestFace(p), p);
+  const bool outside_closed = (p - surface.point).dot(surface.pseudo_normal) > 0.0;
+  const bool free = d.side == WallSide::Inside ? !outside_closed : outside_closed;
+  const double dist = (p - surface.point).norm();
+  return free ? dist : -dist;
+}
+
 // ---- factory ------------------------------------------------------------------------------------------------
 
 namespace {

@@ -358,18 +358,20 @@ std::string ForwardSolver::infeasibleBase(const LoadCase& lc, const ContactSet& 
         return "the robot base lies past wall '" + wall->id() + "' (infeasible start)";
       continue;
     }
-    // A wall that acts from its first candidate node s1 on only. An exact signed distance is 1-Lipschitz,
-    // and the rod's point at s1 is no farther than s1 (1 + e) from the base (e the centreline's axial
-    // strain, far below 1 %): a base deeper than 1.01 s1 inside the wall leaves that node inside it,
-    // whatever the shape, and no equilibrium exists (a misplaced plane: the contact solve searched for 28 s).
-    // Not for a mesh: with open ends its distance takes its sign from the capped surface and its size from
-    // the wall alone, so it jumps across an open end, and a smoothed one is not exact either.
-    if (!wall->isExactDistance() || !wall->region() || wall->kind() == "mesh") continue;
+    // A wall that acts from its first candidate node s1 on only. The rod's point at s1 is no farther than
+    // s1 (1 + e) from the base (e the centreline's axial strain, far below 1 %), and the distance to the
+    // free side's boundary is 1-Lipschitz (WallConstraint::freeSideDistance): a base deeper than 1.01 s1
+    // past that boundary leaves the node past it, whatever the shape, and no equilibrium exists (a misplaced
+    // plane: the contact solve searched for 28 s; a misplaced mesh wall for 72 s). For a mesh wall the
+    // boundary is its capped surface: its distance to the wall alone jumps across an open end.
+    if (!wall->region()) continue;
+    const std::optional<double> side = wall->freeSideDistance(lc.base_position);
+    if (!side) continue;
     double s1 = std::numeric_limits<double>::infinity();
     for (const ContactNode& node : contacts.nodes())
       if (contacts.walls()[node.wall] == wall) s1 = std::min(s1, node.s);
     if (!std::isfinite(s1)) continue;
-    if (wall->gap(lc.base_position, robot_.outerRadiusAt(s1)) + 1.01 * s1 < 0.0)
+    if (*side + 1.01 * s1 < 0.0)
       return "wall '" + wall->id() + "' lies farther from the robot base than its first candidate node (s = " +
              std::to_string(s1) + " m) can reach: no shape brings that node out of it (infeasible start)";
   }

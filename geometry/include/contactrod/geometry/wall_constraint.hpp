@@ -67,6 +67,15 @@ class WallConstraint {
 
   /// query(p).distance alone (types may compute it without the nearest point).
   virtual double distance(const Eigen::Vector3d& p) const { return query(p).distance; }
+  /// The signed Euclidean distance from p to the boundary of the free side (positive on it, negative past the
+  /// wall): a 1-Lipschitz function with the sign of distance(p), so that a centreline point within D of p lies on
+  /// the free side only if this is > -D. A point past the boundary has a negative gap. Nothing when the type
+  /// cannot give it (the first-order quadric estimate). The default is distance(p) for an exact distance; a mesh
+  /// wall gives the distance to its capped (closed) surface, from which its distance takes its sign.
+  virtual std::optional<double> freeSideDistance(const Eigen::Vector3d& p) const {
+    if (!isExactDistance()) return std::nullopt;
+    return distance(p);
+  }
   /// Contact gap of a rod of outer radius rod_radius whose centreline passes through p: d(p) - rod_radius.
   /// Its gradient with respect to p is query(p).normal.
   double gap(const Eigen::Vector3d& p, double rod_radius) const { return distance(p) - rod_radius; }

@@ -61,6 +61,9 @@ class MeshWallConstraint final : public WallConstraint {
   std::string kind() const override { return "mesh"; }
   /// Exact Euclidean distance only without smoothing.
   bool isExactDistance() const override { return smoothing_ == 0.0; }
+  /// The signed distance to the capped (closed) surface, with or without smoothing: the wall's distance takes its
+  /// sign from that surface, and jumps across an open end, where only the cap lies between the two sides.
+  std::optional<double> freeSideDistance(const Eigen::Vector3d& p) const override;
   /// The smoothing length tau in use (m); 0 = the exact distance.
   double smoothingLength() const { return smoothing_; }
   std::unique_ptr<WallConstraint> clone() const override;
