@@ -222,6 +222,25 @@ TEST(MeshImport, EveryBrokenInputGivesAClearError) {
   expectMeshError([&] { readMeshFile(dir.file("corrupt.vtp")); }, "VTP");
   writeText(dir.file("text.vtp"), "hello");
   expectMeshError([&] { readMeshFile(dir.file("text.vtp")); }, "VTP");
+  // An ASCII array: a word where a number should be is named (it read "too few values"), and a short
+  // array says how short.
+  const std::string ascii_vtp =
+      "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"0.1\" byte_order=\"LittleEndian\">\n"
+      "<PolyData><Piece NumberOfPoints=\"3\" NumberOfPolys=\"1\">\n"
+      "<Points><DataArray type=\"Float32\" NumberOfComponents=\"3\" format=\"ascii\">POINTS</DataArray></Points>\n"
+      "<Polys><DataArray type=\"Int32\" Name=\"connectivity\" format=\"ascii\">0 1 2</DataArray>"
+      "<DataArray type=\"Int32\" Name=\"offsets\" format=\"ascii\">3</DataArray></Polys>\n"
+      "</Piece></PolyData></VTKFile>\n";
+  auto withPoints = [&](const std::string& points) {
+    std::string text = ascii_vtp;
+    return text.replace(text.find("POINTS"), 6, points);
+  };
+  writeText(dir.file("ascii.vtp"), withPoints("0 0 0 1 0 0 0 1 0"));
+  EXPECT_EQ(readMeshFile(dir.file("ascii.vtp")).triangles.size(), 1u);
+  writeText(dir.file("nan.vtp"), withPoints("0 0 0 nan 0 0 0 1 0"));
+  expectMeshError([&] { readMeshFile(dir.file("nan.vtp")); }, "value 4 ('nan') is not a number");
+  writeText(dir.file("short.vtp"), withPoints("0 0 0 1 0"));
+  expectMeshError([&] { readMeshFile(dir.file("short.vtp")); }, "too few values (5 of 9)");
 
   // Surfaces that enclose no lumen or whose triangles are all degenerate.
   TriangleMesh flat = box(Vector3d::Zero(), Vector3d(1, 1, 1), 0.25);

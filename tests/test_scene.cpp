@@ -678,6 +678,12 @@ TEST(Environment, BadConstraintsNameTheirLine) {
             std::string::npos);
   expectRejected(replaced(base, "normal: [0, 0, -1]}", "normal: [0, 0, -1], normal: [0, 0, 1]}"),
                  "environment[1].normal", "normal: [0, 0, -1], normal", "duplicate key 'normal'");
+  // A number written as a list of one was reported as a vector of the wrong length (session 24's audit):
+  // the form the kind reads is named, and a vector of the wrong length is still a length error.
+  expectRejected(replaced(base, "radius: 5.0e-3", "radius: [5.0e-3]"), "environment[2].radius", "id: sac",
+                 "parameter 'radius' must be a scalar (got a list of 1 value)");
+  expectRejected(replaced(base, "normal: [0, 0, -1]", "normal: [0, -1]"), "environment[1].normal", "id: floor",
+                 "expected a list of 3 values, got a list of 2 values");
 }
 
 // Free loads are named in results by their id: an empty or repeated one is refused (it was accepted).

@@ -228,7 +228,17 @@ class VtpReader {
       std::istringstream in(a->GetText() ? a->GetText() : "");
       double v;
       while (out.size() < count && in >> v) out.push_back(v);
-      if (out.size() != count) fail("array '" + std::string(a->Attribute("Name") ? a->Attribute("Name") : "") + "' has too few values");
+      if (out.size() != count) {
+        // A word where a number should be (`nan`, `inf`, a typo) stops the stream like the end does: name it.
+        const std::string name = a->Attribute("Name") ? a->Attribute("Name") : "";
+        in.clear();
+        std::string word;
+        if (in >> word)
+          fail("array '" + name + "': value " + std::to_string(out.size() + 1) + " ('" + word.substr(0, 40) +
+               "') is not a number");
+        fail("array '" + name + "' has too few values (" + std::to_string(out.size()) + " of " +
+             std::to_string(count) + ")");
+      }
       return out;
     }
     if (format != "binary" && format != "appended") fail("unknown array format '" + format + "'");

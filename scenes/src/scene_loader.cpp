@@ -468,6 +468,24 @@ SolverSettings parseSolver(const Field& f, double length) {
 
 // ---- environment -------------------------------------------------------------------------------------
 
+/// A parameter given as a list of other than 3 values: a vector of the wrong length, or a list where its
+/// kind reads a number or a word (`radius: [0.001]`). Only the geometry library knows which: it is asked with
+/// a placeholder vector in its place, and a form it refuses is named as such; else the length is wrong.
+[[noreturn]] void reportListForm(ConstraintDescription d, const std::string& key, const Field& v) {
+  const std::size_t n = v.items().size();
+  const std::string given = "a list of " + std::to_string(n) + (n == 1 ? " value" : " values");
+  d.vectors[key] = Eigen::Vector3d::Zero();
+  try {
+    makeConstraint(d);
+  } catch (const std::invalid_argument& e) {
+    const std::string message = e.what(), form = "parameter '" + key + "' must be ";
+    const std::size_t at = message.find(form), got = message.find(" (got a vector)", at);
+    if (at != std::string::npos && got != std::string::npos)
+      v.fail(message.substr(0, got) + " (got " + given + ")");
+  }
+  v.fail("expected a list of 3 values, got " + given);
+}
+
 /// One wall constraint: `type`, `id`, optional `region: [s_min, s_max]`, and the parameters of its kind
 /// (numbers, 3-vectors, 3x3 matrices as lists of rows, or words such as `side: inside`). The geometry
 /// library validates the parameters; its message is reported at this entry.
@@ -496,6 +514,8 @@ ConstraintDescription parseConstraint(const Field& f, double length) {
       Eigen::Matrix3d m;
       for (int i = 0; i < 3; ++i) m.row(i) = rows[static_cast<std::size_t>(i)].vector<3>().transpose();
       d.matrices[key] = m;
+    } else if (v.isList() && v.items().size() != 3) {
+      reportListForm(d, key, v);
     } else {
       d.vectors[key] = v.vector<3>();
     }
