@@ -1,6 +1,7 @@
 // `contactrod compare ESTIMATE TRUTH`: the paper's accuracy metrics (MODEL.md §8) between two result files,
 // or between a result file and an experiment's measurement.
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 
 #include "cli_common.hpp"
@@ -15,7 +16,26 @@ struct CompareArgs {
   bool quiet = false;
 };
 
+/// An -o that names a folder, or one of the inputs (the comparison would replace the file it read): why, or
+/// empty.
+std::string badOutput(const CompareArgs& args) {
+  if (args.out.empty()) return {};
+  std::error_code ec;
+  if (args.out.back() == '/' || std::filesystem::is_directory(args.out, ec))
+    return "-o " + args.out + ": names a folder; -o takes the file to write";
+  for (const std::string& input : {args.estimate, args.truth}) {
+    const std::string file = resultFileAt(input);
+    if (!file.empty() && std::filesystem::equivalent(file, args.out, ec))
+      return "-o " + args.out + ": is the input " + file + ", which the comparison would replace";
+  }
+  return {};
+}
+
 int runCompare(const CompareArgs& args) {
+  if (const std::string why = badOutput(args); !why.empty()) {
+    std::fprintf(stderr, "contactrod: %s\n", why.c_str());
+    return kExitBadInput;
+  }
   Comparison comparison;
   try {
     comparison = compareResultFiles(args.estimate, args.truth);

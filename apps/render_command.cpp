@@ -111,20 +111,26 @@ Command addRenderCommand(CLI::App& app) {
   cmd->add_option("--samples", args->run.view.samples,
                   "Anti-aliasing: supersampling factor per axis, 1 (off) to 4 (default 2)")
       ->check(CLI::Range(1, 4));
-  cmd->add_option("--step", args->run.steps, "Render only these step indices (from 0; repeatable)");
+  cmd->add_option("--step", args->run.steps, "Render only these step indices (from 0; repeatable)")
+      ->check(nonNegativeInteger());
   cmd->add_option("--azimuth", args->run.view.azimuth_deg,
                   "View direction about the base z axis, degrees from base -y toward base +x (default 35)")
       ->check(finiteIn(-360.0, 360.0));
   cmd->add_option("--elevation", args->run.view.elevation_deg, "View elevation above the base x-y plane, degrees (default 20)")
       ->check(finiteIn(-90.0, 90.0));
-  cmd->add_option("--eye", args->eye, "Camera position x,y,z in m (with --target; replaces azimuth/elevation)")
-      ->expected(3)->delimiter(',')->check(finiteNumber());
-  cmd->add_option("--target", args->target, "Point the camera looks at, x,y,z in m (with --eye)")->expected(3)->delimiter(',')
-      ->check(finiteNumber());
-  cmd->add_option("--zoom", args->run.view.zoom, "Magnification of the automatic framing (default 1)")->check(finitePositive());
+  // Bounded like the scene's positions (a mesh wall lies within 1000 m of the origin): beyond, the framing
+  // overflows and the picture comes out blank with exit 0.
+  cmd->add_option("--eye", args->eye,
+                  "Camera position x,y,z in m, each within 1000 m (with --target; replaces azimuth/elevation)")
+      ->expected(3)->delimiter(',')->check(finiteIn(-1e3, 1e3));
+  cmd->add_option("--target", args->target, "Point the camera looks at, x,y,z in m, each within 1000 m (with --eye)")
+      ->expected(3)->delimiter(',')->check(finiteIn(-1e3, 1e3));
+  cmd->add_option("--zoom", args->run.view.zoom, "Magnification of the automatic framing, up to 10^6 (default 1)")
+      ->check(finitePositive())->check(finiteIn(0.0, 1e6));
   cmd->add_option("--force-scale", args->run.content.force_scale,
-                  "Arrow length per force, m/N (default: the largest force of the run is 35 % of the robot length)")
-      ->check(finitePositive());
+                  "Arrow length per force, m/N, up to 1000 (default: the largest force of the run is 35 % of the\n"
+                  "robot length)")
+      ->check(finitePositive())->check(finiteIn(0.0, 1e3));
   cmd->add_flag("--no-plots", args->no_plots, "Do not write forces.png and shape_error.png");
   cmd->add_flag("--no-export", args->no_export, "Do not write the glTF and PLY files");
   cmd->add_flag("--no-labels", args->no_labels, "No title, force values, legend or scale bar in the images");

@@ -314,6 +314,12 @@ TEST(CliUsage, NanAndNegativeSeedsInNumericOptionsAreBadInput) {
       // An empty output path is bad input too (it was an I/O error, exit 1).
       {{"simulate", scene, "-o", ""}, "--out: an empty path names no file or folder"},
       {{"compare", "a.json", "b.json", "-o", ""}, "--out: an empty path"},
+      // Values so large the framing overflows drew a blank picture with exit 0, and --step -1 read as 2^64 - 1
+      // (session 25's audit).
+      {{"render", "r.json", "--eye", "1e308,0,0", "--target", "0,0,0", "-o", out}, "--eye: '1e308' must be a finite number in [-1000, 1000]"},
+      {{"render", "r.json", "--force-scale", "1e308", "-o", out}, "--force-scale: '1e308' must be a finite number in [0, 1000]"},
+      {{"render", "r.json", "--zoom", "1e300", "-o", out}, "--zoom: '1e300'"},
+      {{"render", "r.json", "--step", "-1", "-o", out}, "--step: '-1' is not a whole number >= 0"},
   };
   for (const auto& [args, message] : cases) {
     const CliRun r = runCli(args, tmp.path());
@@ -680,6 +686,19 @@ TEST(CliAtomicity, OutputThatIsARegularFileIsAnIoError) {
   EXPECT_EQ(r.code, 1) << r.err;
   EXPECT_EQ(readFile(tmp / "plainfile"), "not a folder\n");
   EXPECT_EQ(entries(tmp.path()), (std::set<std::string>{"small.yaml", "plainfile"})) << describe(entries(tmp.path()));
+}
+
+// A scene whose name is not UTF-8 (a label with a Latin-1 byte, a file name in another encoding) was an
+// internal error while writing result.json, with an empty output folder left behind: JSON text is UTF-8,
+// and the bad byte is written as U+FFFD (session 25's audit).
+TEST(CliAtomicity, AScenesTextThatIsNotUtf8IsWrittenWithAReplacementCharacter) {
+  TempDir tmp;
+  const std::string name = "small\xff.yaml";
+  writeFile(tmp / name, replaceOnce(kSmallScene, "name: small", "name: sm\xe4ll"));
+  const CliRun r = runCli({"simulate", (tmp / name).string(), "-o", (tmp / "out").string(), "-q"}, tmp.path());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json doc = nlohmann::json::parse(readFile(tmp / "out" / "result.json"));
+  EXPECT_EQ(doc["scene"]["name"], "sm\xef\xbf\xbdll");
 }
 
 // result.json cannot be put in place (a non-empty folder of that name is in the way): the run must fail

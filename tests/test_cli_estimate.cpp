@@ -1,5 +1,6 @@
 // End-to-end tests of `contactrod synth` and `contactrod estimate` (MODEL.md §8, docs/estimation.md).
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
 #include <filesystem>
 #include <fstream>
@@ -277,6 +278,34 @@ TEST_F(CliEstimate, CompareTakesAnExperimentsMeasurement) {
   EXPECT_EQ(bad.code, 2);
   EXPECT_NE(bad.err.find("bad.json: steps[0].contacts[0].constraint: 'vessel' is no wall"), std::string::npos)
       << bad.err;
+}
+
+// compare -o may not name one of its inputs (it replaced the estimate with the metrics, exit 0) or a folder
+// (it created the folder, then failed with an I/O error); a device, FIFO or symbolic link at -o is not
+// replaced by a regular file (as root, -o /dev/null replaced the system's device). Session 25's audit.
+TEST_F(CliEstimate, CompareRefusesAnOutputThatIsAnInputAFolderOrNotARegularFile) {
+  ASSERT_EQ(run({"simulate", kScene, "-o", (dir / "sim").string(), "-q", "--no-timing"}).code, 0);
+  const std::string result = readFile(dir / "sim/result.json");
+  const CliRun onto_input = run({"compare", (dir / "sim").string(), (dir / "sim").string(), "-q", "-o",
+                                 (dir / "sim/result.json").string()});
+  EXPECT_EQ(onto_input.code, 2) << onto_input.err;
+  EXPECT_NE(onto_input.err.find("which the comparison would replace"), std::string::npos) << onto_input.err;
+  EXPECT_EQ(readFile(dir / "sim/result.json"), result);
+  const CliRun folder = run({"compare", (dir / "sim").string(), (dir / "sim").string(), "-q", "-o",
+                             (dir / "newdir/").string()});
+  EXPECT_EQ(folder.code, 2) << folder.err;
+  EXPECT_NE(folder.err.find("names a folder"), std::string::npos) << folder.err;
+  EXPECT_FALSE(fs::exists(dir / "newdir"));
+  ASSERT_EQ(::mkfifo((dir / "fifo").c_str(), 0600), 0);
+  fs::create_symlink(dir / "elsewhere.json", dir / "link");
+  for (const char* target : {"fifo", "link"}) {
+    const CliRun r = run({"compare", (dir / "sim").string(), (dir / "sim").string(), "-q", "-o", (dir / target).string()});
+    EXPECT_EQ(r.code, 1) << r.err;
+    EXPECT_NE(r.err.find("is not replaced"), std::string::npos) << r.err;
+  }
+  EXPECT_TRUE(fs::is_fifo(fs::symlink_status(dir / "fifo")));
+  EXPECT_TRUE(fs::is_symlink(fs::symlink_status(dir / "link")));
+  EXPECT_FALSE(fs::exists(dir / "elsewhere.json"));
 }
 
 }  // namespace

@@ -11,6 +11,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <sys/stat.h>
 
 #include "contactrod/scenes/result_compare.hpp"
 
@@ -178,6 +179,17 @@ TEST(Compare, BadFilesAreClearErrors) {
       << message(broken, one);
   std::ofstream(broken) << "{not json";
   EXPECT_NE(message(broken, one).find("not valid JSON"), std::string::npos);
+  // A number beyond double's range is the file's fault too (it read "a field of the wrong type" of
+  // "either" file); a FIFO is refused, not waited on.
+  std::ofstream(broken) << "{\"format\": \"contactrod-result\", \"x\": 1e400}";
+  EXPECT_NE(message(broken, one).find("contactrod_compare_broken.json: not valid JSON"), std::string::npos)
+      << message(broken, one);
+  const std::string fifo = (std::filesystem::temp_directory_path() / "contactrod_compare_fifo").string();
+  std::filesystem::remove(fifo);
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_NE(message(one, fifo).find("contactrod_compare_fifo: not a regular file"), std::string::npos)
+      << message(one, fifo);
+  std::filesystem::remove(fifo);
   // Fields of the wrong type were internal errors (a JSON type exception, fuzz audit F7); a version this
   // program does not read was accepted.
   const std::vector<std::pair<std::function<void(json&)>, std::string>> edits = {
@@ -187,6 +199,28 @@ TEST(Compare, BadFilesAreClearErrors) {
        "steps[0].contacts[0].kind: not a string"},
       {[](json& d) { d["format_version"] = 99; }, "format_version: this program reads version 1"},
       {[](json& d) { d["format_version"] = "1"; }, "format_version: this program reads version 1"},
+      // Values no result holds, accepted and printed as results before (session 25's audit): a negative or
+      // absurd force, a location or arc length off the robot, a wall listed twice, a zero quaternion, a
+      // negative sigma, a position whose square overflows, a missing or negative robot length.
+      {[](json& d) { d["steps"][0]["contacts"] = {{{"constraint", "w"}, {"magnitude", -0.5}}}; },
+       "steps[0].contacts[0].magnitude: not a force magnitude in [0, 10^6] N"},
+      {[](json& d) { d["steps"][0]["contacts"] = {{{"constraint", "w"}, {"magnitude", 1e308}}}; },
+       "steps[0].contacts[0].magnitude: not a force magnitude in [0, 10^6] N"},
+      {[](json& d) { d["steps"][0]["contacts"] = {{{"constraint", "w"}, {"magnitude", 0.1}, {"location", 5.0}}}; },
+       "steps[0].contacts[0].location: outside [0, L]"},
+      {[](json& d) {
+         d["steps"][0]["contacts"] = {{{"constraint", "w"}, {"magnitude", 0.1}}, {{"constraint", "w"}, {"magnitude", 0.2}}};
+       },
+       "steps[0].contacts[1].constraint: 'w' is listed twice"},
+      {[](json& d) { d["steps"][0]["contacts"] = {{{"constraint", "w"}, {"magnitude", 0.1}, {"magnitude_std", -1.0}}}; },
+       "steps[0].contacts[0].magnitude_std: not a 1-sigma in [0, 10^6] N"},
+      {[](json& d) { d["steps"][0]["shape"]["quaternion_wxyz"][2] = {0.0, 0.0, 0.0, 0.0}; },
+       "steps[0].shape[2].quaternion_wxyz: not a unit quaternion"},
+      {[](json& d) { d["steps"][0]["shape"]["s"][10] = 2e300; }, "steps[0].shape[10].s: outside [0, L]"},
+      {[](json& d) { d["steps"][0]["shape"]["position"][1] = {1e160, 0.0, 0.0}; },
+       "steps[0].shape[1].position: farther than 1000 m from the origin"},
+      {[](json& d) { d.erase("robot"); }, "robot: missing"},
+      {[](json& d) { d["robot"]["length"] = -0.026; }, "robot.length: not a length in (0, 1000] m"},
   };
   for (const auto& [edit, expected] : edits) {
     json d = json::parse(std::ifstream(one));
@@ -343,6 +377,13 @@ TEST(CompareWithMeasurement, BadMeasurementsAreClearErrors) {
       {shape({{"position", {0.0, "x", 0.01}}}), "steps[0].shape[0].position: not a finite number"},
       {json::array({json::object(), json::object()}), "steps are compared one to one"},
       {json::array({1.0}), "steps[0]: not an object"},
+      {json::array({{{"shape", json::array({3.0})}}}), "steps[0].shape[0]: not an object"},
+      {shape({{"position", {1e160, 0.0, 0.01}}}), "steps[0].shape[0].position: farther than 1000 m from the origin"},
+      {contact({{"constraint", "wall"}, {"magnitude", 1e308}}), "steps[0].contacts[0].magnitude: above 10^6 N"},
+      {contact({{"constraint", "wall"}, {"magnitude", 0.2}, {"location", 5.0}}),
+       "steps[0].contacts[0].location: outside the estimate's robot"},
+      {contact({{"constraint", std::string("wa\0ll", 5)}, {"magnitude", 0.2}}),
+       "steps[0].contacts[0].constraint: 'wa\\x00ll' is no wall"},
   };
   for (const auto& [steps, expected] : cases) {
     const std::string what = message("bad", steps);
@@ -365,6 +406,39 @@ TEST(CompareWithMeasurement, BadMeasurementsAreClearErrors) {
   } catch (const ResultReadError& e) {
     EXPECT_NE(std::string(e.what()).find("format: not a contactrod-result file"), std::string::npos) << e.what();
   }
+}
+
+// The table prints any wall id whole (a row was cut at 255 characters and ran into the next line), "-" for
+// a mean over nothing (it printed 0), and "-" for a force error over a sigma so small that the quotient
+// overflows (it printed -inf); the JSON writes null for the means.
+TEST(CompareTable, LongIdsNothingComparedAndOverflowingQuotients) {
+  const double L = 0.026;
+  auto straight = [](double s) { return Eigen::Vector3d(0.0, 0.0, s); };
+  auto zero = [](double) { return 0.0; };
+  const std::string id(300, 'w');
+  const std::string est = writeResult("table_est", L, {{grid(L, 10), straight, zero, {{id, {0.2, 0.02}}}}});
+  const std::string truth = writeResult("table_truth", L, {{grid(L, 10), straight, zero, {{id, {0.1, 0.02}}}}});
+  const std::string table = comparisonTable(compareResultFiles(est, truth));
+  EXPECT_NE(table.find(id + "      100.000"), std::string::npos) << table;
+  EXPECT_NE(table.find("\noverall (1 steps)"), std::string::npos) << table;
+
+  const Comparison nothing = compareResultFiles(est, writeMeasurement("table_nothing", json::array({json::object()})));
+  const std::string none = comparisonTable(nothing);
+  EXPECT_NE(none.find("shape mean - mm, max - mm; force - mN mean over 0 contacts; location - mm mean over 0"),
+            std::string::npos)
+      << none;
+  const json j = json::parse(comparisonJson(nothing, est, "m.json"));
+  for (const char* key : {"shape_error_mean", "shape_error_max", "force_error_mean", "location_error_mean"})
+    EXPECT_TRUE(j["overall"][key].is_null()) << key;
+
+  json doc = json::parse(std::ifstream(est));
+  doc["steps"][0]["contacts"][0]["magnitude_std"] = 1e-320;
+  const std::string tiny = (std::filesystem::temp_directory_path() / "contactrod_compare_tiny_sigma.json").string();
+  std::ofstream(tiny) << doc.dump();
+  const Comparison c = compareResultFiles(tiny, truth);
+  ASSERT_EQ(c.steps[0].contacts.size(), 1u);
+  EXPECT_FALSE(c.steps[0].contacts[0].magnitude_z.has_value());
+  EXPECT_EQ(comparisonTable(c).find("inf"), std::string::npos) << comparisonTable(c);
 }
 
 }  // namespace

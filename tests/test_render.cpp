@@ -250,6 +250,44 @@ TEST(RenderImage, MeasuredPointsAreDrawnWhereTheyAre) {
   }
 }
 
+// What compare refuses in a measurement, render refuses too (it drew them, exit 0): an arc length or a
+// location off the robot, a wall the step does not have, a point farther than 1000 m (a blank picture).
+// A dense measurement is drawn as at most 500 beads (100 000 points took 6 GB for one frame).
+TEST(RenderImage, MeasurementsAreCheckedAgainstTheResultAndDenseOnesThinned) {
+  ResultDocument doc = parseResultDocument(wallText(), "vsnc_wall.json");
+  const std::string path = (std::filesystem::temp_directory_path() / "contactrod_render_measurement_bad.json").string();
+  auto attach = [&](const json& step0) {
+    json steps = json::array();
+    for (std::size_t i = 0; i < doc.steps.size(); ++i) steps.push_back(i == 0 ? step0 : json::object());
+    std::ofstream(path) << json{{"format", "contactrod-measurement"}, {"steps", steps}}.dump();
+    try {
+      attachMeasurement(doc, path);
+    } catch (const ResultFormatError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  const std::vector<std::pair<json, std::string>> cases = {
+      {{{"shape", {{{"s", 5.0}, {"position", {0, 0, 0.01}}}}}}, "steps[0].shape[0].s: off the robot"},
+      {{{"contacts", {{{"constraint", "wall"}, {"magnitude", 0.1}, {"location", 9.0}}}}},
+       "steps[0].contacts[0].location: off the robot"},
+      {{{"contacts", {{{"constraint", "nowhere"}, {"magnitude", 0.1}}}}},
+       "steps[0].contacts[0].constraint: 'nowhere' is no wall"},
+      {{{"shape", {{{"position", {1e308, 0, 0}}}}}}, "steps[0].shape[0].position: farther than 1000 m"},
+  };
+  for (const auto& [step0, expected] : cases) EXPECT_NE(attach(step0).find(expected), std::string::npos) << attach(step0);
+  json dense = json::array();
+  for (int k = 0; k < 2000; ++k) dense.push_back({{"position", {0.0, 0.0, 1e-5 * k}}});
+  ASSERT_EQ(attach({{"shape", dense}}), "");
+  const FrameGeometry f = SequenceGeometry(doc, nullptr).frame(0);
+  const auto beads = std::find_if(f.parts.begin(), f.parts.end(), [](const Part& p) { return p.name == "measured shape"; });
+  ASSERT_NE(beads, f.parts.end());
+  ASSERT_EQ(attach({{"shape", json::array({dense[0]})}}), "");
+  const FrameGeometry one = SequenceGeometry(doc, nullptr).frame(0);
+  const auto bead = std::find_if(one.parts.begin(), one.parts.end(), [](const Part& p) { return p.name == "measured shape"; });
+  EXPECT_EQ(beads->mesh.triangleCount(), 500 * bead->mesh.triangleCount());
+}
+
 TEST(RenderImage, CurvedConstraintsAreDrawnAsPatches) {
   json j = json::parse(wallText());
   j["environment"] = json::parse(R"([
@@ -290,6 +328,17 @@ TEST(RenderDocument, MalformedFilesNameTheField) {
   } catch (const ResultFormatError& e) {
     EXPECT_NE(std::string(e.what()).find("x.json: not valid JSON"), std::string::npos);
   }
+  // A number beyond double's range was an internal error; a position so far the framing overflows drew a
+  // blank picture (session 25's audit).
+  try {
+    parseResultDocument("{\"format\": \"contactrod-result\", \"x\": 1e400}", "x.json");
+    FAIL();
+  } catch (const ResultFormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("x.json: not valid JSON"), std::string::npos) << e.what();
+  }
+  EXPECT_NE(errorAfter([](json& j) { j["steps"][2]["shape"]["position"][3] = {1e308, 0.0, 0.0}; })
+                .find("steps[2].shape.position[3]: farther than 1000 m from the origin"),
+            std::string::npos);
   EXPECT_THROW(readResultDocument("/nonexistent/result.json"), ResultFormatError);
 }
 

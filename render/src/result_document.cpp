@@ -66,6 +66,13 @@ class Node {
     for (int i = 0; i < N; ++i) v[i] = it[static_cast<std::size_t>(i)].number();
     return v;
   }
+  /// A position (m): within 1000 m of the origin, as a mesh wall must lie (farther, the framing of the
+  /// view overflows and the picture comes out blank).
+  Vec3 position() const {
+    const Vec3 p = vector<3>();
+    if (!(p.norm() <= 1e3)) fail("farther than 1000 m from the origin");
+    return p;
+  }
   std::vector<double> numbers() const {
     std::vector<double> v;
     for (const Node& n : items()) v.push_back(n.number());
@@ -210,13 +217,13 @@ StepFrames parseStep(const Node& n, std::size_t i) {
   st.status = n.at("status").text();
   const Node input = n.at("input");
   st.tension = input.at("tension").numbers();
-  st.base_position = input.at("base_position").vector<3>();
+  st.base_position = input.at("base_position").position();
   st.base_quaternion = input.at("base_quaternion_wxyz").vector<4>();
   if (std::abs(st.base_quaternion.norm() - 1.0) > 1e-6) input.at("base_quaternion_wxyz").fail("not a unit quaternion");
   if (!st.converged) return st;
   const Node shape = n.at("shape");
   st.s = shape.at("s").numbers();
-  for (const Node& p : shape.at("position").items()) st.position.push_back(p.vector<3>());
+  for (const Node& p : shape.at("position").items()) st.position.push_back(p.position());
   for (const Node& q : shape.at("quaternion_wxyz").items()) {
     Quat v = q.vector<4>();
     if (std::abs(v.norm() - 1.0) > 1e-6) q.fail("not a unit quaternion");
@@ -228,7 +235,7 @@ StepFrames parseStep(const Node& n, std::size_t i) {
   for (std::size_t k = 1; k < st.s.size(); ++k)
     if (!(st.s[k] > st.s[k - 1]))
       shape.at("s").items()[k].fail("arc lengths must be strictly increasing");
-  st.tip = n.at("tip").at("position").vector<3>();
+  st.tip = n.at("tip").at("position").position();
   if (auto m = n.optional("measured_tip")) st.measured_tip = m->vector<3>();
   for (const Node& c : n.at("contacts").items()) st.contacts.push_back(parseContact(c));
   return st;
@@ -249,7 +256,7 @@ ResultDocument parseResultDocument(const std::string& text, const std::string& f
   json j;
   try {
     j = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // a syntax error, or a number beyond double's range (1e400)
     throw ResultFormatError(file, "", std::string("not valid JSON (") + e.what() + ")");
   }
   const Node root(j, "", file);
@@ -275,6 +282,9 @@ ResultDocument parseResultDocument(const std::string& text, const std::string& f
 ResultDocument readResultDocument(const std::string& named) {
   const std::string path = resultFileAt(named);
   if (path.empty()) throw ResultFormatError(named, "", "a folder without result.json");
+  std::error_code ec;  // not a FIFO or a device: reading one waits for a writer, or never ends
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec))
+    throw ResultFormatError(path, "", "not a regular file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ResultFormatError(path, "", "cannot be read");
   std::ostringstream ss;
@@ -282,6 +292,30 @@ ResultDocument readResultDocument(const std::string& named) {
   if (!in.good() && !in.eof()) throw ResultFormatError(path, "", "cannot be read");
   return parseResultDocument(ss.str(), path);
 }
+
+namespace {
+/// What `compare` refuses in a measurement against its result is refused here too: an arc length or a
+/// location off the robot, and a contact of a wall the (converged) step does not have.
+void checkMeasuredStep(const ResultDocument& doc, const MeasuredStep& m, std::size_t i, const std::string& path) {
+  const std::string where = "steps[" + std::to_string(i) + "].";
+  auto onTheRobot = [&](double s) { return s >= 0.0 && s <= doc.length * (1.0 + 1e-9); };
+  const std::string off = "off the robot (robot.length " + std::to_string(doc.length) + " m)";
+  for (std::size_t k = 0; k < m.shape.size(); ++k)
+    if (m.shape[k].s && !onTheRobot(*m.shape[k].s))
+      throw ResultFormatError(path, where + "shape[" + std::to_string(k) + "].s", off);
+  const StepFrames& st = doc.steps[i];
+  for (std::size_t k = 0; k < m.contacts.size(); ++k) {
+    const MeasuredContact& c = m.contacts[k];
+    const std::string at = where + "contacts[" + std::to_string(k) + "].";
+    if (c.location && !onTheRobot(*c.location)) throw ResultFormatError(path, at + "location", off);
+    const bool known = std::any_of(st.contacts.begin(), st.contacts.end(),
+                                   [&](const ContactForce& f) { return f.constraint == c.constraint; });
+    if (st.converged && !known)
+      throw ResultFormatError(path, at + "constraint",
+                              "'" + c.constraint.substr(0, 80) + "' is no wall or free load of the result's step");
+  }
+}
+}  // namespace
 
 void attachMeasurement(ResultDocument& doc, const std::string& path) {
   std::vector<MeasuredStep> steps;
@@ -295,6 +329,7 @@ void attachMeasurement(ResultDocument& doc, const std::string& path) {
     throw ResultFormatError(path, "steps", "has " + std::to_string(steps.size()) + " steps, the result " +
                                                std::to_string(doc.steps.size()) + ": they are matched one to one");
   for (std::size_t i = 0; i < steps.size(); ++i) {
+    checkMeasuredStep(doc, steps[i], i, path);
     doc.steps[i].measured_shape.clear();
     for (const MeasuredPoint& p : steps[i].shape) doc.steps[i].measured_shape.push_back(p.position);
   }

@@ -3,6 +3,8 @@
 // docs/metrics.md) field by field, with messages that name the file and the field.
 #include <Eigen/Core>
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <initializer_list>
 #include <nlohmann/json.hpp>
@@ -20,11 +22,15 @@ class JsonFileReader {
   /// Opens `path` (or the result.json in a folder) and checks that its "format" is one of `formats`.
   JsonFileReader(const std::string& path, std::initializer_list<const char*> formats) : path_(resultFileAt(path)) {
     if (path_.empty()) throw ResultReadError(path + ": a folder without result.json");
+    // Not a FIFO or a device: reading one waits for a writer, or never ends.
+    std::error_code ec;
+    if (std::filesystem::exists(path_, ec) && !std::filesystem::is_regular_file(path_, ec))
+      throw ResultReadError(path_ + ": not a regular file");
     std::ifstream in(path_, std::ios::binary);
     if (!in) throw ResultReadError(path_ + ": cannot open the file");
     try {
       doc_ = json::parse(in);
-    } catch (const json::parse_error& e) {
+    } catch (const json::exception& e) {  // a syntax error, or a number beyond double's range (1e400)
       throw ResultReadError(path_ + ": not valid JSON (" + e.what() + ")");
     }
     if (doc_.is_object() && doc_.contains("format") && doc_["format"].is_string())
@@ -44,9 +50,26 @@ class JsonFileReader {
   const std::string& format() const { return format_; }
 
   const json& at(const json& parent, const std::string& key, const std::string& where) const {
-    if (!parent.is_object() || !parent.contains(key)) fail(where + key, "missing");
+    if (!parent.is_object()) fail(where.empty() ? "(document)" : where.substr(0, where.size() - 1), "not an object");
+    if (!parent.contains(key)) fail(where + key, "missing");
     return parent[key];
   }
+  /// A finite number in [lo, hi], `what` naming the bound's meaning when it is not (a position farther than
+  /// 1000 m from the origin, a force above 10^6 N: such values overflow the metrics' squares to inf).
+  double bounded(const json& parent, const std::string& key, const std::string& where, double lo, double hi,
+                 const std::string& what) const {
+    const double v = number(parent, key, where);
+    if (!(v >= lo && v <= hi)) fail(where + key, what);
+    return v;
+  }
+  /// A position (m) within kFarthest of the origin, as a mesh wall must lie.
+  Eigen::Vector3d position(const json& v, const std::string& field) const {
+    const Eigen::Vector3d p = vector<3>(v, field);
+    if (!(p.norm() <= kFarthest)) fail(field, "farther than 1000 m from the origin");
+    return p;
+  }
+  static constexpr double kFarthest = 1e3;  ///< m
+  static constexpr double kLargestForce = 1e6;  ///< N
   double number(const json& parent, const std::string& key, const std::string& where) const {
     const json& v = at(parent, key, where);
     if (!v.is_number() || !std::isfinite(v.get<double>())) fail(where + key, "not a finite number");
@@ -83,6 +106,22 @@ class JsonFileReader {
   }
   [[noreturn]] void fail(const std::string& field, const std::string& what) const {
     throw ResultReadError(path_ + ": " + field + ": " + what);
+  }
+  /// `text` in single quotes for a message, its control characters escaped (a NUL cut the message there)
+  /// and cut at 80 characters.
+  static std::string quoted(const std::string& text) {
+    std::string out = "'";
+    for (std::size_t i = 0; i < text.size() && i < 80; ++i) {
+      const unsigned char c = static_cast<unsigned char>(text[i]);
+      if (c < 0x20 || c == 0x7f) {
+        char hex[8];
+        std::snprintf(hex, sizeof hex, "\\x%02x", c);
+        out += hex;
+      } else {
+        out += static_cast<char>(c);
+      }
+    }
+    return out + (text.size() > 80 ? "...'" : "'");
   }
 
  private:

@@ -16,7 +16,7 @@ std::vector<MeasuredPoint> readShape(const JsonFileReader& r, const json& step, 
   for (std::size_t k = 0; k < shape.size(); ++k) {
     const std::string at = where + "shape[" + std::to_string(k) + "].";
     MeasuredPoint p;
-    p.position = r.vector<3>(r.at(shape[k], "position", at), at + "position");
+    p.position = r.position(r.at(shape[k], "position", at), at + "position");
     if (shape[k].contains("s") && !shape[k]["s"].is_null()) {
       p.s = r.number(shape[k], "s", at);
       if (*p.s < 0.0) r.fail(at + "s", "negative (the arc length from the base)");
@@ -37,9 +37,10 @@ std::vector<MeasuredContact> readContacts(const JsonFileReader& r, const json& s
     const json& id = r.at(list[k], "constraint", at);
     if (!id.is_string() || id.get<std::string>().empty()) r.fail(at + "constraint", "not a non-empty string");
     c.constraint = id.get<std::string>();
-    if (!seen.insert(c.constraint).second) r.fail(at + "constraint", "'" + c.constraint + "' is listed twice");
+    if (!seen.insert(c.constraint).second) r.fail(at + "constraint", r.quoted(c.constraint) + " is listed twice");
     c.magnitude = r.number(list[k], "magnitude", at);
     if (c.magnitude < 0.0) r.fail(at + "magnitude", "negative (a force magnitude, N)");
+    if (c.magnitude > r.kLargestForce) r.fail(at + "magnitude", "above 10^6 N (a force magnitude, N)");
     if (list[k].contains("location") && !list[k]["location"].is_null()) {
       c.location = r.number(list[k], "location", at);
       if (*c.location < 0.0) r.fail(at + "location", "negative (the arc length from the base)");

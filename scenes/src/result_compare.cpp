@@ -29,7 +29,17 @@ struct Centreline {
   std::vector<Eigen::Vector3d> p, t;
 };
 
-Centreline readCentreline(const Reader& r, const json& step, const std::string& where) {
+/// robot.length of a result file: positive, and at most 1000 m (the arc lengths and locations are checked
+/// against it).
+double robotLength(const Reader& r) {
+  return r.bounded(r.at(r.doc(), "robot", ""), "length", "robot.", std::numeric_limits<double>::min(), r.kFarthest,
+                   "not a length in (0, 1000] m");
+}
+
+/// An arc length s of a robot of length L must lie on it (to the rounding of L).
+bool onTheRobot(double s, double L) { return s >= 0.0 && s <= L * (1.0 + 1e-9); }
+
+Centreline readCentreline(const Reader& r, const json& step, const std::string& where, double L) {
   const json& shape = r.at(step, "shape", where);
   const json& s = r.array(shape, "s", where + "shape.");
   const json& pos = r.array(shape, "position", where + "shape.");
@@ -41,9 +51,12 @@ Centreline readCentreline(const Reader& r, const json& step, const std::string& 
     const std::string at = where + "shape[" + std::to_string(i) + "]";
     if (!s[i].is_number()) r.fail(at + ".s", "not a number");
     c.s.push_back(s[i].get<double>());
+    if (!onTheRobot(c.s[i], L)) r.fail(at + ".s", "outside [0, L] (robot.length " + std::to_string(L) + " m)");
     if (i > 0 && !(c.s[i] > c.s[i - 1])) r.fail(where + "shape.s", "not strictly increasing");
-    c.p.push_back(r.vector<3>(pos[i], at + ".position"));
-    const Eigen::Vector4d q = r.vector<4>(quat[i], at + ".quaternion_wxyz").normalized();
+    c.p.push_back(r.position(pos[i], at + ".position"));
+    const Eigen::Vector4d q_given = r.vector<4>(quat[i], at + ".quaternion_wxyz");
+    if (!(std::abs(q_given.norm() - 1.0) <= 1e-6)) r.fail(at + ".quaternion_wxyz", "not a unit quaternion");
+    const Eigen::Vector4d q = q_given.normalized();
     const double w = q[0], x = q[1], y = q[2], z = q[3];
     // Third column of R(q): the body z axis, the centreline tangent (docs/result-format.md).
     c.t.emplace_back(2.0 * (x * z + w * y), 2.0 * (y * z - w * x), 1.0 - 2.0 * (x * x + y * y));
@@ -89,19 +102,24 @@ struct ContactReading {
   std::optional<std::pair<double, double>> interval;  ///< a free load's candidate interval (estimates)
 };
 
-std::map<std::string, ContactReading> readContacts(const Reader& r, const json& step, const std::string& where) {
+std::map<std::string, ContactReading> readContacts(const Reader& r, const json& step, const std::string& where,
+                                                   double L) {
   std::map<std::string, ContactReading> out;
   if (!step.contains("contacts")) return out;
   const json& list = r.array(step, "contacts", where);
   for (std::size_t i = 0; i < list.size(); ++i) {
     const std::string at = where + "contacts[" + std::to_string(i) + "].";
     const json& id = r.at(list[i], "constraint", at);
-    if (!id.is_string()) r.fail(at + "constraint", "not a string");
+    if (!id.is_string() || id.get<std::string>().empty()) r.fail(at + "constraint", "not a non-empty string");
+    if (out.count(id.get<std::string>())) r.fail(at + "constraint", r.quoted(id.get<std::string>()) + " is listed twice");
     ContactReading c;
-    c.magnitude = r.number(list[i], "magnitude", at);
-    if (list[i].contains("location") && !list[i]["location"].is_null()) c.location = r.number(list[i], "location", at);
+    c.magnitude = r.bounded(list[i], "magnitude", at, 0.0, r.kLargestForce, "not a force magnitude in [0, 10^6] N");
+    if (list[i].contains("location") && !list[i]["location"].is_null()) {
+      c.location = r.number(list[i], "location", at);
+      if (!onTheRobot(*c.location, L)) r.fail(at + "location", "outside [0, L] (robot.length " + std::to_string(L) + " m)");
+    }
     if (list[i].contains("magnitude_std") && !list[i]["magnitude_std"].is_null())
-      c.magnitude_std = r.number(list[i], "magnitude_std", at);
+      c.magnitude_std = r.bounded(list[i], "magnitude_std", at, 0.0, r.kLargestForce, "not a 1-sigma in [0, 10^6] N");
     if (r.text(list[i], "kind", at, std::string()) == "free_load") {
       const json& iv = r.array(list[i], "interval", at);
       if (iv.size() != 2 || !iv[0].is_number() || !iv[1].is_number()) r.fail(at + "interval", "expected [s_min, s_max]");
@@ -122,9 +140,8 @@ void addTrueLoads(const Reader& r, const json& step, const std::string& where,
   for (std::size_t k = 0; k < loads.size(); ++k) {
     const std::string at = where + "input.point_loads[" + std::to_string(k) + "].";
     const double s = r.number(loads[k], "s", at);
-    const json& f = r.array(loads[k], "force", at);
-    double f2 = 0.0;
-    for (const json& x : f) f2 += x.is_number() ? x.get<double>() * x.get<double>() : 0.0;
+    const double f = r.vector<3>(r.at(loads[k], "force", at), at + "force").norm();
+    if (!(f <= r.kLargestForce)) r.fail(at + "force", "above 10^6 N");
     std::string best;
     double best_ds = std::numeric_limits<double>::infinity();
     for (const auto& [id, c] : estimate) {
@@ -132,7 +149,7 @@ void addTrueLoads(const Reader& r, const json& step, const std::string& where,
       const double ds = c.location ? std::abs(*c.location - s) : 0.5 * (c.interval->second - c.interval->first);
       if (ds < best_ds) best_ds = ds, best = id;
     }
-    if (!best.empty()) truth[best] = ContactReading{std::sqrt(f2), s, std::nullopt, std::nullopt};
+    if (!best.empty()) truth[best] = ContactReading{f, s, std::nullopt, std::nullopt};
   }
 }
 
@@ -159,8 +176,11 @@ std::vector<ContactComparison> compareContacts(const std::map<std::string, Conta
     cc.magnitude_error = std::abs(cc.magnitude_estimate - cc.magnitude_truth);
     if (loaded == 3 && ec.at(id).location && tc.at(id).location)
       cc.location_error = std::abs(*ec.at(id).location - *tc.at(id).location);
-    if (cc.magnitude_std && *cc.magnitude_std > 0.0)
-      cc.magnitude_z = (cc.magnitude_estimate - cc.magnitude_truth) / *cc.magnitude_std;
+    // Over a sigma so small (a denormal) that the quotient overflows there is no number to report.
+    if (cc.magnitude_std && *cc.magnitude_std > 0.0) {
+      const double z = (cc.magnitude_estimate - cc.magnitude_truth) / *cc.magnitude_std;
+      if (std::isfinite(z)) cc.magnitude_z = z;
+    }
     out.push_back(cc);
   }
   return out;
@@ -168,7 +188,8 @@ std::vector<ContactComparison> compareContacts(const std::map<std::string, Conta
 
 /// One step of both files (MODEL.md §8 metrics): the shape error at the estimate's nodes against the
 /// truth's centreline, and the contacts (an estimate's free loads against the truth's point loads).
-StepComparison compareStep(const Reader& est, const Reader& tru, const json& e, const json& t, std::size_t i) {
+StepComparison compareStep(const Reader& est, const Reader& tru, const json& e, const json& t, std::size_t i,
+                           double L) {
   const std::string where = "steps[" + std::to_string(i) + "].";
   StepComparison sc;
   sc.index = static_cast<int>(i);
@@ -177,7 +198,7 @@ StepComparison compareStep(const Reader& est, const Reader& tru, const json& e, 
     sc.why = !e_ok ? "estimate did not converge" : "truth did not converge";
     return sc;
   }
-  const Centreline ce = readCentreline(est, e, where), ct = readCentreline(tru, t, where);
+  const Centreline ce = readCentreline(est, e, where, L), ct = readCentreline(tru, t, where, L);
   double sum = 0.0;
   for (std::size_t k = 0; k < ce.s.size(); ++k) {
     const double err = (ce.p[k] - pointAt(ct, ce.s[k])).norm();
@@ -186,8 +207,8 @@ StepComparison compareStep(const Reader& est, const Reader& tru, const json& e, 
   }
   sc.shape_points = static_cast<int>(ce.s.size());
   sc.shape_error_mean = sum / static_cast<double>(ce.s.size());
-  const auto ec = readContacts(est, e, where);
-  auto tc = readContacts(tru, t, where);
+  const auto ec = readContacts(est, e, where, L);
+  auto tc = readContacts(tru, t, where, L);
   addTrueLoads(tru, t, where, ec, tc);
   sc.contacts = compareContacts(ec, tc);
   sc.comparable = true;
@@ -198,7 +219,7 @@ StepComparison compareStep(const Reader& est, const Reader& tru, const json& e, 
 /// experiment"): the shape error at the measured points, at their arc length on the estimate's centreline
 /// or to its nearest point, and the contacts the measurement lists.
 StepComparison compareMeasuredStep(const Reader& est, const Reader& meas, const json& e, const MeasuredStep& m,
-                                   std::size_t i) {
+                                   std::size_t i, double L) {
   const std::string where = "steps[" + std::to_string(i) + "].";
   StepComparison sc;
   sc.index = static_cast<int>(i);
@@ -210,7 +231,7 @@ StepComparison compareMeasuredStep(const Reader& est, const Reader& meas, const 
     sc.why = "estimate did not converge";
     return sc;
   }
-  const Centreline ce = readCentreline(est, e, where);
+  const Centreline ce = readCentreline(est, e, where, L);
   double sum = 0.0;
   for (std::size_t k = 0; k < m.shape.size(); ++k) {
     const MeasuredPoint& mp = m.shape[k];
@@ -225,13 +246,15 @@ StepComparison compareMeasuredStep(const Reader& est, const Reader& meas, const 
   }
   sc.shape_points = static_cast<int>(m.shape.size());
   if (sc.shape_points) sc.shape_error_mean = sum / sc.shape_points;
-  const auto ec = readContacts(est, e, where);
+  const auto ec = readContacts(est, e, where, L);
   std::map<std::string, ContactReading> tc;
   for (std::size_t k = 0; k < m.contacts.size(); ++k) {
     const MeasuredContact& mc = m.contacts[k];
+    const std::string at = where + "contacts[" + std::to_string(k) + "].";
     if (!ec.count(mc.constraint))
-      meas.fail(where + "contacts[" + std::to_string(k) + "].constraint",
-                "'" + mc.constraint + "' is no wall or free load of the estimate's step");
+      meas.fail(at + "constraint", meas.quoted(mc.constraint) + " is no wall or free load of the estimate's step");
+    if (mc.location && !onTheRobot(*mc.location, L))
+      meas.fail(at + "location", "outside the estimate's robot (robot.length " + std::to_string(L) + " m)");
     tc[mc.constraint] = ContactReading{mc.magnitude, mc.location, std::nullopt, std::nullopt};
   }
   sc.contacts = compareContacts(ec, tc, true);
@@ -291,8 +314,9 @@ Comparison compareWithMeasurement(const Reader& est, const Reader& meas) {
   const json& es = est.array(est.doc(), "steps", "");
   const std::vector<MeasuredStep> ms = detail::readMeasurementSteps(meas);
   checkStepCounts(est.path(), es.size(), meas.path(), ms.size());
+  const double L = robotLength(est);
   Overall overall;
-  for (std::size_t i = 0; i < es.size(); ++i) overall.add(compareMeasuredStep(est, meas, es[i], ms[i], i));
+  for (std::size_t i = 0; i < es.size(); ++i) overall.add(compareMeasuredStep(est, meas, es[i], ms[i], i, L));
   Comparison out = overall.result();
   out.truth_format = kMeasurementFormat;
   return out;
@@ -305,13 +329,12 @@ Comparison compareFiles(const std::string& estimate_path, const std::string& tru
   const json& es = est.array(est.doc(), "steps", "");
   const json& ts = tru.array(tru.doc(), "steps", "");
   checkStepCounts(estimate_path, es.size(), truth_path, ts.size());
-  const double L_est = est.number(est.at(est.doc(), "robot", ""), "length", "robot.");
-  const double L_tru = tru.number(tru.at(tru.doc(), "robot", ""), "length", "robot.");
+  const double L_est = robotLength(est), L_tru = robotLength(tru);
   if (std::abs(L_est - L_tru) > 1e-9 * std::max(L_est, L_tru))
     throw ResultReadError("the robots differ in length (" + std::to_string(L_est) + " m and " +
                           std::to_string(L_tru) + " m)");
   Overall overall;
-  for (std::size_t i = 0; i < es.size(); ++i) overall.add(compareStep(est, tru, es[i], ts[i], i));
+  for (std::size_t i = 0; i < es.size(); ++i) overall.add(compareStep(est, tru, es[i], ts[i], i, L_est));
   return overall.result();
 }
 
@@ -325,50 +348,58 @@ Comparison compareResultFiles(const std::string& estimate_path, const std::strin
   }
 }
 
+namespace {
+/// printf into a string of any length (a table row with a long wall id was cut at a fixed buffer's end).
+template <class... Args>
+std::string format(const char* fmt, Args... args) {
+  const int n = std::snprintf(nullptr, 0, fmt, args...);
+  std::string out(static_cast<std::size_t>(std::max(n, 0)) + 1, '\0');
+  std::snprintf(out.data(), out.size(), fmt, args...);
+  out.pop_back();
+  return out;
+}
+/// A mean for the table: "-" when nothing was compared (the JSON writes null).
+std::string meanOrDash(bool any, double value_si, double to_unit, const char* fmt) {
+  return any ? format(fmt, value_si * to_unit) : std::string("-");
+}
+}  // namespace
+
 std::string comparisonTable(const Comparison& c) {
   std::ostringstream os;
-  char line[256];
-  std::snprintf(line, sizeof line, "%5s  %14s  %13s  %-16s  %11s  %11s  %8s\n", "step", "shape mean mm", "shape max mm",
-                "contact", "|dF| mN", "|ds| mm", "dF/sigma");
-  os << line;
+  os << format("%5s  %14s  %13s  %-16s  %11s  %11s  %8s\n", "step", "shape mean mm", "shape max mm", "contact",
+               "|dF| mN", "|ds| mm", "dF/sigma");
   for (const StepComparison& s : c.steps) {
     if (!s.comparable) {
-      std::snprintf(line, sizeof line, "%5d  not compared: %s\n", s.index, s.why.c_str());
-      os << line;
+      os << format("%5d  not compared: %s\n", s.index, s.why.c_str());
       continue;
     }
     if (s.shape_points > 0)
-      std::snprintf(line, sizeof line, "%5d  %14.4f  %13.4f", s.index, s.shape_error_mean * 1e3, s.shape_error_max * 1e3);
+      os << format("%5d  %14.4f  %13.4f", s.index, s.shape_error_mean * 1e3, s.shape_error_max * 1e3);
     else
-      std::snprintf(line, sizeof line, "%5d  %14s  %13s", s.index, "-", "-");
-    os << line;
+      os << format("%5d  %14s  %13s", s.index, "-", "-");
     if (s.contacts.empty()) os << "  -\n";
     for (std::size_t k = 0; k < s.contacts.size(); ++k) {
       const ContactComparison& cc = s.contacts[k];
       if (k > 0) os << std::string(36, ' ');
-      char loc[32] = "-";
-      if (cc.location_error) std::snprintf(loc, sizeof loc, "%.4f", *cc.location_error * 1e3);
-      char z[32] = "-";
-      if (cc.magnitude_z) std::snprintf(z, sizeof z, "%+.2f", *cc.magnitude_z);
-      std::snprintf(line, sizeof line, "  %-16s  %11.3f  %11s  %8s\n", cc.constraint.c_str(), cc.magnitude_error * 1e3,
-                    loc, z);
-      os << line;
+      const std::string loc = cc.location_error ? format("%.4f", *cc.location_error * 1e3) : "-";
+      const std::string z = cc.magnitude_z ? format("%+.2f", *cc.magnitude_z) : "-";
+      os << format("  %-16s  %11.3f  %11s  %8s\n", cc.constraint.c_str(), cc.magnitude_error * 1e3, loc.c_str(),
+                   z.c_str());
     }
   }
-  std::snprintf(line, sizeof line, "overall (%d steps): shape mean %.4f mm, max %.4f mm", c.comparable_steps,
-                c.shape_error_mean * 1e3, c.shape_error_max * 1e3);
-  os << line;
+  const bool shapes = c.shape_steps > 0;
+  os << format("overall (%d steps): shape mean %s mm, max %s mm", c.comparable_steps,
+               meanOrDash(shapes, c.shape_error_mean, 1e3, "%.4f").c_str(),
+               meanOrDash(shapes, c.shape_error_max, 1e3, "%.4f").c_str());
   if (c.shape_steps != c.comparable_steps) os << " over " << c.shape_steps << " steps with a shape";
-  std::snprintf(line, sizeof line, "; force %.3f mN mean over %d contacts; location %.4f mm mean over %d\n",
-                c.force_error_mean * 1e3, c.contacts_compared, c.location_error_mean * 1e3, c.locations_compared);
-  os << line;
-  if (c.force_z_rms) {
-    std::snprintf(line, sizeof line,
-                  "force error over the estimate's own sigma: rms %.3f over %d contacts (1: the sigmas are the "
-                  "errors' spread)\n",
-                  *c.force_z_rms, c.z_compared);
-    os << line;
-  }
+  os << format("; force %s mN mean over %d contacts; location %s mm mean over %d\n",
+               meanOrDash(c.contacts_compared > 0, c.force_error_mean, 1e3, "%.3f").c_str(), c.contacts_compared,
+               meanOrDash(c.locations_compared > 0, c.location_error_mean, 1e3, "%.4f").c_str(),
+               c.locations_compared);
+  if (c.force_z_rms)
+    os << format("force error over the estimate's own sigma: rms %.3f over %d contacts (1: the sigmas are the "
+                 "errors' spread)\n",
+                 *c.force_z_rms, c.z_compared);
   return os.str();
 }
 
@@ -405,15 +436,16 @@ std::string comparisonJson(const Comparison& c, const std::string& estimate_path
                     {"overall",
                      {{"comparable_steps", c.comparable_steps},
                       {"shape_steps", c.shape_steps},
-                      {"shape_error_mean", c.shape_error_mean},
-                      {"shape_error_max", c.shape_error_max},
-                      {"force_error_mean", c.force_error_mean},
+                      // null where nothing was compared, as the table's "-"
+                      {"shape_error_mean", c.shape_steps ? json(c.shape_error_mean) : json(nullptr)},
+                      {"shape_error_max", c.shape_steps ? json(c.shape_error_max) : json(nullptr)},
+                      {"force_error_mean", c.contacts_compared ? json(c.force_error_mean) : json(nullptr)},
                       {"contacts_compared", c.contacts_compared},
-                      {"location_error_mean", c.location_error_mean},
+                      {"location_error_mean", c.locations_compared ? json(c.location_error_mean) : json(nullptr)},
                       {"locations_compared", c.locations_compared},
                       {"force_z_rms", c.force_z_rms ? json(*c.force_z_rms) : json(nullptr)},
                       {"z_compared", c.z_compared}}}};
-  return doc.dump() + "\n";
+  return doc.dump(-1, ' ', false, json::error_handler_t::replace) + "\n";  // paths need not be UTF-8
 }
 
 }  // namespace contactrod

@@ -277,11 +277,34 @@ std::filesystem::path writeTemporary(const std::filesystem::path& path, const st
   return tmp;
 }
 
+/// A target that exists as something else than a regular file is not replaced: the rename would put a
+/// regular file in the place of a device (as root, `-o /dev/null` replaced the system's), a FIFO or a
+/// symbolic link (which a reader would expect to be written through), or fail on a folder.
+void refuseSpecialTarget(const std::filesystem::path& target) {
+  std::error_code ec;
+  const std::filesystem::file_status st = std::filesystem::symlink_status(target, ec);
+  if (ec || !std::filesystem::exists(st) || std::filesystem::is_regular_file(st)) return;
+  const char* what = std::filesystem::is_directory(st)  ? "a folder"
+                     : std::filesystem::is_symlink(st)  ? "a symbolic link"
+                     : std::filesystem::is_fifo(st)     ? "a FIFO"
+                     : std::filesystem::is_socket(st)   ? "a socket"
+                                                        : "a device";
+  throw ResultWriteError("cannot write " + target.string() + ": it exists as " + what +
+                         ", not a regular file, and is not replaced");
+}
+
 /// Move finished temporaries into place as one unit: the previous files are set aside first and put
 /// back when any rename fails, so that a reader sees either the old pair or the new pair.
 void commitFiles(const std::vector<std::pair<std::filesystem::path, std::filesystem::path>>& moves) {
   std::vector<std::pair<std::filesystem::path, std::filesystem::path>> backups, done;
   std::error_code ec;
+  try {
+    for (const auto& m : moves) refuseSpecialTarget(m.second);
+  } catch (...) {
+    std::error_code ignored;
+    for (const auto& m : moves) std::filesystem::remove(m.first, ignored);
+    throw;
+  }
   auto rollback = [&]() {
     std::error_code ignored;
     for (const auto& m : done) std::filesystem::remove(m.second, ignored);
@@ -327,6 +350,7 @@ void createFolderOf(const std::filesystem::path& target, const std::string& path
 
 void writeFileAtomically(const std::string& path, const std::string& text) {
   const std::filesystem::path target(path);
+  refuseSpecialTarget(target);
   // Its folder is created if missing, as the commands' output folders are.
   createFolderOf(target, path);
   const std::filesystem::path tmp = writeTemporary(target, text);
@@ -344,6 +368,7 @@ void writeFilesAtomically(const std::vector<std::pair<std::string, std::string>>
   try {
     for (const auto& [path, text] : files) {
       const std::filesystem::path target(path);
+      refuseSpecialTarget(target);
       createFolderOf(target, path);
       moves.emplace_back(writeTemporary(target, text), target);
     }
@@ -409,7 +434,9 @@ std::string resultJson(const RunInfo& info, const Scene& scene, const Robot& rob
   doc["summary"] = {{"steps", steps.size()}, {"converged", converged}, {"failed", steps.size() - converged}};
   if (!info.joint_starts.empty()) doc["joint"] = jointJson(info.joint_starts);
   doc["steps"] = arr;
-  return doc.dump() + "\n";  // compact: a sequence holds thousands of nodes
+  // Compact: a sequence holds thousands of nodes. A scene's text (a label, a file name) that is not UTF-8
+  // is written with U+FFFD in place of its bad bytes (JSON text is UTF-8).
+  return doc.dump(-1, ' ', false, json::error_handler_t::replace) + "\n";
 }
 
 std::string shapeCsv(const std::vector<StepResult>& steps) {
