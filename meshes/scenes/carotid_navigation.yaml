@@ -3,8 +3,9 @@
 # `contactrod constraints` fits there: r = 3.05 mm), 2.85 mm above the inlet cap, and its cable is ramped; the
 # bending tip meets the wall of the carotid. The wall is the raw mesh (type mesh, mm); the file's flat caps are
 # walls of the mesh too. World frame = the mesh frame in metres.
-# Measured (contactrod simulate): no contact up to 1.3 N; from 1.6 N the tip presses on the wall: 0.039, 0.100,
-# 0.163, 0.232, 0.329, 0.450, 0.583, 0.679, 0.739, 0.798 and 0.860 N at 4.4 N, every node in the lumen (smallest
+# Measured (contactrod simulate, 14 steps of 0.3 N): no contact up to 1.1 N; from 1.4 N the tip presses on the
+# wall: 0.039, 0.100, 0.163, 0.232, 0.329, 0.450, 0.583, 0.679, 0.739, 0.798 and 0.860 N at 4.4 N, every node in
+# the lumen (smallest
 # gap to the facets >= -1e-12 m). The wall's gap is smoothed across the facet edges (smooth_normals, the default;
 # docs/meshes.md); with smooth_normals: false the contact solve stalls from 3.5 N on (line search failed).
 name: carotid-navigation
