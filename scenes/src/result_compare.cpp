@@ -77,23 +77,44 @@ Eigen::Vector3d pointAt(const Centreline& c, double s) {
   return h00 * c.p[k] + h10 * h * stretch * c.t[k] + h01 * c.p[k + 1] + h11 * h * stretch * c.t[k + 1];
 }
 
-/// The distance from p to the centreline: to the polyline through the Hermite curve's points at sixteen
-/// subdivisions of every interval, whose chords depart from the curve by (h/16)^2 kappa / 8 (below 1e-8 m
-/// for nodes 0.3 mm apart at a curvature of 200 1/m).
-double distanceToCentreline(const Centreline& c, const Eigen::Vector3d& p) {
-  constexpr int kSubdivisions = 16;
-  double best = (c.p.front() - p).norm();
-  Eigen::Vector3d a = c.p.front();
-  for (std::size_t k = 0; k + 1 < c.s.size(); ++k)
-    for (int j = 1; j <= kSubdivisions; ++j) {
-      const Eigen::Vector3d b = pointAt(c, c.s[k] + (c.s[k + 1] - c.s[k]) * j / kSubdivisions);
-      const Eigen::Vector3d ab = b - a;
-      const double u = ab.squaredNorm() > 0.0 ? std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
-      best = std::min(best, (a + u * ab - p).norm());
-      a = b;
+/// The centreline as the polyline through the Hermite curve's points at sixteen subdivisions of every
+/// interval, whose chords depart from the curve by (h/16)^2 kappa / 8 (below 1e-8 m for nodes 0.3 mm apart
+/// at a curvature of 200 1/m); with, per interval, a ball that holds its seventeen points, so that the
+/// distance from a measured point skips the intervals whose ball lies farther than the nearest chord so far.
+class CentrelinePolyline {
+ public:
+  static constexpr int kSubdivisions = 16;
+  explicit CentrelinePolyline(const Centreline& c) {
+    points_.push_back(c.p.front());
+    for (std::size_t k = 0; k + 1 < c.s.size(); ++k) {
+      for (int j = 1; j <= kSubdivisions; ++j)
+        points_.push_back(pointAt(c, c.s[k] + (c.s[k + 1] - c.s[k]) * j / kSubdivisions));
+      const std::size_t first = points_.size() - kSubdivisions - 1;
+      const Eigen::Vector3d centre = 0.5 * (points_[first] + points_.back());
+      double radius = 0.0;
+      for (std::size_t i = first; i < points_.size(); ++i) radius = std::max(radius, (points_[i] - centre).norm());
+      balls_.push_back({centre, radius});
     }
-  return best;
-}
+  }
+  /// The distance from p to the polyline (its chords and ends).
+  double distance(const Eigen::Vector3d& p) const {
+    double best = (points_.front() - p).norm();
+    for (std::size_t k = 0; k < balls_.size(); ++k) {
+      if ((p - balls_[k].first).norm() - balls_[k].second >= best) continue;  // no chord of it is nearer
+      for (int j = 0; j < kSubdivisions; ++j) {
+        const Eigen::Vector3d& a = points_[k * kSubdivisions + j];
+        const Eigen::Vector3d ab = points_[k * kSubdivisions + j + 1] - a;
+        const double u = ab.squaredNorm() > 0.0 ? std::clamp((p - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
+        best = std::min(best, (a + u * ab - p).norm());
+      }
+    }
+    return best;
+  }
+
+ private:
+  std::vector<Eigen::Vector3d> points_;
+  std::vector<std::pair<Eigen::Vector3d, double>> balls_;  ///< centre and radius per interval
+};
 
 struct ContactReading {
   double magnitude = 0.0;
@@ -232,6 +253,7 @@ StepComparison compareMeasuredStep(const Reader& est, const Reader& meas, const 
     return sc;
   }
   const Centreline ce = readCentreline(est, e, where, L);
+  std::optional<CentrelinePolyline> polyline;  // for the points without an arc length, built once per step
   double sum = 0.0;
   for (std::size_t k = 0; k < m.shape.size(); ++k) {
     const MeasuredPoint& mp = m.shape[k];
@@ -240,7 +262,8 @@ StepComparison compareMeasuredStep(const Reader& est, const Reader& meas, const 
       meas.fail(where + "shape[" + std::to_string(k) + "].s",
                 "outside the estimate's centreline (" + std::to_string(ce.s.front()) + " to " +
                     std::to_string(ce.s.back()) + " m)");
-    const double err = mp.s ? (pointAt(ce, *mp.s) - mp.position).norm() : distanceToCentreline(ce, mp.position);
+    if (!mp.s && !polyline) polyline.emplace(ce);
+    const double err = mp.s ? (pointAt(ce, *mp.s) - mp.position).norm() : polyline->distance(mp.position);
     sum += err;
     sc.shape_error_max = std::max(sc.shape_error_max, err);
   }
