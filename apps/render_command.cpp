@@ -118,13 +118,13 @@ Command addRenderCommand(CLI::App& app) {
       ->check(finiteIn(-360.0, 360.0));
   cmd->add_option("--elevation", args->run.view.elevation_deg, "View elevation above the base x-y plane, degrees (default 20)")
       ->check(finiteIn(-90.0, 90.0));
-  // Bounded like the scene's positions (a mesh wall lies within 1000 m of the origin): beyond, the framing
+  // Bounded like the result files' positions (within 10 km of the origin): beyond, the framing
   // overflows and the picture comes out blank with exit 0.
   cmd->add_option("--eye", args->eye,
-                  "Camera position x,y,z in m, each within 1000 m (with --target; replaces azimuth/elevation)")
-      ->expected(3)->delimiter(',')->check(finiteIn(-1e3, 1e3));
-  cmd->add_option("--target", args->target, "Point the camera looks at, x,y,z in m, each within 1000 m (with --eye)")
-      ->expected(3)->delimiter(',')->check(finiteIn(-1e3, 1e3));
+                  "Camera position x,y,z in m, each within 10 km (with --target; replaces azimuth/elevation)")
+      ->expected(3)->delimiter(',')->check(finiteIn(-1e4, 1e4));
+  cmd->add_option("--target", args->target, "Point the camera looks at, x,y,z in m, each within 10 km (with --eye)")
+      ->expected(3)->delimiter(',')->check(finiteIn(-1e4, 1e4));
   cmd->add_option("--zoom", args->run.view.zoom, "Magnification of the automatic framing, up to 10^6 (default 1)")
       ->check(finitePositive())->check(finiteIn(0.0, 1e6));
   cmd->add_option("--force-scale", args->run.content.force_scale,

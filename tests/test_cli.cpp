@@ -316,7 +316,7 @@ TEST(CliUsage, NanAndNegativeSeedsInNumericOptionsAreBadInput) {
       {{"compare", "a.json", "b.json", "-o", ""}, "--out: an empty path"},
       // Values so large the framing overflows drew a blank picture with exit 0, and --step -1 read as 2^64 - 1
       // (session 25's audit).
-      {{"render", "r.json", "--eye", "1e308,0,0", "--target", "0,0,0", "-o", out}, "--eye: '1e308' must be a finite number in [-1000, 1000]"},
+      {{"render", "r.json", "--eye", "1e308,0,0", "--target", "0,0,0", "-o", out}, "--eye: '1e308' must be a finite number in [-10000, 10000]"},
       {{"render", "r.json", "--force-scale", "1e308", "-o", out}, "--force-scale: '1e308' must be a finite number in [0, 1000]"},
       {{"render", "r.json", "--zoom", "1e300", "-o", out}, "--zoom: '1e300'"},
       {{"render", "r.json", "--step", "-1", "-o", out}, "--step: '-1' is not a whole number >= 0"},

@@ -218,7 +218,7 @@ TEST(Compare, BadFilesAreClearErrors) {
        "steps[0].shape[2].quaternion_wxyz: not a unit quaternion"},
       {[](json& d) { d["steps"][0]["shape"]["s"][10] = 2e300; }, "steps[0].shape[10].s: outside [0, L]"},
       {[](json& d) { d["steps"][0]["shape"]["position"][1] = {1e160, 0.0, 0.0}; },
-       "steps[0].shape[1].position: farther than 1000 m from the origin"},
+       "steps[0].shape[1].position: farther than 10 km from the origin"},
       {[](json& d) { d.erase("robot"); }, "robot: missing"},
       {[](json& d) { d["robot"]["length"] = -0.026; }, "robot.length: not a length in (0, 1000] m"},
   };
@@ -378,7 +378,7 @@ TEST(CompareWithMeasurement, BadMeasurementsAreClearErrors) {
       {json::array({json::object(), json::object()}), "steps are compared one to one"},
       {json::array({1.0}), "steps[0]: not an object"},
       {json::array({{{"shape", json::array({3.0})}}}), "steps[0].shape[0]: not an object"},
-      {shape({{"position", {1e160, 0.0, 0.01}}}), "steps[0].shape[0].position: farther than 1000 m from the origin"},
+      {shape({{"position", {1e160, 0.0, 0.01}}}), "steps[0].shape[0].position: farther than 10 km from the origin"},
       {contact({{"constraint", "wall"}, {"magnitude", 1e308}}), "steps[0].contacts[0].magnitude: above 10^6 N"},
       {contact({{"constraint", "wall"}, {"magnitude", 0.2}, {"location", 5.0}}),
        "steps[0].contacts[0].location: outside the estimate's robot"},

@@ -238,7 +238,11 @@ TEST(MeshImport, EveryBrokenInputGivesAClearError) {
   writeText(dir.file("ascii.vtp"), withPoints("0 0 0 1 0 0 0 1 0"));
   EXPECT_EQ(readMeshFile(dir.file("ascii.vtp")).triangles.size(), 1u);
   writeText(dir.file("nan.vtp"), withPoints("0 0 0 nan 0 0 0 1 0"));
-  expectMeshError([&] { readMeshFile(dir.file("nan.vtp")); }, "value 4 ('nan') is not a number");
+  expectMeshError([&] { readMeshFile(dir.file("nan.vtp")); }, "array 'Points': value 4 ('nan') is not a finite number");
+  writeText(dir.file("huge.vtp"), withPoints("0 0 0 1e400 7 0 0 1 0"));
+  expectMeshError([&] { readMeshFile(dir.file("huge.vtp")); }, "value 4 ('1e400') is not a finite number");
+  writeText(dir.file("part.vtp"), withPoints("0 0 0 -x 0 0 0 1 0"));
+  expectMeshError([&] { readMeshFile(dir.file("part.vtp")); }, "value 4 ('-x') is not a finite number");
   writeText(dir.file("short.vtp"), withPoints("0 0 0 1 0"));
   expectMeshError([&] { readMeshFile(dir.file("short.vtp")); }, "too few values (5 of 9)");
 

@@ -251,7 +251,7 @@ TEST(RenderImage, MeasuredPointsAreDrawnWhereTheyAre) {
 }
 
 // What compare refuses in a measurement, render refuses too (it drew them, exit 0): an arc length or a
-// location off the robot, a wall the step does not have, a point farther than 1000 m (a blank picture).
+// location off the robot, a wall the step does not have, a point farther than 10 km (a blank picture).
 // A dense measurement is drawn as at most 500 beads (100 000 points took 6 GB for one frame).
 TEST(RenderImage, MeasurementsAreCheckedAgainstTheResultAndDenseOnesThinned) {
   ResultDocument doc = parseResultDocument(wallText(), "vsnc_wall.json");
@@ -273,11 +273,12 @@ TEST(RenderImage, MeasurementsAreCheckedAgainstTheResultAndDenseOnesThinned) {
        "steps[0].contacts[0].location: off the robot"},
       {{{"contacts", {{{"constraint", "nowhere"}, {"magnitude", 0.1}}}}},
        "steps[0].contacts[0].constraint: 'nowhere' is no wall"},
-      {{{"shape", {{{"position", {1e308, 0, 0}}}}}}, "steps[0].shape[0].position: farther than 1000 m"},
+      {{{"shape", {{{"position", {1e308, 0, 0}}}}}}, "steps[0].shape[0].position: farther than 10 km"},
   };
   for (const auto& [step0, expected] : cases) EXPECT_NE(attach(step0).find(expected), std::string::npos) << attach(step0);
   json dense = json::array();
   for (int k = 0; k < 2000; ++k) dense.push_back({{"position", {0.0, 0.0, 1e-5 * k}}});
+  dense.back() = {{"position", {5e-3, 0.0, 0.0}}};  // the last point apart from the others
   ASSERT_EQ(attach({{"shape", dense}}), "");
   const FrameGeometry f = SequenceGeometry(doc, nullptr).frame(0);
   const auto beads = std::find_if(f.parts.begin(), f.parts.end(), [](const Part& p) { return p.name == "measured shape"; });
@@ -286,6 +287,12 @@ TEST(RenderImage, MeasurementsAreCheckedAgainstTheResultAndDenseOnesThinned) {
   const FrameGeometry one = SequenceGeometry(doc, nullptr).frame(0);
   const auto bead = std::find_if(one.parts.begin(), one.parts.end(), [](const Part& p) { return p.name == "measured shape"; });
   EXPECT_EQ(beads->mesh.triangleCount(), 500 * bead->mesh.triangleCount());
+  // The last point (often the tip) is among them.
+  const Vec3 last(5e-3, 0.0, 0.0);
+  EXPECT_TRUE(std::any_of(beads->mesh.positions.begin(), beads->mesh.positions.end(),
+                          [&](const Vec3& v) { return (v - last).norm() < 1.4 * doc.outerRadiusAt(doc.length); }));
+  EXPECT_FALSE(std::any_of(bead->mesh.positions.begin(), bead->mesh.positions.end(),
+                           [&](const Vec3& v) { return (v - last).norm() < 1.4 * doc.outerRadiusAt(doc.length); }));
 }
 
 TEST(RenderImage, CurvedConstraintsAreDrawnAsPatches) {
@@ -337,7 +344,7 @@ TEST(RenderDocument, MalformedFilesNameTheField) {
     EXPECT_NE(std::string(e.what()).find("x.json: not valid JSON"), std::string::npos) << e.what();
   }
   EXPECT_NE(errorAfter([](json& j) { j["steps"][2]["shape"]["position"][3] = {1e308, 0.0, 0.0}; })
-                .find("steps[2].shape.position[3]: farther than 1000 m from the origin"),
+                .find("steps[2].shape.position[3]: farther than 10 km from the origin"),
             std::string::npos);
   EXPECT_THROW(readResultDocument("/nonexistent/result.json"), ResultFormatError);
 }

@@ -684,6 +684,28 @@ TEST(Environment, BadConstraintsNameTheirLine) {
                  "parameter 'radius' must be a scalar (got a list of 1 value)");
   expectRejected(replaced(base, "normal: [0, 0, -1]", "normal: [0, -1]"), "environment[1].normal", "id: floor",
                  "expected a list of 3 values, got a list of 2 values");
+  // Whatever the order of the keys: the form is named when every other parameter is read (a radius before
+  // the centre gave the length message), and an optional parameter in another form is named too (the
+  // corner's half angle as a list read "is required with solid_axis").
+  expectRejected(replaced(base, "{id: sac, type: sphere, centre: [0, 0, 0.01], radius: 5.0e-3, side: inside}",
+                          "{id: sac, type: sphere, radius: [5.0e-3], centre: [0, 0, 0.01], side: inside}"),
+                 "environment[2].radius", "id: sac", "parameter 'radius' must be a scalar (got a list of 1 value)");
+  expectRejected(replaced(base, "{id: corner, type: point, position: [1.0e-3, 0, 0.012],",
+                          "{id: corner, type: point, position: [1.0e-3, 0, 0.012], solid_axis: [0, 0, -1], "
+                          "solid_half_angle: [0.17],"),
+                 "environment[0].solid_half_angle", "id: corner",
+                 "parameter 'solid_half_angle' must be a scalar (got a list of 1 value)");
+}
+
+// What a run writes must be readable by compare and render (positions within 10 km): a base farther than
+// 1000 m from the origin or a robot longer than 1000 m is refused (a base at 1500 m ran, and its results
+// were refused by compare; session 25's review).
+TEST(SceneBounds, TheBaseAndTheRobotStayWithinReach) {
+  expectRejected(kMinimal + "base: {position: [1500, 0, 0]}\n", "base.position", "position: [1500",
+                 "the base lies farther than 1000 m from the origin");
+  EXPECT_NO_THROW(parseScene(kMinimal + "base: {position: [999, 0, 0]}\n", "ok.yaml"));
+  expectRejected(replaced(kMinimal, "length: 0.01,", "length: 1000.0,"), "robot.sections", "length: 1000.0,",
+                 "at most 1000 m");
 }
 
 // Free loads are named in results by their id: an empty or repeated one is refused (it was accepted).

@@ -85,7 +85,11 @@ class ParameterReader {
   std::optional<typename Map::mapped_type> optional(const Map& map, const std::string& name, const char* what) {
     used_[name] = what;
     const auto it = map.find(name);
-    if (it == map.end()) return std::nullopt;
+    if (it == map.end()) {
+      // Given in another form: named as such here, before a rule that needs it reads "is required".
+      if (givenAs(name)) fail(name, std::string("must be ") + what + " (got " + givenAs(name) + ")");
+      return std::nullopt;
+    }
     return it->second;
   }
   static const char* shortName(const char* what) {

@@ -7,6 +7,9 @@
 #include <algorithm>
 #include <array>
 #include <cctype>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
 #include <cstdint>
 #include <cstring>
 #include <fstream>
@@ -225,20 +228,26 @@ class VtpReader {
     std::vector<double> out;
     out.reserve(count);
     if (format == "ascii") {
+      // Word by word, each read whole as a finite number: a stream's `>> double` stops at a word it cannot
+      // read (`nan`) as at the end, swallows part of it (`-x`), or all of an out-of-range one (`1e400`).
+      const std::string name = a->Attribute("Name") ? a->Attribute("Name")
+                                                    : (a->Parent() && a->Parent()->ToElement()
+                                                           ? std::string(a->Parent()->ToElement()->Name())
+                                                           : std::string());
       std::istringstream in(a->GetText() ? a->GetText() : "");
-      double v;
-      while (out.size() < count && in >> v) out.push_back(v);
-      if (out.size() != count) {
-        // A word where a number should be (`nan`, `inf`, a typo) stops the stream like the end does: name it.
-        const std::string name = a->Attribute("Name") ? a->Attribute("Name") : "";
-        in.clear();
-        std::string word;
-        if (in >> word)
+      std::string word;
+      while (out.size() < count && in >> word) {
+        errno = 0;
+        char* end = nullptr;
+        const double v = std::strtod(word.c_str(), &end);
+        if (end != word.c_str() + word.size() || errno == ERANGE || !std::isfinite(v))
           fail("array '" + name + "': value " + std::to_string(out.size() + 1) + " ('" + word.substr(0, 40) +
-               "') is not a number");
+               "') is not a finite number");
+        out.push_back(v);
+      }
+      if (out.size() != count)
         fail("array '" + name + "' has too few values (" + std::to_string(out.size()) + " of " +
              std::to_string(count) + ")");
-      }
       return out;
     }
     if (format != "binary" && format != "appended") fail("unknown array format '" + format + "'");

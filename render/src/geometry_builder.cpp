@@ -638,15 +638,17 @@ Rgba opaque(Rgba c) {
 /// An experiment's measured centreline points (render --measurement): translucent beads wider than the
 /// tube (`r_tip`, its outer radius at the tip), so that they show around it where the estimate meets them
 /// and the tube shows through them; 10 rings suffice for beads a few pixels wide.
-/// The measured points as beads: every k-th of them when there are more than kMaxBeads, so that a dense
-/// measurement (an FBG read at 100 000 points) draws as its shape, not as 6 GB of spheres
-/// (docs/rendering.md, "Measurements").
+/// The measured points as beads: of more than kMaxBeads, kMaxBeads evenly spread over their list, the first
+/// and the last (often the tip) among them, so that a dense measurement (an FBG read at 100 000 points)
+/// draws as its shape, not as 6 GB of spheres (docs/rendering.md).
 Part measuredShape(const StepFrames& st, double r_tip) {
   constexpr std::size_t kMaxBeads = 500;
-  const std::size_t n = st.measured_shape.size(), every = (n + kMaxBeads - 1) / kMaxBeads;
+  const std::size_t n = st.measured_shape.size(), m = std::min(n, kMaxBeads);
   Mesh beads;
-  for (std::size_t k = 0; k < n; k += every)
+  for (std::size_t j = 0; j < m; ++j) {
+    const std::size_t k = m > 1 ? (j * (n - 1) + (m - 1) / 2) / (m - 1) : 0;  // round(j (n - 1) / (m - 1))
     beads.append(sphereMesh(st.measured_shape[k], 1.3 * r_tip, colors::kMeasured, 10));
+  }
   return Part{"measured shape", Layer::Truth, true, std::move(beads)};
 }
 }  // namespace

@@ -66,11 +66,11 @@ class Node {
     for (int i = 0; i < N; ++i) v[i] = it[static_cast<std::size_t>(i)].number();
     return v;
   }
-  /// A position (m): within 1000 m of the origin, as a mesh wall must lie (farther, the framing of the
-  /// view overflows and the picture comes out blank).
+  /// A position (m): within 10 km of the origin, as every position a run writes is (compare's bound; far
+  /// beyond, the framing of the view overflows and the picture comes out blank).
   Vec3 position() const {
     const Vec3 p = vector<3>();
-    if (!(p.norm() <= 1e3)) fail("farther than 1000 m from the origin");
+    if (!(p.norm() <= 1e4)) fail("farther than 10 km from the origin");
     return p;
   }
   std::vector<double> numbers() const {
@@ -312,7 +312,7 @@ void checkMeasuredStep(const ResultDocument& doc, const MeasuredStep& m, std::si
                                    [&](const ContactForce& f) { return f.constraint == c.constraint; });
     if (st.converged && !known)
       throw ResultFormatError(path, at + "constraint",
-                              "'" + c.constraint.substr(0, 80) + "' is no wall or free load of the result's step");
+                              quotedForMessage(c.constraint) + " is no wall or free load of the result's step");
   }
 }
 }  // namespace

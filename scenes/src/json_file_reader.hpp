@@ -3,7 +3,6 @@
 // docs/metrics.md) field by field, with messages that name the file and the field.
 #include <Eigen/Core>
 #include <cmath>
-#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <initializer_list>
@@ -62,13 +61,15 @@ class JsonFileReader {
     if (!(v >= lo && v <= hi)) fail(where + key, what);
     return v;
   }
-  /// A position (m) within kFarthest of the origin, as a mesh wall must lie.
+  /// A position (m) within kFarthest of the origin. A run writes none farther: its base lies within 1000 m of
+  /// the origin, its robot is at most 1000 m long, a mesh wall's coordinates are within 1000 m (the scene
+  /// loader). Beyond, the metrics' squares may overflow.
   Eigen::Vector3d position(const json& v, const std::string& field) const {
     const Eigen::Vector3d p = vector<3>(v, field);
-    if (!(p.norm() <= kFarthest)) fail(field, "farther than 1000 m from the origin");
+    if (!(p.norm() <= kFarthest)) fail(field, "farther than 10 km from the origin");
     return p;
   }
-  static constexpr double kFarthest = 1e3;  ///< m
+  static constexpr double kFarthest = 1e4;  ///< m
   static constexpr double kLargestForce = 1e6;  ///< N
   double number(const json& parent, const std::string& key, const std::string& where) const {
     const json& v = at(parent, key, where);
@@ -107,22 +108,8 @@ class JsonFileReader {
   [[noreturn]] void fail(const std::string& field, const std::string& what) const {
     throw ResultReadError(path_ + ": " + field + ": " + what);
   }
-  /// `text` in single quotes for a message, its control characters escaped (a NUL cut the message there)
-  /// and cut at 80 characters.
-  static std::string quoted(const std::string& text) {
-    std::string out = "'";
-    for (std::size_t i = 0; i < text.size() && i < 80; ++i) {
-      const unsigned char c = static_cast<unsigned char>(text[i]);
-      if (c < 0x20 || c == 0x7f) {
-        char hex[8];
-        std::snprintf(hex, sizeof hex, "\\x%02x", c);
-        out += hex;
-      } else {
-        out += static_cast<char>(c);
-      }
-    }
-    return out + (text.size() > 80 ? "...'" : "'");
-  }
+  /// `text` in single quotes for a message (quotedForMessage, result_io.hpp).
+  static std::string quoted(const std::string& text) { return quotedForMessage(text); }
 
  private:
   /// The files of both formats are at version 1 (the number 1, as render reads it too); a file without a

@@ -29,10 +29,10 @@ struct Centreline {
   std::vector<Eigen::Vector3d> p, t;
 };
 
-/// robot.length of a result file: positive, and at most 1000 m (the arc lengths and locations are checked
-/// against it).
+/// robot.length of a result file: positive, and at most 1000 m, as the scene loader allows (the arc lengths
+/// and locations are checked against it).
 double robotLength(const Reader& r) {
-  return r.bounded(r.at(r.doc(), "robot", ""), "length", "robot.", std::numeric_limits<double>::min(), r.kFarthest,
+  return r.bounded(r.at(r.doc(), "robot", ""), "length", "robot.", std::numeric_limits<double>::min(), 1e3,
                    "not a length in (0, 1000] m");
 }
 

@@ -471,6 +471,21 @@ void writeResultFiles(const std::string& dir, const RunInfo& info, const Scene& 
   writeFilesAtomically(resultFiles(dir, info, scene, robot, steps));
 }
 
+std::string quotedForMessage(const std::string& text) {
+  std::string out = "'";
+  for (std::size_t i = 0; i < text.size() && i < 80; ++i) {
+    const unsigned char c = static_cast<unsigned char>(text[i]);
+    if (c < 0x20 || c == 0x7f) {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "\\x%02x", c);
+      out += hex;
+    } else {
+      out += static_cast<char>(c);
+    }
+  }
+  return out + (text.size() > 80 ? "...'" : "'");
+}
+
 std::string resultFileAt(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::is_directory(path, ec)) return path;

@@ -420,6 +420,9 @@ RobotDescription parseRobot(const Field& f) {
   for (const Field& s : sections.items()) robot.sections.push_back(parseSection(s));
   if (robot.sections.empty()) sections.fail("the robot needs at least one section");
   const double length = totalLength(robot);
+  // The result files' readers (compare, render) take what a run can write: a robot of at most 1000 m whose
+  // base lies within 1000 m of the origin (docs/scene-format.md).
+  if (!(length <= 1e3)) sections.fail("the robot is " + formatNumber(length) + " m long: at most 1000 m");
   if (auto cables = f.optional("cables")) {
     for (const Field& c : cables->items()) robot.cables.push_back(parseCable(c, length));
   }
@@ -430,7 +433,10 @@ RobotDescription parseRobot(const Field& f) {
 
 void parseBase(const Field& f, Scene& scene) {
   f.checkKeys({"position", "quaternion_wxyz"}, "base");
-  if (auto p = f.optional("position")) scene.base_position = p->vector<3>();
+  if (auto p = f.optional("position")) {
+    scene.base_position = p->vector<3>();
+    if (!(scene.base_position.norm() <= 1e3)) p->fail("the base lies farther than 1000 m from the origin");
+  }
   if (auto q = f.optional("quaternion_wxyz")) {
     const Quat value = q->vector<4>();
     // A visibly non-unit quaternion is a typo, not rounding; only rounding is corrected.
@@ -468,22 +474,25 @@ SolverSettings parseSolver(const Field& f, double length) {
 
 // ---- environment -------------------------------------------------------------------------------------
 
-/// A parameter given as a list of other than 3 values: a vector of the wrong length, or a list where its
-/// kind reads a number or a word (`radius: [0.001]`). Only the geometry library knows which: it is asked with
-/// a placeholder vector in its place, and a form it refuses is named as such; else the length is wrong.
-[[noreturn]] void reportListForm(ConstraintDescription d, const std::string& key, const Field& v) {
-  const std::size_t n = v.items().size();
-  const std::string given = "a list of " + std::to_string(n) + (n == 1 ? " value" : " values");
-  d.vectors[key] = Eigen::Vector3d::Zero();
+/// The parameters given as a list of other than 3 values: a vector of the wrong length, or a list where the
+/// kind reads a number or a word (`radius: [0.001]`). Only the geometry library knows which: the complete
+/// description, with a placeholder vector in each such place, is built, and a form it refuses is named as
+/// such; else the first one's length is wrong.
+[[noreturn]] void reportListForms(const ConstraintDescription& d, const std::vector<std::pair<std::string, Field>>& lists) {
   try {
     makeConstraint(d);
   } catch (const std::invalid_argument& e) {
-    const std::string message = e.what(), form = "parameter '" + key + "' must be ";
-    const std::size_t at = message.find(form), got = message.find(" (got a vector)", at);
-    if (at != std::string::npos && got != std::string::npos)
-      v.fail(message.substr(0, got) + " (got " + given + ")");
+    const std::string message = e.what();
+    for (const auto& [key, v] : lists) {
+      const std::size_t at = message.find("parameter '" + key + "' must be "), got = message.find(" (got a vector)", at);
+      if (at == std::string::npos || got == std::string::npos) continue;
+      const std::size_t n = v.items().size();
+      v.fail(message.substr(0, got) + " (got a list of " + std::to_string(n) + (n == 1 ? " value)" : " values)"));
+    }
   }
-  v.fail("expected a list of 3 values, got " + given);
+  const Field& first = lists.front().second;
+  const std::size_t n = first.items().size();
+  first.fail("expected a list of 3 values, got a list of " + std::to_string(n) + (n == 1 ? " value" : " values"));
 }
 
 /// One wall constraint: `type`, `id`, optional `region: [s_min, s_max]`, and the parameters of its kind
@@ -494,6 +503,7 @@ ConstraintDescription parseConstraint(const Field& f, double length) {
   ConstraintDescription d;
   d.kind = f.required("type").text();
   d.id = f.required("id").text();
+  std::vector<std::pair<std::string, Field>> wrong_lengths;
   for (const std::string& key : f.keys()) {
     if (key == "type" || key == "id") continue;
     const Field v = f.required(key);
@@ -515,11 +525,13 @@ ConstraintDescription parseConstraint(const Field& f, double length) {
       for (int i = 0; i < 3; ++i) m.row(i) = rows[static_cast<std::size_t>(i)].vector<3>().transpose();
       d.matrices[key] = m;
     } else if (v.isList() && v.items().size() != 3) {
-      reportListForm(d, key, v);
+      wrong_lengths.emplace_back(key, v);
+      d.vectors[key] = Eigen::Vector3d::Zero();  // a placeholder: reportListForms
     } else {
       d.vectors[key] = v.vector<3>();
     }
   }
+  if (!wrong_lengths.empty()) reportListForms(d, wrong_lengths);
   try {
     makeConstraint(d);
   } catch (const std::invalid_argument& e) {

@@ -70,6 +70,10 @@ std::vector<std::pair<std::string, std::string>> resultFiles(const std::string& 
 /// OUTDIR that simulate and estimate write, or synth's OUTDIR/truth). Empty for a folder without one.
 std::string resultFileAt(const std::string& path);
 
+/// `text` (an id read from a file) in single quotes for a message: its control characters escaped as \xNN
+/// (a NUL cut a message there, an escape sequence coloured the terminal) and cut at 80 characters.
+std::string quotedForMessage(const std::string& text);
+
 /// Angle between the base axis and the tip tangent, rad, in [0, pi].
 double tipBendAngle(const Solution& solution, const LoadCase& loads);
 
