@@ -64,7 +64,7 @@ Command addCompareCommand(CLI::App& app) {
       "Compare an estimate with a ground truth, step by step (both result.json files of the same robot\n"
       "and scene): shape error |p_est(s) - p_true(s)| at the estimate's arc lengths (mean and max; the\n"
       "truth's centreline is interpolated by cubic Hermite), and per wall with force in either file the\n"
-      "force magnitude error ||F_est| - |F_true|| and the location error |s_est - s_true| (MODEL.md §8).\n"
+      "force magnitude error ||F_est| - |F_true|| and the location error |s_est - s_true| (docs/metrics.md).\n"
       "The truth may instead be an experiment's measurement (a JSON file of format\n"
       "contactrod-measurement: per step, measured centreline points with or without their arc length,\n"
       "and measured contact forces by wall id; docs/metrics.md): the shape error is then taken at the\n"

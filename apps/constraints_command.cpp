@@ -152,12 +152,12 @@ Command addConstraintsCommand(CLI::App& app) {
                   "a ridge point is placed nearest the box centre");
   cmd->add_option("--side", args->side, "Robot side of the wall: inside (in the lumen, default) or outside")->capture_default_str()
       ->check(CLI::IsMember({"inside", "outside"}));
-  cmd->add_option("--sharp-angle", args->sharp_angle, "Edges whose faces turn by more than this (deg) are sharp")->capture_default_str()
+  cmd->add_option("--sharp-angle", args->sharp_angle, "Edges whose faces turn by more than this (deg, 1 to 179) are sharp")->capture_default_str()
       ->check(finiteIn(1.0, 179.0));
-  cmd->add_option("--epsilon", args->epsilon, "RANSAC inlier distance, relative to the bounding-box diagonal")->capture_default_str()
+  cmd->add_option("--epsilon", args->epsilon, "RANSAC inlier distance, relative to the bounding-box diagonal (1e-6 to 0.5)")->capture_default_str()
       ->check(finiteIn(1e-6, 0.5));
-  cmd->add_option("--seed", args->seed, "Seed of RANSAC and sampling (the output is reproducible)")->capture_default_str()
-      ->check(nonNegativeInteger());
+  cmd->add_option("--seed", args->seed, "Seed of RANSAC and sampling, 0 to 4294967295 (the output is reproducible)")->capture_default_str()
+      ->check(nonNegativeInteger())->check(CLI::Range(0.0, 4294967295.0));
   cmd->add_flag("--no-planes", args->no_planes, "Do not fit planes");
   cmd->add_flag("--no-cylinders", args->no_cylinders, "Do not fit cylinders");
   cmd->add_flag("--no-spheres", args->no_spheres, "Do not fit spheres");

@@ -86,8 +86,10 @@ int main(int argc, char** argv) {
       "A quaternion Cosserat rod model with cable friction, superelastic NiTi and notch closure.\n"
       "All inputs and results are SI (m, N, N m, rad). Scene format: docs/scene-format.md;\n"
       "result format: docs/result-format.md.\n\n"
-      "Exit status: 0 success, 1 internal or I/O error, 2 bad input (scene, options),\n"
-      "3 a step did not converge (its status is in result.json; synth writes nothing then).",
+      "Exit status: 0 success, 1 internal error or an output that cannot be written, 2 bad or\n"
+      "unreadable input (scene, mesh, result file, options), 3 a step did not converge (its status\n"
+      "is in result.json; synth writes nothing then). Progress lines appear when standard error is\n"
+      "a terminal.",
       "contactrod"};
   app.set_version_flag("--version", "contactrod 0.1.0");
   app.require_subcommand(1);

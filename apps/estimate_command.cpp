@@ -139,14 +139,15 @@ Command addEstimateCommand(CLI::App& app) {
       "estimate",
       "Estimate the shape and the contact forces of every step from its measured tip position, and its\n"
       "tip direction where a step gives one (tip_direction: a 5-DOF sensor's axis)\n"
-      "(MODEL.md §8): a weighted least-squares fit of the uncertain quantities of the scene's\n"
+      "(docs/estimation.md): a weighted least-squares fit of the uncertain quantities of the scene's\n"
       "`estimation` block (by default the friction coefficient, a stiffness scale and the cable\n"
       "tension, plus any free point loads) to the tip, with the contact equilibrium solved exactly\n"
       "for every trial. Each step reports its estimate with 1-sigma, the tip residual, the\n"
       "observability and a status: converged, ill_posed (the measurements and priors cannot\n"
-      "determine some quantity), inconsistent (the tip is out of the model's reach, or reached only\n"
-      "with a tension, friction or stiffness more than 5 sigma from its measurement or prior),\n"
-      "not_converged or failed. Writes OUTDIR/result.json and OUTDIR/shape.csv (docs/result-format.md).\n"
+      "determine some quantity), inconsistent (the fit converged with the tip out of the model's\n"
+      "reach, or reached only with a tension, friction or stiffness more than 5 sigma from its\n"
+      "measurement or prior), not_converged (a tip the fit cannot approach within max_iterations)\n"
+      "or failed. Writes OUTDIR/result.json and OUTDIR/shape.csv (docs/result-format.md).\n"
       "Exit status 3 when a step failed or did not converge; ill-posed and inconsistent steps are\n"
       "results (exit 0) and are counted in the summary line.");
   cmd->add_option("scene", args->scene, "Estimation scene (YAML) with measured tips, e.g. one written by synth")
@@ -160,7 +161,9 @@ Command addEstimateCommand(CLI::App& app) {
                 "the priors' means (with estimation.joint_search also from one sigma either side of the better\n"
                 "along the direction the tips leave open); the lowest cost is kept, and all are printed when\n"
                 "they differ. The steps are then reported at the end");
-  cmd->add_flag("-q,--quiet", args->quiet, "No progress lines and no summary");
+  cmd->add_flag("-q,--quiet", args->quiet,
+                "No progress lines, no summary, and no report of a joint problem's several minima or of its\n"
+                "failed starts (they are in result.json, `joint`)");
   cmd->add_flag("--no-timing", args->no_timing, "Write solve times as 0 (byte-identical reruns)");
   cmd->add_flag("--render", args->render, "Also render every step into OUTDIR/render/ (as contactrod render)");
   return {cmd, [args] { return runEstimate(*args); }};

@@ -97,7 +97,8 @@ Command addRenderCommand(CLI::App& app) {
       "DIR/step_NNN.png: the walls and fitted constraints, the robot as a tube with its notches,\n"
       "each contact force as an arrow with its value in mN, the tip, the ground truth when --truth\n"
       "is given, and an experiment's measured centreline points with --measurement. Also\n"
-      "DIR/forces.png (force per constraint against step), DIR/shape_error.png (with --truth), and\n"
+      "DIR/forces.png (force per constraint against step, when the result has walls),\n"
+      "DIR/shape_error.png (with --truth), and\n"
       "per step DIR/step_NNN.glb (glTF) and DIR/step_NNN.ply (+ _centreline.ply).\n"
       "The same input gives the same pixels. See docs/rendering.md.");
   cmd->add_option("result", args->result, "Result file (result.json of simulate or estimate), or the folder that holds it")->required();
@@ -106,17 +107,21 @@ Command addRenderCommand(CLI::App& app) {
   cmd->add_option("--measurement", args->measurement,
                   "An experiment's measurement file (format contactrod-measurement, docs/metrics.md): its measured\n"
                   "centreline points drawn as translucent cyan beads on every step");
-  cmd->add_option("--width", args->run.view.width, "Image width in pixels (default 1024)")->check(CLI::Range(16, 8192));
-  cmd->add_option("--height", args->run.view.height, "Image height in pixels (default 768)")->check(CLI::Range(16, 8192));
+  cmd->add_option("--width", args->run.view.width,
+                  "Image width in pixels, 16 to 8192 (default 1024); width and height times --samples at most 16384")
+      ->check(CLI::Range(16, 8192));
+  cmd->add_option("--height", args->run.view.height, "Image height in pixels, 16 to 8192 (default 768)")
+      ->check(CLI::Range(16, 8192));
   cmd->add_option("--samples", args->run.view.samples,
                   "Anti-aliasing: supersampling factor per axis, 1 (off) to 4 (default 2)")
       ->check(CLI::Range(1, 4));
   cmd->add_option("--step", args->run.steps, "Render only these step indices (from 0; repeatable)")
       ->check(nonNegativeInteger());
   cmd->add_option("--azimuth", args->run.view.azimuth_deg,
-                  "View direction about the base z axis, degrees from base -y toward base +x (default 35)")
+                  "View direction about the base z axis, degrees from base -y toward base +x, -360 to 360\n"
+                  "(default 35)")
       ->check(finiteIn(-360.0, 360.0));
-  cmd->add_option("--elevation", args->run.view.elevation_deg, "View elevation above the base x-y plane, degrees (default 20)")
+  cmd->add_option("--elevation", args->run.view.elevation_deg, "View elevation above the base x-y plane, degrees, -90 to 90 (default 20)")
       ->check(finiteIn(-90.0, 90.0));
   // Bounded like the result files' positions (within 10 km of the origin): beyond, the framing
   // overflows and the picture comes out blank with exit 0.

@@ -141,8 +141,8 @@ Command addSynthCommand(CLI::App& app) {
   cmd->add_option("--tip-noise", args->tip_noise, "Sigma of the tip noise per axis, m (default 0: exact tips)")
       ->check(finiteNonNegative());
   cmd->add_option("--tension-noise", args->tension_noise,
-                  "Sigma of the noise of each measured tension, N (default 0: the true tensions); it becomes\n"
-                  "the estimation block's tension_sigma")
+                  "Sigma of the noise of each measured tension, N (default 0: the true tensions); when > 0 it\n"
+                  "becomes the estimation block's tension_sigma, with 0 the block's own (default 0.05 N) stays")
       ->check(finiteNonNegative());
   cmd->add_option("--tip-direction-noise", args->tip_direction_noise,
                   "Also measure the tip direction (the tip's tangent, as a 5-DOF EM sensor's axis): each step\n"

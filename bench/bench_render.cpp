@@ -1,7 +1,7 @@
 // Speed of one 1024x768 frame of the renderer (OSMesa llvmpipe, LP_NUM_THREADS=1: one core), on the last step of
 // scenes/vsnc_wall.yaml (notched robot, wall patch, corner marker, one force arrow) and of
 // meshes/scenes/carotid_navigation.yaml (the same robot in the semi-transparent carotid mesh; solving that scene
-// for the set-up takes about 10 s). Issue 6: <= 200 ms per frame.
+// for the set-up takes about 2-3 s). Issue 6: <= 200 ms per frame.
 #include <benchmark/benchmark.h>
 
 #include "contactrod/render/renderer.hpp"

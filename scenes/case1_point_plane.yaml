@@ -1,4 +1,4 @@
-# Case I of the paper's simulation study (MODEL.md §6, docs/scenes.md): the VSNC robot of vsnc.yaml
+# Case I of the paper's simulation study (MODEL.md §6 of the project brief, docs/scenes.md): the VSNC robot of vsnc.yaml
 # navigates from branch 1 to branch 2 of vessel A past a POINT (a sharp corner) and a PLANE.
 # The vessel (world frame = base frame, robot along +z, bending toward +x; SI units):
 #   - branch 1 runs along +z around the robot; its right wall ends at z = 19.0 mm in a sharp corner, the

@@ -1,7 +1,7 @@
 # Experiment 1 of the paper (docs/scenes.md): known point loads, no environment. Weights hang from the
 # VSNC robot of vsnc.yaml at known notches; strings over pulleys turn their pull into a fixed world
 # direction, -x: in the bending plane, perpendicular to the base axis, against the bend. They are dead
-# loads (MODEL.md §3 point loads) at the centreline point p(s). g = 9.81 m/s^2:
+# loads (MODEL.md §3 of the project brief, point loads) at the centreline point p(s). g = 9.81 m/s^2:
 #   10 g = 0.0981 N, 15 g = 0.14715 N, 20 g = 0.1962 N, 25 g = 0.24525 N.
 # The cable holds 2.6 N (a 74 degree bend in free space, on the superelastic plateau, where the robot is
 # most compliant). The steps give the load sets of the paper: none (reference), a single load (1, then 2),

@@ -1,4 +1,5 @@
-# The reference robot of MODEL.md §9: a VSNC-like cable-driven variable-stiffness notched NiTi tube.
+# The reference robot of MODEL.md §9 (the specification in the project brief, not in this repository;
+# docs/model.md): a VSNC-like cable-driven variable-stiffness notched NiTi tube.
 # The paper's exact dimensions are unknown; these are a consistent, documented set:
 #   total length 26.08 mm = 13 mm straight transition tube + 3 notched sections A, B, C of 4 notches,
 #   OD 1.8 mm, ID 1.4 mm, notch height h = 0.6 mm, uncut spacing c = 0.49 mm (one notch = 1.09 mm),
@@ -10,7 +11,7 @@
 # Sequence: the proximal tension is ramped from 0.2 N to 4.4 N (loading). Section C closes its notches
 # first, then B bends; at 4.4 N the tip is bent past 150 degrees with a peak spine strain below 8 %.
 # (Releasing the cable switches to the unloading branch of MODEL.md §4, which restarts the unloading
-# table from zero strain: see docs/model.md, "hysteresis", before reading bends right after a reversal.)
+# table from zero strain: see docs/model.md §4, "Limitation", before reading bends right after a reversal.)
 name: vsnc
 description: VSNC-like notched NiTi robot, cable tension ramped from 0.2 N to 4.4 N
 robot:

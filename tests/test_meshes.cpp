@@ -895,6 +895,18 @@ TEST(MeshWall, CandidateRegionsOfAnalyticAndMeshWalls) {
 // Constraint extraction
 // ---------------------------------------------------------------------------------------------------------------
 
+// Points on a plane make Taubin's gradient moments singular (their z^2 column is zero when the plane's
+// coordinate is exactly its mean, as on vessel A's flat walls): no quadric, and no exception (it was one,
+// an internal error of `constraints` for some RANSAC seeds).
+TEST(MeshExtraction, AFlatPatchIsNoQuadric) {
+  std::vector<Vector3d> flat;
+  for (int i = 0; i < 20; ++i)
+    for (int j = 0; j < 20; ++j) flat.emplace_back(1e-4 * i, 2e-4 * j, 0.0);
+  QuadricFit fit;
+  EXPECT_NO_THROW(fit = fitQuadric(flat));
+  EXPECT_FALSE(fit.valid);
+}
+
 TEST(MeshExtraction, PlanesOfABoxWithinOnePercent) {
   const Vector3d lo(-3e-3, -2e-3, 0.0), hi(3e-3, 2e-3, 10e-3);
   const RepairedMesh mesh = repairMesh(box(lo, hi, 0.5e-3), "box");

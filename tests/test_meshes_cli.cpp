@@ -71,6 +71,18 @@ TEST_F(ConstraintsCli, VesselAGivesTheCornerAndTheFlatWallsAsALoadableEnvironmen
     EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << "temporary file left behind";
 }
 
+// Some RANSAC seeds leave a flat patch of vessel A to the quadric fit, whose Taubin eigenproblem is
+// singular there: `--seed 0`, 2 and 100 failed as an internal error, writing nothing (session 25's review).
+// A flat patch is no quadric; every seed now gives an environment.
+TEST_F(ConstraintsCli, EverySeedGivesAnEnvironment) {
+  writeStl(vesselA(), path("vessel_a.stl"));
+  for (const char* seed : {"0", "1", "2", "100"}) {
+    EXPECT_EQ(run("constraints " + path("vessel_a.stl") + " -q --seed " + seed + " -o " + path("env.yaml")), 0)
+        << "--seed " << seed << ": " << err_;
+    EXPECT_NE(readFile(path("env.yaml")).find("type: point"), std::string::npos) << seed;
+  }
+}
+
 TEST_F(ConstraintsCli, ScaleAndRegionOfInterest) {
   writeStl(vesselB(), path("vessel_b.stl"));
   // Only the middle of the tube (mm, the file's units): one cylinder (r = 4 mm) and the flat wall.

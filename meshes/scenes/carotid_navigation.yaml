@@ -7,7 +7,8 @@
 # wall: 0.039, 0.100, 0.163, 0.232, 0.329, 0.450, 0.583, 0.679, 0.739, 0.798 and 0.860 N at 4.4 N, every node in
 # the lumen (smallest
 # gap to the facets >= -1e-12 m). The wall's gap is smoothed across the facet edges (smooth_normals, the default;
-# docs/meshes.md); with smooth_normals: false the contact solve stalls from 3.5 N on (line search failed).
+# docs/meshes.md); with smooth_normals: false the contact solve fails from 3.5 N on (a stalled line search, or the
+# iteration limit).
 name: carotid-navigation
 description: the vsnc robot in the common carotid of a real carotid bifurcation (raw mesh), cable ramped
 robot:

@@ -2,7 +2,7 @@
 # contactrod::case1Vessel(), mm): the same robot, steps and candidate region as scenes/case1_point_plane.yaml, with the
 # fitted walls replaced by the mesh wall (signed distance to the triangles, docs/meshes.md). tests/test_meshes.cpp
 # compares the two.
-# Case I of the paper's simulation study (MODEL.md §6, docs/scenes.md): the VSNC robot of vsnc.yaml
+# Case I of the paper's simulation study (MODEL.md §6 of the project brief, docs/scenes.md): the VSNC robot of vsnc.yaml
 # navigates from branch 1 to branch 2 of vessel A past a POINT (a sharp corner) and a PLANE.
 # The vessel (world frame = base frame, robot along +z, bending toward +x; SI units):
 #   - branch 1 runs along +z around the robot; its right wall ends at z = 19.0 mm in a sharp corner, the
@@ -22,7 +22,8 @@
 #   4-7  at 4.2 N the robot is inserted by 0.15, 0.25, 0.35, 0.5 mm: its tip meets the far wall of branch
 #        2 and slides down it while the bend tightens; the hook lifts off the corner (corner force falls)
 #        while the wall force rises to 0.23 N; the final bend is 152 degrees.
-# Resulting forces per step: docs/scenes.md.
+# On the mesh both are one wall, `vessel`: its result holds their sum (docs/meshes.md, "The case scenes on
+# meshes", compares it with the fitted walls' sum). Resulting forces per step: docs/scenes.md.
 name: case1-point-plane-mesh
 description: >
   Case I: the VSNC robot bends from branch 1 into branch 2 of vessel A around a sharp corner (point) and

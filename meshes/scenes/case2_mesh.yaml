@@ -18,7 +18,8 @@
 #        whose force rises to 0.22 N, lower than at case 1's sharp corner (0.29 N) at the same tension;
 #   4-7  at 4.2 N the robot is inserted by 0.15, 0.3, 0.45, 0.6 mm: the tip meets the far wall of branch
 #        4 (from step 5), the septum force falls while the wall force rises; final bend ~153 degrees.
-# Resulting forces per step: docs/scenes.md.
+# On the mesh both are one wall, `vessel`: its result holds their sum (docs/meshes.md, "The case scenes on
+# meshes", compares it with the fitted walls' sum). Resulting forces per step: docs/scenes.md.
 name: case2-curved-plane-mesh
 description: >
   Case II: the VSNC robot bends from branch 3 into branch 4 of vessel B over a rounded septum tip (a

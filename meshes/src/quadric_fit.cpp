@@ -7,6 +7,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <stdexcept>
 
 #include "contactrod/geometry/quadric_constraint.hpp"
@@ -39,7 +40,7 @@ Eigen::Matrix<double, 3, 9> monomialGradients(const Eigen::Vector3d& y) {
 /// Taubin (1991): minimise sum F(y_i)^2 / sum |grad F(y_i)|^2, the generalised eigenvector of the smallest
 /// eigenvalue of M theta = lambda N theta. The constant term drops out by centring the monomials (for the other
 /// coefficients it is the mean of -theta . z), which leaves N positive definite for points not on a plane.
-Coefficients taubinFit(const std::vector<Eigen::Vector3d>& y) {
+std::optional<Coefficients> taubinFit(const std::vector<Eigen::Vector3d>& y) {
   Eigen::Matrix<double, 9, 1> mean = Eigen::Matrix<double, 9, 1>::Zero();
   for (const auto& p : y) mean += monomials(p);
   mean /= static_cast<double>(y.size());
@@ -51,7 +52,9 @@ Coefficients taubinFit(const std::vector<Eigen::Vector3d>& y) {
     N += J.transpose() * J;
   }
   const Eigen::GeneralizedSelfAdjointEigenSolver<Eigen::Matrix<double, 9, 9>> eig(M, N);
-  if (eig.info() != Eigen::Success) throw std::runtime_error("Taubin fit: the eigenproblem failed");
+  // N is singular for points on a plane (or a line): such a patch is no quadric (the planes are RANSAC's),
+  // and a RANSAC seed that leaves one to this fit is not an error (`constraints --seed 0` failed on it).
+  if (eig.info() != Eigen::Success) return std::nullopt;
   const Eigen::Matrix<double, 9, 1> t = eig.eigenvectors().col(0);
   Coefficients theta;
   theta << t, -t.dot(mean);
@@ -118,7 +121,9 @@ QuadricFit fitQuadric(const std::vector<Eigen::Vector3d>& points, double refine_
   y.reserve(points.size());
   for (const auto& p : points) y.push_back((p - m) / s);
 
-  Coefficients theta = taubinFit(y);
+  const std::optional<Coefficients> algebraic = taubinFit(y);
+  if (!algebraic) return fit;
+  Coefficients theta = *algebraic;
   // The geometric refinement improves a fit that is nearly right; a patch the algebraic fit misses by far is no
   // quadric, and refining it would only cost time.
   if (sampsonRms(y, theta) * s < refine_below) refineSampson(y, theta);
