@@ -98,8 +98,8 @@ Command addRenderCommand(CLI::App& app) {
       "each contact force as an arrow with its value in mN, the tip, the ground truth when --truth\n"
       "is given, and an experiment's measured centreline points with --measurement. Also\n"
       "DIR/forces.png (force per constraint against step, when the result has walls),\n"
-      "DIR/shape_error.png (with --truth), and\n"
-      "per step DIR/step_NNN.glb (glTF) and DIR/step_NNN.ply (+ _centreline.ply).\n"
+      "DIR/shape_error.png (with --truth), and per step DIR/step_NNN.glb (glTF) and\n"
+      "DIR/step_NNN.ply (+ _centreline.ply).\n"
       "The same input gives the same pixels. See docs/rendering.md.");
   cmd->add_option("result", args->result, "Result file (result.json of simulate or estimate), or the folder that holds it")->required();
   cmd->add_option("-o,--out", args->out, "Output folder (created if missing)")->required()->check(nonEmptyPath());
