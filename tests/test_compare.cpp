@@ -367,12 +367,12 @@ TEST(CompareWithMeasurement, BadMeasurementsAreClearErrors) {
   auto shape = [](const json& p) { return json::array({{{"shape", json::array({p})}}}); };
   const std::vector<std::pair<json, std::string>> cases = {
       {contact({{"constraint", "walls"}, {"magnitude", 0.2}}),
-       "steps[0].contacts[0].constraint: 'walls' is no wall or free load of the estimate's step"},
+       "steps[0].contacts[0].constraint: 'walls' is no wall or free load of the result's step"},
       {contact({{"constraint", "wall"}, {"magnitude", -0.2}}), "steps[0].contacts[0].magnitude: negative"},
       {contact({{"constraint", "wall"}}), "steps[0].contacts[0].magnitude: missing"},
       {contact({{"constraint", "wall"}, {"magnitude", 0.0}, {"location", 0.01}}),
        "steps[0].contacts[0].location: given for a contact measured without force"},
-      {shape({{"s", 0.03}, {"position", {0.0, 0.0, 0.03}}}), "steps[0].shape[0].s: outside the estimate's centreline"},
+      {shape({{"s", 0.03}, {"position", {0.0, 0.0, 0.03}}}), "steps[0].shape[0].s: off the robot (robot.length"},
       {shape({{"s", 0.01}, {"position", {0.0, 0.01}}}), "steps[0].shape[0].position: not an array of 3 numbers"},
       {shape({{"position", {0.0, "x", 0.01}}}), "steps[0].shape[0].position: not a finite number"},
       {json::array({json::object(), json::object()}), "steps are compared one to one"},
@@ -381,7 +381,7 @@ TEST(CompareWithMeasurement, BadMeasurementsAreClearErrors) {
       {shape({{"position", {1e160, 0.0, 0.01}}}), "steps[0].shape[0].position: farther than 10 km from the origin"},
       {contact({{"constraint", "wall"}, {"magnitude", 1e308}}), "steps[0].contacts[0].magnitude: above 10^6 N"},
       {contact({{"constraint", "wall"}, {"magnitude", 0.2}, {"location", 5.0}}),
-       "steps[0].contacts[0].location: outside the estimate's robot"},
+       "steps[0].contacts[0].location: off the robot"},
       {contact({{"constraint", std::string("wa\0ll", 5)}, {"magnitude", 0.2}}),
        "steps[0].contacts[0].constraint: 'wa\\x00ll' is no wall"},
   };

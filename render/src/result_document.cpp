@@ -66,11 +66,11 @@ class Node {
     for (int i = 0; i < N; ++i) v[i] = it[static_cast<std::size_t>(i)].number();
     return v;
   }
-  /// A position (m): within 10 km of the origin, as every position a run writes is (compare's bound; far
-  /// beyond, the framing of the view overflows and the picture comes out blank).
+  /// A position (m) within kFarthestPosition of the origin, as every position a run writes is (result_io.hpp;
+  /// far beyond, the framing of the view overflows and the picture comes out blank).
   Vec3 position() const {
     const Vec3 p = vector<3>();
-    if (!(p.norm() <= 1e4)) fail("farther than 10 km from the origin");
+    if (!(p.norm() <= kFarthestPosition)) fail("farther than 10 km from the origin");
     return p;
   }
   std::vector<double> numbers() const {
@@ -293,43 +293,24 @@ ResultDocument readResultDocument(const std::string& named) {
   return parseResultDocument(ss.str(), path);
 }
 
-namespace {
-/// What `compare` refuses in a measurement against its result is refused here too: an arc length or a
-/// location off the robot, and a contact of a wall the (converged) step does not have.
-void checkMeasuredStep(const ResultDocument& doc, const MeasuredStep& m, std::size_t i, const std::string& path) {
-  const std::string where = "steps[" + std::to_string(i) + "].";
-  auto onTheRobot = [&](double s) { return s >= 0.0 && s <= doc.length * (1.0 + 1e-9); };
-  const std::string off = "off the robot (robot.length " + std::to_string(doc.length) + " m)";
-  for (std::size_t k = 0; k < m.shape.size(); ++k)
-    if (m.shape[k].s && !onTheRobot(*m.shape[k].s))
-      throw ResultFormatError(path, where + "shape[" + std::to_string(k) + "].s", off);
-  const StepFrames& st = doc.steps[i];
-  for (std::size_t k = 0; k < m.contacts.size(); ++k) {
-    const MeasuredContact& c = m.contacts[k];
-    const std::string at = where + "contacts[" + std::to_string(k) + "].";
-    if (c.location && !onTheRobot(*c.location)) throw ResultFormatError(path, at + "location", off);
-    const bool known = std::any_of(st.contacts.begin(), st.contacts.end(),
-                                   [&](const ContactForce& f) { return f.constraint == c.constraint; });
-    if (st.converged && !known)
-      throw ResultFormatError(path, at + "constraint",
-                              quotedForMessage(c.constraint) + " is no wall or free load of the result's step");
-  }
-}
-}  // namespace
-
 void attachMeasurement(ResultDocument& doc, const std::string& path) {
   std::vector<MeasuredStep> steps;
   try {
     steps = readMeasurement(path);
+    if (steps.size() != doc.steps.size())
+      throw ResultFormatError(path, "steps", "has " + std::to_string(steps.size()) + " steps, the result " +
+                                                 std::to_string(doc.steps.size()) + ": they are matched one to one");
+    // What compare refuses against its result is refused here too.
+    for (std::size_t i = 0; i < steps.size(); ++i) {
+      std::vector<std::string> walls;
+      for (const ContactForce& f : doc.steps[i].contacts) walls.push_back(f.constraint);
+      checkMeasuredStep(steps[i], i, doc.length, doc.steps[i].converged ? &walls : nullptr, path);
+    }
   } catch (const ResultReadError& e) {  // "FILE: FIELD: MESSAGE" already
     const std::string what = e.what(), prefix = path + ": ";
     throw ResultFormatError(path, "", what.rfind(prefix, 0) == 0 ? what.substr(prefix.size()) : what);
   }
-  if (steps.size() != doc.steps.size())
-    throw ResultFormatError(path, "steps", "has " + std::to_string(steps.size()) + " steps, the result " +
-                                               std::to_string(doc.steps.size()) + ": they are matched one to one");
   for (std::size_t i = 0; i < steps.size(); ++i) {
-    checkMeasuredStep(doc, steps[i], i, path);
     doc.steps[i].measured_shape.clear();
     for (const MeasuredPoint& p : steps[i].shape) doc.steps[i].measured_shape.push_back(p.position);
   }

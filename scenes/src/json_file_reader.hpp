@@ -61,15 +61,12 @@ class JsonFileReader {
     if (!(v >= lo && v <= hi)) fail(where + key, what);
     return v;
   }
-  /// A position (m) within kFarthest of the origin. A run writes none farther: its base lies within 1000 m of
-  /// the origin, its robot is at most 1000 m long, a mesh wall's coordinates are within 1000 m (the scene
-  /// loader). Beyond, the metrics' squares may overflow.
+  /// A position (m) within kFarthestPosition of the origin (result_io.hpp).
   Eigen::Vector3d position(const json& v, const std::string& field) const {
     const Eigen::Vector3d p = vector<3>(v, field);
-    if (!(p.norm() <= kFarthest)) fail(field, "farther than 10 km from the origin");
+    if (!(p.norm() <= kFarthestPosition)) fail(field, "farther than 10 km from the origin");
     return p;
   }
-  static constexpr double kFarthest = 1e4;  ///< m
   static constexpr double kLargestForce = 1e6;  ///< N
   double number(const json& parent, const std::string& key, const std::string& where) const {
     const json& v = at(parent, key, where);
@@ -108,9 +105,6 @@ class JsonFileReader {
   [[noreturn]] void fail(const std::string& field, const std::string& what) const {
     throw ResultReadError(path_ + ": " + field + ": " + what);
   }
-  /// `text` in single quotes for a message (quotedForMessage, result_io.hpp).
-  static std::string quoted(const std::string& text) { return quotedForMessage(text); }
-
  private:
   /// The files of both formats are at version 1 (the number 1, as render reads it too); a file without a
   /// version, a measurement written by hand, is read as version 1.

@@ -2,6 +2,7 @@
 // contactrod/scenes/measurement.hpp.
 #include "measurement.hpp"
 
+#include <algorithm>
 #include <set>
 
 namespace contactrod::detail {
@@ -37,7 +38,7 @@ std::vector<MeasuredContact> readContacts(const JsonFileReader& r, const json& s
     const json& id = r.at(list[k], "constraint", at);
     if (!id.is_string() || id.get<std::string>().empty()) r.fail(at + "constraint", "not a non-empty string");
     c.constraint = id.get<std::string>();
-    if (!seen.insert(c.constraint).second) r.fail(at + "constraint", r.quoted(c.constraint) + " is listed twice");
+    if (!seen.insert(c.constraint).second) r.fail(at + "constraint", quotedForMessage(c.constraint) + " is listed twice");
     c.magnitude = r.number(list[k], "magnitude", at);
     if (c.magnitude < 0.0) r.fail(at + "magnitude", "negative (a force magnitude, N)");
     if (c.magnitude > r.kLargestForce) r.fail(at + "magnitude", "above 10^6 N (a force magnitude, N)");
@@ -70,6 +71,25 @@ namespace contactrod {
 
 std::vector<MeasuredStep> readMeasurement(const std::string& path) {
   return detail::readMeasurementSteps(detail::JsonFileReader(path, {kMeasurementFormat}));
+}
+
+void checkMeasuredStep(const MeasuredStep& step, std::size_t index, double length,
+                       const std::vector<std::string>* walls, const std::string& file) {
+  const std::string where = "steps[" + std::to_string(index) + "].";
+  auto fail = [&](const std::string& field, const std::string& what) {
+    throw ResultReadError(file + ": " + where + field + ": " + what);
+  };
+  auto onTheRobot = [&](double s) { return s >= 0.0 && s <= length * (1.0 + 1e-9); };  // L to its rounding
+  const std::string off = "off the robot (robot.length " + std::to_string(length) + " m)";
+  for (std::size_t k = 0; k < step.shape.size(); ++k)
+    if (step.shape[k].s && !onTheRobot(*step.shape[k].s)) fail("shape[" + std::to_string(k) + "].s", off);
+  for (std::size_t k = 0; k < step.contacts.size(); ++k) {
+    const MeasuredContact& c = step.contacts[k];
+    const std::string at = "contacts[" + std::to_string(k) + "].";
+    if (c.location && !onTheRobot(*c.location)) fail(at + "location", off);
+    if (walls && std::find(walls->begin(), walls->end(), c.constraint) == walls->end())
+      fail(at + "constraint", quotedForMessage(c.constraint) + " is no wall or free load of the result's step");
+  }
 }
 
 }  // namespace contactrod

@@ -29,10 +29,10 @@ struct Centreline {
   std::vector<Eigen::Vector3d> p, t;
 };
 
-/// robot.length of a result file: positive, and at most 1000 m, as the scene loader allows (the arc lengths
-/// and locations are checked against it).
+/// robot.length of a result file: positive, and at most kLongestRobot, as the scene loader allows (the arc
+/// lengths and locations are checked against it).
 double robotLength(const Reader& r) {
-  return r.bounded(r.at(r.doc(), "robot", ""), "length", "robot.", std::numeric_limits<double>::min(), 1e3,
+  return r.bounded(r.at(r.doc(), "robot", ""), "length", "robot.", std::numeric_limits<double>::min(), kLongestRobot,
                    "not a length in (0, 1000] m");
 }
 
@@ -132,7 +132,7 @@ std::map<std::string, ContactReading> readContacts(const Reader& r, const json& 
     const std::string at = where + "contacts[" + std::to_string(i) + "].";
     const json& id = r.at(list[i], "constraint", at);
     if (!id.is_string() || id.get<std::string>().empty()) r.fail(at + "constraint", "not a non-empty string");
-    if (out.count(id.get<std::string>())) r.fail(at + "constraint", r.quoted(id.get<std::string>()) + " is listed twice");
+    if (out.count(id.get<std::string>())) r.fail(at + "constraint", quotedForMessage(id.get<std::string>()) + " is listed twice");
     ContactReading c;
     c.magnitude = r.bounded(list[i], "magnitude", at, 0.0, r.kLargestForce, "not a force magnitude in [0, 10^6] N");
     if (list[i].contains("location") && !list[i]["location"].is_null()) {
@@ -248,20 +248,20 @@ StepComparison compareMeasuredStep(const Reader& est, const Reader& meas, const 
     sc.why = "nothing measured";
     return sc;
   }
-  if (!est.flag(e, "converged", where, false)) {
+  const bool converged = est.flag(e, "converged", where, false);
+  std::map<std::string, ContactReading> ec;
+  std::vector<std::string> walls;
+  if (converged) ec = readContacts(est, e, where, L);
+  for (const auto& entry : ec) walls.push_back(entry.first);
+  checkMeasuredStep(m, i, L, converged ? &walls : nullptr, meas.path());
+  if (!converged) {
     sc.why = "estimate did not converge";
     return sc;
   }
   const Centreline ce = readCentreline(est, e, where, L);
   std::optional<CentrelinePolyline> polyline;  // for the points without an arc length, built once per step
   double sum = 0.0;
-  for (std::size_t k = 0; k < m.shape.size(); ++k) {
-    const MeasuredPoint& mp = m.shape[k];
-    const double tol = 1e-9 * ce.s.back();  // the rounding of a measured s at the centreline's ends
-    if (mp.s && (*mp.s < ce.s.front() - tol || *mp.s > ce.s.back() + tol))
-      meas.fail(where + "shape[" + std::to_string(k) + "].s",
-                "outside the estimate's centreline (" + std::to_string(ce.s.front()) + " to " +
-                    std::to_string(ce.s.back()) + " m)");
+  for (const MeasuredPoint& mp : m.shape) {
     if (!mp.s && !polyline) polyline.emplace(ce);
     const double err = mp.s ? (pointAt(ce, *mp.s) - mp.position).norm() : polyline->distance(mp.position);
     sum += err;
@@ -269,17 +269,9 @@ StepComparison compareMeasuredStep(const Reader& est, const Reader& meas, const 
   }
   sc.shape_points = static_cast<int>(m.shape.size());
   if (sc.shape_points) sc.shape_error_mean = sum / sc.shape_points;
-  const auto ec = readContacts(est, e, where, L);
   std::map<std::string, ContactReading> tc;
-  for (std::size_t k = 0; k < m.contacts.size(); ++k) {
-    const MeasuredContact& mc = m.contacts[k];
-    const std::string at = where + "contacts[" + std::to_string(k) + "].";
-    if (!ec.count(mc.constraint))
-      meas.fail(at + "constraint", meas.quoted(mc.constraint) + " is no wall or free load of the estimate's step");
-    if (mc.location && !onTheRobot(*mc.location, L))
-      meas.fail(at + "location", "outside the estimate's robot (robot.length " + std::to_string(L) + " m)");
+  for (const MeasuredContact& mc : m.contacts)
     tc[mc.constraint] = ContactReading{mc.magnitude, mc.location, std::nullopt, std::nullopt};
-  }
   sc.contacts = compareContacts(ec, tc, true);
   sc.comparable = true;
   return sc;

@@ -368,7 +368,6 @@ void writeFilesAtomically(const std::vector<std::pair<std::string, std::string>>
   try {
     for (const auto& [path, text] : files) {
       const std::filesystem::path target(path);
-      refuseSpecialTarget(target);
       createFolderOf(target, path);
       moves.emplace_back(writeTemporary(target, text), target);
     }

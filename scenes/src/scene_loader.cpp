@@ -14,6 +14,7 @@
 #include <utility>
 
 #include "contactrod/meshes/mesh_wall.hpp"
+#include "contactrod/scenes/result_io.hpp"
 #include "contactrod/scenes/scene.hpp"
 
 namespace contactrod {
@@ -420,9 +421,8 @@ RobotDescription parseRobot(const Field& f) {
   for (const Field& s : sections.items()) robot.sections.push_back(parseSection(s));
   if (robot.sections.empty()) sections.fail("the robot needs at least one section");
   const double length = totalLength(robot);
-  // The result files' readers (compare, render) take what a run can write: a robot of at most 1000 m whose
-  // base lies within 1000 m of the origin (docs/scene-format.md).
-  if (!(length <= 1e3)) sections.fail("the robot is " + formatNumber(length) + " m long: at most 1000 m");
+  // The result files' readers (compare, render) take what a run can write (result_io.hpp, kLongestRobot).
+  if (!(length <= kLongestRobot)) sections.fail("the robot is " + formatNumber(length) + " m long: at most 1000 m");
   if (auto cables = f.optional("cables")) {
     for (const Field& c : cables->items()) robot.cables.push_back(parseCable(c, length));
   }
@@ -435,7 +435,7 @@ void parseBase(const Field& f, Scene& scene) {
   f.checkKeys({"position", "quaternion_wxyz"}, "base");
   if (auto p = f.optional("position")) {
     scene.base_position = p->vector<3>();
-    if (!(scene.base_position.norm() <= 1e3)) p->fail("the base lies farther than 1000 m from the origin");
+    if (!(scene.base_position.norm() <= kFarthestBase)) p->fail("the base lies farther than 1000 m from the origin");
   }
   if (auto q = f.optional("quaternion_wxyz")) {
     const Quat value = q->vector<4>();

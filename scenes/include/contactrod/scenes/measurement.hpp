@@ -32,4 +32,11 @@ inline constexpr const char* kMeasurementFormat = "contactrod-measurement";
 /// The steps of a measurement file; throws ResultReadError (result_compare.hpp) naming the file and the field.
 std::vector<MeasuredStep> readMeasurement(const std::string& path);
 
+/// Whether measured step `index` of `file` fits the result step it is matched with (compare and render
+/// both ask): throws ResultReadError naming the file and the field for an arc length or a contact location
+/// off a robot of `length` (m), and, given `walls` (the ids of the step's walls and free loads: a converged
+/// step's), for a contact of a wall the step does not have.
+void checkMeasuredStep(const MeasuredStep& step, std::size_t index, double length,
+                       const std::vector<std::string>* walls, const std::string& file);
+
 }  // namespace contactrod

@@ -70,6 +70,12 @@ std::vector<std::pair<std::string, std::string>> resultFiles(const std::string& 
 /// OUTDIR that simulate and estimate write, or synth's OUTDIR/truth). Empty for a folder without one.
 std::string resultFileAt(const std::string& path);
 
+/// What a run can write, and so what the readers of result files (compare, render) accept, m: the scene
+/// loader keeps the robot at most kLongestRobot long and its base within kFarthestBase of the origin (a mesh
+/// wall's coordinates within 1000 m too), so every position of a result lies within kFarthestPosition.
+/// Beyond such bounds the metrics' squares overflow and the view's framing comes out blank.
+inline constexpr double kLongestRobot = 1e3, kFarthestBase = 1e3, kFarthestPosition = 1e4;
+
 /// `text` (an id read from a file) in single quotes for a message: its control characters escaped as \xNN
 /// (a NUL cut a message there, an escape sequence coloured the terminal) and cut at 80 characters.
 std::string quotedForMessage(const std::string& text);
