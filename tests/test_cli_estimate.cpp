@@ -247,6 +247,29 @@ TEST_F(CliEstimate, BadTruthAndBadEstimationBlocksAreRejected) {
   EXPECT_EQ(g.code, 0) << g.err;
 }
 
+// Results are the same for the same input (the brief), whatever the heap: Ceres' covariance orders the
+// parameter blocks by their addresses, and the joint problem's blocks, allocated one by one, entered its SVD
+// in the order the allocator gave them. This file's joint sigmas read other 15th digits with glibc's
+// allocator tuned otherwise (3 of 8 exp 1 seeds did). They now lie in one buffer in the steps' order.
+TEST_F(CliEstimate, TheJointSigmasDoNotDependOnTheHeap) {
+  const std::string scene = CONTACTROD_SOURCE_DIR "/tests/data/exp1_seed6.estimate.yaml";
+  const std::vector<std::vector<std::string>> heaps = {
+      {}, {"MALLOC_ARENA_MAX=1", "MALLOC_MMAP_THRESHOLD_=65536"}, {"MALLOC_TOP_PAD_=1000000", "MALLOC_PERTURB_=7"}};
+  std::vector<std::string> results;
+  for (std::size_t k = 0; k < heaps.size(); ++k) {
+    std::vector<std::string> args = heaps[k];
+    const std::string out = (dir / ("est" + std::to_string(k))).string();
+    args.insert(args.end(), {CONTACTROD_CLI, "estimate", scene, "--joint", "--no-timing", "-q", "-o", out});
+    const CliRun r = runProgram("/usr/bin/env", args, dir);
+    ASSERT_EQ(r.code, 0) << r.err;
+    results.push_back(readFile(out + "/result.json"));
+    ASSERT_FALSE(results.back().empty());
+  }
+  // Whole files compared (the sigmas differed in their 15th digit); a difference is named, not printed.
+  EXPECT_TRUE(results[1] == results[0]) << "allocator tuned (arena, mmap threshold): another result.json";
+  EXPECT_TRUE(results[2] == results[0]) << "allocator tuned (top pad, perturb): another result.json";
+}
+
 // compare takes an experiment's measurement as the truth (docs/metrics.md, "Comparing with an
 // experiment"): points of a run's own centreline, with their arc length, read no shape error; a point moved
 // by 1 mm reads 1 mm; a contact the run does not know is a bad input that names the file and the field.

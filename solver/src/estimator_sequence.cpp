@@ -88,26 +88,58 @@ std::vector<StepEstimate> Estimator::sequence(const std::vector<StepMeasurement>
 
 namespace {
 
+/// The parameter blocks of one joint problem in one buffer: the constants first, then each step's own
+/// quantities in step order. Ceres' covariance orders a problem's blocks by their addresses
+/// (CovarianceImpl::ComputeCovarianceSparsity, ceres/internal/covariance_impl.cc), and that order is the
+/// column order of the Jacobian its dense SVD factors. Blocks allocated one by one lie where the heap puts
+/// them, so the last digits of the sigmas depended on the process: the same file read another tension
+/// sigma in its 15th digit with the allocator tuned otherwise (sessions 23 and 26). In one buffer their
+/// order is the steps' order, whatever the heap.
+class JointBlocks {
+ public:
+  JointBlocks(const std::vector<double>& shared, const std::vector<std::vector<double>>& local)
+      : shared_size_(shared.size()) {
+    values_ = shared;
+    for (const std::vector<double>& own : local) {
+      offset_.push_back(values_.size());
+      values_.insert(values_.end(), own.begin(), own.end());
+    }
+  }
+  double* shared() { return values_.data(); }
+  const double* shared() const { return values_.data(); }
+  std::vector<double> sharedValues() const {
+    return {values_.begin(), values_.begin() + static_cast<std::ptrdiff_t>(shared_size_)};
+  }
+  /// Step i's own block (an empty step's pointer is never given to the problem).
+  double* local(int i) { return values_.data() + offset_[static_cast<std::size_t>(i)]; }
+  int steps() const { return static_cast<int>(offset_.size()); }
+
+ private:
+  std::vector<double> values_;  ///< never resized after construction: the problem points into it
+  std::vector<std::size_t> offset_;
+  std::size_t shared_size_;
+};
+
 /// The Gauss-Newton covariance of the sequence constants (the first block, `shared`) at the present point of
 /// a joint problem: the constants' block of (J^T J)^+ over the constants and every used step's own block,
 /// by SVD (a step whose own quantities the tips cannot determine leaves a null direction, which the
 /// pseudo-inverse drops). Empty when the problem cannot be evaluated.
-Eigen::MatrixXd sharedCovariance(ceres::Problem& problem, std::vector<double>& shared,
-                                 std::vector<std::vector<double>>& local, const std::vector<bool>& used,
-                                 const std::vector<Layout>& layouts) {
+Eigen::MatrixXd sharedCovariance(ceres::Problem& problem, JointBlocks& blocks, int shared_size,
+                                 const std::vector<bool>& used, const std::vector<Layout>& layouts) {
   ceres::Problem::EvaluateOptions eo;
-  eo.parameter_blocks.push_back(shared.data());
-  for (std::size_t i = 0; i < local.size(); ++i)
-    if (used[i] && layouts[i].locals > 0) eo.parameter_blocks.push_back(local[i].data());
+  eo.parameter_blocks.push_back(blocks.shared());
+  for (int i = 0; i < blocks.steps(); ++i)
+    if (used[static_cast<std::size_t>(i)] && layouts[static_cast<std::size_t>(i)].locals > 0)
+      eo.parameter_blocks.push_back(blocks.local(i));
   double cost = 0.0;
   const Eigen::MatrixXd J = denseJacobian(problem, &cost, eo);
-  if (!J.allFinite() || J.cols() < static_cast<Eigen::Index>(shared.size())) return {};
+  if (!J.allFinite() || J.cols() < shared_size) return {};
   const Eigen::JacobiSVD<Eigen::MatrixXd> svd(J, Eigen::ComputeThinV);
   const Eigen::VectorXd& sv = svd.singularValues();
   Eigen::VectorXd inv2 = Eigen::VectorXd::Zero(sv.size());
   for (Eigen::Index k = 0; k < sv.size(); ++k)
     if (sv[k] > 1e-10 * sv[0]) inv2[k] = 1.0 / (sv[k] * sv[k]);
-  const Eigen::Index S = static_cast<Eigen::Index>(shared.size());
+  const Eigen::Index S = shared_size;
   const Eigen::MatrixXd Vs = svd.matrixV().topRows(S);
   return Vs * inv2.asDiagonal() * Vs.transpose();
 }
@@ -145,9 +177,9 @@ class Estimator::JointEstimate {
   /// The joint problem from one start of the constants. Each run owns its parameter blocks, which its
   /// problem points into.
   struct Run {
+    Run(const std::vector<double>& shared, const std::vector<std::vector<double>>& local) : blocks(shared, local) {}
     ceres::Problem problem;
-    std::vector<double> shared;
-    std::vector<std::vector<double>> local;
+    JointBlocks blocks;
     ceres::Solver::Summary summary;
     std::vector<int> tip_row;  ///< per step, the first row of its tip residuals in the problem's order
   };
@@ -227,9 +259,7 @@ class Estimator::JointEstimate {
   /// The joint problem solved from the start `shared_start` of the constants (the steps' own quantities
   /// from the sequential estimates).
   std::unique_ptr<Run> solveFrom(const std::vector<double>& shared_start) const {
-    auto out = std::make_unique<Run>();
-    out->shared = shared_start;
-    out->local = local_;
+    auto out = std::make_unique<Run>(shared_start, local_);
     out->tip_row.assign(n_, -1);
     int row = 0;  // the rows in the order of the blocks added, which is the order of the Jacobian's rows
     for (int i = 0; i < n_; ++i)
@@ -246,21 +276,21 @@ class Estimator::JointEstimate {
                                                     ms_[i].tip_sigma, warms_[i]);
     if (ms_[i].tip_direction) tip->measureDirection(*ms_[i].tip_direction, ms_[i].tip_direction_sigma);
     std::vector<double*> blocks;
-    if (S_ > 0) blocks.push_back(into.shared.data());
-    if (layouts_[i].locals > 0) blocks.push_back(into.local[i].data());
+    if (S_ > 0) blocks.push_back(into.blocks.shared());
+    if (layouts_[i].locals > 0) blocks.push_back(into.blocks.local(i));
     into.tip_row[i] = row;
     row += tip->num_residuals();
     problem.AddResidualBlock(new SequenceTipCost(std::move(tip), layouts_[i], S_), nullptr, blocks);
     if (ceres::CostFunction* prior = blockPrior(*params_[i], layouts_[i].local_of, layouts_[i].locals)) {
       row += prior->num_residuals();
-      problem.AddResidualBlock(prior, nullptr, into.local[i].data());
+      problem.AddResidualBlock(prior, nullptr, into.blocks.local(i));
     }
     for (int k = 0; k < params_[i]->size(); ++k) {
       const auto& e = params_[i]->entries()[k];
       const int j = layouts_[i].local_of[k];
       if (j < 0) continue;
-      if (e.lower > -1e299) problem.SetParameterLowerBound(into.local[i].data(), j, e.lower);
-      if (e.upper < 1e299) problem.SetParameterUpperBound(into.local[i].data(), j, e.upper);
+      if (e.lower > -1e299) problem.SetParameterLowerBound(into.blocks.local(i), j, e.lower);
+      if (e.upper < 1e299) problem.SetParameterUpperBound(into.blocks.local(i), j, e.upper);
     }
   }
 
@@ -269,13 +299,13 @@ class Estimator::JointEstimate {
     ceres::Problem& problem = into.problem;
     const UncertainParameters& p = *params_[first_];
     if (ceres::CostFunction* prior = blockPrior(p, layouts_[first_].shared_of, S_))
-      problem.AddResidualBlock(prior, nullptr, into.shared.data());
+      problem.AddResidualBlock(prior, nullptr, into.blocks.shared());
     for (int k = 0; k < p.size(); ++k) {
       const int j = layouts_[first_].shared_of[k];
       if (j < 0) continue;
       const auto& e = p.entries()[k];
-      problem.SetParameterLowerBound(into.shared.data(), j, e.lower);
-      problem.SetParameterUpperBound(into.shared.data(), j, e.upper);
+      problem.SetParameterLowerBound(into.blocks.shared(), j, e.lower);
+      problem.SetParameterUpperBound(into.blocks.shared(), j, e.upper);
     }
   }
 
@@ -283,7 +313,7 @@ class Estimator::JointEstimate {
     std::vector<std::string> names;
     for (Kind k : shared_kinds_) names.push_back(k == Kind::Friction ? "friction" : "stiffness_scale");
     est_.joint_starts_.push_back(
-        {from, names, start, solved.shared, solved.summary.final_cost, solved.summary.IsSolutionUsable(), false});
+        {from, names, start, solved.blocks.sharedValues(), solved.summary.final_cost, solved.summary.IsSolutionUsable(), false});
   }
 
   /// The joint problem has several local minima (the contacts of its steps switch between them, and the
@@ -320,13 +350,13 @@ class Estimator::JointEstimate {
   /// Off by default: the minima it finds are 0.07-0.24 lower in chi^2/2, which the data cannot tell apart,
   /// and a start there can take 20 times as long as the others (session 20).
   void searchOpenDirection(std::unique_ptr<Run>& best, std::size_t& kept) {
-    const Eigen::MatrixXd css = sharedCovariance(best->problem, best->shared, best->local, used_, layouts_);
+    const Eigen::MatrixXd css = sharedCovariance(best->problem, best->blocks, S_, used_, layouts_);
     if (!css.allFinite() || css.rows() != S_) return;
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(css);
     const double major = eig.eigenvalues()[S_ - 1];
     if (!(major > 0.0)) return;
     const Eigen::VectorXd axis = std::sqrt(major) * eig.eigenvectors().col(S_ - 1);
-    const std::vector<double> centre = best->shared;  // both sides of the same point
+    const std::vector<double> centre = best->blocks.sharedValues();  // both sides of the same point
     for (double sign : {-1.0, 1.0}) {
       std::vector<double> start(S_);
       for (int k = 0; k < S_; ++k) {
@@ -354,10 +384,10 @@ class Estimator::JointEstimate {
     std::vector<double> theta;
     for (int i = 0; i < n_; ++i) {
       if (!used_[i]) continue;
-      layouts_[i].assemble(kept.shared.data(), kept.local[i].data(), theta);
+      layouts_[i].assemble(kept.blocks.shared(), kept.blocks.local(i), theta);
       for (int k : undeterminedCoordinates(*params_[i], theta)) cov.fixed[i].push_back(layouts_[i].local_of[k]);
       if (!cov.fixed[i].empty() && layouts_[i].locals > 0)
-        problem.SetManifold(kept.local[i].data(), new ceres::SubsetManifold(layouts_[i].locals, cov.fixed[i]));
+        problem.SetManifold(kept.blocks.local(i), new ceres::SubsetManifold(layouts_[i].locals, cov.fixed[i]));
     }
     observeSteps(kept, cov);
     ceres::Covariance::Options copt;
@@ -365,12 +395,12 @@ class Estimator::JointEstimate {
     copt.num_threads = 1;
     cov.blocks = std::make_unique<ceres::Covariance>(copt);
     std::vector<std::pair<const double*, const double*>> pairs;
-    const double* constants = kept.shared.data();
+    const double* constants = kept.blocks.shared();
     if (S_ > 0) pairs.push_back({constants, constants});
     for (int i = 0; i < n_; ++i)
       if (used_[i] && !cov.ill[i] && layouts_[i].locals > 0) {
-        pairs.push_back({kept.local[i].data(), kept.local[i].data()});
-        if (S_ > 0) pairs.push_back({constants, kept.local[i].data()});
+        pairs.push_back({kept.blocks.local(i), kept.blocks.local(i)});
+        if (S_ > 0) pairs.push_back({constants, kept.blocks.local(i)});
       }
     cov.have = cov.blocks->Compute(pairs, &problem);
     cov.constants = RowMajor::Zero(S_, S_);
@@ -385,10 +415,10 @@ class Estimator::JointEstimate {
     ceres::Problem::EvaluateOptions eo;
     std::vector<int> offset(n_, -1), width(n_, 0);
     int columns = 0;
-    if (S_ > 0) eo.parameter_blocks.push_back(kept.shared.data()), columns = S_;
+    if (S_ > 0) eo.parameter_blocks.push_back(kept.blocks.shared()), columns = S_;
     for (int i = 0; i < n_; ++i)
       if (used_[i] && layouts_[i].locals > 0) {
-        eo.parameter_blocks.push_back(kept.local[i].data());
+        eo.parameter_blocks.push_back(kept.blocks.local(i));
         offset[i] = columns;
         width[i] = layouts_[i].locals - static_cast<int>(cov.fixed[i].size());
         columns += width[i];
@@ -404,7 +434,7 @@ class Estimator::JointEstimate {
       for (int c = 0; c < width[i]; ++c) cols.push_back(offset[i] + c);
       cov.seen[i] = observe(J, cols, kept.tip_row[i], ms_[i].tip_direction ? 6 : 3);  // the step's own tip rows
       cov.ill[i] = cov.seen[i].rank < cov.seen[i].parameters;
-      if (cov.ill[i] && layouts_[i].locals > 0) problem.SetParameterBlockConstant(kept.local[i].data());
+      if (cov.ill[i] && layouts_[i].locals > 0) problem.SetParameterBlockConstant(kept.blocks.local(i));
     }
   }
 
@@ -414,7 +444,7 @@ class Estimator::JointEstimate {
     const UncertainParameters& p = *params_[i];
     const Layout& lay = layouts_[i];
     std::vector<double> theta;
-    lay.assemble(kept.shared.data(), kept.local[i].data(), theta);
+    lay.assemble(kept.blocks.shared(), kept.blocks.local(i), theta);
     StepEstimate out;
     out.measured_tip = ms_[i].tip;
     out.tip_sigma = ms_[i].tip_sigma;
@@ -436,8 +466,8 @@ class Estimator::JointEstimate {
     const int L = lay.locals, P = p.size();
     RowMajor cll = RowMajor::Zero(L, L), csl = RowMajor::Zero(S_, L);
     if (c.have && !c.ill[i] && L > 0) {
-      c.blocks->GetCovarianceBlock(kept.local[i].data(), kept.local[i].data(), cll.data());
-      if (S_ > 0) c.blocks->GetCovarianceBlock(kept.shared.data(), kept.local[i].data(), csl.data());
+      c.blocks->GetCovarianceBlock(kept.blocks.local(i), kept.blocks.local(i), cll.data());
+      if (S_ > 0) c.blocks->GetCovarianceBlock(kept.blocks.shared(), kept.blocks.local(i), csl.data());
     }
     Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(P, P);
     for (int a = 0; a < P; ++a)
