@@ -255,13 +255,17 @@ class ForwardSolver::ContactNewton {
     // a solid the walls push its nodes out of the nearest face, which need not agree: the solve from it
     // stalls (case 1's truth in the accuracy benchmark: 20 iterations with 43 Jacobian columns). The caller
     // then approaches the walls from their free side by load continuation.
-    if (refuse_inside_ && std::all_of(z_.data() + 6, z_.data() + m_, [](double x) { return x == 0.0; }))
-      for (int i = 0; i < n_; ++i)
-        if (gaps_[i] < -contacts_.nodes()[i].rod_radius) {
-          a_.status = SolveStatus::NotConverged;
-          a_.message = "the start lies inside a wall";
-          return false;
-        }
+    if (std::all_of(z_.data() + 6, z_.data() + m_, [](double x) { return x == 0.0; })) {
+      for (int i = 0; i < n_; ++i) {
+        const double depth = -(gaps_[i] + contacts_.nodes()[i].rod_radius);
+        if (depth > a_.start_depth) a_.start_depth = depth, a_.start_node = i;
+      }
+      if (refuse_inside_ && a_.start_depth > 0.0) {
+        a_.status = SolveStatus::NotConverged;
+        a_.message = "the start lies inside a wall";
+        return false;
+      }
+    }
     R_ = residual(z_, F_);
     if (differentiated_start) adoptPending(R_.lpNorm<Eigen::Infinity>());
     return true;

@@ -134,6 +134,10 @@ class ForwardSolver {
     int iterations = 0;
     double residual = 0.0, piece_residual = 0.0;
     std::optional<Vec3> first_order_tip;  ///< a first-order end (SensitivityRequest): the tip it predicts
+    /// A contact solve started without contact forces: how deep its start's centreline lies past a wall
+    /// (m, > 0 only inside one: a gap below minus the rod's radius) and the candidate node deepest there.
+    double start_depth = 0.0;
+    int start_node = -1;
   };
   Attempt newton(const LoadCase& loads, const ShootingGrid& grid, WarmStart& state, PassRecord* record) const;
   template <int NC>
@@ -246,6 +250,7 @@ class ForwardSolver {
   Attempt contactEquilibrium(const LoadCase& loads, const ContactSet& contacts, bool warm_contacts, WarmStart& state,
                              PassRecord& record, std::vector<double>& gaps, Solution& sol,
                              const SensitivityRequest* request, Sensitivity* sensitivity) const;
+  static std::string insideStart(const ContactSet& contacts, const Attempt& failed);
   void baseReaction(const LoadCase& loads, const WarmStart& state, Solution& sol) const;
   WarmStart straightStart(const LoadCase& loads) const;
   Attempt freeSpace(const LoadCase& loads, const ShootingGrid& grid, WarmStart& state, PassRecord& record,
