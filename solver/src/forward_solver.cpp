@@ -291,6 +291,7 @@ ForwardSolver::Attempt ForwardSolver::continueLoads(const LoadCase& lc, WarmStar
     if (att.status == SolveStatus::Converged) att.status = SolveStatus::NotConverged;
     if (att.message.empty()) att.message = "load continuation stalled";
   }
+  if (done > 0.0) att.start_depth = 0.0;  // where a start lay inside a wall matters only if none was left
   return att;
 }
 
