@@ -122,7 +122,7 @@ int runEstimate(const EstimateArgs& args) {
   }
   const std::string summary = std::to_string(estimates.size() - failed) + " of " + std::to_string(estimates.size()) +
                               " steps estimated (" + std::to_string(doubtful) + " ill-posed or inconsistent, " +
-                              std::to_string(failed) + " failed)";
+                              std::to_string(failed) + " not converged or failed)";
   const RunInfo info{"estimate", args.scene, !args.no_timing, estimation.joint ? estimator.jointStarts()
                                                                                   : std::vector<Estimator::JointStart>{}};
   const int written = writeRun(args.out, info, setup, results, summary, args.quiet,

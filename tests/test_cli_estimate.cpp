@@ -51,6 +51,10 @@ TEST_F(CliEstimate, SynthThenEstimateRecoversTheTruthAndReportsSigmas) {
     for (const json& q : est["quantities"]) EXPECT_TRUE(q["sigma"].is_number()) << q["name"];
     EXPECT_EQ(est["observability"]["rank"], est["observability"]["parameters"]);
   }
+  // The summary counts the estimates' statuses besides the steps' solves.
+  const json& estimates = doc["summary"]["estimates"];
+  EXPECT_EQ(estimates["converged"], doc["steps"].size());
+  for (const char* other : {"ill_posed", "inconsistent", "not_converged", "failed"}) EXPECT_EQ(estimates[other], 0) << other;
   // -o into a folder that does not exist yet: created, as the commands' output folders are.
   const CliRun c = run({"compare", (dir / "est/result.json").string(), (dir / "syn/truth/result.json").string(), "-o",
                         (dir / "metrics/new/compare.json").string()});
@@ -245,6 +249,24 @@ TEST_F(CliEstimate, BadTruthAndBadEstimationBlocksAreRejected) {
   const CliRun g = run({"synth", own_bad.string(), "--true", "friction=0.1", "--estimation", good.string(), "-o",
                         (dir / "y").string(), "-q"});
   EXPECT_EQ(g.code, 0) << g.err;
+}
+
+// The documented workflow on the paper's case 1 with the benchmark's truth (mu 0.05 against 0.15, 10 % soft,
+// tips at sigma 0.1 mm) and the default estimation block: every step converges. Where the corner's contact
+// moves between candidate nodes the tip is a kinked function of the estimated quantities, and a minimum on
+// such a kink is reached by steps that shrink to the parameter tolerance: 80 iterations in seed 1's second
+// step, which the earlier default of 50 ended as not_converged (exit 3) with its tip at 0.8 sigma.
+TEST_F(CliEstimate, TheDefaultBlockConvergesOnCaseOnesSyntheticTruth) {
+  const std::string case1 = CONTACTROD_SOURCE_DIR "/scenes/case1_point_plane.yaml";
+  const CliRun s = run({"synth", case1, "--true", "friction=0.05", "--true", "stiffness_scale=0.9", "--tip-noise", "1e-4",
+                        "--seed", "1", "-o", (dir / "syn").string(), "-q"});
+  ASSERT_EQ(s.code, 0) << s.err;
+  const CliRun e = run({"estimate", (dir / "syn/estimate.yaml").string(), "-o", (dir / "est").string(), "-q", "--no-timing"});
+  EXPECT_EQ(e.code, 0) << e.err;
+  const json doc = json::parse(readFile(dir / "est/result.json"));
+  EXPECT_EQ(doc["summary"]["estimates"]["converged"], 7);
+  for (const json& step : doc["steps"])
+    EXPECT_EQ(step["estimate"]["status"], "converged") << step["label"] << ": " << step["estimate"]["message"];
 }
 
 // Results are the same for the same input (the brief), whatever the heap: Ceres' covariance orders the

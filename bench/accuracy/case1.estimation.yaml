@@ -5,4 +5,4 @@ tip_sigma: 1.0e-4
 tension_sigma: 0.05
 friction: {prior: 0.15, sigma: 0.1, min: 0.0, max: 0.6}
 stiffness_scale: {prior: 1.0, sigma: 0.1, min: 0.5, max: 2.0}
-max_iterations: 200   # as case 2: with a 10 %-stiff truth three joint problems stopped at the default 50
+max_iterations: 200   # the default now; with the earlier default of 50 three joint problems of a 10 %-stiff truth stopped

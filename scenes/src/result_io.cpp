@@ -426,11 +426,23 @@ std::string resultJson(const RunInfo& info, const Scene& scene, const Robot& rob
   const std::vector<FreeLoad> free_loads = scene.estimation ? scene.estimation->setup.free_loads : std::vector<FreeLoad>{};
   std::size_t converged = 0;
   json arr = json::array();
+  // An estimate's steps also count by the estimate's status (a step's own `converged` is its model's
+  // forward solve at the estimate), as the command's summary line does.
+  json estimates = json::object();
+  for (EstimateStatus status : {EstimateStatus::Converged, EstimateStatus::IllPosed, EstimateStatus::Inconsistent,
+                                EstimateStatus::NotConverged, EstimateStatus::Failed})
+    estimates[toString(status)] = 0;
+  bool estimated = false;
   for (std::size_t i = 0; i < steps.size(); ++i) {
     arr.push_back(stepJson(i, steps[i], robot, info.include_timing, free_loads));
     converged += steps[i].solution.converged() ? 1 : 0;
+    if (steps[i].estimate) {
+      estimated = true;
+      estimates[toString(steps[i].estimate->status)] = estimates[toString(steps[i].estimate->status)].get<int>() + 1;
+    }
   }
   doc["summary"] = {{"steps", steps.size()}, {"converged", converged}, {"failed", steps.size() - converged}};
+  if (estimated) doc["summary"]["estimates"] = estimates;
   if (!info.joint_starts.empty()) doc["joint"] = jointJson(info.joint_starts);
   doc["steps"] = arr;
   // Compact: a sequence holds thousands of nodes. A scene's text (a label, a file name) that is not UTF-8

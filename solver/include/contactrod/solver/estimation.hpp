@@ -45,7 +45,12 @@ struct EstimationSetup {
   /// the tips leave open (Estimator::sequence). It finds lower minima that the data cannot tell apart,
   /// at up to several times the joint solve's time; off by default.
   bool joint_search = false;
-  int max_iterations = 50;               ///< trust-region iterations per step
+  /// Trust-region iterations per problem (a step, or the joint problem). Where a contact moves from one
+  /// candidate node to the next the tip is a kinked function of theta, and near a minimum on such a kink
+  /// the steps shrink until the parameter tolerance ends them: 55-80 iterations in the sequential steps of
+  /// case 1 and case 2 (session 26; with 50, 8 of 10 synthetic runs had a step end not_converged with its
+  /// tip at 0.8 sigma, and the steps after it, without its posterior, took up to 6 times as long).
+  int max_iterations = 200;
   /// A tip residual beyond this many sigma: the model cannot reach the tip. A tension, friction or stiffness
   /// scale this many prior sigma from its prior: the tip is reached only against the measured tension or
   /// the priors (a conflict of the measurements; free loads' magnitude priors are regularisers, not counted).
