@@ -54,7 +54,8 @@ TEST_F(CliEstimate, SynthThenEstimateRecoversTheTruthAndReportsSigmas) {
   // The summary counts the estimates' statuses besides the steps' solves.
   const json& estimates = doc["summary"]["estimates"];
   EXPECT_EQ(estimates["converged"], doc["steps"].size());
-  for (const char* other : {"ill_posed", "inconsistent", "not_converged", "failed"}) EXPECT_EQ(estimates[other], 0) << other;
+  for (const char* other : {"ill_posed", "inconsistent", "not_converged", "failed"})
+    EXPECT_EQ(estimates[other], 0) << other;
   // -o into a folder that does not exist yet: created, as the commands' output folders are.
   const CliRun c = run({"compare", (dir / "est/result.json").string(), (dir / "syn/truth/result.json").string(), "-o",
                         (dir / "metrics/new/compare.json").string()});
@@ -258,10 +259,11 @@ TEST_F(CliEstimate, BadTruthAndBadEstimationBlocksAreRejected) {
 // step, which the earlier default of 50 ended as not_converged (exit 3) with its tip at 0.8 sigma.
 TEST_F(CliEstimate, TheDefaultBlockConvergesOnCaseOnesSyntheticTruth) {
   const std::string case1 = CONTACTROD_SOURCE_DIR "/scenes/case1_point_plane.yaml";
-  const CliRun s = run({"synth", case1, "--true", "friction=0.05", "--true", "stiffness_scale=0.9", "--tip-noise", "1e-4",
-                        "--seed", "1", "-o", (dir / "syn").string(), "-q"});
+  const CliRun s = run({"synth", case1, "--true", "friction=0.05", "--true", "stiffness_scale=0.9", "--tip-noise",
+                        "1e-4", "--seed", "1", "-o", (dir / "syn").string(), "-q"});
   ASSERT_EQ(s.code, 0) << s.err;
-  const CliRun e = run({"estimate", (dir / "syn/estimate.yaml").string(), "-o", (dir / "est").string(), "-q", "--no-timing"});
+  const CliRun e =
+      run({"estimate", (dir / "syn/estimate.yaml").string(), "-o", (dir / "est").string(), "-q", "--no-timing"});
   EXPECT_EQ(e.code, 0) << e.err;
   const json doc = json::parse(readFile(dir / "est/result.json"));
   EXPECT_EQ(doc["summary"]["estimates"]["converged"], 7);

@@ -106,7 +106,6 @@ class JointBlocks {
     }
   }
   double* shared() { return values_.data(); }
-  const double* shared() const { return values_.data(); }
   std::vector<double> sharedValues() const {
     return {values_.begin(), values_.begin() + static_cast<std::ptrdiff_t>(shared_size_)};
   }
@@ -313,7 +312,8 @@ class Estimator::JointEstimate {
     std::vector<std::string> names;
     for (Kind k : shared_kinds_) names.push_back(k == Kind::Friction ? "friction" : "stiffness_scale");
     est_.joint_starts_.push_back(
-        {from, names, start, solved.blocks.sharedValues(), solved.summary.final_cost, solved.summary.IsSolutionUsable(), false});
+        {from, names, start, solved.blocks.sharedValues(), solved.summary.final_cost,
+         solved.summary.IsSolutionUsable(), false});
   }
 
   /// The joint problem has several local minima (the contacts of its steps switch between them, and the
