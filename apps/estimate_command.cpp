@@ -98,7 +98,24 @@ int runEstimate(const EstimateArgs& args) {
   std::vector<StepEstimate> estimates;
   if (estimation.joint) {
     if (progress) std::fprintf(stderr, "contactrod: %zu steps, sequential pass then the joint estimate\n", measurements.size());
-    estimates = estimator.sequence(measurements);
+    // On a terminal: each sequential step as it is done, then the joint problem's iterations from each start
+    // on one line that they overwrite (a joint estimate can take a minute).
+    bool line_open = false;
+    std::string start;
+    auto report = [&](const Estimator::Progress& p) {
+      if (p.step >= 0) {
+        std::fprintf(stderr, "contactrod: sequential pass [%d/%zu] %s: %s\n", p.step + 1, measurements.size(),
+                     scene.steps[static_cast<std::size_t>(p.step)].label.c_str(), toString(p.estimate->status));
+        return;
+      }
+      if (line_open && p.joint_start != start) std::fputc('\n', stderr);
+      start = p.joint_start;
+      std::fprintf(stderr, "\rcontactrod: joint estimate from the %s: iteration %d, chi^2/2 %.6g   ",
+                   p.joint_start.c_str(), p.iteration, p.cost);
+      line_open = true;
+    };
+    estimates = progress ? estimator.sequence(measurements, report) : estimator.sequence(measurements);
+    if (line_open) std::fputc('\n', stderr);
     if (!args.quiet) reportJointStarts(estimator.jointStarts());
   } else {
     for (std::size_t i = 0; i < measurements.size(); ++i) {

@@ -856,6 +856,44 @@ TEST(EstimationSequence, JointEstimateRecoversTheSequenceConstants) {
   Estimator two(robot, {}, {}, {}, setup);
   two.sequence(ms);
   EXPECT_EQ(two.jointStarts().size(), 2u);
+
+  // Progress, as the command line shows it: each sequential step once, in order, then each start's
+  // iterations from 0 with a cost that does not rise (Levenberg-Marquardt keeps only descents); the
+  // estimates are those without it, to the bit.
+  Estimator heard(robot, {}, {}, {}, setup);
+  std::vector<int> steps;
+  std::vector<std::pair<std::string, Estimator::Progress>> iterations;
+  const std::vector<StepEstimate> with = heard.sequence(ms, [&](const Estimator::Progress& p) {
+    if (p.step >= 0) {
+      steps.push_back(p.step);
+      EXPECT_NE(p.estimate, nullptr);
+    } else {
+      iterations.push_back({p.joint_start, p});
+    }
+  });
+  EXPECT_EQ(steps, (std::vector<int>{0, 1, 2}));
+  ASSERT_FALSE(iterations.empty());
+  EXPECT_EQ(iterations.front().first, "sequential estimates");
+  EXPECT_EQ(iterations.back().first, "priors' means");
+  for (std::size_t k = 0; k < iterations.size(); ++k) {
+    const bool first = k == 0 || iterations[k].first != iterations[k - 1].first;
+    if (first) {
+      EXPECT_EQ(iterations[k].second.iteration, 0) << iterations[k].first;
+    } else {
+      EXPECT_EQ(iterations[k].second.iteration, iterations[k - 1].second.iteration + 1);
+      EXPECT_LE(iterations[k].second.cost, iterations[k - 1].second.cost);
+    }
+  }
+  const std::vector<StepEstimate> without = Estimator(robot, {}, {}, {}, setup).sequence(ms);
+  ASSERT_EQ(with.size(), without.size());
+  for (std::size_t i = 0; i < with.size(); ++i) {
+    ASSERT_EQ(with[i].quantities.size(), without[i].quantities.size());
+    for (std::size_t q = 0; q < with[i].quantities.size(); ++q) {
+      EXPECT_EQ(with[i].quantities[q].value, without[i].quantities[q].value) << with[i].quantities[q].name;
+      EXPECT_EQ(with[i].quantities[q].sigma, without[i].quantities[q].sigma) << with[i].quantities[q].name;
+    }
+    EXPECT_EQ(with[i].tip_residual, without[i].tip_residual);
+  }
 }
 
 }  // namespace

@@ -79,11 +79,22 @@ class SequenceTipCost : public ceres::CostFunction {
 
 }  // namespace
 
-std::vector<StepEstimate> Estimator::sequence(const std::vector<StepMeasurement>& measurements) {
+std::vector<StepEstimate> Estimator::sequence(const std::vector<StepMeasurement>& measurements,
+                                              const std::function<void(const Progress&)>& progress) {
+  progress_ = progress;
   std::vector<StepEstimate> seq;
-  for (std::size_t i = 0; i < measurements.size(); ++i) seq.push_back(step(measurements[i], static_cast<int>(i)));
-  if (!setup_.joint) return seq;
-  return joint(measurements, std::move(seq));
+  for (std::size_t i = 0; i < measurements.size(); ++i) {
+    seq.push_back(step(measurements[i], static_cast<int>(i)));
+    if (progress_) {
+      Progress p;
+      p.step = static_cast<int>(i);
+      p.estimate = &seq.back();
+      progress_(p);
+    }
+  }
+  if (setup_.joint) seq = joint(measurements, std::move(seq));
+  progress_ = nullptr;
+  return seq;
 }
 
 namespace {
@@ -142,6 +153,25 @@ Eigen::MatrixXd sharedCovariance(ceres::Problem& problem, JointBlocks& blocks, i
   const Eigen::MatrixXd Vs = svd.matrixV().topRows(S);
   return Vs * inv2.asDiagonal() * Vs.transpose();
 }
+
+/// Tells the caller of each iteration of a joint solve (Estimator::Progress); changes nothing of the solve.
+class JointIterations : public ceres::IterationCallback {
+ public:
+  JointIterations(const std::function<void(const Estimator::Progress&)>& report, std::string from)
+      : report_(report), from_(std::move(from)) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
+    Estimator::Progress p;
+    p.joint_start = from_;
+    p.iteration = s.iteration;
+    p.cost = s.cost;
+    report_(p);
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  const std::function<void(const Estimator::Progress&)>& report_;
+  std::string from_;
+};
 
 }  // namespace
 
@@ -256,15 +286,18 @@ class Estimator::JointEstimate {
   }
 
   /// The joint problem solved from the start `shared_start` of the constants (the steps' own quantities
-  /// from the sequential estimates).
-  std::unique_ptr<Run> solveFrom(const std::vector<double>& shared_start) const {
+  /// from the sequential estimates), `from` there (JointStart::from).
+  std::unique_ptr<Run> solveFrom(const std::vector<double>& shared_start, const std::string& from) const {
     auto out = std::make_unique<Run>(shared_start, local_);
     out->tip_row.assign(n_, -1);
     int row = 0;  // the rows in the order of the blocks added, which is the order of the Jacobian's rows
     for (int i = 0; i < n_; ++i)
       if (used_[i]) addStep(*out, i, row);
     if (S_ > 0) addConstants(*out);
-    ceres::Solve(solverOptions(est_.setup_.max_iterations), &out->problem, &out->summary);
+    ceres::Solver::Options options = solverOptions(est_.setup_.max_iterations);
+    JointIterations iterations(est_.progress_, from);
+    if (est_.progress_) options.callbacks.push_back(&iterations);
+    ceres::Solve(options, &out->problem, &out->summary);
     return out;
   }
 
@@ -322,14 +355,14 @@ class Estimator::JointEstimate {
   /// solution of lower cost is kept.
   std::unique_ptr<Run> bestRun() {
     est_.joint_starts_.clear();
-    std::unique_ptr<Run> best = solveFrom(shared_);
+    std::unique_ptr<Run> best = solveFrom(shared_, "sequential estimates");
     record("sequential estimates", shared_, *best);
     std::size_t kept = 0;
     if (S_ > 0) {
       std::vector<double> prior_means(S_);
       for (int s = 0; s < S_; ++s) prior_means[s] = priorOf(shared_kinds_[s]).mean;
       if (prior_means != shared_) {
-        std::unique_ptr<Run> other = solveFrom(prior_means);
+        std::unique_ptr<Run> other = solveFrom(prior_means, "priors' means");
         record("priors' means", prior_means, *other);
         if (other->summary.IsSolutionUsable() &&
             (!best->summary.IsSolutionUsable() || other->summary.final_cost < best->summary.final_cost)) {
@@ -363,9 +396,10 @@ class Estimator::JointEstimate {
         const Prior& prior = priorOf(shared_kinds_[k]);
         start[k] = std::clamp(centre[k] + sign * axis[k], prior.lower, prior.upper);
       }
-      std::unique_ptr<Run> other = solveFrom(start);
-      record(sign < 0 ? "start one sigma along the open direction (-)" : "start one sigma along the open direction (+)",
-             start, *other);
+      const char* from =
+          sign < 0 ? "start one sigma along the open direction (-)" : "start one sigma along the open direction (+)";
+      std::unique_ptr<Run> other = solveFrom(start, from);
+      record(from, start, *other);
       if (other->summary.IsSolutionUsable() && other->summary.final_cost < best->summary.final_cost) {
         best = std::move(other);
         kept = est_.joint_starts_.size() - 1;

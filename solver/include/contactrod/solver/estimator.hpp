@@ -9,6 +9,7 @@
 // as hard constraints; its optimum is the same, and complementarity never becomes a penalty).
 // The uncertainty is the Gauss-Newton covariance of theta (ceres::Covariance) propagated through the
 // exact sensitivities of the contact forces.
+#include <functional>
 #include <memory>
 
 #include "contactrod/solver/estimation.hpp"
@@ -46,7 +47,18 @@ class Estimator {
   /// are then estimated once from every step together (a sparse problem: the constants and the per-step
   /// quantities), from two starts of the constants, the sequential estimates and the priors' means, of
   /// which the solution of lower cost is kept (jointStarts()).
-  std::vector<StepEstimate> sequence(const std::vector<StepMeasurement>& measurements);
+  ///
+  /// `progress`, when given, hears of the work as it goes (the library prints nothing): each step of the
+  /// sequential pass when it is estimated, and each iteration of the joint problem from each of its starts.
+  struct Progress {
+    int step = -1;                           ///< the step of the sequential pass just estimated, else -1
+    const StepEstimate* estimate = nullptr;  ///< its estimate
+    std::string joint_start;                 ///< else: the joint problem's start (JointStart::from)
+    int iteration = 0;                       ///< Ceres' iteration from that start
+    double cost = 0.0;                       ///< chi^2 / 2 there
+  };
+  std::vector<StepEstimate> sequence(const std::vector<StepMeasurement>& measurements,
+                                     const std::function<void(const Progress&)>& progress = {});
 
   /// The joint problem solved from one start of the constants (the last sequence() with joint).
   struct JointStart {
@@ -103,6 +115,7 @@ class Estimator {
   std::vector<EstimatedQuantity> last_;        ///< the estimate of the step before (initial guess)
   std::optional<EstimatedState> before_, latest_;  ///< the last two steps' estimates (predictor)
   std::vector<JointStart> joint_starts_;
+  std::function<void(const Progress&)> progress_;  ///< of the sequence() running
 };
 
 }  // namespace contactrod
