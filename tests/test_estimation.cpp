@@ -715,6 +715,36 @@ TEST(EstimationSequence, AJointStepWhoseSequentialEstimateWasInconsistentStartsF
   EXPECT_LT(joint[6].tip_residual.norm(), 3.0 * joint[6].tip_sigma);
 }
 
+// The same in a sequential estimate (Estimator::step): in this case 2 sequence with tips at 0.5 mm (tests/data)
+// the model warm-started along the sequence rests on the septum with 5.4 N (the truth: 0.35 N) in steps 1
+// and 2, 8.7 and 7.7 mm from their tips. Step 2 estimated again from the contact-free shape reaches its tip
+// (0.9 mm, 1.8 sigma) and is kept (restarted); step 1 from there lands where it did and stays inconsistent,
+// and the steps after step 2 follow its branch and converge (before, step 2 was inconsistent too).
+TEST(EstimationSequence, AStepOutOfReachOnTheBranchOfTheStepBeforeIsEstimatedAgainFromTheContactFreeShape) {
+  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/tests/data/case2_tips_0.5mm_seed3.estimate.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  const Walls walls(scene);
+  ContactOptions contact;
+  contact.spacing = scene.solver.contact_spacing;
+  ForwardOptions options;
+  options.max_step = scene.solver.max_step;
+  ASSERT_TRUE(scene.estimation);
+  const std::vector<StepMeasurement> ms = loadMeasurements(scene);
+  ASSERT_EQ(ms.size(), 7u);
+  const std::vector<StepEstimate> est =
+      Estimator(robot, options, walls.list, contact, scene.estimation->setup).sequence(ms);
+  ASSERT_EQ(est.size(), 7u);
+  EXPECT_EQ(est[1].status, EstimateStatus::Inconsistent) << est[1].message;
+  EXPECT_FALSE(est[1].restarted);
+  EXPECT_TRUE(est[2].restarted);
+  EXPECT_EQ(est[2].status, EstimateStatus::Converged) << est[2].message;
+  EXPECT_LT(est[2].tip_residual.norm(), 3.0 * est[2].tip_sigma);
+  for (std::size_t i : {0u, 3u, 4u, 5u, 6u}) {
+    EXPECT_EQ(est[i].status, EstimateStatus::Converged) << "step " << i << ": " << est[i].message;
+    EXPECT_FALSE(est[i].restarted) << "step " << i;
+  }
+}
+
 /// Three free-space steps of vsnc.yaml (1.5, 2.2, 2.9 N) whose truth has friction 0.05 and stiffness scale
 /// 0.9, measured exactly (tips and tensions) with the given sigmas; with direction_sigma > 0 the tips'
 /// tangents too.

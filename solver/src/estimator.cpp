@@ -43,7 +43,7 @@ Estimator::Estimator(const Robot& robot, ForwardOptions options, std::vector<con
                      ContactOptions contact, EstimationSetup setup)
     : robot_(robot),
       solver_(robot, options),
-      initial_(robot, options, walls, contact),
+      initial_(std::in_place, robot, options, walls, contact),
       setup_(std::move(setup)),
       contact_(contact),
       options_(options),
@@ -53,6 +53,38 @@ Estimator::Estimator(const Robot& robot, ForwardOptions options, std::vector<con
 
 StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   const auto t0 = std::chrono::steady_clock::now();
+  const bool warm = initial_->warmStart().valid;
+  const std::vector<EstimatedQuantity> last = last_;
+  StepEstimate out = estimateStep(m, index);
+  // A model warm-started from the step before follows its branch of equilibria, and on that branch no
+  // estimate may reach the tip (case 2 with tips at 0.5 mm, seed 3: two steps 8.7 and 7.7 mm from their
+  // tips with 5.4 N on the septum, where the truth has 0.35 N). Such a step is estimated again from the
+  // contact-free shape (the paper's procedure, as the joint estimate restarts it); that estimate is kept,
+  // with what it leaves for the next step, when it reaches the tip at a lower cost.
+  if (warm && out.status == EstimateStatus::Inconsistent && out.outOfReach(setup_.inconsistent_sigmas)) {
+    const SequenceState first{*initial_, before_, latest_, last_, friction_, stiffness_};
+    initial_.emplace(robot_, options_, walls_, contact_);
+    before_.reset();
+    latest_.reset();
+    last_ = last;
+    StepEstimate again = estimateStep(m, index);
+    if (!again.outOfReach(setup_.inconsistent_sigmas) && again.cost < out.cost) {
+      out = std::move(again);
+      out.restarted = true;
+    } else {
+      initial_.emplace(first.model);
+      before_ = first.before;
+      latest_ = first.latest;
+      last_ = first.last;
+      friction_ = first.friction;
+      stiffness_ = first.stiffness;
+    }
+  }
+  out.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+StepEstimate Estimator::estimateStep(const StepMeasurement& m, int index) {
   StepEstimate out;
   out.measured_tip = m.tip;
   out.tip_sigma = m.tip_sigma;
@@ -70,7 +102,7 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   // (A measured tip direction needs the tip's orientation, which a first-order end does not hold.)
   const SensitivityRequest request{&seeds, P, false, !m.tip_direction};
   Sensitivity start_sensitivity;
-  Solution start = initial_.step(params.apply(theta.data()), P > 0 ? &request : nullptr, &start_sensitivity);
+  Solution start = initial_->step(params.apply(theta.data()), P > 0 ? &request : nullptr, &start_sensitivity);
   if (!start.converged()) {
     out.status = EstimateStatus::Failed;
     out.message = std::string("the model fails at the initial guess: ") + toString(start.status) + ": " + start.message;
@@ -88,8 +120,8 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
     return out;
   }
   // The covariance problem uses the final candidate nodes.
-  if (!initial_.contactSet().sameNodes(sp.contacts)) {
-    sp.contacts = initial_.contactSet();
+  if (!initial_->contactSet().sameNodes(sp.contacts)) {
+    sp.contacts = initial_->contactSet();
     sp.problem = stepProblem(params, m, sp.contacts, theta, sp.solution, Sensitivity{}, &sp.tip);
   }
   out.tip_residual = sp.solution.tip().position - m.tip;
@@ -100,7 +132,6 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   // The next step starts from this one's quantities, unless they contradict its measurements.
   if (out.status != EstimateStatus::NotConverged && !out.priorConflict(setup_.inconsistent_sigmas))
     last_ = out.quantities;
-  out.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;
 }
 
@@ -126,7 +157,7 @@ void Estimator::solveStep(const UncertainParameters& params, const StepMeasureme
   const int P = params.size();
   ceres::Solver::Summary summary;
   for (int round = 0; round < 2; ++round) {
-    sp.contacts = initial_.contactSet();
+    sp.contacts = initial_->contactSet();
     sp.problem = stepProblem(params, m, sp.contacts, theta, round == 0 ? start : sp.solution,
                              round == 0 ? start_sensitivity : Sensitivity{}, &sp.tip);
     ceres::Solver::Options options = solverOptions(setup_.max_iterations);
@@ -146,10 +177,10 @@ void Estimator::solveStep(const UncertainParameters& params, const StepMeasureme
     // accept() solves it anew from its state.
     const LoadCase at_estimate = params.apply(theta.data());
     if (const Solution* eq = sp.tip->equilibrium(theta.data()))
-      sp.solution = initial_.accept(*eq, sp.tip->warmStart(), at_estimate, sp.contacts);
+      sp.solution = initial_->accept(*eq, sp.tip->warmStart(), at_estimate, sp.contacts);
     else
-      sp.solution = initial_.step(at_estimate);
-    if (!sp.solution.converged() || initial_.contactSet().sameNodes(sp.contacts)) break;
+      sp.solution = initial_->step(at_estimate);
+    if (!sp.solution.converged() || initial_->contactSet().sameNodes(sp.contacts)) break;
   }
   sp.not_converged = converged(summary) ? std::string() : summary.message;
 }
@@ -177,19 +208,19 @@ Sensitivity Estimator::uncertainty(const UncertainParameters& params, std::vecto
   if (P > 0)
     if (const Solution* eq = sp.tip->equilibrium(theta.data()); eq && sameLoadedNodes(*eq, sp.solution))
       known = sp.tip->sensitivity(theta.data());
-  report(out, params, theta, cov, have_cov, fixed, initial_.contactSet(), initial_.warmStart(), ill_posed,
+  report(out, params, theta, cov, have_cov, fixed, initial_->contactSet(), initial_->warmStart(), ill_posed,
          sp.not_converged, &known);
   return known;
 }
 
 void Estimator::remember(const StepMeasurement& m, const UncertainParameters& params, const std::vector<double>& theta,
                          const Sensitivity& sensitivity) {
-  if (!sensitivity.ok || !initial_.warmStart().valid) {
+  if (!sensitivity.ok || !initial_->warmStart().valid) {
     before_.reset();
     latest_.reset();
     return;
   }
-  EstimatedState e{initial_.warmStart(), initial_.contactSet(), m.loads, {}, theta, sensitivity};
+  EstimatedState e{initial_->warmStart(), initial_->contactSet(), m.loads, {}, theta, sensitivity};
   for (const auto& entry : params.entries()) e.names.push_back(entry.name);
   before_ = std::move(latest_);
   latest_ = std::move(e);
@@ -208,7 +239,7 @@ void Estimator::predict(const StepMeasurement& m, const UncertainParameters& par
   }
   if (const std::optional<WarmStart> start = predictAlongSequence(*before_, *latest_, m.loads, theta, robot_.length(),
                                                                   solver_.forceScale(), solver_.momentScale()))
-    initial_.adopt(*start, params.apply(theta.data()), latest_->nodes);
+    initial_->adopt(*start, params.apply(theta.data()), latest_->nodes);
 }
 
 // One step's problem: the tip residual on the candidate nodes `contacts` (warm-started from the model at
@@ -219,7 +250,7 @@ std::unique_ptr<ceres::Problem> Estimator::stepProblem(const UncertainParameters
                                                        const Sensitivity& at_theta_sensitivity,
                                                        TipMeasurementCost** tip) const {
   auto problem = std::make_unique<ceres::Problem>();
-  *tip = new TipMeasurementCost(solver_, &contacts, params, m.tip, m.tip_sigma, initial_.warmStart());
+  *tip = new TipMeasurementCost(solver_, &contacts, params, m.tip, m.tip_sigma, initial_->warmStart());
   if (m.tip_direction) (*tip)->measureDirection(*m.tip_direction, m.tip_direction_sigma);
   // The model's solution at theta, which the navigation solver has just found on these nodes.
   (*tip)->remember(theta.data(), at_theta, at_theta_sensitivity);

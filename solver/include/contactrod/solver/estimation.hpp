@@ -129,9 +129,10 @@ struct StepEstimate {
   double cost = 0.0;   ///< 1/2 sum of squared whitened residuals at the estimate
   int iterations = 0;  ///< trust-region iterations
   int forward_solves = 0;
-  /// In a joint estimate: the step's model was solved from the contact-free shape, not warm-started from
-  /// the step before, because its sequential estimate came out inconsistent (a branch of equilibria from
-  /// which no estimate reached the tip).
+  /// The step's model was solved from the contact-free shape, not warm-started from the step before,
+  /// because from there its estimate came out inconsistent with the tip out of reach (a branch of
+  /// equilibria from which no estimate reached the tip): in a sequential step, whose estimate from the
+  /// contact-free shape had the lower cost (Estimator::step), and in a joint estimate, each such step.
   bool restarted = false;
   double time_s = 0.0;
 

@@ -82,6 +82,15 @@ class Estimator {
     Solution solution;                  ///< the model at the estimate
     std::string not_converged;          ///< Ceres' message when it did not converge, else empty
   };
+  /// One attempt at step(): from the model's state along the sequence, which it advances.
+  StepEstimate estimateStep(const StepMeasurement& measurement, int index);
+  /// What a step leaves for the next: the model, the predictor's history, the initial guess, the priors.
+  struct SequenceState {
+    NavigationSolver model;
+    std::optional<EstimatedState> before, latest;
+    std::vector<EstimatedQuantity> last;
+    std::optional<Prior> friction, stiffness;
+  };
   std::vector<double> initialGuess(const UncertainParameters& params) const;
   void solveStep(const UncertainParameters& params, const StepMeasurement& m, std::vector<double>& theta,
                  const Solution& start, const Sensitivity& start_sensitivity, StepProblem& sp, StepEstimate& out);
@@ -106,7 +115,9 @@ class Estimator {
 
   const Robot& robot_;
   ForwardSolver solver_;
-  NavigationSolver initial_;  ///< the model at the initial guess: contact set and warm start (the paper's procedure)
+  /// The model at the initial guess: contact set and warm start (the paper's procedure); always held, anew
+  /// for a step estimated again from the contact-free shape (step()).
+  std::optional<NavigationSolver> initial_;
   EstimationSetup setup_;
   ContactOptions contact_;
   ForwardOptions options_;
