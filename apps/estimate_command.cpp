@@ -98,20 +98,27 @@ int runEstimate(const EstimateArgs& args) {
   std::vector<StepEstimate> estimates;
   if (estimation.joint) {
     if (progress) std::fprintf(stderr, "contactrod: %zu steps, sequential pass then the joint estimate\n", measurements.size());
-    // On a terminal: each sequential step as it is done, then the joint problem's iterations from each start
-    // on one line that they overwrite (a joint estimate can take a minute).
+    // On a terminal: each sequential step as it is done, then each start of the joint problem on a line of
+    // its own and its iterations on a short line that they overwrite (a joint estimate can take a minute).
+    // The lowest chi^2/2 so far is shown: the cost at an iterate can rise, where a step's contacts change
+    // branch, and Ceres keeps the best point.
     bool line_open = false;
     std::string start;
+    double best = 0.0;
     auto report = [&](const Estimator::Progress& p) {
       if (p.step >= 0) {
         std::fprintf(stderr, "contactrod: sequential pass [%d/%zu] %s: %s\n", p.step + 1, measurements.size(),
                      scene.steps[static_cast<std::size_t>(p.step)].label.c_str(), toString(p.estimate->status));
         return;
       }
-      if (line_open && p.joint_start != start) std::fputc('\n', stderr);
-      start = p.joint_start;
-      std::fprintf(stderr, "\rcontactrod: joint estimate from the %s: iteration %d, chi^2/2 %.6g   ",
-                   p.joint_start.c_str(), p.iteration, p.cost);
+      if (p.joint_start != start || !line_open) {
+        if (line_open) std::fputc('\n', stderr);
+        std::fprintf(stderr, "contactrod: joint estimate from the %s\n", p.joint_start.c_str());
+        start = p.joint_start;
+        best = p.cost;
+      }
+      best = std::min(best, p.cost);
+      std::fprintf(stderr, "\r  iteration %d, lowest chi^2/2 %.6g\033[K", p.iteration, best);
       line_open = true;
     };
     estimates = progress ? estimator.sequence(measurements, report) : estimator.sequence(measurements);

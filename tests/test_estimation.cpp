@@ -743,6 +743,16 @@ TEST(EstimationSequence, AStepOutOfReachOnTheBranchOfTheStepBeforeIsEstimatedAga
     EXPECT_EQ(est[i].status, EstimateStatus::Converged) << "step " << i << ": " << est[i].message;
     EXPECT_FALSE(est[i].restarted) << "step " << i;
   }
+  // The joint estimate starts both from the contact-free shape: step 1 because it stayed out of reach,
+  // step 2 because the sequential pass found its tip only from there. Every step then converges.
+  EstimationSetup joint_setup = scene.estimation->setup;
+  joint_setup.joint = true;
+  const std::vector<StepEstimate> joint = Estimator(robot, options, walls.list, contact, joint_setup).sequence(ms);
+  ASSERT_EQ(joint.size(), 7u);
+  for (std::size_t i = 0; i < joint.size(); ++i) {
+    EXPECT_EQ(joint[i].status, EstimateStatus::Converged) << "step " << i << ": " << joint[i].message;
+    EXPECT_EQ(joint[i].restarted, i == 1 || i == 2) << "step " << i;
+  }
 }
 
 /// Three free-space steps of vsnc.yaml (1.5, 2.2, 2.9 N) whose truth has friction 0.05 and stiffness scale
@@ -888,8 +898,9 @@ TEST(EstimationSequence, JointEstimateRecoversTheSequenceConstants) {
   EXPECT_EQ(two.jointStarts().size(), 2u);
 
   // Progress, as the command line shows it: each sequential step once, in order, then each start's
-  // iterations from 0 with a cost that does not rise (Levenberg-Marquardt keeps only descents); the
-  // estimates are those without it, to the bit.
+  // iterations from 0, with a cost that does not rise in this contact-free sequence (with contacts the
+  // cost at an iterate can: a step's equilibrium may change branch); the estimates are those without it,
+  // to the bit.
   Estimator heard(robot, {}, {}, {}, setup);
   std::vector<int> steps;
   std::vector<std::pair<std::string, Estimator::Progress>> iterations;

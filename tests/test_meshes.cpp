@@ -787,9 +787,10 @@ TEST(MeshWall, ARegionThatCannotReachTheLumenIsAClearError) {
 }
 
 // Misplaced within reach (the tube 8 mm to the side: the base 6 mm outside it, less than s1 = 13 mm): an
-// equilibrium may exist, so the start is not refused, but the straight rod lies inside the wall and the load
-// continuation cannot start from it. It ends after its first stage failed twice (it halved that stage down
-// to 1/4096 of the load: 11 failures, 9 s a step of case 1's mesh scene), naming the wall and the depth.
+// equilibrium may exist, so the start is not refused, but the rod starts inside the wall, as deep at 1/8 of
+// the load as at 1/4, and the load continuation cannot start from there. It ends after its first stage
+// failed twice (it halved that stage down to 1/4096 of the load: 11 failures, 9 s a step of case 1's mesh
+// scene), naming the wall and the depth.
 TEST(MeshWall, AWallMisplacedWithinReachFailsSoonNamingTheWall) {
   const Scene scene = loadScene(std::string(CONTACTROD_SOURCE_DIR) + "/scenes/vsnc.yaml");
   const Robot robot = Robot::build(scene.robot);
@@ -802,7 +803,8 @@ TEST(MeshWall, AWallMisplacedWithinReachFailsSoonNamingTheWall) {
   const ForwardOptions options;
   const Solution sol = ForwardSolver(robot, options).solve(loadCases(scene).front(), warm, &contacts);
   EXPECT_FALSE(sol.converged());
-  EXPECT_NE(sol.message.find("it lies inside wall 'vessel' (its centreline"), std::string::npos) << sol.message;
+  EXPECT_NE(sol.message.find("starts with the rod inside wall 'vessel' (its centreline"), std::string::npos)
+      << sol.message;
   EXPECT_NE(sol.message.find("is the wall placed and scaled right?"), std::string::npos) << sol.message;
   // The contact-free start refused, then the first stage at 1/4 and 1/8 of the load.
   EXPECT_LE(sol.iterations, 3 * options.max_iterations) << sol.message;

@@ -68,7 +68,11 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
     latest_.reset();
     last_ = last;
     StepEstimate again = estimateStep(m, index);
-    if (!again.outOfReach(setup_.inconsistent_sigmas) && again.cost < out.cost) {
+    // Kept only as an estimate (a failed or unconverged one has no cost), and both attempts' work counted.
+    const bool estimated = again.status == EstimateStatus::Converged || again.status == EstimateStatus::IllPosed ||
+                           again.status == EstimateStatus::Inconsistent;
+    const int iterations = out.iterations + again.iterations, solves = out.forward_solves + again.forward_solves;
+    if (estimated && !again.outOfReach(setup_.inconsistent_sigmas) && again.cost < out.cost) {
       out = std::move(again);
       out.restarted = true;
     } else {
@@ -79,6 +83,8 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
       friction_ = first.friction;
       stiffness_ = first.stiffness;
     }
+    out.iterations = iterations;
+    out.forward_solves = solves;
   }
   out.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;

@@ -82,6 +82,10 @@ class SequenceTipCost : public ceres::CostFunction {
 std::vector<StepEstimate> Estimator::sequence(const std::vector<StepMeasurement>& measurements,
                                               const std::function<void(const Progress&)>& progress) {
   progress_ = progress;
+  struct Forget {  // the caller's callback is not kept past the call, also when it throws
+    std::function<void(const Progress&)>& f;
+    ~Forget() { f = nullptr; }
+  } forget{progress_};
   std::vector<StepEstimate> seq;
   for (std::size_t i = 0; i < measurements.size(); ++i) {
     seq.push_back(step(measurements[i], static_cast<int>(i)));
@@ -93,7 +97,6 @@ std::vector<StepEstimate> Estimator::sequence(const std::vector<StepMeasurement>
     }
   }
   if (setup_.joint) seq = joint(measurements, std::move(seq));
-  progress_ = nullptr;
   return seq;
 }
 
@@ -256,10 +259,12 @@ class Estimator::JointEstimate {
     // warm start follows the branch of the step before. A step whose sequential estimate came out
     // inconsistent was on a branch from which no estimate reached its tip: its model here starts from the
     // contact-free shape, the paper's procedure (docs/estimation.md: case 1's prior-drawn seed 18, 6.6
-    // sigma from the step before, 2.5 sigma from the contact-free shape at the joint estimate).
+    // sigma from the step before, 2.5 sigma from the contact-free shape at the joint estimate), as does a
+    // step that the sequential pass estimated from there already (restarted).
     restart_.assign(n_, 0);
     for (int i = 0; i < n_; ++i)
-      restart_[i] = seq_[i].status == EstimateStatus::Inconsistent && seq_[i].outOfReach(est_.setup_.inconsistent_sigmas);
+      restart_[i] = seq_[i].restarted || (seq_[i].status == EstimateStatus::Inconsistent &&
+                                          seq_[i].outOfReach(est_.setup_.inconsistent_sigmas));
     std::optional<NavigationSolver> path;
     warms_.resize(n_);
     used_.assign(n_, false);
@@ -296,7 +301,9 @@ class Estimator::JointEstimate {
     if (S_ > 0) addConstants(*out);
     ceres::Solver::Options options = solverOptions(est_.setup_.max_iterations);
     JointIterations iterations(est_.progress_, from);
-    if (est_.progress_) options.callbacks.push_back(&iterations);
+    // First: Ceres calls no callback after one that ends the solve (ChiSquareConvergence), and this one
+    // never does.
+    if (est_.progress_) options.callbacks.insert(options.callbacks.begin(), &iterations);
     ceres::Solve(options, &out->problem, &out->summary);
     return out;
   }

@@ -264,6 +264,7 @@ ForwardSolver::Attempt ForwardSolver::continueLoads(const LoadCase& lc, WarmStar
   Attempt att;
   double done = 0.0, inc = 0.25;
   int failed_inside = 0;
+  double first_depth = 0.0;
   while (done < 1.0) {
     const double next = std::min(1.0, done + inc);
     WarmStart trial = st;
@@ -278,12 +279,16 @@ ForwardSolver::Attempt ForwardSolver::continueLoads(const LoadCase& lc, WarmStar
       inc = 0.5 * (next - done);
       if (inc < 1.0 / 4096 || sol.continuation_stages > options_.max_continuation_stages) break;
       // A first stage whose start lies inside a wall (Attempt::start_depth) does not start from an
-      // equilibrium: a smaller load leaves the walls' push out of the solid as it was, so halving the
-      // first increment down to 1/4096 only repeats the failure (a mesh wall misplaced by 10 mm: 11
-      // failed stages, 9 s a step). Two failures there (at 1/4 and 1/8 of the load) end it; where a
-      // continuation from inside a wall succeeds (the tests, the scenes, the accuracy benchmark), its first
-      // stage did at the first or the second try.
-      if (done == 0.0 && att.start_depth > 0.0 && ++failed_inside >= 2) break;
+      // equilibrium. Where the depth does not shrink with the load (the wall misplaced, not the shape bent
+      // into it by the load), a smaller load leaves the walls' push out of the solid as it was, and halving
+      // the first increment down to 1/4096 only repeats the failure (a mesh wall misplaced by 10 mm: 11
+      // failed stages, 9 s a step). Two such failures (at 1/4 and 1/8 of the load, the depth at the second
+      // at least 0.9 of the first) end it; where a continuation from inside a wall succeeds (the tests, the
+      // scenes, the accuracy benchmark), its first stage did at the first or the second try.
+      if (done == 0.0 && att.start_depth > 0.0) {
+        if (++failed_inside >= 2 && att.start_depth >= 0.9 * first_depth) break;
+        if (failed_inside == 1) first_depth = att.start_depth;
+      }
     }
   }
   if (done < 1.0) {
@@ -427,15 +432,15 @@ ForwardSolver::Attempt ForwardSolver::contactEquilibrium(const LoadCase& lc, con
 }
 
 // Why a load continuation ended at its first stage, whose start lay inside a wall: where, how deep, and
-// the likeliest cause when the rod's straight start lies deep in a wall, a misplaced or misscaled wall.
+// the likeliest cause when the start lies deep in a wall at a fraction of the load, a misplaced or
+// misscaled wall.
 std::string ForwardSolver::insideStart(const ContactSet& contacts, const Attempt& att) {
   const ContactNode& node = contacts.nodes()[static_cast<std::size_t>(att.start_node)];
   char where[160];
   std::snprintf(where, sizeof where, "its centreline %.3g mm past the wall at s = %.6g m", att.start_depth * 1e3,
                 node.s);
-  return "the contact solve cannot start from the straight rod: it lies inside wall '" +
-         contacts.walls()[node.wall]->id() + "' (" + where + "), and the load continuation's first stage failed (" +
-         att.message + "); is the wall placed and scaled right?";
+  return "the load continuation's first stage starts with the rod inside wall '" + contacts.walls()[node.wall]->id() +
+         "' (" + where + ") and failed (" + att.message + "); is the wall placed and scaled right?";
 }
 
 // Base reaction (derivation in docs/model.md): the fixture balances the external loads (contacts
