@@ -25,6 +25,26 @@ struct Walls {
   }
 };
 
+/// An estimation scene kept in tests/data: its robot, walls, solver options and measured steps.
+struct EstimationData {
+  Scene scene;
+  Robot robot = Robot::build(scene.robot);
+  Walls walls{scene};
+  ContactOptions contact;
+  ForwardOptions options;
+  std::vector<StepMeasurement> ms = loadMeasurements(scene);
+  explicit EstimationData(const std::string& file)
+      : scene(loadScene(std::string(CONTACTROD_SOURCE_DIR "/tests/data/") + file)) {
+    contact.spacing = scene.solver.contact_spacing;
+    options.max_step = scene.solver.max_step;
+  }
+  std::vector<StepEstimate> estimate(bool joint) const {
+    EstimationSetup setup = scene.estimation->setup;
+    setup.joint = joint;
+    return Estimator(robot, options, walls.list, contact, setup).sequence(ms);
+  }
+};
+
 /// The wall scene at 3.6 N, where the tip presses on the flat wall (one contact), and its truth for a
 /// given stiffness scale.
 struct WallScene {
@@ -691,19 +711,11 @@ TEST(Synthetic, NoisyTensionsHaveTheirSigmaAndLeaveTheTipsAlone) {
 // other steps keep their warm starts. (The data shows this with session 20's solver; a change that made
 // the sequential step consistent would need other data here.)
 TEST(EstimationSequence, AJointStepWhoseSequentialEstimateWasInconsistentStartsFromTheContactFreeShape) {
-  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/tests/data/case1_prior_draw_seed18.estimate.yaml");
-  const Robot robot = Robot::build(scene.robot);
-  const Walls walls(scene);
-  ContactOptions contact;
-  contact.spacing = scene.solver.contact_spacing;
-  ForwardOptions options;
-  options.max_step = scene.solver.max_step;
-  ASSERT_TRUE(scene.estimation);
-  EstimationSetup setup = scene.estimation->setup;
-  const std::vector<StepMeasurement> ms = loadMeasurements(scene);
-  ASSERT_EQ(ms.size(), 7u);
-  setup.joint = true;  // its sequential pass leaves the last step inconsistent (0.658 mm): restarted says so
-  const std::vector<StepEstimate> joint = Estimator(robot, options, walls.list, contact, setup).sequence(ms);
+  const EstimationData data("case1_prior_draw_seed18.estimate.yaml");
+  ASSERT_TRUE(data.scene.estimation);
+  ASSERT_EQ(data.ms.size(), 7u);
+  // Its sequential pass leaves the last step inconsistent (0.658 mm): restarted says so.
+  const std::vector<StepEstimate> joint = data.estimate(true);
   ASSERT_EQ(joint.size(), 7u);
   for (std::size_t i = 0; i < 6; ++i) {
     EXPECT_EQ(joint[i].status, EstimateStatus::Converged) << "step " << i << ": " << joint[i].message;
@@ -721,18 +733,10 @@ TEST(EstimationSequence, AJointStepWhoseSequentialEstimateWasInconsistentStartsF
 // (0.9 mm, 1.8 sigma) and is kept (restarted); step 1 from there lands where it did and stays inconsistent,
 // and the steps after step 2 follow its branch and converge (before, step 2 was inconsistent too).
 TEST(EstimationSequence, AStepOutOfReachOnTheBranchOfTheStepBeforeIsEstimatedAgainFromTheContactFreeShape) {
-  const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/tests/data/case2_tips_0.5mm_seed3.estimate.yaml");
-  const Robot robot = Robot::build(scene.robot);
-  const Walls walls(scene);
-  ContactOptions contact;
-  contact.spacing = scene.solver.contact_spacing;
-  ForwardOptions options;
-  options.max_step = scene.solver.max_step;
-  ASSERT_TRUE(scene.estimation);
-  const std::vector<StepMeasurement> ms = loadMeasurements(scene);
-  ASSERT_EQ(ms.size(), 7u);
-  const std::vector<StepEstimate> est =
-      Estimator(robot, options, walls.list, contact, scene.estimation->setup).sequence(ms);
+  const EstimationData data("case2_tips_0.5mm_seed3.estimate.yaml");
+  ASSERT_TRUE(data.scene.estimation);
+  ASSERT_EQ(data.ms.size(), 7u);
+  const std::vector<StepEstimate> est = data.estimate(false);
   ASSERT_EQ(est.size(), 7u);
   EXPECT_EQ(est[1].status, EstimateStatus::Inconsistent) << est[1].message;
   EXPECT_FALSE(est[1].restarted);
@@ -745,9 +749,7 @@ TEST(EstimationSequence, AStepOutOfReachOnTheBranchOfTheStepBeforeIsEstimatedAga
   }
   // The joint estimate starts both from the contact-free shape: step 1 because it stayed out of reach,
   // step 2 because the sequential pass found its tip only from there. Every step then converges.
-  EstimationSetup joint_setup = scene.estimation->setup;
-  joint_setup.joint = true;
-  const std::vector<StepEstimate> joint = Estimator(robot, options, walls.list, contact, joint_setup).sequence(ms);
+  const std::vector<StepEstimate> joint = data.estimate(true);
   ASSERT_EQ(joint.size(), 7u);
   for (std::size_t i = 0; i < joint.size(); ++i) {
     EXPECT_EQ(joint[i].status, EstimateStatus::Converged) << "step " << i << ": " << joint[i].message;
