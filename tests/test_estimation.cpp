@@ -740,6 +740,8 @@ TEST(EstimationSequence, AStepOutOfReachOnTheBranchOfTheStepBeforeIsEstimatedAga
   ASSERT_EQ(est.size(), 7u);
   EXPECT_EQ(est[1].status, EstimateStatus::Inconsistent) << est[1].message;
   EXPECT_FALSE(est[1].restarted);
+  EXPECT_NE(est[1].message.find("nor when estimated again from the contact-free shape"), std::string::npos)
+      << est[1].message;
   EXPECT_TRUE(est[2].restarted);
   EXPECT_EQ(est[2].status, EstimateStatus::Converged) << est[2].message;
   EXPECT_LT(est[2].tip_residual.norm(), 3.0 * est[2].tip_sigma);

@@ -72,10 +72,14 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
     const bool estimated = again.status == EstimateStatus::Converged || again.status == EstimateStatus::IllPosed ||
                            again.status == EstimateStatus::Inconsistent;
     const int iterations = out.iterations + again.iterations, solves = out.forward_solves + again.forward_solves;
-    if (estimated && !again.outOfReach(setup_.inconsistent_sigmas) && again.cost < out.cost) {
+    const bool reached = estimated && !again.outOfReach(setup_.inconsistent_sigmas);
+    if (reached && again.cost < out.cost) {
       out = std::move(again);
       out.restarted = true;
     } else {
+      out.message += reached ? "; estimated again from the contact-free shape it reached the tip at a higher cost"
+                             : std::string("; nor when estimated again from the contact-free shape (") +
+                                   toString(again.status) + ")";
       initial_.emplace(first.model);
       before_ = first.before;
       latest_ = first.latest;
