@@ -54,7 +54,6 @@ Estimator::Estimator(const Robot& robot, ForwardOptions options, std::vector<con
 StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   const auto t0 = std::chrono::steady_clock::now();
   const bool warm = initial_->warmStart().valid;
-  const std::vector<EstimatedQuantity> last = last_;
   StepEstimate out = estimateStep(m, index);
   // A model warm-started from the step before follows its branch of equilibria, and on that branch no
   // estimate may reach the tip (case 2 with tips at 0.5 mm, seed 3: two steps 8.7 and 7.7 mm from their
@@ -62,11 +61,12 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   // contact-free shape (the paper's procedure, as the joint estimate restarts it); that estimate is kept,
   // with what it leaves for the next step, when it reaches the tip at a lower cost.
   if (warm && out.status == EstimateStatus::Inconsistent && out.outOfReach(setup_.inconsistent_sigmas)) {
-    const SequenceState first{*initial_, before_, latest_, last_, friction_, stiffness_};
+    // What the first attempt left (the model, the predictor's history), in case it is kept.
+    NavigationSolver first_model = std::move(*initial_);
+    std::optional<EstimatedState> first_before = std::move(before_), first_latest = std::move(latest_);
     initial_.emplace(robot_, options_, walls_, contact_);
     before_.reset();
     latest_.reset();
-    last_ = last;
     StepEstimate again = estimateStep(m, index);
     // Kept only as an estimate (a failed or unconverged one has no cost), and both attempts' work counted.
     const bool estimated = again.status == EstimateStatus::Converged || again.status == EstimateStatus::IllPosed ||
@@ -80,16 +80,19 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
       out.message += reached ? "; estimated again from the contact-free shape it reached the tip at a higher cost"
                              : std::string("; nor when estimated again from the contact-free shape (") +
                                    toString(again.status) + ")";
-      initial_.emplace(first.model);
-      before_ = first.before;
-      latest_ = first.latest;
-      last_ = first.last;
-      friction_ = first.friction;
-      stiffness_ = first.stiffness;
+      initial_.emplace(std::move(first_model));
+      before_ = std::move(first_before);
+      latest_ = std::move(first_latest);
     }
     out.iterations = iterations;
     out.forward_solves = solves;
   }
+  // What the kept estimate passes on: its posterior as the next step's priors, and its quantities as the
+  // next initial guess unless they contradict its measurements.
+  if (out.status == EstimateStatus::Converged && setup_.carry_posterior) carryPosterior(out);
+  if (out.status != EstimateStatus::NotConverged && out.status != EstimateStatus::Failed &&
+      !out.priorConflict(setup_.inconsistent_sigmas))
+    last_ = out.quantities;
   out.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;
 }
@@ -138,10 +141,6 @@ StepEstimate Estimator::estimateStep(const StepMeasurement& m, int index) {
   out.tip_direction_residual = tipDirectionResidual(sp.solution, m);
   const Sensitivity known = uncertainty(params, theta, sp, out);
   remember(m, params, theta, known);
-  if (out.status == EstimateStatus::Converged && setup_.carry_posterior) carryPosterior(out);
-  // The next step starts from this one's quantities, unless they contradict its measurements.
-  if (out.status != EstimateStatus::NotConverged && !out.priorConflict(setup_.inconsistent_sigmas))
-    last_ = out.quantities;
   return out;
 }
 

@@ -82,15 +82,9 @@ class Estimator {
     Solution solution;                  ///< the model at the estimate
     std::string not_converged;          ///< Ceres' message when it did not converge, else empty
   };
-  /// One attempt at step(): from the model's state along the sequence, which it advances.
+  /// One attempt at step(): from the model's state along the sequence, which it advances with the
+  /// predictor's history; step() passes the kept estimate's priors and initial guess on.
   StepEstimate estimateStep(const StepMeasurement& measurement, int index);
-  /// What a step leaves for the next: the model, the predictor's history, the initial guess, the priors.
-  struct SequenceState {
-    NavigationSolver model;
-    std::optional<EstimatedState> before, latest;
-    std::vector<EstimatedQuantity> last;
-    std::optional<Prior> friction, stiffness;
-  };
   std::vector<double> initialGuess(const UncertainParameters& params) const;
   void solveStep(const UncertainParameters& params, const StepMeasurement& m, std::vector<double>& theta,
                  const Solution& start, const Sensitivity& start_sensitivity, StepProblem& sp, StepEstimate& out);
