@@ -269,6 +269,10 @@ TEST_F(CliEstimate, TheDefaultBlockConvergesOnCaseOnesSyntheticTruth) {
   EXPECT_EQ(doc["summary"]["estimates"]["converged"], 7);
   for (const json& step : doc["steps"])
     EXPECT_EQ(step["estimate"]["status"], "converged") << step["label"] << ": " << step["estimate"]["message"];
+  // The second step's minimum lies on a kink of the tip map (a contact moving between candidate nodes):
+  // it ends when its chi^2 stalls (ChiSquareStall, docs/estimation.md), at 16 iterations; Ceres' parameter
+  // tolerance ended it at 80.
+  EXPECT_LE(doc["steps"][1]["estimate"]["iterations"].get<int>(), 30);
 }
 
 // Results are the same for the same input (the brief), whatever the heap: Ceres' covariance orders the

@@ -383,6 +383,49 @@ TEST(EstimationConvergence, EndsWhenNoStepOfTheModelCanChangeTheChiSquare) {
   EXPECT_EQ(verdict(1e-2), ceres::SOLVER_CONTINUE);
 }
 
+// The stall test ends a solve whose trust region has closed and whose lowest 1/2 chi^2 came down by less
+// than kChange over the last kWindow iterations (a kink of the tip map); it never ends one whose trust region
+// is open (a smooth minimum: ChiSquareConvergence's), nor one that still gains, however slowly it started.
+TEST(EstimationConvergence, EndsAStallOnAKinkButNotASolveThatStillGains) {
+  using estimation_detail::ChiSquareStall;
+  constexpr int W = ChiSquareStall::kWindow;
+  const double open = estimation_detail::ChiSquareConvergence::kOpenTrustRegion;
+  // Runs the test over iterations of the given costs and radii (step k successful when its cost is lower);
+  // returns the iteration it ends at, or -1.
+  auto endsAt = [](const std::vector<double>& costs, const std::vector<double>& radii) {
+    ChiSquareStall stall;
+    for (std::size_t k = 0; k < costs.size(); ++k) {
+      ceres::IterationSummary s;
+      s.iteration = static_cast<int>(k);
+      s.cost = costs[k];
+      s.step_is_successful = k > 0 && costs[k] < costs[k - 1];
+      s.trust_region_radius = radii[k];
+      if (stall(s) == ceres::SOLVER_TERMINATE_SUCCESSFULLY) return static_cast<int>(k);
+    }
+    return -1;
+  };
+  // Case 1's second step (session 27's trace): gains of 3e-4, 1.2e-4, 8e-5 ... as the radius shrinks.
+  std::vector<double> kink = {0.3642}, shrinking = {3e4};
+  for (int k = 1; k < 40; ++k) {
+    kink.push_back(kink.back() - 3e-4 / k);
+    shrinking.push_back(shrinking.back() * 0.6);
+  }
+  int expected = -1;  // the first iteration whose window gains less than kChange with the radius closed
+  for (int k = W; k < 40 && expected < 0; ++k)
+    if (kink[k - W] - kink[k] < ChiSquareStall::kChange && shrinking[k] < open) expected = k;
+  ASSERT_GT(expected, W);
+  EXPECT_EQ(endsAt(kink, shrinking), expected);
+  // The same costs with the radius open: a smooth minimum's, not ended here.
+  EXPECT_EQ(endsAt(kink, std::vector<double>(kink.size(), 10.0 * open)), -1);
+  // Refused steps (higher costs) gain nothing: five of them in a row with the radius closed end the solve.
+  std::vector<double> refused = {1.0, 0.5, 0.6, 0.6, 0.7, 0.6, 0.55, 0.6};
+  EXPECT_EQ(endsAt(refused, std::vector<double>(refused.size(), 1.0)), 6);
+  // A closed radius and a window gaining 2 kChange: not a stall.
+  std::vector<double> gaining = {1.0};
+  for (int k = 1; k < 20; ++k) gaining.push_back(gaining.back() - 2.0 * ChiSquareStall::kChange / W);
+  EXPECT_EQ(endsAt(gaining, std::vector<double>(gaining.size(), 1.0)), -1);
+}
+
 // The estimate's first evaluation is at the initial guess, where the navigation solver has just solved the
 // model: the cost takes that solution (remember) and solves nothing for it.
 TEST(EstimationResiduals, TipCostTakesTheModelAtTheStartWithoutSolving) {
@@ -969,6 +1012,42 @@ TEST(EstimationResiduals, AFarTrialIsReachedByContinuationInTheParameters) {
   const Vec3 tip = step.m.tip + step.m.tip_sigma * Vec3(r[0], r[1], r[2]);
   EXPECT_LT((tip - sol.tip().position).norm(), 1e-12);  // 2e-14 m measured; the solves' tolerance is ~3e-13 m
   EXPECT_GT(cost.forwardSolves(), 2);
+}
+
+// SensitivityRequest::warm_iterations bounds a warm contact solve (an estimate's trial from the last
+// equilibrium, which continues in the parameters when it fails): a trial that needs more iterations stops at
+// the budget, not converged, and says so; the same trial without a budget converges.
+TEST(EstimationResiduals, ATrialsWarmSolveStopsAtItsIterationBudget) {
+  const WallStep step;
+  const UncertainParameters& params = step.params;
+  const std::vector<double> from = {3.6, 0.1, 1.0};
+  const std::vector<double> to = {3.6, 0.1, 0.9};
+  NavigationSolver nav(step.robot, {}, step.walls.list);
+  ASSERT_TRUE(nav.step(params.apply(from.data())).converged());
+  const ContactSet contacts = nav.contactSet();
+  const ForwardSolver solver(step.robot);
+  const ParameterSeeds seeds = params.seeds();
+  auto trial = [&](int budget) {
+    SensitivityRequest request{&seeds, params.size(), false};
+    request.load_continuation = SensitivityRequest::LoadContinuation::None;
+    request.warm_iterations = budget;
+    WarmStart warm = nav.warmStart();
+    Sensitivity sensitivity;
+    return solver.solve(params.apply(to.data()), warm, &contacts, &request, &sensitivity);
+  };
+  const Solution unbounded = trial(0);
+  ASSERT_TRUE(unbounded.converged()) << unbounded.message;
+  const int needed = unbounded.iterations;  // 5
+  ASSERT_GE(needed, 3);
+  const Solution short_of_it = trial(needed - 2);
+  EXPECT_FALSE(short_of_it.converged());
+  EXPECT_NE(short_of_it.message.find("in " + std::to_string(needed - 2) + " iterations"), std::string::npos)
+      << short_of_it.message;
+  // A budget that suffices changes nothing: the same iterations, the same tip to the bit.
+  const Solution enough = trial(needed);
+  ASSERT_TRUE(enough.converged()) << enough.message;
+  EXPECT_EQ(enough.iterations, needed);
+  EXPECT_EQ(enough.tip().position, unbounded.tip().position);
 }
 
 }  // namespace contactrod

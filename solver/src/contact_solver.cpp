@@ -202,7 +202,8 @@ class ForwardSolver::ContactNewton {
 
   Attempt run() {
     if (!start()) return a_;
-    for (int it = 0; it <= fs_.options_.max_iterations; ++it) {
+    const int budget = trialBudget() > 0 ? trialBudget() : fs_.options_.max_iterations;
+    for (int it = 0; it <= budget; ++it) {
       a_.iterations = it;
       a_.residual = R_.lpNorm<Eigen::Infinity>();
       Next next = a_.residual < fs_.options_.tolerance ? atTolerance() : differentiateActive();
@@ -211,11 +212,14 @@ class ForwardSolver::ContactNewton {
       if (next == Next::Repeat) --it;  // the same iterate again (its record, grid or Jacobian is new)
     }
     a_.status = SolveStatus::NotConverged;
-    a_.message = "no convergence of the contact solve in " + std::to_string(fs_.options_.max_iterations) + " iterations";
+    a_.message = "no convergence of the contact solve in " + std::to_string(budget) + " iterations";
     return a_;
   }
 
  private:
+  /// The iteration budget its request gives the solve (SensitivityRequest::warm_iterations; 0: none).
+  int trialBudget() const { return request_ ? request_->warm_iterations : 0; }
+
   /// What the iteration does after a part of it: the next part (or iterate), the same iterate again, or end.
   enum class Next { Iterate, Repeat, Return };
 
@@ -579,7 +583,7 @@ class ForwardSolver::ContactNewton {
   /// No step lowers the merit: past a fold when the solve may escape one (escapeFold), else a stall.
   Next stalled() {
     FoldEscape fold = FoldEscape::NotAFold;
-    if (escape_folds_) {
+    if (escape_folds_ && trialBudget() == 0) {
       Attempt escaped;
       fold = fs_.escapeFold<NC>(lc_, contacts_, st_, record_, gaps_, A_, active_, z_, dirs_, escaped);
       escaped.iterations += a_.iterations;

@@ -169,7 +169,8 @@ void Estimator::solveStep(const UncertainParameters& params, const StepMeasureme
     sp.contacts = initial_->contactSet();
     sp.problem = stepProblem(params, m, sp.contacts, theta, round == 0 ? start : sp.solution,
                              round == 0 ? start_sensitivity : Sensitivity{}, &sp.tip);
-    ceres::Solver::Options options = solverOptions(setup_.max_iterations);
+    ChiSquareStall stall;
+    ceres::Solver::Options options = solverOptions(setup_.max_iterations, stall);
     std::vector<const ceres::CostFunction*> costs;
     std::vector<ceres::ResidualBlockId> blocks;
     sp.problem->GetResidualBlocks(&blocks);

@@ -123,6 +123,33 @@ class ChiSquareConvergence : public ceres::IterationCallback {
   }
 };
 
+/// Converged when the trust region has closed (its radius below Ceres's initial one: the Gauss-Newton model
+/// keeps overpredicting) and the lowest cost, 1/2 chi^2, has come down by less than kChange over the last
+/// kWindow iterations: a solve crawling along a kink of the tip map, where a contact moves between two
+/// candidate nodes and the tip's derivative jumps. There Levenberg-Marquardt's steps shrink geometrically,
+/// each taken or refused by a cost change of 1e-5 to 1e-10, until Ceres's parameter tolerance ends the solve
+/// (docs/estimation.md, Convergence: case 1's second step, 80 iterations, of which this test keeps 16, the
+/// estimate moving by 4e-4 in friction, about a hundredth of its sigma). The data cannot tell those estimates
+/// apart: their likelihoods differ by a factor below exp(1e-4). A smooth minimum ends by ChiSquareConvergence
+/// instead, with the trust region open. One object per solve.
+class ChiSquareStall : public ceres::IterationCallback {
+ public:
+  static constexpr int kWindow = 5;
+  static constexpr double kChange = 1e-4;
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
+    const bool improved = s.iteration == 0 || (s.step_is_successful && s.cost < lowest_.back());
+    lowest_.push_back(improved ? s.cost : lowest_.back());
+    const std::size_t k = lowest_.size() - 1;
+    if (k >= kWindow && s.trust_region_radius < ChiSquareConvergence::kOpenTrustRegion &&
+        lowest_[k - kWindow] - lowest_[k] < kChange)
+      return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  std::vector<double> lowest_;  ///< the lowest cost after each iteration
+};
+
 /// Converged when no step can change the cost by kChiSquareChange / 2 or more by the Gauss-Newton model at
 /// the present estimate: the decrease of the Gauss-Newton step, 1/2 |J J^+ r|^2, bounds that of every step
 /// of the model, damped (Levenberg-Marquardt) or held by bounds, so the data cannot tell the estimates that
@@ -242,8 +269,9 @@ inline bool converged(const ceres::Solver::Summary& summary) {
   return summary.termination_type == ceres::CONVERGENCE || summary.termination_type == ceres::USER_SUCCESS;
 }
 
-/// Levenberg-Marquardt with bounds, dense (a few to a few tens of quantities), one thread.
-inline ceres::Solver::Options solverOptions(int max_iterations) {
+/// Levenberg-Marquardt with bounds, dense (a few to a few tens of quantities), one thread; `stall` is the
+/// solve's own ChiSquareStall.
+inline ceres::Solver::Options solverOptions(int max_iterations, ChiSquareStall& stall) {
   static ChiSquareConvergence converged;  // stateless
   ceres::Solver::Options options;
   options.minimizer_type = ceres::TRUST_REGION;
@@ -256,6 +284,7 @@ inline ceres::Solver::Options solverOptions(int max_iterations) {
   options.num_threads = 1;
   options.logging_type = ceres::SILENT;
   options.callbacks.push_back(&converged);
+  options.callbacks.push_back(&stall);
   return options;
 }
 

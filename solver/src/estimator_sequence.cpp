@@ -299,7 +299,8 @@ class Estimator::JointEstimate {
     for (int i = 0; i < n_; ++i)
       if (used_[i]) addStep(*out, i, row);
     if (S_ > 0) addConstants(*out);
-    ceres::Solver::Options options = solverOptions(est_.setup_.max_iterations);
+    ChiSquareStall stall;
+    ceres::Solver::Options options = solverOptions(est_.setup_.max_iterations, stall);
     JointIterations iterations(est_.progress_, from);
     // First: Ceres calls no callback after one that ends the solve (ChiSquareConvergence), and this one
     // never does.

@@ -34,6 +34,13 @@ void TipMeasurementCost::remember(const double* theta, const Solution& solution,
   e.sensitivity = sensitivity.ok ? sensitivity : Sensitivity{};
 }
 
+// The iteration budget of a trial's warm solve from the last equilibrium (SensitivityRequest::warm_iterations).
+// In the accuracy benchmark (4 seeds a scene, session 27: 8023 such solves) 99.1 % of those that converge
+// do so within 12 iterations. The 0.9 % that fail (most after the solver's 40 iterations, two after restarts
+// past a fold) took 13 of the study's 25 s, and the continuation in the parameters that follows each of them
+// converged in 3 to 50 ms.
+constexpr int kTrialIterations = 12;
+
 const Solution* TipMeasurementCost::equilibrium(const double* theta) const {
   const int P = parameters_.size();
   if (current().at(theta)) return &current().solution;
@@ -50,7 +57,10 @@ const Solution* TipMeasurementCost::equilibrium(const double* theta) const {
   // A trial whose warm solve fails continues in the parameters from the last equilibrium (continueTo), and
   // only then by the load continuation from the straight rod (ForwardSolver::solve).
   const bool from_last = current().solved;
-  if (from_last) request.load_continuation = SensitivityRequest::LoadContinuation::None;
+  if (from_last) {
+    request.load_continuation = SensitivityRequest::LoadContinuation::None;
+    request.warm_iterations = kTrialIterations;
+  }
   Solution sol = solver_.solve(parameters_.apply(theta), trial, contacts_, &request, &sensitivity);
   ++solves_;
   if (!sol.converged() && from_last) sol = continueTo(theta, trial, sensitivity);

@@ -91,6 +91,12 @@ struct SensitivityRequest {
   /// (TipMeasurementCost::continueTo).
   enum class LoadContinuation { AfterWarmSolve, None, Only };
   LoadContinuation load_continuation = LoadContinuation::AfterWarmSolve;
+  /// When > 0, the warm contact solve's iteration budget in place of ForwardOptions::max_iterations, and no
+  /// restarts past a fold: for a trial that has a better way on when it fails, an estimate's trial solve from
+  /// the last equilibrium, which then continues in the parameters (TipMeasurementCost::continueTo). A warm
+  /// Newton solve that converges does so within a few iterations; one that has not after the budget is
+  /// stagnating outside its basin, at several milliseconds an iteration (docs/estimation.md, Speed).
+  int warm_iterations = 0;
 };
 
 class ForwardSolver {
