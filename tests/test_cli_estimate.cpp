@@ -298,6 +298,26 @@ TEST_F(CliEstimate, TheJointSigmasDoNotDependOnTheHeap) {
   EXPECT_TRUE(results[2] == results[0]) << "allocator tuned (top pad, perturb): another result.json";
 }
 
+// A joint estimate whose two starts end apart says so, naming both minima and the one reported; starts
+// that end within a tenth of a sigma of each other (case 1's seed 1: a hundredth, on a kink of the tip map,
+// where each solve stops where its chi^2 stalls) lie in one minimum as far as the data can tell, and
+// nothing is said.
+TEST_F(CliEstimate, TheJointMinimaAreReportedApartOnlyWhenTheDataCanTellThem) {
+  auto joint = [&](const std::string& file, const std::string& out) {
+    const CliRun r = run({"estimate", CONTACTROD_SOURCE_DIR "/tests/data/" + file, "--joint", "--no-timing", "-o",
+                          (dir / out).string()});
+    EXPECT_EQ(r.code, 0) << r.err;
+    return r.err;
+  };
+  const std::string one = joint("case1_seed1.estimate.yaml", "one");
+  EXPECT_EQ(one.find("more than one minimum"), std::string::npos) << one;
+  const std::string two = joint("case2_seed4.estimate.yaml", "two");
+  const auto at = two.find("the joint problem has more than one minimum");
+  ASSERT_NE(at, std::string::npos) << two;
+  EXPECT_NE(two.find("[reported] from the sequential estimates", at), std::string::npos) << two;
+  EXPECT_NE(two.find("from the priors' means", at), std::string::npos) << two;
+}
+
 // compare takes an experiment's measurement as the truth (docs/metrics.md, "Comparing with an
 // experiment"): points of a run's own centreline, with their arc length, read no shape error; a point moved
 // by 1 mm reads 1 mm; a contact the run does not know is a bad input that names the file and the field.
