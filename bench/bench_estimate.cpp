@@ -71,6 +71,38 @@ void BM_EstimationStepCold(benchmark::State& state) {
 }
 BENCHMARK(BM_EstimationStepCold)->Unit(benchmark::kMillisecond)->Iterations(3);
 
+// A whole estimate as `contactrod estimate` runs it: the seven steps of case 1 from tips with noise of
+// 0.1 mm (the accuracy benchmark's seed 1 at its truth, friction 0.05 and every stiffness 10 % low, kept in
+// tests/data), sequential (argument 0) or joint (1). Where the single steps take most of their time: the
+// first two (a cold start, and a minimum on a kink of the tip map), and the joint problem's start from the
+// priors' means (docs/estimation.md, Speed).
+void BM_EstimateSequence(benchmark::State& state) {
+  static const Scene scene = loadScene(CONTACTROD_SOURCE_DIR "/tests/data/case1_seed1.estimate.yaml");
+  static const Robot robot = Robot::build(scene.robot);
+  static const std::vector<std::unique_ptr<WallConstraint>> walls = makeConstraints(scene.environment);
+  std::vector<const WallConstraint*> list;
+  for (const auto& w : walls) list.push_back(w.get());
+  ContactOptions contact;
+  contact.spacing = scene.solver.contact_spacing;
+  EstimationSetup setup = scene.estimation->setup;
+  setup.joint = state.range(0) != 0;
+  const std::vector<StepMeasurement> steps = loadMeasurements(scene);
+  for (auto _ : state) {
+    Estimator e(robot, {}, list, contact, setup);
+    const std::vector<StepEstimate> estimates = e.sequence(steps);
+    int iterations = 0, solves = 0, converged = 0;
+    for (const StepEstimate& est : estimates) {
+      iterations += est.iterations;
+      solves += est.forward_solves;
+      converged += est.status == EstimateStatus::Converged;
+    }
+    if (converged != static_cast<int>(steps.size())) state.SkipWithError("a step did not converge");
+    state.counters["iterations"] = iterations;
+    state.counters["forward_solves"] = solves;
+  }
+}
+BENCHMARK(BM_EstimateSequence)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(2);
+
 }  // namespace
 
 BENCHMARK_MAIN();
