@@ -91,11 +91,13 @@ struct SensitivityRequest {
   /// (TipMeasurementCost::continueTo).
   enum class LoadContinuation { AfterWarmSolve, None, Only };
   LoadContinuation load_continuation = LoadContinuation::AfterWarmSolve;
-  /// When > 0, the warm contact solve's iteration budget in place of ForwardOptions::max_iterations, and no
-  /// restarts past a fold: for a trial that has a better way on when it fails, an estimate's trial solve from
-  /// the last equilibrium, which then continues in the parameters (TipMeasurementCost::continueTo). A warm
-  /// Newton solve that converges does so within a few iterations; one that has not after the budget is
-  /// stagnating outside its basin, at several milliseconds an iteration (docs/estimation.md, Speed).
+  /// When > 0, the iteration budget of the contact solve this request starts (the warm one), in place of
+  /// ForwardOptions::max_iterations, and no restarts past a fold: for a trial that has a better way on when it
+  /// fails, an estimate's trial solve from the last equilibrium, which then continues in the parameters
+  /// (TipMeasurementCost::continueTo). A warm Newton solve that converges does so within a few iterations;
+  /// one that has not after the budget is stagnating outside its basin, at several milliseconds an iteration
+  /// (docs/estimation.md, Speed). It acts only on a solve given a Sensitivity to fill, as the contact solve
+  /// drops a request without one (ForwardSolver::newtonContact).
   int warm_iterations = 0;
 };
 
