@@ -4,7 +4,6 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
-#include <memory>
 #include <random>
 
 #include "contactrod/meshes/extraction.hpp"
@@ -140,28 +139,6 @@ void BM_MeshGapQueryAlongAPath(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_MeshGapQueryAlongAPath)->Arg(1)->Arg(0)->Unit(benchmark::kMicrosecond);
-
-void BM_MeshGapQueryNearAlongAPath(benchmark::State& state) {
-  // The same 97 nodes as the contact solves ask them: each through its own memo (WallConstraint::queryNear),
-  // round after round, each round moving every node by up to 3 um (a Newton iteration's passes), so that a memo
-  // is refilled only when its node has moved past its radius. The answers are query's, to the bit.
-  const MeshWallConstraint& wall = carotid(state.range(0) != 0);
-  std::vector<Eigen::Vector3d> points;
-  for (int i = 0; i < 97; ++i) points.push_back(ccaPoint(1e-3 + 0.27e-3 * i, 0.0, 0.0));
-  if (!allInTheLumen(state, points)) return;
-  std::vector<std::unique_ptr<WallConstraint::QueryMemo>> memos(points.size());
-  std::size_t i = 0, round = 0;
-  for (auto _ : state) {
-    const double jitter = 1e-6 * static_cast<double>(round % 7) - 3e-6;
-    SurfaceQuery q = wall.queryNear(points[i] + Eigen::Vector3d(jitter, -jitter, 0.5 * jitter), memos[i]);
-    benchmark::DoNotOptimize(q);
-    if (++i == points.size()) {
-      i = 0;
-      ++round;
-    }
-  }
-}
-BENCHMARK(BM_MeshGapQueryNearAlongAPath)->Arg(1)->Arg(0)->Unit(benchmark::kMicrosecond);
 
 void BM_CandidateRegionsVsnc(benchmark::State& state) {
   // The contact-free vsnc shape at 2 N inside vessel B (flat wall at x = 2 mm, round wall of 4 mm).

@@ -698,65 +698,6 @@ TEST(MeshWall, GapDoesNotDependOnTheOrderOfQueries) {
   }
 }
 
-// WallConstraint::queryNear (what the contact solves ask, through each candidate node's memo) answers
-// exactly as query, to the bit: on the vertex probes of the test above (where several triangles are equally
-// near, so the nearest face is decided by its index), each asked through a memo last filled at a point nudged
-// toward each triangle around the vertex; along random walks of small steps with jumps, in the lumen and past
-// the wall; and with a memo filled on another mesh.
-TEST(MeshWall, QueryNearAnswersAsTheTreeSearchBitForBit) {
-  const RepairedMesh mesh = importMesh(kData + "carotid_bifurcation_sphinxsys.stl", ImportOptions{1e-3});
-  const auto& v = mesh.wall.vertices;
-  const auto& triangles = mesh.wall.triangles;
-  std::vector<std::vector<std::size_t>> around(v.size());
-  for (std::size_t f = 0; f < triangles.size(); ++f)
-    for (int k : triangles[f]) around[static_cast<std::size_t>(k)].push_back(f);
-  const double tau = MeshWallConstraint("carotid", mesh).smoothingLength();
-  auto same = [](const SurfaceQuery& a, const SurfaceQuery& b) {
-    return a.distance == b.distance && a.normal == b.normal && a.closest == b.closest;
-  };
-  for (const bool smooth : {true, false}) {
-    const MeshWallConstraint wall("carotid", mesh, WallSide::Inside, std::nullopt, false, MeshSmoothing{smooth});
-    int asked = 0, differ = 0;
-    std::unique_ptr<WallConstraint::QueryMemo> memo;
-    for (const double offset : {-20 * tau, -2 * tau, 0.5 * tau, 2 * tau, 20 * tau}) {
-      for (std::size_t i = 0; i < v.size(); i += 5) {
-        Vector3d n = Vector3d::Zero();
-        for (std::size_t f : around[i]) n += mesh.wall.faceNormal(f);
-        const Vector3d p = v[i] + offset * n.normalized();
-        const SurfaceQuery tree = wall.query(p);
-        for (std::size_t f : around[i]) {
-          const Vector3d centroid = (v[triangles[f][0]] + v[triangles[f][1]] + v[triangles[f][2]]) / 3.0;
-          memo.reset();
-          (void)wall.queryNear(p + 0.3 * std::abs(offset) * (centroid - v[i]).normalized(), memo);
-          ++asked;
-          differ += !same(wall.queryNear(p, memo), tree);
-        }
-      }
-    }
-    std::mt19937 rng(7);
-    std::normal_distribution<double> step(0.0, 20e-6);
-    std::uniform_int_distribution<std::size_t> vertex(0, v.size() - 1);
-    for (int walk = 0; walk < 200; ++walk) {
-      Vector3d p = v[vertex(rng)] + Vector3d(step(rng), step(rng), step(rng)) * 20.0;  // up to ~1 mm either side
-      for (int k = 0; k < 100; ++k, ++asked) {
-        p += Vector3d(step(rng), step(rng), step(rng));
-        differ += !same(wall.queryNear(p, memo), wall.query(p));
-      }
-    }
-    EXPECT_GT(asked, 40000);
-    EXPECT_EQ(differ, 0) << (smooth ? "smoothed" : "faceted") << ": answers through the memo that differ from query";
-  }
-  // A memo filled on another mesh (the same carotid moved by 1 mm) is refilled, not trusted.
-  RepairedMesh moved = mesh;
-  for (auto& x : moved.wall.vertices) x.x() += 1e-3;
-  for (auto& x : moved.closed.vertices) x.x() += 1e-3;
-  const MeshWallConstraint a("a", mesh), b("b", moved);
-  std::unique_ptr<WallConstraint::QueryMemo> memo;
-  const Vector3d p = v[0] + Vector3d(0.2e-3, 0.0, 0.0);
-  (void)a.queryNear(p, memo);
-  EXPECT_TRUE(same(b.queryNear(p, memo), b.query(p)));
-}
-
 namespace {
 /// The cylinder of radius 2 mm about the z axis, z in [0, 20] mm, without its end faces (two open ends).
 RepairedMesh openCylinder() {

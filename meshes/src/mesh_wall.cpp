@@ -74,26 +74,6 @@ int PointTree::nearestFace(const Eigen::Vector3d& p) const {
   }
 }
 
-void PointTree::facesWithin(const Eigen::Vector3d& p, double radius, std::vector<std::pair<double, int>>& out) const {
-  std::vector<int> stack{0};
-  while (!stack.empty()) {
-    const Node& n = nodes[static_cast<std::size_t>(stack.back())];
-    stack.pop_back();
-    if (n.child < 0) {
-      const int f = -n.child - 1;
-      const auto& t = corners[static_cast<std::size_t>(f)];
-      int feature = 6;
-      const double d = std::sqrt((p - closestOnTriangle(p, t[0], t[1], t[2], feature)).squaredNorm());
-      if (d <= radius) out.emplace_back(d, f);
-      continue;
-    }
-    for (int c : {n.child, n.child + 1}) {
-      const Node& child = nodes[static_cast<std::size_t>(c)];
-      if (child.rectangleDistance(p) - child.radius <= radius) stack.push_back(c);
-    }
-  }
-}
-
 namespace {
 
 struct Nearest {
@@ -195,18 +175,6 @@ void buildFacePlanes(MeshWallConstraint::Data& d, std::size_t wall_faces) {
   for (std::size_t f = 0; f < wall_faces; ++f) d.face_plane[f] = root(static_cast<int>(f));
 }
 
-/// The median length of the wall triangles' edges (each edge counted once per triangle).
-double medianEdge(const MeshWallConstraint::Data& d, std::size_t wall_faces) {
-  std::vector<double> edges;
-  edges.reserve(3 * wall_faces);
-  for (std::size_t f = 0; f < wall_faces; ++f)
-    for (std::size_t k = 0; k < 3; ++k)
-      edges.push_back((d.closed.vertices[d.closed.triangles[f][k]] - d.closed.vertices[d.closed.triangles[f][(k + 1) % 3]]).norm());
-  if (edges.empty()) return 0.0;
-  std::nth_element(edges.begin(), edges.begin() + static_cast<long>(edges.size() / 2), edges.end());
-  return edges[edges.size() / 2];
-}
-
 std::shared_ptr<const MeshWallConstraint::Data> buildData(const RepairedMesh& mesh, WallSide side, bool caps_are_walls) {
   if (mesh.closed.triangles.empty() || mesh.wall.triangles.empty())
     throw std::invalid_argument("mesh wall: the mesh is empty (use repairMesh or importMesh)");
@@ -262,7 +230,6 @@ std::shared_ptr<const MeshWallConstraint::Data> buildData(const RepairedMesh& me
   buildFacesAround(*d, wall_faces);
   buildFacePlanes(*d, wall_faces);
   d->default_smoothing = automaticSmoothing(*d);
-  d->memo_radius = 0.25 * medianEdge(*d, wall_faces);
   return d;
 }
 
@@ -347,87 +314,9 @@ SoftMinimum softMinimum(const MeshWallConstraint::Data& d, int nearest, const Ei
 
 }  // namespace
 
-SurfaceQuery MeshWallConstraint::query(const Eigen::Vector3d& p) const { return queryFrom(p, data_->walls->nearestFace(p)); }
-
-namespace {
-
-/// The wall triangles that can be nearest to any point within `radius` of `centre`, by increasing distance
-/// from it (MeshWallConstraint::queryNear). Empty with `use_tree` when they would be too many to be worth it.
-class MeshQueryMemo final : public WallConstraint::QueryMemo {
- public:
-  static constexpr std::size_t kMaxFaces = 96;  ///< beyond this the tree search is as fast (far from a curved wall)
-
-  /// Whether the memo answers for p on `tree`: it was filled from that tree, and p lies within its radius of
-  /// its centre.
-  bool covers(const PointTree& tree, const Eigen::Vector3d& p) const {
-    return tree_ == &tree && radius_ >= 0.0 && (p - centre_).norm() <= radius_;
-  }
-
-  /// Refilled around `centre`, whose nearest wall face is `nearest`. For p within r of the centre, the wall
-  /// lies within d_c + r of p (d_c the centre's distance), so p's nearest face f has d(c, f) <= d(p, f) + r <=
-  /// d_c + 2 r: the memo keeps every face within d_c + 2 r of the centre, plus a slack far above the rounding.
-  void fill(const PointTree& tree, const Eigen::Vector3d& centre, int nearest, double radius) {
-    tree_ = &tree;
-    centre_ = centre;
-    radius_ = radius;
-    const auto& t = tree.corners[static_cast<std::size_t>(nearest)];
-    int feature = 6;
-    const double d_c = std::sqrt((centre - closestOnTriangle(centre, t[0], t[1], t[2], feature)).squaredNorm());
-    slack_ = 1e-9 * (d_c + radius) + 1e-300;
-    faces_.clear();
-    tree.facesWithin(centre, d_c + 2.0 * radius + slack_, faces_);
-    use_tree_ = faces_.size() > kMaxFaces;
-    if (use_tree_) faces_.clear();
-    std::sort(faces_.begin(), faces_.end());
-  }
-
-  /// PointTree::nearestFace(p) for p that the memo covers: the smallest squared distance, on a tie the lowest
-  /// index, searched in increasing distance from the centre until d(c, f) - |p - c| exceeds the best distance
-  /// found (then no face further on is as near).
-  int nearestFace(const PointTree& tree, const Eigen::Vector3d& p) const {
-    if (use_tree_) return tree.nearestFace(p);
-    const double moved = (p - centre_).norm() + slack_;
-    int face = -1;
-    double best_sq = INFINITY, best = INFINITY;
-    for (const auto& [from_centre, f] : faces_) {
-      if (from_centre - moved > best) break;
-      const auto& t = tree.corners[static_cast<std::size_t>(f)];
-      int feature = 6;
-      const double d_sq = (p - closestOnTriangle(p, t[0], t[1], t[2], feature)).squaredNorm();
-      if (d_sq < best_sq || (d_sq == best_sq && f < face)) {
-        best_sq = d_sq;
-        best = std::sqrt(d_sq);
-        face = f;
-      }
-    }
-    return face;
-  }
-
- private:
-  const PointTree* tree_ = nullptr;
-  Eigen::Vector3d centre_ = Eigen::Vector3d::Zero();
-  double radius_ = -1.0, slack_ = 0.0;
-  std::vector<std::pair<double, int>> faces_;
-  bool use_tree_ = false;
-};
-
-}  // namespace
-
-SurfaceQuery MeshWallConstraint::queryNear(const Eigen::Vector3d& p, std::unique_ptr<QueryMemo>& memo) const {
+SurfaceQuery MeshWallConstraint::query(const Eigen::Vector3d& p) const {
   const Data& d = *data_;
-  auto* mine = dynamic_cast<MeshQueryMemo*>(memo.get());
-  if (!mine) {
-    memo = std::make_unique<MeshQueryMemo>();
-    mine = static_cast<MeshQueryMemo*>(memo.get());
-  }
-  if (mine->covers(*d.walls, p)) return queryFrom(p, mine->nearestFace(*d.walls, p));
   const int nearest = d.walls->nearestFace(p);
-  if (p.allFinite()) mine->fill(*d.walls, p, nearest, d.memo_radius);
-  return queryFrom(p, nearest);
-}
-
-SurfaceQuery MeshWallConstraint::queryFrom(const Eigen::Vector3d& p, int nearest) const {
-  const Data& d = *data_;
   const Nearest wall = nearestFeature(d, nearest, p);
   // Which side of the closed surface p is on: the pseudo-normal of the nearest feature of the closed surface.
   // Near an open end whose cap is not a wall, the nearest wall feature is on the rim; ask the closed surface.

@@ -79,9 +79,6 @@ struct PointTree {
   /// The face f minimising (distance from p to triangle f, f): on an exact tie of distances the lowest index. A
   /// function of p alone (no hint, no state), so that answers do not depend on what was asked before or by whom.
   int nearestFace(const Eigen::Vector3d& p) const;
-  /// Appends (distance from p, face) for every face within `radius` of p, the distances as nearestFace
-  /// computes them.
-  void facesWithin(const Eigen::Vector3d& p, double radius, std::vector<std::pair<double, int>>& out) const;
 };
 
 /// Builds the FCL BVH (OBBRSS) of the triangles of `mesh`.
@@ -115,9 +112,6 @@ struct MeshWallConstraint::Data {
   std::vector<int> face_plane;
   /// Automatic smoothing length: an eighth of the median sagitta of the curved wall edges (see mesh_wall.hpp).
   double default_smoothing = 0.0;
-  /// Radius around a query memo's centre within which it answers (MeshWallConstraint::queryNear): a quarter of
-  /// the median wall edge.
-  double memo_radius = 0.0;
 
   static std::uint64_t edgeKey(int a, int b) {
     const auto lo = static_cast<std::uint64_t>(a < b ? a : b), hi = static_cast<std::uint64_t>(a < b ? b : a);

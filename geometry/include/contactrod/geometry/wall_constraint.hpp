@@ -58,21 +58,6 @@ class WallConstraint {
 
   /// Signed distance, its gradient and the nearest wall point for the centreline point p (world frame, m).
   virtual SurfaceQuery query(const Eigen::Vector3d& p) const = 0;
-
-  /// What a wall may keep from one query to the next of a point that moves little between them (a candidate
-  /// contact node through the passes of a solve), so as to answer the next one faster. Owned by the caller,
-  /// one per moving point; a wall makes its own kind of memo in it on first use.
-  class QueryMemo {
-   public:
-    virtual ~QueryMemo() = default;
-  };
-  /// query(p), exactly, to the bit, whatever `memo` holds; faster when p lies near the point of the memo's
-  /// last use. The default ignores the memo (an analytic wall's query costs less than keeping one); a mesh
-  /// wall keeps the triangles that can be nearest around that point.
-  virtual SurfaceQuery queryNear(const Eigen::Vector3d& p, std::unique_ptr<QueryMemo>& memo) const {
-    (void)memo;
-    return query(p);
-  }
   /// Type name: "point", "plane", "sphere", "cylinder", "quadric" or "mesh".
   virtual std::string kind() const = 0;
   /// True when query().distance is the exact Euclidean signed distance to the surface (then |normal| = 1).

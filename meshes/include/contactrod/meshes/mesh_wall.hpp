@@ -57,10 +57,6 @@ class MeshWallConstraint final : public WallConstraint {
                      MeshSmoothing smoothing = {});
 
   SurfaceQuery query(const Eigen::Vector3d& p) const override;
-  /// query(p) from the triangles that can be nearest to any point within a small radius of the memo's centre
-  /// (a quarter of the median wall edge): the nearest triangle found among them is the one the tree search
-  /// finds, so the answer is the same to the bit. A point outside that radius refills the memo there.
-  SurfaceQuery queryNear(const Eigen::Vector3d& p, std::unique_ptr<QueryMemo>& memo) const override;
   double distance(const Eigen::Vector3d& p) const override;
   std::string kind() const override { return "mesh"; }
   /// Exact Euclidean distance only without smoothing.
@@ -94,9 +90,6 @@ class MeshWallConstraint final : public WallConstraint {
                      MeshSmoothing smoothing);
 
  private:
-  /// The query at p whose nearest wall face is `nearest` (query and queryNear differ only in how they find it).
-  SurfaceQuery queryFrom(const Eigen::Vector3d& p, int nearest) const;
-
   std::shared_ptr<const Data> data_;
   double smoothing_ = 0.0;  ///< tau, m (0: exact distance)
 };

@@ -3,7 +3,6 @@
 // At each candidate node i the wall exerts lambda_i >= 0 along its normal, with the complementarity
 // lambda_i >= 0, g_i >= 0, lambda_i g_i = 0, where g_i = d(p(s_i)) - r_rod(s_i) is the gap of the robot's
 // outer surface. Frictionless: the force passes through the centreline point p(s_i).
-#include <memory>
 #include <string>
 #include <vector>
 
@@ -20,25 +19,9 @@ struct ContactNode {
 };
 
 /// The walls of a solve and their candidate nodes.
-///
-/// It also keeps, per node, the memo of its wall's last query there (WallConstraint::queryNear), since the
-/// solves ask the same nodes pass after pass as they move by little: a cache that never changes an answer, and
-/// the reason one set must not serve two solves at the same time. Copies start without memos.
 class ContactSet {
  public:
   ContactSet() = default;
-  ContactSet(const ContactSet& other) : walls_(other.walls_), nodes_(other.nodes_), order_(other.order_) {}
-  ContactSet& operator=(const ContactSet& other) {
-    if (this != &other) {
-      walls_ = other.walls_;
-      nodes_ = other.nodes_;
-      order_ = other.order_;
-      memos_.clear();
-    }
-    return *this;
-  }
-  ContactSet(ContactSet&&) = default;
-  ContactSet& operator=(ContactSet&&) = default;
   /// Candidate nodes every `spacing` (0 = L/96) over each wall's region; a wall without a region is a
   /// candidate over (0, L]. Walls are borrowed and must outlive the set.
   ContactSet(const Robot& robot, std::vector<const WallConstraint*> walls, double spacing = 0.0);
@@ -56,12 +39,6 @@ class ContactSet {
   /// index order: the order a shooting grid sweeps them in.
   const std::vector<int>& sOrder() const { return order_; }
   bool empty() const { return nodes_.empty(); }
-  /// The query of node `index`'s wall at p, the node's position: query(p) exactly, through the node's memo.
-  SurfaceQuery query(int index, const Vec3& p) const {
-    if (memos_.size() != nodes_.size()) memos_.resize(nodes_.size());
-    const auto i = static_cast<std::size_t>(index);
-    return walls_[static_cast<std::size_t>(nodes_[i].wall)]->queryNear(p, memos_[i]);
-  }
   /// Same walls and the same nodes (so that contact forces can be carried over as a warm start).
   bool sameNodes(const ContactSet& other) const {
     if (nodes_.size() != other.nodes_.size() || walls_ != other.walls_) return false;
@@ -76,7 +53,6 @@ class ContactSet {
   std::vector<const WallConstraint*> walls_;
   std::vector<ContactNode> nodes_;
   std::vector<int> order_;
-  mutable std::vector<std::unique_ptr<WallConstraint::QueryMemo>> memos_;  ///< per node (query)
 };
 
 /// The resultant of one wall on the robot (MODEL.md §6, reported per constraint).

@@ -774,6 +774,8 @@ class ShootingPass {
   /// (frictionless: no moment about p), and the gap g = d(p) - r_rod is recorded. The gap's derivative is
   /// the normal times dp (the wall's normal is the gradient of its signed distance).
   void applyContact(RodState<J>& st, int index) {
+    const ContactNode& node = contacts_->nodes()[index];
+    const WallConstraint& wall = *contacts_->walls()[node.wall];
     const Vec3 p = values(st.p);
     Vec3T<J> dp = st.p;
     for (int i = 0; i < 3; ++i) dp[i].a = 0.0;
@@ -788,9 +790,7 @@ class ShootingPass {
     const double h = 1e-7 * std::max(robot_.length(), 1e-3);
     Mat3 dn;
     for (int k = 0; k < 3; ++k)
-      dn.col(k) = (contacts_->query(index, p + h * Vec3::Unit(k)).normal -
-                   contacts_->query(index, p - h * Vec3::Unit(k)).normal) /
-                  (2.0 * h);
+      dn.col(k) = (wall.query(p + h * Vec3::Unit(k)).normal - wall.query(p - h * Vec3::Unit(k)).normal) / (2.0 * h);
     const Vec3T<J> normal = q.normal.cast<J>() + dn.cast<J>() * dp;
     st.E -= lambda * normal;
   }
@@ -799,7 +799,7 @@ class ShootingPass {
   /// the wall's normal is the gradient of its signed distance), stored for the caller.
   SurfaceQuery recordGap(int index, const Vec3T<J>& p) {
     const ContactNode& node = contacts_->nodes()[index];
-    const SurfaceQuery q = contacts_->query(index, values(p));
+    const SurfaceQuery q = contacts_->walls()[node.wall]->query(values(p));
     J gap(q.distance - node.rod_radius);
     for (int i = 0; i < 3; ++i) {
       J dpi = p[i];
