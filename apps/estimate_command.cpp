@@ -6,7 +6,6 @@
 #include <cmath>
 #include <cstdio>
 #include <memory>
-#include <optional>
 #include <string>
 #include <vector>
 
@@ -58,30 +57,27 @@ void printProgress(std::size_t i, std::size_t n, const std::string& label, const
 }
 
 // The joint problem may have more than one minimum (docs/estimation.md, accuracy): when its starts end
-// apart, the user is told where each went, and which one the steps report. Apart means by more than a
-// tenth of a constant's sigma as the steps report it (without a sigma, by more than 1e-6 relative): starts
-// that end nearer than that lie in the same minimum as far as the data can tell, as on a kink of the tip
-// map, where the solves stop wherever their chi^2 stalls (ChiSquareStall).
-void reportJointStarts(const std::vector<Estimator::JointStart>& starts, const std::vector<StepEstimate>& estimates) {
-  auto sigmaOf = [&](const std::string& name) -> std::optional<double> {
-    for (const StepEstimate& e : estimates)
-      for (const EstimatedQuantity& q : e.quantities)
-        if (q.name == name && q.sigma) return q.sigma;
-    return std::nullopt;
-  };
+// apart, the user is told where each went, and which one the steps report. Apart means that a usable start
+// ended more than a tenth of a constant's sigma (the kept solution's) from the kept one (without a sigma, by
+// more than 1e-6 relative): starts that end nearer than that lie in the same minimum as far as the data can
+// tell, as on a kink of the tip map, where the solves stop wherever their chi^2 stalls (ChiSquareStall).
+void reportJointStarts(const std::vector<Estimator::JointStart>& starts) {
   if (!starts.empty() && std::none_of(starts.begin(), starts.end(), [](const auto& s) { return s.usable; })) {
     std::fprintf(stderr, "contactrod: the joint problem failed from each of its %zu starts (its model fails there): "
                          "the steps report their sequential estimates\n", starts.size());
     return;
   }
   if (starts.size() < 2) return;
+  const auto kept = std::find_if(starts.begin(), starts.end(), [](const auto& s) { return s.kept; });
+  const Estimator::JointStart& ref = kept != starts.end() ? *kept : starts[0];
   bool apart = false;
-  for (const Estimator::JointStart& s : starts)
-    for (std::size_t k = 0; k < s.end.size() && k < starts[0].end.size(); ++k) {
-      const std::optional<double> sigma = k < s.names.size() ? sigmaOf(s.names[k]) : std::nullopt;
-      const double resolved = sigma ? 0.1 * *sigma : 1e-6 * std::max(1.0, std::abs(starts[0].end[k]));
-      apart = apart || std::abs(s.end[k] - starts[0].end[k]) > resolved;
+  for (const Estimator::JointStart& s : starts) {
+    if (!s.usable) continue;
+    for (std::size_t k = 0; k < s.end.size() && k < ref.end.size(); ++k) {
+      const double resolved = k < ref.sigma.size() ? 0.1 * ref.sigma[k] : 1e-6 * std::max(1.0, std::abs(ref.end[k]));
+      apart = apart || std::abs(s.end[k] - ref.end[k]) > resolved;
     }
+  }
   if (!apart) return;
   std::string text = "contactrod: the joint problem has more than one minimum:";
   for (const Estimator::JointStart& s : starts) {
@@ -136,7 +132,7 @@ int runEstimate(const EstimateArgs& args) {
     };
     estimates = progress ? estimator.sequence(measurements, report) : estimator.sequence(measurements);
     if (line_open) std::fputc('\n', stderr);
-    if (!args.quiet) reportJointStarts(estimator.jointStarts(), estimates);
+    if (!args.quiet) reportJointStarts(estimator.jointStarts());
   } else {
     for (std::size_t i = 0; i < measurements.size(); ++i) {
       estimates.push_back(estimator.step(measurements[i], static_cast<int>(i)));

@@ -97,8 +97,12 @@ void BM_EstimateSequence(benchmark::State& state) {
       converged += est.status == EstimateStatus::Converged;
     }
     if (converged != static_cast<int>(steps.size())) state.SkipWithError("a step did not converge");
-    state.counters["iterations"] = iterations;
-    state.counters["forward_solves"] = solves;
+    // The sequential steps' own counts; a joint estimate's steps report the joint solve's iterations each
+    // and their sequential forward solves, which sum to nothing meaningful.
+    if (!setup.joint) {
+      state.counters["iterations"] = iterations;
+      state.counters["forward_solves"] = solves;
+    }
   }
 }
 BENCHMARK(BM_EstimateSequence)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->Iterations(2);

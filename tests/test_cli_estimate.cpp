@@ -255,8 +255,9 @@ TEST_F(CliEstimate, BadTruthAndBadEstimationBlocksAreRejected) {
 // The documented workflow on the paper's case 1 with the benchmark's truth (mu 0.05 against 0.15, 10 % soft,
 // tips at sigma 0.1 mm) and the default estimation block: every step converges. Where the corner's contact
 // moves between candidate nodes the tip is a kinked function of the estimated quantities, and a minimum on
-// such a kink is reached by steps that shrink to the parameter tolerance: 80 iterations in seed 1's second
-// step, which the earlier default of 50 ended as not_converged (exit 3) with its tip at 0.8 sigma.
+// such a kink was reached by steps that shrink to the parameter tolerance: 80 iterations in seed 1's second
+// step, which the earlier default of 50 ended as not_converged (exit 3) with its tip at 0.8 sigma. Since
+// session 27 such a solve ends when its chi^2 stalls (checked below).
 TEST_F(CliEstimate, TheDefaultBlockConvergesOnCaseOnesSyntheticTruth) {
   const std::string case1 = CONTACTROD_SOURCE_DIR "/scenes/case1_point_plane.yaml";
   const CliRun s = run({"synth", case1, "--true", "friction=0.05", "--true", "stiffness_scale=0.9", "--tip-noise",

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cfloat>
 #include <cmath>
 #include <cstdio>
 #include <optional>
@@ -390,22 +391,23 @@ TEST(EstimationConvergence, EndsAStallOnAKinkButNotASolveThatStillGains) {
   using estimation_detail::ChiSquareStall;
   constexpr int W = ChiSquareStall::kWindow;
   const double open = estimation_detail::ChiSquareConvergence::kOpenTrustRegion;
-  // Runs the test over iterations of the given costs and radii (step k successful when its cost is lower);
-  // returns the iteration it ends at, or -1.
+  // Runs the test over iterations of the given costs and radii (step k taken when its cost is below every
+  // cost before it, as with Ceres' monotonic steps; iteration 0 is "successful"); returns the iteration it
+  // ends at, or -1.
   auto endsAt = [](const std::vector<double>& costs, const std::vector<double>& radii) {
     ChiSquareStall stall;
     for (std::size_t k = 0; k < costs.size(); ++k) {
       ceres::IterationSummary s;
       s.iteration = static_cast<int>(k);
       s.cost = costs[k];
-      s.step_is_successful = k > 0 && costs[k] < costs[k - 1];
+      s.step_is_successful = k == 0 || costs[k] < *std::min_element(costs.begin(), costs.begin() + static_cast<long>(k));
       s.trust_region_radius = radii[k];
       if (stall(s) == ceres::SOLVER_TERMINATE_SUCCESSFULLY) return static_cast<int>(k);
     }
     return -1;
   };
   // Case 1's second step (session 27's trace): gains of 3e-4, 1.2e-4, 8e-5 ... as the radius shrinks.
-  std::vector<double> kink = {0.3642}, shrinking = {3e4};
+  std::vector<double> kink = {0.3642}, shrinking = {open};
   for (int k = 1; k < 40; ++k) {
     kink.push_back(kink.back() - 3e-4 / k);
     shrinking.push_back(shrinking.back() * 0.6);
@@ -417,9 +419,26 @@ TEST(EstimationConvergence, EndsAStallOnAKinkButNotASolveThatStillGains) {
   EXPECT_EQ(endsAt(kink, shrinking), expected);
   // The same costs with the radius open: a smooth minimum's, not ended here.
   EXPECT_EQ(endsAt(kink, std::vector<double>(kink.size(), 10.0 * open)), -1);
-  // Refused steps (higher costs) gain nothing: five of them in a row with the radius closed end the solve.
-  std::vector<double> refused = {1.0, 0.5, 0.6, 0.6, 0.7, 0.6, 0.55, 0.6};
+  // Refused steps gain nothing: with the radius closed, refused steps and one taken step of 1e-5 in the
+  // window (iterations 2 to 6) end the solve at 6.
+  const std::vector<double> refused = {1.0, 0.5, 0.6, 0.6, 0.5 - 1e-5, 0.7, 0.6, 0.55, 0.6};
   EXPECT_EQ(endsAt(refused, std::vector<double>(refused.size(), 1.0)), 6);
+  // Without that taken step the window holds none: not a stall (the next test).
+  std::vector<double> untaken = refused;
+  untaken[4] = 0.6;
+  EXPECT_EQ(endsAt(untaken, std::vector<double>(untaken.size(), 1.0)), -1);
+  // But steps that are only refused from the start (Ceres' radius halving from its initial 1e4 with each,
+  // the candidates' cost DBL_MAX where the trial's solve failed) are a solve that has not begun: not a stall.
+  const std::vector<double> never = {312.7, DBL_MAX, 400.0, DBL_MAX, DBL_MAX, 350.0, DBL_MAX, DBL_MAX};
+  const std::vector<double> halving = {open, 5e3, 1250.0, 156.0, 9.8, 0.3, 5e-3, 4e-5};
+  EXPECT_EQ(endsAt(never, halving), -1);
+  // Nor is a solve that still gains 1e-3 on every other step, the steps between refused as failures.
+  std::vector<double> alternating = {1.0}, alternating_radii = {open};
+  for (int k = 1; k < 30; ++k) {
+    alternating.push_back(k % 2 ? DBL_MAX : 1.0 - 1e-3 * k / 2);
+    alternating_radii.push_back(1.0);
+  }
+  EXPECT_EQ(endsAt(alternating, alternating_radii), -1);
   // A closed radius and a window gaining 2 kChange: not a stall.
   std::vector<double> gaining = {1.0};
   for (int k = 1; k < 20; ++k) gaining.push_back(gaining.back() - 2.0 * ChiSquareStall::kChange / W);
@@ -1039,9 +1058,10 @@ TEST(EstimationResiduals, ATrialsWarmSolveStopsAtItsIterationBudget) {
   ASSERT_TRUE(unbounded.converged()) << unbounded.message;
   const int needed = unbounded.iterations;  // 5
   ASSERT_GE(needed, 3);
-  const Solution short_of_it = trial(needed - 2);
+  const Solution short_of_it = trial(needed - 1);  // one iteration short
   EXPECT_FALSE(short_of_it.converged());
-  EXPECT_NE(short_of_it.message.find("in " + std::to_string(needed - 2) + " iterations"), std::string::npos)
+  EXPECT_LE(short_of_it.iterations, needed - 1);
+  EXPECT_NE(short_of_it.message.find("in " + std::to_string(needed - 1) + " iterations"), std::string::npos)
       << short_of_it.message;
   // A budget that suffices changes nothing: the same iterations, the same tip to the bit.
   const Solution enough = trial(needed);

@@ -130,17 +130,23 @@ class ChiSquareConvergence : public ceres::IterationCallback {
 /// each taken or refused by a cost change of 1e-5 to 1e-10, until Ceres's parameter tolerance ends the solve
 /// (docs/estimation.md, Convergence: case 1's second step, 80 iterations, of which this test keeps 16, the
 /// estimate moving by 4e-4 in friction, about a hundredth of its sigma). The data cannot tell those estimates
-/// apart: their likelihoods differ by a factor below exp(1e-4). A smooth minimum ends by ChiSquareConvergence
-/// instead, with the trust region open. One object per solve.
+/// apart: their likelihoods differ by a factor below exp(1e-4) over the window. The window must hold a step
+/// taken (after the start): steps that are only refused (a trial whose solve fails, the model's region
+/// shrinking around the start) are not a stall but a solve that has not begun, which Ceres's own tests end.
+/// A smooth minimum ends by ChiSquareConvergence instead, with the trust region open. One object per solve.
 class ChiSquareStall : public ceres::IterationCallback {
  public:
   static constexpr int kWindow = 5;
   static constexpr double kChange = 1e-4;
+  // Ceres 2.1 (trust_region_minimizer.cc): iteration 0 is "successful" with the initial cost; a refused step
+  // carries its candidate's cost (DBL_MAX when the evaluation failed); the radius is the updated one.
   ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
-    const bool improved = s.iteration == 0 || (s.step_is_successful && s.cost < lowest_.back());
+    const bool taken = s.iteration > 0 && s.step_is_successful;
+    const bool improved = s.iteration == 0 || (taken && s.cost < lowest_.back());
     lowest_.push_back(improved ? s.cost : lowest_.back());
     const std::size_t k = lowest_.size() - 1;
-    if (k >= kWindow && s.trust_region_radius < ChiSquareConvergence::kOpenTrustRegion &&
+    if (taken) last_taken_ = k;
+    if (k >= kWindow && last_taken_ > k - kWindow && s.trust_region_radius < ChiSquareConvergence::kOpenTrustRegion &&
         lowest_[k - kWindow] - lowest_[k] < kChange)
       return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
     return ceres::SOLVER_CONTINUE;
@@ -148,6 +154,7 @@ class ChiSquareStall : public ceres::IterationCallback {
 
  private:
   std::vector<double> lowest_;  ///< the lowest cost after each iteration
+  std::size_t last_taken_ = 0;  ///< the last iteration whose step was taken (0: none yet)
 };
 
 /// Converged when no step can change the cost by kChiSquareChange / 2 or more by the Gauss-Newton model at

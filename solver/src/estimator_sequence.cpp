@@ -198,6 +198,9 @@ class Estimator::JointEstimate {
     if (!best->summary.IsSolutionUsable()) return keepSequential(best->summary.message);
     const std::string not_converged = converged(best->summary) ? std::string() : best->summary.message;
     Covariance cov = uncertainty(*best);
+    for (Estimator::JointStart& start : est_.joint_starts_)
+      if (start.kept && cov.have)
+        for (int k = 0; k < S_; ++k) start.sigma.push_back(std::sqrt(std::max(0.0, cov.constants(k, k))));
     // Each step reported at the joint estimate, with its own covariance block.
     std::optional<NavigationSolver> final_path;
     for (int i = 0; i < n_; ++i)
@@ -302,8 +305,8 @@ class Estimator::JointEstimate {
     ChiSquareStall stall;
     ceres::Solver::Options options = solverOptions(est_.setup_.max_iterations, stall);
     JointIterations iterations(est_.progress_, from);
-    // First: Ceres calls no callback after one that ends the solve (ChiSquareConvergence), and this one
-    // never does.
+    // First: Ceres calls no callback after one that ends the solve (ChiSquareConvergence, ChiSquareStall),
+    // and this one never does.
     if (est_.progress_) options.callbacks.insert(options.callbacks.begin(), &iterations);
     ceres::Solve(options, &out->problem, &out->summary);
     return out;
@@ -353,7 +356,7 @@ class Estimator::JointEstimate {
     std::vector<std::string> names;
     for (Kind k : shared_kinds_) names.push_back(k == Kind::Friction ? "friction" : "stiffness_scale");
     est_.joint_starts_.push_back(
-        {from, names, start, solved.blocks.sharedValues(), solved.summary.final_cost,
+        {from, names, start, solved.blocks.sharedValues(), {}, solved.summary.final_cost,
          solved.summary.IsSolutionUsable(), false});
   }
 

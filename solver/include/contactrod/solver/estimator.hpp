@@ -65,6 +65,7 @@ class Estimator {
     std::string from;                ///< "sequential estimates" or "priors' means"
     std::vector<std::string> names;  ///< of the constants: "friction", "stiffness_scale" (those estimated)
     std::vector<double> start, end;  ///< the constants at the start and at the solution
+    std::vector<double> sigma;       ///< the kept start's: its constants' 1-sigma (empty for the others)
     double cost = 0.0;               ///< final chi^2 / 2 of the whole problem
     bool usable = false, kept = false;
   };
