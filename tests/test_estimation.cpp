@@ -1033,6 +1033,44 @@ TEST(EstimationResiduals, AFarTrialIsReachedByContinuationInTheParameters) {
   EXPECT_GT(cost.forwardSolves(), 2);
 }
 
+// A trial whose warm solve would need 29 iterations (a trial 30 % softer than the last equilibrium; the
+// solve unbounded converges there) is left to the continuation in the parameters after the budget of
+// kTrialIterations: more solves than the one warm solve, and the same equilibrium as the paper's procedure
+// from the contact-free shape.
+TEST(EstimationResiduals, ASlowTrialIsLeftToTheContinuationAfterTheBudget) {
+  const WallStep step;
+  const UncertainParameters& params = step.params;
+  const std::vector<double> from = {3.6, 0.1, 1.0};
+  const std::vector<double> slow = {3.6, 0.1, 0.7};
+  NavigationSolver nav(step.robot, {}, step.walls.list);
+  ASSERT_TRUE(nav.step(params.apply(from.data())).converged());
+  const ContactSet contacts = nav.contactSet();
+  const ForwardSolver solver(step.robot);
+  {  // the premise: unbounded, the warm solve from the last equilibrium converges, slowly
+    const ParameterSeeds seeds = params.seeds();
+    SensitivityRequest request{&seeds, params.size(), false};
+    request.load_continuation = SensitivityRequest::LoadContinuation::None;
+    WarmStart warm = nav.warmStart();
+    Sensitivity sensitivity;
+    const Solution unbounded = solver.solve(params.apply(slow.data()), warm, &contacts, &request, &sensitivity);
+    ASSERT_TRUE(unbounded.converged());
+    ASSERT_GT(unbounded.iterations, 12);
+  }
+  TipMeasurementCost cost(solver, &contacts, params, step.m.tip, step.m.tip_sigma, nav.warmStart());
+  double r[3];
+  const double* start[] = {from.data()};
+  ASSERT_TRUE(cost.Evaluate(start, r, nullptr));
+  const int before = cost.forwardSolves();
+  const double* blocks[] = {slow.data()};
+  ASSERT_TRUE(cost.Evaluate(blocks, r, nullptr));
+  EXPECT_GT(cost.forwardSolves() - before, 1);  // 3: the budgeted warm solve, then two continuation steps
+  NavigationSolver cold(step.robot, {}, step.walls.list);
+  const Solution sol = cold.step(params.apply(slow.data()));
+  ASSERT_TRUE(sol.converged());
+  const Vec3 tip = step.m.tip + step.m.tip_sigma * Vec3(r[0], r[1], r[2]);
+  EXPECT_LT((tip - sol.tip().position).norm(), 1e-12);  // 5e-15 m measured (2e-16 m by the unbounded solve)
+}
+
 // SensitivityRequest::warm_iterations bounds a warm contact solve (an estimate's trial from the last
 // equilibrium, which continues in the parameters when it fails): a trial that needs more iterations stops at
 // the budget, not converged, and says so; the same trial without a budget converges.
