@@ -412,11 +412,9 @@ TEST(EstimationConvergence, EndsAStallOnAKinkButNotASolveThatStillGains) {
     kink.push_back(kink.back() - 3e-4 / k);
     shrinking.push_back(shrinking.back() * 0.6);
   }
-  int expected = -1;  // the first iteration whose window gains less than kChange with the radius closed
-  for (int k = W; k < 40 && expected < 0; ++k)
-    if (kink[k - W] - kink[k] < ChiSquareStall::kChange && shrinking[k] < open) expected = k;
-  ASSERT_GT(expected, W);
-  EXPECT_EQ(endsAt(kink, shrinking), expected);
+  // The window's gain 3e-4 (1/14 + ... + 1/18) = 9.4e-5 first falls below kChange at iteration 18 (3e-4
+  // (1/13 + ... + 1/17) = 1.01e-4 at 17); the radius is closed from iteration 3.
+  EXPECT_EQ(endsAt(kink, shrinking), 18);
   // The same costs with the radius open: a smooth minimum's, not ended here.
   EXPECT_EQ(endsAt(kink, std::vector<double>(kink.size(), 10.0 * open)), -1);
   // Refused steps gain nothing: with the radius closed, refused steps and one taken step of 1e-5 in the
@@ -1005,32 +1003,63 @@ TEST(EstimationSequence, JointEstimateRecoversTheSequenceConstants) {
 
 }  // namespace
 
+namespace {
+
+/// A trial of the wall step's tip cost from the last equilibrium at (T, mu, kappa) = (3.6, 0.1, 1.0): the
+/// model there, its candidate nodes, and the reference of each trial, the paper's procedure.
+struct TrialFromLastEquilibrium {
+  const WallStep step;
+  const UncertainParameters& params = step.params;
+  const std::vector<double> from = {3.6, 0.1, 1.0};
+  NavigationSolver nav{step.robot, {}, step.walls.list};
+  const bool solved = nav.step(params.apply(from.data())).converged();
+  const ContactSet contacts = nav.contactSet();
+  const ForwardSolver solver{step.robot};
+  const ParameterSeeds seeds = params.seeds();
+
+  /// The warm contact solve of a trial at `to` from the last equilibrium, as the cost asks for it, with an
+  /// iteration budget (0: none).
+  Solution warmSolve(const std::vector<double>& to, int budget) const {
+    SensitivityRequest request{&seeds, params.size(), false};
+    request.load_continuation = SensitivityRequest::LoadContinuation::None;
+    request.warm_iterations = budget;
+    WarmStart warm = nav.warmStart();
+    Sensitivity sensitivity;
+    return solver.solve(params.apply(to.data()), warm, &contacts, &request, &sensitivity);
+  }
+  /// The tip cost, evaluated once at the last equilibrium (`started`).
+  const TipMeasurementCost cost{solver, &contacts, params, step.m.tip, step.m.tip_sigma, nav.warmStart()};
+  const bool started = !tipAt(from).hasNaN();
+
+  /// The tip that the cost reaches at `theta` (from its whitened residual), or NaN when it fails there.
+  Vec3 tipAt(const std::vector<double>& theta) const {
+    double r[3];
+    const double* blocks[] = {theta.data()};
+    if (!cost.Evaluate(blocks, r, nullptr)) return Vec3::Constant(NAN);
+    return step.m.tip + step.m.tip_sigma * Vec3(r[0], r[1], r[2]);
+  }
+  /// The reference: the model at `theta` from its contact-free shape (the paper's procedure).
+  Vec3 paperTip(const std::vector<double>& theta) const {
+    NavigationSolver cold(step.robot, {}, step.walls.list);
+    const Solution sol = cold.step(params.apply(theta.data()));
+    EXPECT_TRUE(sol.converged());
+    return sol.tip().position;
+  }
+};
+
+}  // namespace
+
 // A trial far from the last equilibrium, which the warm contact solve does not reach, is found by
 // continuation in the parameters along the segment from it (TipMeasurementCost::continueTo: more than one
 // solve for the trial, where the load continuation from the straight rod is one), and it is the model's
 // equilibrium there: that of the paper's procedure from the contact-free shape, to 1e-12 m at the tip.
 TEST(EstimationResiduals, AFarTrialIsReachedByContinuationInTheParameters) {
-  const WallStep step;
-  const UncertainParameters& params = step.params;
-  const std::vector<double> from = {3.6, 0.1, 1.0};
+  const TrialFromLastEquilibrium t;
+  ASSERT_TRUE(t.solved && t.started);
   const std::vector<double> far = {3.6, 0.1, 0.6};  // 40 % softer: the warm solve stalls
-  NavigationSolver nav(step.robot, {}, step.walls.list);
-  ASSERT_TRUE(nav.step(params.apply(from.data())).converged());
-  const ContactSet contacts = nav.contactSet();
-  const ForwardSolver solver(step.robot);
-  TipMeasurementCost cost(solver, &contacts, params, step.m.tip, step.m.tip_sigma, nav.warmStart());
-  double r[3];
-  const double* start[] = {from.data()};
-  ASSERT_TRUE(cost.Evaluate(start, r, nullptr));
-  const double* blocks[] = {far.data()};
-  ASSERT_TRUE(cost.Evaluate(blocks, r, nullptr));
-  // The reference: the model at the far quantities from its contact-free shape (the paper's procedure).
-  NavigationSolver cold(step.robot, {}, step.walls.list);
-  const Solution sol = cold.step(params.apply(far.data()));
-  ASSERT_TRUE(sol.converged());
-  const Vec3 tip = step.m.tip + step.m.tip_sigma * Vec3(r[0], r[1], r[2]);
-  EXPECT_LT((tip - sol.tip().position).norm(), 1e-12);  // 2e-14 m measured; the solves' tolerance is ~3e-13 m
-  EXPECT_GT(cost.forwardSolves(), 2);
+  const Vec3 tip = t.tipAt(far);
+  EXPECT_LT((tip - t.paperTip(far)).norm(), 1e-12);  // 2e-14 m measured; the solves' tolerance is ~3e-13 m
+  EXPECT_GT(t.cost.forwardSolves(), 2);
 }
 
 // A trial whose warm solve would need 29 iterations (a trial 30 % softer than the last equilibrium; the
@@ -1038,71 +1067,37 @@ TEST(EstimationResiduals, AFarTrialIsReachedByContinuationInTheParameters) {
 // kTrialIterations: more solves than the one warm solve, and the same equilibrium as the paper's procedure
 // from the contact-free shape.
 TEST(EstimationResiduals, ASlowTrialIsLeftToTheContinuationAfterTheBudget) {
-  const WallStep step;
-  const UncertainParameters& params = step.params;
-  const std::vector<double> from = {3.6, 0.1, 1.0};
+  const TrialFromLastEquilibrium t;
+  ASSERT_TRUE(t.solved);
   const std::vector<double> slow = {3.6, 0.1, 0.7};
-  NavigationSolver nav(step.robot, {}, step.walls.list);
-  ASSERT_TRUE(nav.step(params.apply(from.data())).converged());
-  const ContactSet contacts = nav.contactSet();
-  const ForwardSolver solver(step.robot);
-  {  // the premise: unbounded, the warm solve from the last equilibrium converges, slowly
-    const ParameterSeeds seeds = params.seeds();
-    SensitivityRequest request{&seeds, params.size(), false};
-    request.load_continuation = SensitivityRequest::LoadContinuation::None;
-    WarmStart warm = nav.warmStart();
-    Sensitivity sensitivity;
-    const Solution unbounded = solver.solve(params.apply(slow.data()), warm, &contacts, &request, &sensitivity);
-    ASSERT_TRUE(unbounded.converged());
-    ASSERT_GT(unbounded.iterations, 12);
-  }
-  TipMeasurementCost cost(solver, &contacts, params, step.m.tip, step.m.tip_sigma, nav.warmStart());
-  double r[3];
-  const double* start[] = {from.data()};
-  ASSERT_TRUE(cost.Evaluate(start, r, nullptr));
-  const int before = cost.forwardSolves();
-  const double* blocks[] = {slow.data()};
-  ASSERT_TRUE(cost.Evaluate(blocks, r, nullptr));
-  EXPECT_GT(cost.forwardSolves() - before, 1);  // 3: the budgeted warm solve, then two continuation steps
-  NavigationSolver cold(step.robot, {}, step.walls.list);
-  const Solution sol = cold.step(params.apply(slow.data()));
-  ASSERT_TRUE(sol.converged());
-  const Vec3 tip = step.m.tip + step.m.tip_sigma * Vec3(r[0], r[1], r[2]);
-  EXPECT_LT((tip - sol.tip().position).norm(), 1e-12);  // 5e-15 m measured (2e-16 m by the unbounded solve)
+  const Solution unbounded = t.warmSolve(slow, 0);  // the premise: unbounded, it converges, slowly
+  ASSERT_TRUE(unbounded.converged());
+  ASSERT_GT(unbounded.iterations, 12);
+  ASSERT_TRUE(t.started);
+  const int before = t.cost.forwardSolves();
+  const Vec3 tip = t.tipAt(slow);
+  EXPECT_GT(t.cost.forwardSolves() - before, 1);  // 3: the budgeted warm solve, then two continuation steps
+  EXPECT_LT((tip - t.paperTip(slow)).norm(), 1e-12);  // 5e-15 m measured (2e-16 m by the unbounded solve)
 }
 
 // SensitivityRequest::warm_iterations bounds a warm contact solve (an estimate's trial from the last
 // equilibrium, which continues in the parameters when it fails): a trial that needs more iterations stops at
 // the budget, not converged, and says so; the same trial without a budget converges.
 TEST(EstimationResiduals, ATrialsWarmSolveStopsAtItsIterationBudget) {
-  const WallStep step;
-  const UncertainParameters& params = step.params;
-  const std::vector<double> from = {3.6, 0.1, 1.0};
+  const TrialFromLastEquilibrium t;
+  ASSERT_TRUE(t.solved);
   const std::vector<double> to = {3.6, 0.1, 0.9};
-  NavigationSolver nav(step.robot, {}, step.walls.list);
-  ASSERT_TRUE(nav.step(params.apply(from.data())).converged());
-  const ContactSet contacts = nav.contactSet();
-  const ForwardSolver solver(step.robot);
-  const ParameterSeeds seeds = params.seeds();
-  auto trial = [&](int budget) {
-    SensitivityRequest request{&seeds, params.size(), false};
-    request.load_continuation = SensitivityRequest::LoadContinuation::None;
-    request.warm_iterations = budget;
-    WarmStart warm = nav.warmStart();
-    Sensitivity sensitivity;
-    return solver.solve(params.apply(to.data()), warm, &contacts, &request, &sensitivity);
-  };
-  const Solution unbounded = trial(0);
+  const Solution unbounded = t.warmSolve(to, 0);
   ASSERT_TRUE(unbounded.converged()) << unbounded.message;
   const int needed = unbounded.iterations;  // 5
   ASSERT_GE(needed, 3);
-  const Solution short_of_it = trial(needed - 1);  // one iteration short
+  const Solution short_of_it = t.warmSolve(to, needed - 1);  // one iteration short
   EXPECT_FALSE(short_of_it.converged());
   EXPECT_LE(short_of_it.iterations, needed - 1);
   EXPECT_NE(short_of_it.message.find("in " + std::to_string(needed - 1) + " iterations"), std::string::npos)
       << short_of_it.message;
   // A budget that suffices changes nothing: the same iterations, the same tip to the bit.
-  const Solution enough = trial(needed);
+  const Solution enough = t.warmSolve(to, needed);
   ASSERT_TRUE(enough.converged()) << enough.message;
   EXPECT_EQ(enough.iterations, needed);
   EXPECT_EQ(enough.tip().position, unbounded.tip().position);

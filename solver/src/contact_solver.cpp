@@ -202,13 +202,13 @@ class ForwardSolver::ContactNewton {
 
   Attempt run() {
     if (!start()) return a_;
-    const int budget =
-        trialBudget() > 0 ? std::min(trialBudget(), fs_.options_.max_iterations) : fs_.options_.max_iterations;
+    const bool budgeted = trialBudget() > 0;
+    const int budget = budgeted ? std::min(trialBudget(), fs_.options_.max_iterations) : fs_.options_.max_iterations;
     for (int it = 0; it <= budget; ++it) {
       a_.iterations = it;
       a_.residual = R_.lpNorm<Eigen::Infinity>();
       // The last iterate of a budgeted solve is only tested: a step from it could not be tested.
-      if (it == budget && trialBudget() > 0 && a_.residual >= fs_.options_.tolerance) break;
+      if (budgeted && it == budget && a_.residual >= fs_.options_.tolerance) break;
       Next next = a_.residual < fs_.options_.tolerance ? atTolerance() : differentiateActive();
       if (next == Next::Iterate) next = newtonStep();
       if (next == Next::Return) return a_;
