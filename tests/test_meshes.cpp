@@ -757,6 +757,46 @@ TEST(MeshWall, FreeSideDistanceIsTheDistanceToTheCappedSurface) {
   EXPECT_NEAR(*capped.freeSideDistance(Vector3d(0, 0, 21e-3)), capped.distance(Vector3d(0, 0, 21e-3)), 1e-15);
 }
 
+// The solver leaves far candidate nodes with a lower bound of their gap (FarGaps, shooting.hpp): a point p
+// certifies that every x with freeSideDistance(p) - |x - p| - freeSideSlack() > 0 has distance(x) at least that
+// large. Checked on a coarse cylinder (its soft minimum lies far below the faceted distance along the facet
+// edges) and on the open one (past its open end the wall's own distance jumps), with pairs of points up to
+// 3 mm apart; the slack is needed: without it the bound fails.
+TEST(MeshWall, TheFreeSideDistanceLessItsSlackBoundsTheGapNearby) {
+  const RepairedMesh coarse = repairMesh(toMetres(tessellatedCylinder(2.0, 20.0, 12, 0.5)), "cylinder");
+  const RepairedMesh open = openCylinder();
+  const MeshWallConstraint smooth("coarse", coarse, WallSide::Inside, std::nullopt, false, MeshSmoothing{true, 0.1e-3});
+  const MeshWallConstraint faceted("coarse", coarse, WallSide::Inside, std::nullopt, false, MeshSmoothing{false});
+  const MeshWallConstraint ends("open", open, WallSide::Inside, std::nullopt, false, MeshSmoothing{true, 0.05e-3});
+  EXPECT_NEAR(smooth.freeSideSlack(), 0.1e-3 * std::log(64.0), 1e-15);
+  EXPECT_EQ(faceted.freeSideSlack(), 0.0);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> radial(0.0, 1.95e-3), angle(0.0, 2 * M_PI), axial(2e-3, 23e-3), step(-1.0, 1.0);
+  for (const MeshWallConstraint* wall : {&smooth, &faceted, &ends}) {
+    int certified = 0, failed = 0, failed_without_slack = 0;
+    for (int i = 0; i < 20000; ++i) {
+      const double rho = radial(rng), t = angle(rng);
+      const Vector3d p(rho * std::cos(t), rho * std::sin(t), axial(rng));
+      const Vector3d x = p + 1.5e-3 * Vector3d(step(rng), step(rng), step(rng));
+      const std::optional<double> side = wall->freeSideDistance(p);
+      ASSERT_TRUE(side.has_value());
+      const double d = wall->distance(x), bound = *side - (x - p).norm();
+      if (bound - wall->freeSideSlack() > 0.0) {
+        ++certified;
+        failed += d < bound - wall->freeSideSlack() - 1e-15;
+      }
+      failed_without_slack += bound > 0.0 && d < bound - 1e-15;
+    }
+    std::printf("  %s (slack %.3g m): %d certified pairs, %d below the bound; without the slack %d\n",
+                wall->id().c_str(), wall->freeSideSlack(), certified, failed, failed_without_slack);
+    EXPECT_GT(certified, 1000);
+    EXPECT_EQ(failed, 0);
+    if (wall != &faceted) {
+      EXPECT_GT(failed_without_slack, 0);
+    }
+  }
+}
+
 // A mesh wall acting from s1 on, placed so that the base lies farther outside the capped lumen than s1: no
 // shape brings the region into the lumen. The solve refuses the start at once (case 1's mesh scene offset
 // by 50 mm searched for 72 s, 10 s per step, before failing). Within reach, past the open end by less

@@ -10,6 +10,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "contactrod/geometry/constraints.hpp"
@@ -630,6 +631,107 @@ TEST(ContactGrid, OpenNodeGapsFromTheDenseOutputMatchGapsAtBreakpoints) {
   std::printf("  dense-output gaps: largest difference %.2e m over gaps spanning %.2e m\n", worst, spread);
   EXPECT_GT(spread, 1e-3);  // the nodes are really at different places
   EXPECT_LT(worst, 1e-7);
+}
+
+TEST(ContactGrid, FarOpenNodesKeepLowerBoundsOfTheirGaps) {
+  // FarGaps::Bounded (shooting.hpp): the contact solve's passes that do not record leave an open node that an
+  // earlier node of the pass certifies far (its gap above 1 % of L) with that certificate's lower bound and no
+  // derivatives. On case 1 (corner and wall) at its fifth step's loads, the free shape, no forces, the dense
+  // grid: a value pass and a pass differentiated in the six base unknowns, once Exact and once Bounded. Every
+  // node is either the exact pass's to the bit, or a bound below its gap and above the margin; and most nodes
+  // are bounds (else the passes would cost what they did).
+  const WallScene w = loadWallScene("case1_point_plane.yaml");
+  const LoadCase& lc = w.loads[4];
+  const ForwardSolver solver(*w.robot);
+  WarmStart free;
+  ASSERT_TRUE(solver.solve(lc, free).converged());
+  const int n = static_cast<int>(w.contacts->nodes().size());
+  const double L = w.robot->length();
+  const std::vector<char> none(n, 0);
+  const ShootingGrid dense = ShootingGrid::build(*w.robot, lc, L / 48.0, w.contacts.get(), &none);
+  auto check = [&](auto slots) {
+    constexpr int B = decltype(slots)::value, N = B + 2;  // two local slots per cable piece
+    using V = ceres::Jet<double, N>;
+    auto pass = [&](FarGaps far) {
+      std::vector<V> forces(n, V(0.0)), gaps;
+      Vec3T<V> E0 = free.E0.cast<V>(), M0 = free.M0.cast<V>(), EL, ML;
+      if constexpr (B == 6)
+        for (int i = 0; i < 3; ++i) {
+          E0[i].v[i] = 1.0;
+          M0[i].v[3 + i] = 1.0;
+        }
+      const PassOutput out = shootWithContacts<B, N>(*w.robot, dense, lc, free.directions, *w.contacts, forces, gaps,
+                                                     E0, M0, EL, ML, nullptr, ForwardOptions{}.piece_tolerance, nullptr, nullptr,
+                                                     nullptr, nullptr, nullptr, far);
+      EXPECT_TRUE(out.ok) << out.message;
+      return gaps;
+    };
+    const std::vector<V> exact = pass(FarGaps::Exact), bounded = pass(FarGaps::Bounded);
+    int bounds = 0, same = 0, near_or_past = 0;
+    for (int i = 0; i < n; ++i) {
+      near_or_past += exact[i].a < 1e-2 * L;
+      if (bounded[i].a == exact[i].a && bounded[i].v == exact[i].v) {
+        ++same;
+        continue;
+      }
+      ++bounds;
+      EXPECT_LT(bounded[i].a, exact[i].a) << "node " << i;
+      EXPECT_GT(bounded[i].a, 1e-2 * L) << "node " << i;
+      EXPECT_TRUE(bounded[i].v.isZero()) << "node " << i;
+    }
+    std::printf("  B = %d: %d of %d open nodes left with bounds (%d exact, %d within 1 %% of L or past a wall)\n", B,
+                bounds, n, same, near_or_past);
+    EXPECT_GT(near_or_past, 0);
+    EXPECT_GT(bounds, n / 2);
+  };
+  check(std::integral_constant<int, 0>{});  // a value pass
+  check(std::integral_constant<int, 6>{});  // differentiated in the base unknowns
+}
+
+TEST(ContactGrid, TheSolutionsGapsAreExactNotBounds) {
+  // The passes that record (the solution's shape) are Exact: every reported gap is the one an Exact pass at
+  // the solution gives (on its grid: the loaded nodes are the breakpoints), to the rounding of the pieces'
+  // first-order corrections. A bound would lie below the gap by at least 1 % of the arc to its certificate
+  // (8e-7 m at the 0.08 mm between nodes).
+  const WallScene w = loadWallScene("case1_point_plane.yaml");
+  const ForwardSolver solver(*w.robot);
+  WarmStart warm;
+  ASSERT_TRUE(solver.solve(w.loads[w.loads.size() - 2], warm, w.contacts.get()).converged());
+  const Solution sol = solver.solve(w.loads.back(), warm, w.contacts.get());
+  ASSERT_TRUE(sol.converged()) << sol.message;
+  const int n = static_cast<int>(w.contacts->nodes().size());
+  ASSERT_EQ(static_cast<int>(sol.contact_gap.size()), n);
+  ASSERT_EQ(static_cast<int>(warm.contact_forces.size()), n);
+  std::vector<char> loaded(n, 0);
+  using V = ceres::Jet<double, 2>;
+  std::vector<V> forces(n, V(0.0)), gaps;
+  for (int i = 0; i < n; ++i) {
+    loaded[i] = warm.contact_forces[i] != 0.0;
+    forces[i] = V(warm.contact_forces[i]);
+  }
+  const LoadCase& lc = w.loads.back();
+  const ShootingGrid grid = ShootingGrid::build(*w.robot, lc, w.robot->length() / 48.0, w.contacts.get(), &loaded);
+  Vec3T<V> E0 = warm.E0.cast<V>(), M0 = warm.M0.cast<V>(), EL, ML;
+  const PassOutput out = shootWithContacts<0, 2>(*w.robot, grid, lc, warm.directions, *w.contacts, forces, gaps, E0,
+                                                 M0, EL, ML, nullptr, ForwardOptions{}.piece_tolerance);
+  ASSERT_TRUE(out.ok) << out.message;
+  std::vector<V> bounds;
+  const PassOutput bounded = shootWithContacts<0, 2>(*w.robot, grid, lc, warm.directions, *w.contacts, forces, bounds,
+                                                     E0, M0, EL, ML, nullptr, ForwardOptions{}.piece_tolerance, nullptr,
+                                                     nullptr, nullptr, nullptr, nullptr, FarGaps::Bounded);
+  ASSERT_TRUE(bounded.ok) << bounded.message;
+  int far = 0;
+  double worst = 0.0, worst_bounded = 0.0;
+  for (int i = 0; i < n; ++i) {
+    worst = std::max(worst, std::abs(gaps[i].a - sol.contact_gap[i]));
+    worst_bounded = std::max(worst_bounded, std::abs(bounds[i].a - sol.contact_gap[i]));
+    far += gaps[i].a > 1e-2 * w.robot->length();
+  }
+  std::printf("  reported gaps against an exact pass at the solution: largest difference %.2e m (%d of %d far; "
+              "against a bounded pass %.2e m)\n", worst, far, n, worst_bounded);
+  EXPECT_GT(far, n / 2);
+  EXPECT_LT(worst, 1e-9);
+  EXPECT_GT(worst_bounded, 1e-7);  // what the check would see of a bound
 }
 
 TEST(ContactGrid, APassResumedAtACheckpointHasTheFullPassesDerivatives) {

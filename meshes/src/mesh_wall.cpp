@@ -260,6 +260,9 @@ const MeshReport& MeshWallConstraint::report() const { return data_->report; }
 
 namespace {
 
+/// The soft minimum's pieces at most (one per coplanar group of the ring around the nearest face).
+constexpr int kMaxSoftPieces = 64;
+
 /// Soft minimum S = -tau ln sum_f exp(-d_f/tau) of the distances d_f from p to the wall faces around the vertices
 /// of face `nearest` (distance `d_min`), and its exact gradient sum_f w_f (p - c_f)/d_f with the softmax weights
 /// w_f. Faces beyond that ring are ignored: on a smooth wall they are many tau further, and their weight
@@ -277,8 +280,7 @@ SoftMinimum softMinimum(const MeshWallConstraint::Data& d, int nearest, const Ei
     double distance = 0.0;
     Eigen::Vector3d offset;  ///< p - its closest point
   };
-  constexpr int kMaxPieces = 64;
-  Piece pieces[kMaxPieces];
+  Piece pieces[kMaxSoftPieces];
   int n = 0;
   for (int v : d.closed.triangles[static_cast<std::size_t>(nearest)]) {
     for (int i = d.faces_around_start[static_cast<std::size_t>(v)]; i < d.faces_around_start[static_cast<std::size_t>(v) + 1]; ++i) {
@@ -292,7 +294,7 @@ SoftMinimum softMinimum(const MeshWallConstraint::Data& d, int nearest, const Ei
           p - closestOnTriangle(p, d.closed.vertices[t[0]], d.closed.vertices[t[1]], d.closed.vertices[t[2]], feature);
       const double distance = offset.norm();
       if (same == pieces + n) {
-        if (n == kMaxPieces) continue;
+        if (n == kMaxSoftPieces) continue;
         ++n;
       } else if (distance >= same->distance) {
         continue;
@@ -352,6 +354,12 @@ SurfaceQuery MeshWallConstraint::query(const Eigen::Vector3d& p) const {
 }
 
 double MeshWallConstraint::distance(const Eigen::Vector3d& p) const { return query(p).distance; }
+
+// S = -tau ln sum_k exp(-d_k/tau) over at most kMaxSoftPieces faces of the closed surface, each no nearer than that
+// surface, so S >= d_closed - tau ln kMaxSoftPieces; on the free side the exact distance d to the wall is at least
+// d_closed too (the closed surface contains the wall), and the gap d - chi (d - S) (chi in [0, 1]) lies between
+// the two. d_closed there is freeSideDistance().
+double MeshWallConstraint::freeSideSlack() const { return smoothing_ * std::log(static_cast<double>(kMaxSoftPieces)); }
 
 std::optional<double> MeshWallConstraint::freeSideDistance(const Eigen::Vector3d& p) const {
   const Data& d = *data_;

@@ -186,6 +186,8 @@ class ForwardSolver::ContactNewton {
         // A solve that may end to first order records no shape on the way (`running`), and only the last
         // pass does when it does not end so (record_behind_ below).
         running_(first_order_ ? nullptr : record),
+        // The gaps of a first-order end are those of its last pass moved to first order: all exact then.
+        far_gaps_(first_order_ ? FarGaps::Exact : FarGaps::Bounded),
         forces_(static_cast<std::size_t>(n_)),
         held_(static_cast<std::size_t>(m_), -1),
         way_below_(first_order_ ? kFirstOrderWayBelow : kDifferentiateBelow),
@@ -284,8 +286,9 @@ class ForwardSolver::ContactNewton {
     const Vec3 E0 = zz.head<3>() * fs_.force_scale_, M0 = zz.segment<3>(3) * fs_.moment_scale_;
     Vec3 EL, ML;
     for (int i = 0; i < n_; ++i) forces_[i] = zz[6 + i] * fs_.force_scale_;
-    const PassOutput pass =
-        fs_.valuePass<NC>(lc_, grid_, d, E0, M0, EL, ML, rec, try_planar_, &contacts_, forces_.data(), &g);
+    // A pass that records gives the solution's gaps; the others need only bounds of far open nodes (FarGaps).
+    const PassOutput pass = fs_.valuePass<NC>(lc_, grid_, d, E0, M0, EL, ML, rec, try_planar_, &contacts_,
+                                              forces_.data(), &g, nullptr, rec ? FarGaps::Exact : far_gaps_);
     if (!pass.ok) {
       a_.status = pass.failure;
       a_.message = pass.message;
@@ -318,7 +321,7 @@ class ForwardSolver::ContactNewton {
     Eigen::MatrixXd rows;
     std::vector<Eigen::MatrixXd> direction_rows;
     if (!fs_.differentiate<NC>(lc_, grid_, contacts_, d, zz, cols, request_->seeds, rows, failed, &values,
-                               &planar_passes, &direction_rows) ||
+                               &planar_passes, &direction_rows, far_gaps_) ||
         (in_plane && !planar_passes))
       return false;
     FF = std::move(values.F);
@@ -438,7 +441,7 @@ class ForwardSolver::ContactNewton {
     PassValues values;
     bool planar_passes = false;
     if (!fs_.contactJacobian<NC>(lc_, grid_, contacts_, dirs_, z_, jac_, a_, refined ? &values : nullptr,
-                                 &planar_passes))
+                                 &planar_passes, far_gaps_))
       return false;
     if (refined) {
       F_ = std::move(values.F);
@@ -724,6 +727,7 @@ class ForwardSolver::ContactNewton {
   bool record_behind_ = false;  ///< the record lags behind F (atTolerance)
   const bool first_order_;
   PassRecord* const running_;
+  const FarGaps far_gaps_;  ///< of the passes that do not record (FarGaps, shooting.hpp)
   bool try_planar_ = true;  ///< valuePass: planar passes until one leaves the plane
   std::vector<double> forces_;
   OnTheWay way_, pending_;

@@ -161,7 +161,7 @@ bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, 
                                   const CableDirections& dirs, const Eigen::VectorXd& z,
                                   const std::vector<int>& columns, const ParameterSeeds* seeds,
                                   Eigen::MatrixXd& rows, Attempt& a, PassValues* values, bool* planar_passes,
-                                  std::vector<Eigen::MatrixXd>* direction_rows) const {
+                                  std::vector<Eigen::MatrixXd>* direction_rows, FarGaps far_gaps) const {
   const int mc = static_cast<int>(columns.size());
   PassColumns ordered(columns, contacts, rows, 6 + static_cast<int>(contacts.nodes().size()) + 6);
   const std::vector<int>& cols = ordered.columns();
@@ -176,7 +176,8 @@ bool ForwardSolver::differentiate(const LoadCase& lc, const ShootingGrid& grid, 
     const detail::PassCheckpoint* resume = chunk > 0 && checkpoints[chunk].taken ? &checkpoints[chunk] : nullptr;
     return differentiateChunk<NC, K, P>(lc, grid, contacts, dirs, z, cols, c0, seeds, ordered.rows(), a,
                                         c0 == 0 ? values : nullptr, off_plane, direction_rows,
-                                        chunk == 0 && checkpoints.size() > 1 ? &checkpoints : nullptr, resume);
+                                        chunk == 0 && checkpoints.size() > 1 ? &checkpoints : nullptr, resume,
+                                        far_gaps);
   };
   // Every column in passes of P local slots per piece, of the widths small < mid < wide.
   auto chunks = [&](auto pieces, auto small, auto mid, auto wide) {
@@ -275,7 +276,7 @@ bool ForwardSolver::differentiateChunk(const LoadCase& lc, const ShootingGrid& g
                                        Eigen::MatrixXd& rows, Attempt& a, PassValues* values, bool& off_plane,
                                        std::vector<Eigen::MatrixXd>* direction_rows,
                                        std::vector<detail::PassCheckpoint>* take,
-                                       const detail::PassCheckpoint* resume) const {
+                                       const detail::PassCheckpoint* resume, FarGaps far_gaps) const {
   using J = ceres::Jet<double, K + P * NC>;
   const int n = static_cast<int>(contacts.nodes().size()), m = 6 + n;
   const int mc = static_cast<int>(columns.size());
@@ -307,7 +308,8 @@ bool ForwardSolver::differentiateChunk(const LoadCase& lc, const ShootingGrid& g
   for (int i = 0; i < n; ++i) forces[i] = seed(6 + i, force_scale_);
   const PassOutput pass = shootWithContacts<K, K + P * NC, P>(robot_, grid, lc, dirs, contacts, forces, gj, E0, M0,
                                                               EL, ML, nullptr, options_.piece_tolerance,
-                                                              seeds ? &chunk : nullptr, &PL, take, resume, &AL);
+                                                              seeds ? &chunk : nullptr, &PL, take, resume, &AL,
+                                                              far_gaps);
   if (!pass.ok) {
     a.status = pass.failure;
     a.message = pass.message;
@@ -325,9 +327,10 @@ bool ForwardSolver::differentiateChunk(const LoadCase& lc, const ShootingGrid& g
 template <int NC>
 bool ForwardSolver::contactJacobian(const LoadCase& lc, const ShootingGrid& grid, const ContactSet& contacts,
                                     const CableDirections& dirs, const Eigen::VectorXd& z, ContactJacobian& jac,
-                                    Attempt& a, PassValues* values, bool* planar_passes) const {
+                                    Attempt& a, PassValues* values, bool* planar_passes, FarGaps far_gaps) const {
   Eigen::MatrixXd rows;
-  if (!differentiate<NC>(lc, grid, contacts, dirs, z, jac.columns, nullptr, rows, a, values, planar_passes))
+  if (!differentiate<NC>(lc, grid, contacts, dirs, z, jac.columns, nullptr, rows, a, values, planar_passes, nullptr,
+                         far_gaps))
     return false;
   jac.G = rows.topRows(rows.rows() - 6);  // F only, without the tip's position and tangent rows
   return true;
@@ -338,10 +341,11 @@ bool ForwardSolver::contactJacobian(const LoadCase& lc, const ShootingGrid& grid
   template bool ForwardSolver::differentiate<NC>(const LoadCase&, const ShootingGrid&, const ContactSet&,       \
                                                  const CableDirections&, const Eigen::VectorXd&,                \
                                                  const std::vector<int>&, const ParameterSeeds*, Eigen::MatrixXd&, \
-                                                 Attempt&, PassValues*, bool*, std::vector<Eigen::MatrixXd>*) const;  \
+                                                 Attempt&, PassValues*, bool*, std::vector<Eigen::MatrixXd>*,      \
+                                                 FarGaps) const;                                                  \
   template bool ForwardSolver::contactJacobian<NC>(const LoadCase&, const ShootingGrid&, const ContactSet&,     \
                                                    const CableDirections&, const Eigen::VectorXd&, ContactJacobian&, \
-                                                   Attempt&, PassValues*, bool*) const;
+                                                   Attempt&, PassValues*, bool*, FarGaps) const;
 CONTACTROD_DIFFERENTIATION(1)
 CONTACTROD_DIFFERENTIATION(2)
 CONTACTROD_DIFFERENTIATION(4)

@@ -73,7 +73,8 @@ template <int NC>
 PassOutput ForwardSolver::valuePass(const LoadCase& lc, const ShootingGrid& grid, const CableDirections& directions,
                                     const Vec3& E0, const Vec3& M0, Vec3& E_tip, Vec3& M_tip, PassRecord* record,
                                     bool& try_planar, const ContactSet* contacts, const double* forces,
-                                    std::vector<double>* gaps, const PieceTensions* warm_tensions) const {
+                                    std::vector<double>* gaps, const PieceTensions* warm_tensions,
+                                    FarGaps far_gaps) const {
   auto run = [&](auto jet, auto pieces) {
     using V = decltype(jet);
     constexpr int P = decltype(pieces)::value;
@@ -84,7 +85,8 @@ PassOutput ForwardSolver::valuePass(const LoadCase& lc, const ShootingGrid& grid
       std::vector<V> f(n), g;
       for (std::size_t i = 0; i < n; ++i) f[i] = V(forces[i]);
       out = shootWithContacts<0, P * NC, P>(robot_, grid, lc, directions, *contacts, f, g, E, M, EL, ML, record,
-                                            options_.piece_tolerance);
+                                            options_.piece_tolerance, nullptr, nullptr, nullptr, nullptr, nullptr,
+                                            far_gaps);
       gaps->resize(n);
       for (std::size_t i = 0; i < n && out.ok; ++i) (*gaps)[i] = g[i].a;
     } else {
@@ -460,14 +462,14 @@ void ForwardSolver::baseReaction(const LoadCase& lc, const WarmStart& st, Soluti
 template PassOutput ForwardSolver::valuePass<1>(const LoadCase&, const ShootingGrid&, const CableDirections&,
                                                 const Vec3&, const Vec3&, Vec3&, Vec3&, PassRecord*, bool&,
                                                 const ContactSet*, const double*, std::vector<double>*,
-                                                const PieceTensions*) const;
+                                                const PieceTensions*, FarGaps) const;
 template PassOutput ForwardSolver::valuePass<2>(const LoadCase&, const ShootingGrid&, const CableDirections&,
                                                 const Vec3&, const Vec3&, Vec3&, Vec3&, PassRecord*, bool&,
                                                 const ContactSet*, const double*, std::vector<double>*,
-                                                const PieceTensions*) const;
+                                                const PieceTensions*, FarGaps) const;
 template PassOutput ForwardSolver::valuePass<4>(const LoadCase&, const ShootingGrid&, const CableDirections&,
                                                 const Vec3&, const Vec3&, Vec3&, Vec3&, PassRecord*, bool&,
                                                 const ContactSet*, const double*, std::vector<double>*,
-                                                const PieceTensions*) const;
+                                                const PieceTensions*, FarGaps) const;
 
 }  // namespace contactrod

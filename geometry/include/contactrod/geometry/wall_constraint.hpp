@@ -76,6 +76,12 @@ class WallConstraint {
     if (!isExactDistance()) return std::nullopt;
     return distance(p);
   }
+  /// How far distance(x) may lie below freeSideDistance(x) on the free side (m, >= 0): 0 for an exact distance
+  /// (they are equal there) and for a mesh wall without smoothing (the capped surface holds the wall, so the
+  /// wall is no nearer), the soft minimum's bound for a smoothed one. With it, a point p certifies that every
+  /// x with freeSideDistance(p) - |x - p| - freeSideSlack() > 0 has distance(x) at least that large (the
+  /// solver's far-node bound, shooting_pass.hpp). Meaningless where freeSideDistance() gives nothing.
+  virtual double freeSideSlack() const { return 0.0; }
   /// Contact gap of a rod of outer radius rod_radius whose centreline passes through p: d(p) - rod_radius.
   /// Its gradient with respect to p is query(p).normal.
   double gap(const Eigen::Vector3d& p, double rod_radius) const { return distance(p) - rod_radius; }

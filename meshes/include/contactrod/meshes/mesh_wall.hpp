@@ -64,6 +64,9 @@ class MeshWallConstraint final : public WallConstraint {
   /// The signed distance to the capped (closed) surface, with or without smoothing: the wall's distance takes its
   /// sign from that surface, and jumps across an open end, where only the cap lies between the two sides.
   std::optional<double> freeSideDistance(const Eigen::Vector3d& p) const override;
+  /// tau ln 64: the soft minimum of at most 64 faces of the closed surface lies at most that far below the distance
+  /// to it, and so does its blend with the exact distance near the wall; 0 without smoothing.
+  double freeSideSlack() const override;
   /// The smoothing length tau in use (m); 0 = the exact distance.
   double smoothingLength() const { return smoothing_; }
   std::unique_ptr<WallConstraint> clone() const override;

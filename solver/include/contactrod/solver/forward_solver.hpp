@@ -167,12 +167,13 @@ class ForwardSolver {
   /// general pass and clears `try_planar` (for the rest of a solve). Without contacts, `warm_tensions`, the
   /// tensions of the pieces of `directions`, sharpen the pass's guesses where cables alone load the rod
   /// (the contact solve's passes start from the directions of the pass before, already close). Returns the
-  /// tip values E(L), M(L).
+  /// tip values E(L), M(L). `far_gaps`: what `gaps` holds of far open nodes (FarGaps, shooting.hpp).
   template <int NC>
   PassOutput valuePass(const LoadCase& loads, const ShootingGrid& grid, const CableDirections& directions,
                        const Vec3& E0, const Vec3& M0, Vec3& E_tip, Vec3& M_tip, PassRecord* record,
                        bool& try_planar, const ContactSet* contacts = nullptr, const double* forces = nullptr,
-                       std::vector<double>* gaps = nullptr, const PieceTensions* warm_tensions = nullptr) const;
+                       std::vector<double>* gaps = nullptr, const PieceTensions* warm_tensions = nullptr,
+                       FarGaps far_gaps = FarGaps::Exact) const;
   /// Flags of the candidate nodes with a force in z = (E0/F_s, M0/M_s, lambda/F_s).
   static std::vector<char> loadedNodes(const Eigen::VectorXd& z, int nodes);
   /// The grid of a contact solve whose flagged nodes are breakpoints (contact_solver.cpp, "dense gaps");
@@ -197,13 +198,15 @@ class ForwardSolver {
   /// Rows (scaled tip balance 6, gap_i / L per candidate node, tip position 3 in m, tip tangent 3) differentiated with
   /// respect to `columns`: indices < 6 + nodes are the scaled unknowns z, the others theta_(index - 6 - nodes).
   /// By planar passes where planarColumns() allows (`planar_passes` tells whether they ran: a state whose
-  /// contact forces leave the plane is found by them and differentiated by the general ones).
+  /// contact forces leave the plane is found by them and differentiated by the general ones). With
+  /// FarGaps::Bounded the rows of far open nodes are zero and their values bounds (FarGaps, shooting.hpp).
   template <int NC>
   bool differentiate(const LoadCase& loads, const ShootingGrid& grid, const ContactSet& contacts,
                      const CableDirections& directions, const Eigen::VectorXd& z, const std::vector<int>& columns,
                      const ParameterSeeds* seeds, Eigen::MatrixXd& rows, Attempt& attempt,
                      PassValues* values = nullptr, bool* planar_passes = nullptr,
-                     std::vector<Eigen::MatrixXd>* direction_rows = nullptr) const;
+                     std::vector<Eigen::MatrixXd>* direction_rows = nullptr,
+                     FarGaps far_gaps = FarGaps::Exact) const;
   /// One differentiated pass for columns[c0 .. c0 + K) (fewer at the end), with P local slots per cable
   /// piece (P = 1: planar); `off_plane` tells a planar pass that failed because a piece left the plane.
   template <int NC, int K, int P>
@@ -213,7 +216,7 @@ class ForwardSolver {
                           Eigen::MatrixXd& rows, Attempt& attempt, PassValues* values, bool& off_plane,
                           std::vector<Eigen::MatrixXd>* direction_rows,
                           std::vector<detail::PassCheckpoint>* take = nullptr,
-                          const detail::PassCheckpoint* resume = nullptr) const;
+                          const detail::PassCheckpoint* resume = nullptr, FarGaps far_gaps = FarGaps::Exact) const;
   /// The derivatives of a planar state at z with respect to `columns` may come from a planar pass: the base
   /// plane's normal is the world y axis, no column is an out-of-plane unknown (z_1, z_3, z_5), every seeded
   /// load force is in the plane, and planar() holds (differentiation.cpp).
@@ -234,7 +237,8 @@ class ForwardSolver {
   template <int NC>
   bool contactJacobian(const LoadCase& loads, const ShootingGrid& grid, const ContactSet& contacts,
                        const CableDirections& directions, const Eigen::VectorXd& z, ContactJacobian& jac,
-                       Attempt& attempt, PassValues* values = nullptr, bool* planar_passes = nullptr) const;
+                       Attempt& attempt, PassValues* values = nullptr, bool* planar_passes = nullptr,
+                       FarGaps far_gaps = FarGaps::Exact) const;
   /// One contact solve's semismooth Newton iteration (contact_solver.cpp).
   template <int NC>
   class ContactNewton;

@@ -112,6 +112,16 @@ struct PassOutput {
   std::vector<Eigen::MatrixXd> direction_slots;
 };
 
+/// What a contact pass records at its open candidate nodes (MODEL.md §6, dense gaps).
+/// - Exact: every node's gap g = d(p) - r_rod with its derivatives.
+/// - Bounded: a node without force inside an integration step whose wall a node before it on the same pass
+///   certifies to be far keeps that certificate's lower bound of its gap (above ShootingPass's far margin,
+///   no derivatives) instead: the wall's distance to the free side is 1-Lipschitz (freeSideDistance) and the
+///   centreline is no longer than 1.01 times its arc, so g(s_j) >= d_i - 1.01 (s_j - s_i) - slack - r_j. The
+///   contact solve needs no more of such a node: phi(0, g) = 0 and its Newton row is e_i for every g > 0.
+///   Its passes that record (the solution's shape and gaps) and the sensitivities stay Exact.
+enum class FarGaps { Exact, Bounded };
+
 /// Derivative slots of the uncertain model quantities (MODEL.md §8) in a Jacobian pass: each seeded
 /// quantity keeps its value from the load case and gets d/d(theta_k) = 1 (or dF/dtheta for a load) in
 /// Jet slot `slot` (< B). Unseeded quantities are constants of the pass.

@@ -171,6 +171,17 @@ class ShootingPass {
     gaps_ = gaps;
   }
 
+  /// What the pass records at open candidate nodes (FarGaps, shooting.hpp); after setContacts.
+  void setFarGaps(FarGaps far_gaps) {
+    far_gaps_ = contacts_ ? far_gaps : FarGaps::Exact;
+    if (far_gaps_ == FarGaps::Exact) return;
+    const std::size_t walls = contacts_->walls().size();
+    far_.assign(walls, FarCertificate{});
+    far_exact_.resize(walls);
+    for (std::size_t w = 0; w < walls; ++w) far_exact_[w] = contacts_->walls()[w]->isExactDistance();
+    far_margin_ = kFarMargin * robot_.length();
+  }
+
   PassOutput execute(const Vec3T<J>& E0, const Vec3T<J>& M0, Vec3T<J>& E_tip, Vec3T<J>& M_tip) {
     const std::size_t nc = robot_.cables().size();
     RodState<J> st;
@@ -437,6 +448,7 @@ class ShootingPass {
     if (record_) flushNodes(pending_nodes_);  // what was recorded before this piece is final
     commitGuides();
     in_unit_ = true;
+    if (far_gaps_ == FarGaps::Bounded) unit_far_ = far_;  // each integration of the unit starts from these
     // Backtracking: the last direction that reduced the mismatch and its Newton step.
     best_dir_ = dir_body_;
     double best_g = std::numeric_limits<double>::infinity();
@@ -534,6 +546,7 @@ class ShootingPass {
     pending_guides_.clear();
     clearPendingNodes();
     unit_gaps_.clear();
+    if (far_gaps_ == FarGaps::Bounded) far_ = unit_far_;  // not those of positions a retried integration left
     // Seed the local unknowns: d_j(alpha) = normalize(d_j + alpha_1 e1 + alpha_2 e2).
     basis_.resize(m);
     d_.resize(m);
@@ -808,7 +821,31 @@ class ShootingPass {
     }
     (*gaps_)[index] = gap;
     if (in_unit_) unit_gaps_.push_back(index);
+    if (far_gaps_ == FarGaps::Bounded) certify(node, q, values(p));
     return q;
+  }
+
+  /// A node's distance as the certificate of its wall's farther nodes (FarGaps::Bounded), kept when it
+  /// bounds them better than the wall's certificate so far (the Lipschitz bound works in both directions of
+  /// s). An exact distance is its own distance to the free side; for another wall that distance less its
+  /// slack (WallConstraint::freeSideSlack), asked only where it may spare a node.
+  void certify(const ContactNode& node, const SurfaceQuery& q, const Vec3& p) {
+    double clearance = q.distance;
+    if (!far_exact_[node.wall]) {
+      if (!(q.distance - node.rod_radius > far_margin_)) return;
+      const WallConstraint& wall = *contacts_->walls()[node.wall];
+      const std::optional<double> side = wall.freeSideDistance(p);
+      if (!side) return;
+      clearance = *side - wall.freeSideSlack();
+    }
+    FarCertificate& c = far_[node.wall];
+    if (clearance > c.clearance - kChordPerArc * std::abs(node.s - c.s)) c = {node.s, clearance};
+  }
+
+  /// The lower bound of an open node's gap that its wall's certificate gives, or -inf.
+  double farBound(const ContactNode& node) const {
+    const FarCertificate& c = far_[node.wall];
+    return c.clearance - kChordPerArc * std::abs(node.s - c.s) - node.rod_radius;
   }
 
   /// An open candidate node inside an integration step: its position from the continuous extension of
@@ -819,6 +856,13 @@ class ShootingPass {
     const J& lambda = (*contact_forces_)[in.node];
     if (lambda.a != 0.0 || !lambda.v.isZero())
       return fail(SolveStatus::InvalidInput, "a force at a candidate node that is not a breakpoint of the grid");
+    if (far_gaps_ == FarGaps::Bounded) {
+      const double bound = farBound(contacts_->nodes()[in.node]);
+      if (bound > far_margin_) {
+        (*gaps_)[in.node] = J(bound);
+        return;
+      }
+    }
     const double t = in.theta, t2 = t * t, t3 = t2 * t;
     const double b1 = t - 1.5 * t2 + t3 * (2.0 / 3.0), b2 = t2 - t3 * (2.0 / 3.0), b4 = t3 * (2.0 / 3.0) - 0.5 * t2;
     Vec3T<J> p = step_p0_;
@@ -1310,6 +1354,21 @@ class ShootingPass {
   const std::vector<J>* contact_forces_ = nullptr;
   std::vector<J>* gaps_ = nullptr;
   std::vector<int> unit_gaps_;  ///< gaps recorded inside the piece being solved
+  /// FarGaps::Bounded: the centreline is no longer than kChordPerArc times its arc (its axial strain is far
+  /// below 1 %, as ForwardSolver::infeasibleBase assumes), and a node is left with its bound only when that
+  /// exceeds kFarMargin L, which also covers the first-order correction of an accepted piece (its mismatch
+  /// is below the piece tolerance) and the dense output's error, both many orders smaller.
+  static constexpr double kChordPerArc = 1.01, kFarMargin = 1e-2;
+  /// Of one wall: at arc length s a node whose distance to the free side (less the wall's slack) is
+  /// `clearance`, or none yet (-inf).
+  struct FarCertificate {
+    double s = 0.0;
+    double clearance = -std::numeric_limits<double>::infinity();
+  };
+  FarGaps far_gaps_ = FarGaps::Exact;
+  double far_margin_ = 0.0;
+  std::vector<FarCertificate> far_, unit_far_;  ///< per wall: on the way, and where the piece being solved began
+  std::vector<char> far_exact_;                 ///< per wall: its distance is exact (its own certificate)
   StageOut<J> stage_[4];
   StageOut<J> probe_;
   Vec3T<J> step_p0_, step_dp_[4];  ///< start point and stage slopes p' of the last RK4 step
@@ -1417,7 +1476,8 @@ PassOutput shoot(const Robot& robot, const ShootingGrid& grid, const LoadCase& l
   return pass.execute(E0, M0, E_tip, M_tip);
 }
 
-/// The same pass with contact forces at the candidate nodes of `contacts`; `gaps` receives their gaps.
+/// The same pass with contact forces at the candidate nodes of `contacts`; `gaps` receives their gaps, or
+/// with FarGaps::Bounded bounds of those of far open nodes.
 /// With `seeds`, uncertain model quantities carry derivatives in their slots; `tip_position` receives p(L),
 /// `tip_axis` the tip's tangent R(L) e_z.
 template <int B, int N, int P = 2>
@@ -1431,10 +1491,12 @@ PassOutput shootWithContacts(const Robot& robot, const ShootingGrid& grid, const
                              Vec3T<ceres::Jet<double, N>>* tip_position = nullptr,
                              std::vector<detail::PassCheckpoint>* take = nullptr,
                              const detail::PassCheckpoint* resume = nullptr,
-                             Vec3T<ceres::Jet<double, N>>* tip_axis = nullptr) {
+                             Vec3T<ceres::Jet<double, N>>* tip_axis = nullptr,
+                             FarGaps far_gaps = FarGaps::Exact) {
   detail::ShootingPass<B, N, P> pass(robot, grid, lc, guesses, record, piece_tolerance, seeds);
   gaps.assign(contacts.nodes().size(), ceres::Jet<double, N>(0.0));
   pass.setContacts(&contacts, &forces, &gaps);
+  pass.setFarGaps(far_gaps);
   pass.setCheckpoints(take);
   pass.setResume(resume);
   PassOutput out = pass.execute(E0, M0, E_tip, M_tip);
