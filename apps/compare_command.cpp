@@ -1,6 +1,8 @@
 // `contactrod compare ESTIMATE TRUTH`: the paper's accuracy metrics (MODEL.md §8) between two result files,
 // or between a result file and an experiment's measurement.
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <memory>
 
@@ -43,7 +45,16 @@ int runCompare(const CompareArgs& args) {
     std::fprintf(stderr, "contactrod: %s\n", e.what());
     return kExitBadInput;
   }
-  if (!args.quiet) std::fputs(comparisonTable(comparison).c_str(), stdout);
+  if (!args.quiet) {
+    // The table may be the only output: a standard output that cannot take it (a full disk, a closed pipe)
+    // is an output that cannot be written.
+    const std::string table = comparisonTable(comparison);
+    if (std::fputs(table.c_str(), stdout) == EOF || std::fflush(stdout) != 0) {
+      std::fprintf(stderr, "contactrod: cannot write the comparison table to standard output: %s\n",
+                   std::strerror(errno));
+      return kExitInternal;
+    }
+  }
   if (!args.out.empty()) {
     try {
       writeFileAtomically(args.out, comparisonJson(comparison, args.estimate, args.truth));

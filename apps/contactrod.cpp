@@ -1,7 +1,10 @@
 // contactrod: command-line front end. It only wires scenes, model and solver together; each
 // subcommand lives in its own <name>_command.cpp and registers itself here.
 #include <CLI/CLI.hpp>
+#include <glog/logging.h>
+
 #include <cerrno>
+#include <csignal>
 #include <cmath>
 #include <cstdint>
 #include <functional>
@@ -81,6 +84,13 @@ const CLI::Validator& nonNegativeInteger() {
 
 int main(int argc, char** argv) {
   using namespace contactrod::cli;
+  // Ceres logs through glog. Its messages (a minimizer's termination, its warnings) are not the tool's: every
+  // outcome is in the step's status and message. Only fatal ones, which abort, remain.
+  FLAGS_minloglevel = google::GLOG_FATAL;
+  // A file-size limit (ulimit -f) would kill the process with SIGXFSZ in the middle of a write and leave its
+  // temporaries behind; ignored, the write fails (EFBIG) and the atomic writers clean up and exit 1, as on a
+  // full disk.
+  std::signal(SIGXFSZ, SIG_IGN);
   CLI::App app{
       "contactrod - shape and contact-force estimation for cable-driven notched-tube continuum robots.\n"
       "A quaternion Cosserat rod model with cable friction, superelastic NiTi and notch closure.\n"

@@ -182,6 +182,52 @@ TEST_F(CliEstimate, AStepWithoutTipNamesTheStep) {
   EXPECT_NE(e.err.find("broken.yaml:"), std::string::npos) << e.err;
 }
 
+// A tip that no shape of the model can reach is inconsistent at once, not searched for (Estimator::
+// unreachableTip): case 1's seed 1 with step 2's tip 1 m away (the robot reaches 26.3 mm) and step 3's 13.6 mm
+// past the wall. Before, the first did not end within a minute and the second took 13 s. The other steps are
+// estimated as before, sequentially and jointly (the joint problem leaves the two out); a tip just past the
+// wall, within the noise, is still estimated.
+TEST_F(CliEstimate, ATipTheModelCannotReachIsInconsistentAtOnce) {
+  std::string text = readFile(CONTACTROD_SOURCE_DIR "/tests/data/case1_seed1.estimate.yaml");
+  auto setTip = [&](int step, const std::string& tip) {
+    std::size_t at = 0;
+    for (int k = 0; k <= step; ++k) at = text.find("tip: [", at + 1);
+    ASSERT_NE(at, std::string::npos);
+    text.replace(at, text.find('\n', at) - at, "tip: " + tip);
+  };
+  setTip(1, "[1, 1, 1]");
+  setTip(2, "[0.020, 0, 0.010]");
+  const fs::path far = write("far.yaml", text);
+  for (const char* mode : {"sequential", "joint"}) {
+    std::vector<std::string> args = {"estimate", far.string(), "-o", (dir / mode).string(), "-q", "--no-timing"};
+    if (std::string(mode) == "joint") args.push_back("--joint");
+    const CliRun e = run(args);
+    ASSERT_EQ(e.code, 0) << e.err;
+    const json doc = json::parse(readFile(dir / mode / "result.json"));
+    ASSERT_EQ(doc["steps"].size(), 7u);
+    for (std::size_t i = 0; i < 7; ++i) {
+      const json& est = doc["steps"][i]["estimate"];
+      const std::string message = est["message"].get<std::string>();
+      if (i == 1 || i == 2) {
+        EXPECT_EQ(est["status"], "inconsistent") << mode << " step " << i;
+        EXPECT_EQ(est["iterations"], 0) << mode << " step " << i;
+        EXPECT_NE(message.find(i == 1 ? "beyond the" : "past wall 'wall'"), std::string::npos) << message;
+      } else {
+        EXPECT_EQ(est["status"], "converged") << mode << " step " << i << ": " << message;
+      }
+    }
+  }
+  // 0.05 mm past the wall's plane with a tip sigma of 0.1 mm: within 5 sigma, so it is estimated.
+  text = readFile(CONTACTROD_SOURCE_DIR "/tests/data/case1_seed1.estimate.yaml");
+  setTip(6, "[0.00645, 0, 0.0194]");
+  const fs::path within = write("within.yaml", text);
+  const CliRun w = run({"estimate", within.string(), "-o", (dir / "within").string(), "-q", "--no-timing"});
+  ASSERT_EQ(w.code, 0) << w.err;
+  const json last = json::parse(readFile(dir / "within/result.json"))["steps"][6]["estimate"];
+  EXPECT_GT(last["iterations"].get<int>(), 0) << last["message"];
+  EXPECT_EQ(last["message"].get<std::string>().find("past wall"), std::string::npos) << last["message"];
+}
+
 // synth --tip-direction-noise writes each step's measured tip direction and the block's sigma; estimate
 // fits it and reports it; a zero direction or a missing sigma is refused naming the field.
 TEST_F(CliEstimate, TipDirectionsAreWrittenFittedAndValidated) {

@@ -74,7 +74,9 @@ RunReport renderResult(const ResultDocument& doc, const ResultDocument* truth, c
   std::error_code ec;
   const bool existed = std::filesystem::is_directory(out_dir, ec);
   std::filesystem::create_directories(out_dir, ec);
-  if (ec || !std::filesystem::is_directory(out_dir)) throw RenderError("cannot create the output folder " + out_dir);
+  if (ec || !std::filesystem::is_directory(out_dir))
+    throw RenderError("cannot create the output folder " + out_dir + ": " +
+                      (ec ? ec.message() : std::string("a file of that name is in the way")));
   // Every file of the run is written into a staging folder inside out_dir and moved into place as one
   // unit at the end (moveFilesIntoPlace): a run that fails leaves the folder as it was.
   const std::filesystem::path dir(out_dir);

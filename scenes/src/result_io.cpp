@@ -477,7 +477,9 @@ void writeResultFiles(const std::string& dir, const RunInfo& info, const Scene& 
                       const std::vector<StepResult>& steps) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
-  if (ec || !std::filesystem::is_directory(dir)) throw ResultWriteError("cannot create the output folder " + dir);
+  if (ec || !std::filesystem::is_directory(dir))
+    throw ResultWriteError("cannot create the output folder " + dir + ": " +
+                           (ec ? ec.message() : std::string("a file of that name is in the way")));
   // Both texts are complete before either file is touched.
   writeFilesAtomically(resultFiles(dir, info, scene, robot, steps));
 }

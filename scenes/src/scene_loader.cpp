@@ -785,6 +785,9 @@ YAML::Node singleDocument(const std::string& yaml_text, const std::string& name,
 std::string readText(const std::string& path) {
   std::error_code ec;
   if (std::filesystem::is_directory(path, ec)) throw SceneError(path, 0, 0, "(file)", "is a directory, not a file");
+  // Not a FIFO or a device: reading one waits for a writer, or never ends (/dev/zero).
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec))
+    throw SceneError(path, 0, 0, "(file)", "is not a regular file (a device, FIFO or socket)");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw SceneError(path, 0, 0, "(file)", std::string("cannot open the file: ") + std::strerror(errno));
   std::ostringstream text;

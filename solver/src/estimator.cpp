@@ -60,7 +60,8 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   // tips with 5.4 N on the septum, where the truth has 0.35 N). Such a step is estimated again from the
   // contact-free shape (the paper's procedure, as the joint estimate restarts it); that estimate is kept,
   // with what it leaves for the next step, when it reaches the tip at a lower cost.
-  if (warm && out.status == EstimateStatus::Inconsistent && out.outOfReach(setup_.inconsistent_sigmas)) {
+  if (warm && out.status == EstimateStatus::Inconsistent && !out.unreachable &&
+      out.outOfReach(setup_.inconsistent_sigmas)) {
     // What the first attempt left (the model, the predictor's history), in case it is kept.
     NavigationSolver first_model = std::move(*initial_);
     std::optional<EstimatedState> first_before = std::move(before_), first_latest = std::move(latest_);
@@ -97,6 +98,35 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   return out;
 }
 
+// Why no shape of the model reaches the measured tip by less than `sigmas` of its sigma, or empty. The
+// centreline is no longer than 1.01 times its arc (axial strain far below 1 %, as ForwardSolver::infeasibleBase
+// assumes), so the tip lies within 1.01 L of the base; and it lies on the free side of every wall that acts at
+// the tip, where the distance to the free side's boundary (1-Lipschitz, WallConstraint::freeSideDistance) is
+// positive. A measured tip beyond either by more than `sigmas` sigma is at least that far from every tip the
+// model has. Estimating it anyway searches through ever more extreme quantities, each trial a contact solve:
+// a tip 20 mm past case 1's wall took 13 s for one step, one 1 m away did not end.
+std::string Estimator::unreachableTip(const StepMeasurement& m) const {
+  const double allowance = setup_.inconsistent_sigmas * m.tip_sigma, L = robot_.length();
+  char buf[256];
+  const double reach = (m.tip - m.loads.base_position).norm() - kChordPerArc * L;
+  if (reach > allowance) {
+    std::snprintf(buf, sizeof buf, "the measured tip lies %.4g mm from the base, %.3g mm (%.1f sigma) beyond the "
+                  "%.4g mm the robot reaches", (m.tip - m.loads.base_position).norm() * 1e3, reach * 1e3,
+                  reach / m.tip_sigma, kChordPerArc * L * 1e3);
+    return buf;
+  }
+  for (const WallConstraint* wall : walls_) {
+    if (!wall->actsOn(L)) continue;
+    const std::optional<double> side = wall->freeSideDistance(m.tip);
+    if (side && -*side > allowance) {
+      std::snprintf(buf, sizeof buf, "the measured tip lies %.3g mm (%.1f sigma) past wall '%s', where the robot "
+                    "cannot be", -*side * 1e3, -*side / m.tip_sigma, wall->id().c_str());
+      return buf;
+    }
+  }
+  return {};
+}
+
 StepEstimate Estimator::estimateStep(const StepMeasurement& m, int index) {
   StepEstimate out;
   out.measured_tip = m.tip;
@@ -107,6 +137,21 @@ StepEstimate Estimator::estimateStep(const StepMeasurement& m, int index) {
   const int P = params.size();
   std::vector<double> theta = initialGuess(params);
   predict(m, params, theta);
+  if (const std::string why = unreachableTip(m); !why.empty()) {
+    out.status = EstimateStatus::Inconsistent;
+    out.unreachable = true;
+    out.message = why + " (not estimated: the model at the initial guess)";
+    out.loads = params.apply(theta.data());
+    out.solution = initial_->step(out.loads);
+    if (out.solution.converged()) {
+      out.tip_residual = out.solution.tip().position - m.tip;
+      out.tip_direction_residual = tipDirectionResidual(out.solution, m);
+    } else {
+      out.status = EstimateStatus::Failed;
+      out.message += std::string("; the model fails there: ") + out.solution.message;
+    }
+    return out;
+  }
   // The model at the initial guess (contact-free shape, candidate regions, contact solve), and its
   // sensitivity when the contact solve differentiated it on the way (Ceres asks for it first). Ceres needs
   // its tip and derivatives only: the solve may end to first order, without the value pass that would

@@ -287,7 +287,7 @@ class Estimator::JointEstimate {
       }
       NavigationSolver& walk = pathFor(path, i);
       const Solution sol = walk.step(params_[i]->apply(theta.data()));
-      used_[i] = sol.converged() && seq_[i].status != EstimateStatus::Failed;
+      used_[i] = sol.converged() && seq_[i].status != EstimateStatus::Failed && !seq_[i].unreachable;
       sets_[i] = walk.contactSet();
       warms_[i] = walk.warmStart();
     }

@@ -134,6 +134,10 @@ struct StepEstimate {
   /// equilibria from which no estimate reached the tip): in a sequential step, whose estimate from the
   /// contact-free shape had the lower cost (Estimator::step), and in a joint estimate, each such step.
   bool restarted = false;
+  /// The measured tip lies where no shape of the model can be (farther from the base than the robot reaches,
+  /// or past a wall that acts at the tip, by more than inconsistent_sigmas of its sigma): not estimated. The
+  /// status is Inconsistent and the solution the model at the initial guess, without quantities.
+  bool unreachable = false;
   double time_s = 0.0;
 
   /// The tip residual in units of the tip's sigma.

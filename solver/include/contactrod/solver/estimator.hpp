@@ -86,6 +86,10 @@ class Estimator {
   /// One attempt at step(): from the model's state along the sequence, which it advances with the
   /// predictor's history; step() passes the kept estimate's priors and initial guess on.
   StepEstimate estimateStep(const StepMeasurement& measurement, int index);
+  /// Why no shape of the model reaches the measured tip (StepEstimate::unreachable), or empty.
+  std::string unreachableTip(const StepMeasurement& measurement) const;
+  /// The centreline is no longer than this times its arc (its axial strain is far below 1 %).
+  static constexpr double kChordPerArc = 1.01;
   std::vector<double> initialGuess(const UncertainParameters& params) const;
   void solveStep(const UncertainParameters& params, const StepMeasurement& m, std::vector<double>& theta,
                  const Solution& start, const Sensitivity& start_sensitivity, StepProblem& sp, StepEstimate& out);
