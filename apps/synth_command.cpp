@@ -138,8 +138,11 @@ Command addSynthCommand(CLI::App& app) {
   cmd->add_option("--estimation", args->estimation,
                   "A YAML file holding an estimation block (docs/scene-format.md) to use instead of the\n"
                   "scene's own");
-  cmd->add_option("--tip-noise", args->tip_noise, "Sigma of the tip noise per axis, m (default 0: exact tips)")
-      ->check(finiteNonNegative());
+  // Bounded so that what synth writes estimate reads: noisy tips within the readers' 10 km, and directions
+  // whose normalisation does not overflow to zero.
+  cmd->add_option("--tip-noise", args->tip_noise,
+                  "Sigma of the tip noise per axis, m, at most 1 (default 0: exact tips)")
+      ->check(finiteIn(0.0, 1.0));
   cmd->add_option("--tension-noise", args->tension_noise,
                   "Sigma of the noise of each measured tension, N (default 0: the true tensions); when > 0 it\n"
                   "becomes the estimation block's tension_sigma, with 0 the block's own (default 0.05 N) stays")
@@ -147,8 +150,8 @@ Command addSynthCommand(CLI::App& app) {
   cmd->add_option("--tip-direction-noise", args->tip_direction_noise,
                   "Also measure the tip direction (the tip's tangent, as a 5-DOF EM sensor's axis): each step\n"
                   "gets tip_direction with Gaussian noise of this sigma per component, rad (0: exact), and it\n"
-                  "becomes the estimation block's tip_direction_sigma (1e-3 rad for exact directions)")
-      ->check(finiteNonNegative());
+                  "becomes the estimation block's tip_direction_sigma (1e-3 rad for exact directions); at most pi")
+      ->check(finiteIn(0.0, M_PI));
   cmd->add_option("--seed", args->seed,
                   "Seed of the noise (default 1); the same seed gives the same tips, with or without\n"
                   "tension noise")

@@ -5,6 +5,7 @@
 // runs the binary with stdout and stderr redirected to files in that folder (so stderr is never a
 // terminal) and removes the folder afterwards.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -588,6 +589,9 @@ std::vector<BadScene> badScenes() {
       {"quoted_number", replaceOnce(kSmallScene, "friction: 0.1", "friction: \"0.1\""), "\"0.1\"",
        "robot.cables[0].friction"},
       {"nonexistent_file", "", "", "(file)"},
+      {"insertion_beyond_1000_m", replaceOnce(kSmallScene, "  ramp: {from: 0, to: 0.5, count: 3}\n",
+                                              "  - {tension: 0.5, insertion: 20000}\n"),
+       "insertion: 20000", "steps[0].insertion"},
   };
 }
 
@@ -626,6 +630,30 @@ TEST(CliBadInput, SceneThatIsADirectoryIsBadInput) {
   const CliRun r = runCli({"simulate", (tmp / "scene.yaml").string(), "-o", (tmp / "out").string()}, tmp.path());
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_NE(r.err.find((tmp / "scene.yaml").string() + ":0:0:"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(tmp / "out"));
+}
+
+TEST(CliBadInput, SceneThatIsADeviceOrAFifoIsBadInputNotAnEndlessRead) {
+  TempDir tmp;
+  const fs::path fifo = tmp / "fifo.yaml";
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  for (const std::string& scene : {std::string("/dev/zero"), fifo.string()}) {
+    const CliRun r = runCli({"simulate", scene, "-o", (tmp / "out").string()}, tmp.path());
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_NE(r.err.find(scene + ":0:0: (file): is not a regular file"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(tmp / "out"));
+  }
+}
+
+TEST(CliBadInput, ACableOutsideTheTubeIsBadInput) {
+  // It failed in the solve instead (exit 3: "a cable piece folded back on itself").
+  TempDir tmp;
+  const fs::path scene = tmp / "outside.yaml";
+  writeFile(scene, replaceOnce(kSmallScene, "offset: [0.7e-3, 0]", "offset: [5e-3, 0]"));
+  const CliRun r = runCli({"simulate", scene.string(), "-o", (tmp / "out").string()}, tmp.path());
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("robot: cable"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("lies outside section"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(tmp / "out"));
 }
 

@@ -182,6 +182,20 @@ TEST_F(CliEstimate, AStepWithoutTipNamesTheStep) {
   EXPECT_NE(e.err.find("broken.yaml:"), std::string::npos) << e.err;
 }
 
+// synth's noise options are bounded so that what it writes estimate reads (1e300 wrote tips estimate took as
+// infinite residuals, and a zero tip direction it refused).
+TEST_F(CliEstimate, SynthRefusesNoiseBeyondWhatAnEstimateCanRead) {
+  for (const std::vector<std::string>& extra : {std::vector<std::string>{"--tip-noise", "2"},
+                                                std::vector<std::string>{"--tip-direction-noise", "1e300"}}) {
+    std::vector<std::string> args = {"synth", kScene, "-o", (dir / "syn").string(), "-q"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    const CliRun r = run(args);
+    EXPECT_EQ(r.code, 2) << extra[0] << ": " << r.err;
+    EXPECT_NE(r.err.find(extra[0]), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(dir / "syn"));
+  }
+}
+
 // A tip that no shape of the model can reach is inconsistent at once, not searched for (Estimator::
 // unreachableTip): case 1's seed 1 with step 2's tip 1 m away (the robot reaches 26.3 mm) and step 3's 13.6 mm
 // past the wall. Before, the first did not end within a minute and the second took 13 s. The other steps are

@@ -309,6 +309,18 @@ TEST(PlaneConstraint, RejectsZeroOrNonFiniteNormal) {
                 {"'floor'", "'point'"});
 }
 
+TEST(PlaneConstraint, ANormalOfAnyFiniteLengthIsItsDirection) {
+  // The squares of (-1e200, -1e200, 0) overflow: its norm was inf and the normal came out zero (the plane then
+  // read as a wall the base lay past). Scaled first, any finite non-zero length gives the same wall.
+  const PlaneConstraint unit("w", Vector3d(1.0, 0.0, 0.0), Vector3d(-1.0, -1.0, 0.0));
+  for (double scale : {1e200, 1e-200}) {
+    const PlaneConstraint scaled("w", Vector3d(1.0, 0.0, 0.0), scale * Vector3d(-1.0, -1.0, 0.0));
+    const Vector3d p(0.3, -0.2, 5.0);
+    EXPECT_NEAR(scaled.distance(p), unit.distance(p), 1e-15) << scale;
+    EXPECT_NEAR((scaled.query(p).normal - unit.query(p).normal).norm(), 0.0, 1e-15) << scale;
+  }
+}
+
 // ---------------------------------------------------------------------------------------------------------------
 // Sphere
 // ---------------------------------------------------------------------------------------------------------------

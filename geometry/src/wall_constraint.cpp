@@ -65,9 +65,14 @@ void WallConstraint::requireFinite(const char* kind, const std::string& paramete
 Eigen::Vector3d WallConstraint::requireDirection(const char* kind, const std::string& parameter,
                                                  const Eigen::Vector3d& v) const {
   requireFinite(kind, parameter, v);
-  const double n = v.norm();
-  if (!(n > 0.0)) reject(kind, parameter, "must be a non-zero direction");
-  return v / n;
+  const double largest = v.cwiseAbs().maxCoeff();
+  if (!(largest > 0.0)) reject(kind, parameter, "must be a non-zero direction");
+  // Far from overflow and underflow as it is; otherwise scaled by its largest component first, so that the
+  // squares of a direction of any finite length neither overflow (1e200: its norm was inf, the normal 0) nor
+  // underflow to zero.
+  if (largest > 1e-150 && largest < 1e150) return v / v.norm();
+  const Eigen::Vector3d u = v / largest;
+  return u / u.norm();
 }
 
 }  // namespace contactrod

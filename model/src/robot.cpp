@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <map>
 #include <memory>
@@ -218,6 +219,20 @@ CableRoute cableRoute(const CableDescription& cd, int c, const RobotDescription&
   if (!(route.anchor_s > 0.0) || route.anchor_s > layout.s + 1e-12)
     throw std::invalid_argument("cable " + cname + ": anchor must lie in (0, L]");
   if (cd.friction < 0.0 || !std::isfinite(cd.friction)) throw std::invalid_argument("cable " + cname + ": friction must be >= 0");
+  // A cable runs inside the tube's wall or bore: an offset at or beyond the outer radius of a section it runs
+  // through is no robot (it failed only in the solve, as a piece folded back on itself).
+  const double radial = route.offset.norm();
+  for (int i = 0; i < static_cast<int>(d.sections.size()); ++i) {
+    const SectionDescription& sd = d.sections[i];
+    if (layout.section_spans[i].first >= route.anchor_s || !(sd.outer_diameter > 0.0)) continue;
+    if (!(radial < 0.5 * sd.outer_diameter)) {
+      char what[160];
+      std::snprintf(what, sizeof what, ": its offset (%.4g mm from the axis) lies outside section %s (outer radius %.4g mm)",
+                    radial * 1e3, sd.name.empty() ? ("#" + std::to_string(i)).c_str() : ("'" + sd.name + "'").c_str(),
+                    0.5 * sd.outer_diameter * 1e3);
+      throw std::invalid_argument("cable " + cname + what);
+    }
+  }
   if (cd.routing == CableRouting::GuideSpacing && !(cd.guide_spacing > 0.0))
     throw std::invalid_argument("cable " + cname + ": routing guide_spacing needs guide_spacing > 0");
   std::vector<std::pair<double, bool>> guides = {{0.0, false}};

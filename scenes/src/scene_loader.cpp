@@ -596,7 +596,12 @@ StepDescription parseStep(const Field& f, const RobotDescription& robot, std::si
   } else if (cables > 0) {
     f.missing("tension", "a robot with cables");
   }
-  if (auto v = f.optional("insertion")) step.insertion = v->number();
+  if (auto v = f.optional("insertion")) {
+    step.insertion = v->number();
+    // The readers of result files take bases within 10 km of the origin (result_io.hpp): a step's base is the
+    // scene's (within 1000 m) moved along its axis by the insertion.
+    if (!(std::abs(step.insertion) <= kFarthestBase)) v->fail("must lie within 1000 m either way (got " + formatNumber(step.insertion) + " m)");
+  }
   if (auto v = f.optional("rotation")) step.rotation = v->number();
   if (auto v = f.optional("tip_force")) step.tip_force = v->vector<3>();
   if (auto v = f.optional("tip_moment")) step.tip_moment = v->vector<3>();

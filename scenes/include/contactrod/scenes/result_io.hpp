@@ -71,8 +71,9 @@ std::vector<std::pair<std::string, std::string>> resultFiles(const std::string& 
 std::string resultFileAt(const std::string& path);
 
 /// What a run can write, and so what the readers of result files (compare, render) accept, m: the scene
-/// loader keeps the robot at most kLongestRobot long and its base within kFarthestBase of the origin (a mesh
-/// wall's coordinates within 1000 m too), so every position of a result lies within kFarthestPosition.
+/// loader keeps the robot at most kLongestRobot long, its base within kFarthestBase of the origin and each
+/// step's insertion within kFarthestBase (a mesh wall's coordinates within 1000 m too), so every position of a
+/// result lies within kFarthestPosition.
 /// Beyond such bounds the metrics' squares overflow and the view's framing comes out blank.
 inline constexpr double kLongestRobot = 1e3, kFarthestBase = 1e3, kFarthestPosition = 1e4;
 
