@@ -103,6 +103,9 @@ int main(int argc, char** argv) {
       "contactrod"};
   app.set_version_flag("--version", "contactrod 0.1.0");
   app.require_subcommand(1);
+  // Every message of the tool starts with its name (docs/result-format.md), CLI11's parse errors too; set
+  // before the subcommands are added, which take it over.
+  app.failure_message([](const CLI::App* a, const CLI::Error& e) { return "contactrod: " + CLI::FailureMessage::simple(a, e); });
 
   const std::vector<Command> commands = {
       addSimulateCommand(app),
@@ -113,6 +116,19 @@ int main(int argc, char** argv) {
       addConstraintsCommand(app),
   };
 
+  // A mistyped subcommand (`contactrod simulat`): CLI11 would only say that a subcommand is required.
+  if (argc > 1 && argv[1][0] != '-') {
+    std::string names;
+    bool known = false;
+    for (const Command& c : commands) {
+      known = known || c.app->get_name() == argv[1];
+      names += (names.empty() ? "" : ", ") + c.app->get_name();
+    }
+    if (!known) {
+      std::fprintf(stderr, "contactrod: unknown subcommand '%s' (one of %s; contactrod --help)\n", argv[1], names.c_str());
+      return kExitBadInput;
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -589,6 +589,9 @@ std::vector<BadScene> badScenes() {
       {"quoted_number", replaceOnce(kSmallScene, "friction: 0.1", "friction: \"0.1\""), "\"0.1\"",
        "robot.cables[0].friction"},
       {"nonexistent_file", "", "", "(file)"},
+      {"boolean_yes", replaceOnce(kSmallScene, "  ramp: {from: 0, to: 0.5, count: 3}\n",
+                                  "  ramp: {from: 0, to: 0.5, count: 3, return: yes}\n"),
+       "return: yes", "steps.ramp.return"},
       {"insertion_beyond_1000_m", replaceOnce(kSmallScene, "  ramp: {from: 0, to: 0.5, count: 3}\n",
                                               "  - {tension: 0.5, insertion: 20000}\n"),
        "insertion: 20000", "steps[0].insertion"},
@@ -643,6 +646,30 @@ TEST(CliBadInput, SceneThatIsADeviceOrAFifoIsBadInputNotAnEndlessRead) {
     EXPECT_NE(r.err.find(scene + ":0:0: (file): is not a regular file"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(tmp / "out"));
   }
+}
+
+TEST(CliBadInput, AnUnloadingCurveAboveTheLoadingCurveIsBadInput) {
+  TempDir tmp;
+  const std::string text = readFile(kVsnc);
+  const std::string row = "unloading: [[0, 0], [0.005, 200.0e6], [0.055, 250.0e6], [0.09, 900.0e6]]";
+  ASSERT_NE(text.find(row), std::string::npos);
+  const fs::path scene = tmp / "above.yaml";
+  writeFile(scene, replaceOnce(text, row, "unloading: [[0, 0], [0.005, 200.0e6], [0.055, 650.0e6], [0.09, 900.0e6]]"));
+  const CliRun r = runCli({"simulate", scene.string(), "-o", (tmp / "out").string()}, tmp.path());
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("robot.material.unloading: lies above the loading table at strain 0.06 "), std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find(scene.string() + ":" + std::to_string(lineOf(text, row)) + ":"), std::string::npos) << r.err;
+}
+
+TEST(CliBadInput, AMistypedSubcommandIsNamed) {
+  TempDir tmp;
+  const CliRun r = runCli({"simulat", kVsnc, "-o", (tmp / "out").string()}, tmp.path());
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("contactrod: unknown subcommand 'simulat' (one of simulate, estimate"), std::string::npos) << r.err;
+  const CliRun o = runCli({"simulate", kVsnc}, tmp.path());  // CLI11's own messages carry the prefix too
+  EXPECT_EQ(o.code, 2) << o.err;
+  EXPECT_EQ(o.err.rfind("contactrod: ", 0), 0u) << o.err;
 }
 
 TEST(CliBadInput, ACableOutsideTheTubeIsBadInput) {

@@ -183,7 +183,7 @@ std::unique_ptr<WallConstraint> makeConstraint(const ConstraintDescription& d) {
     const Eigen::Vector3d origin = in.vectorOr("origin", Eigen::Vector3d::Zero());
     const double c = in.scalar("c");
     const double side = in.scalar("free_side");
-    if (side != 1.0 && side != -1.0) in.fail("free_side", "must be +1 or -1 (got " + std::to_string(side) + ")");
+    if (side != 1.0 && side != -1.0) in.fail("free_side", "must be +1 or -1 (got " + formatValue(side) + ")");
     out = std::make_unique<QuadricConstraint>(d.id, origin, A, b, c, side > 0.0 ? 1 : -1, in.distanceMode(),
                                               d.region);
   } else if (d.kind == "elliptic_cylinder") {

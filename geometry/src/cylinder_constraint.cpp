@@ -11,7 +11,7 @@ CylinderConstraint::CylinderConstraint(std::string id, const Eigen::Vector3d& ax
   requireFinite("cylinder", "axis_point", axis_point_);
   axis_ = requireDirection("cylinder", "axis_direction", axis_direction);
   requireFinite("cylinder", "radius", radius_);
-  if (!(radius_ > 0.0)) reject("cylinder", "radius", "must be > 0 (got " + std::to_string(radius_) + ")");
+  if (!(radius_ > 0.0)) reject("cylinder", "radius", "must be > 0 (got " + formatValue(radius_) + ")");
 }
 
 SurfaceQuery CylinderConstraint::query(const Eigen::Vector3d& p) const {

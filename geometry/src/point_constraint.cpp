@@ -13,7 +13,7 @@ PointConstraint::PointConstraint(std::string id, const Eigen::Vector3d& corner, 
     solid_->axis = requireDirection("point", "solid_axis", solid_->axis);
     requireFinite("point", "solid_half_angle", solid_->half_angle);
     if (!(solid_->half_angle > 0.0 && solid_->half_angle < 0.5 * M_PI))
-      reject("point", "solid_half_angle", "must lie in (0, pi/2) rad (got " + std::to_string(solid_->half_angle) + ")");
+      reject("point", "solid_half_angle", "must lie in (0, pi/2) rad (got " + formatValue(solid_->half_angle) + ")");
     cos_half_ = std::cos(solid_->half_angle);
     sin_half_ = std::sin(solid_->half_angle);
   }

@@ -32,7 +32,7 @@ void QuadricConstraint::validate(const Eigen::Matrix3d& A_given, const Eigen::Ve
   requireFinite(kKind, "b", b_given);
   requireFinite(kKind, "c", c_given);
   if (free_side != 1 && free_side != -1) {
-    reject(kKind, "free_side", "must be +1 or -1 (got " + std::to_string(free_side) + ")");
+    reject(kKind, "free_side", "must be +1 or -1 (got " + formatValue(free_side) + ")");
   }
   A_ = 0.5 * (A_given + A_given.transpose());
   b_ = b_given;
@@ -71,7 +71,7 @@ void QuadricConstraint::validate(const Eigen::Matrix3d& A_given, const Eigen::Ve
     if (sign * extreme > 0.0) {
       reject(kKind, "c",
              std::string("gives an empty surface: F never vanishes (its ") + (has_positive ? "minimum" : "maximum") +
-                 " is " + std::to_string(extreme) + ")");
+                 " is " + formatValue(extreme) + ")");
     }
   }
 }
@@ -89,7 +89,7 @@ QuadricConstraint QuadricConstraint::ellipticCylinder(std::string id, const Eige
   for (int k = 0; k < 2; ++k) {
     if (!std::isfinite(semi[k]) || !(semi[k] > 0.0)) {
       reject(id, kKind, k == 0 ? "semi_axis_1" : "semi_axis_2",
-             "must be finite and > 0 (got " + std::to_string(semi[k]) + ")");
+             "must be finite and > 0 (got " + formatValue(semi[k]) + ")");
     }
   }
   if (!first_semi_axis_direction.allFinite()) {

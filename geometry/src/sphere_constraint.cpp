@@ -7,7 +7,7 @@ SphereConstraint::SphereConstraint(std::string id, const Eigen::Vector3d& centre
     : WallConstraint(std::move(id), region, "sphere"), centre_(centre), radius_(radius), side_(side) {
   requireFinite("sphere", "centre", centre_);
   requireFinite("sphere", "radius", radius_);
-  if (!(radius_ > 0.0)) reject("sphere", "radius", "must be > 0 (got " + std::to_string(radius_) + ")");
+  if (!(radius_ > 0.0)) reject("sphere", "radius", "must be > 0 (got " + formatValue(radius_) + ")");
 }
 
 SurfaceQuery SphereConstraint::query(const Eigen::Vector3d& p) const {

@@ -1,11 +1,19 @@
 #include "contactrod/geometry/wall_constraint.hpp"
 
+#include <cstdio>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
 
 namespace contactrod {
+
+std::string formatValue(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.6g", v);
+  return buf;
+}
 
 const char* toString(RobotSide side) { return side == RobotSide::Inside ? "inside" : "outside"; }
 
@@ -25,8 +33,8 @@ WallConstraint::WallConstraint(std::string id, std::optional<ArcLengthRegion> re
     requireFinite(kind, "region.s_min", region_->first);
     requireFinite(kind, "region.s_max", region_->second);
     if (region_->first > region_->second) {
-      reject(kind, "region", "must satisfy s_min <= s_max (got [" + std::to_string(region_->first) + ", " +
-                                 std::to_string(region_->second) + "])");
+      reject(kind, "region", "must satisfy s_min <= s_max (got [" + formatValue(region_->first) + ", " +
+                                 formatValue(region_->second) + "])");
     }
   }
 }
@@ -59,7 +67,7 @@ void WallConstraint::requireFinite(const char* kind, const std::string& paramete
 }
 
 void WallConstraint::requireFinite(const char* kind, const std::string& parameter, double v) const {
-  if (!std::isfinite(v)) reject(kind, parameter, "must be finite (got " + std::to_string(v) + ")");
+  if (!std::isfinite(v)) reject(kind, parameter, "must be finite (got " + formatValue(v) + ")");
 }
 
 Eigen::Vector3d WallConstraint::requireDirection(const char* kind, const std::string& parameter,

@@ -4,6 +4,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -149,7 +150,12 @@ class Field {
     return checked(v, v >= 0.0, ">= 0");
   }
   int integer() const { return convert<int>("an integer"); }
-  bool boolean() const { return convert<bool>("true or false"); }
+  // Only the words the format names (docs/scene-format.md): yaml-cpp would also take yes/no, on/off, y/n.
+  bool boolean() const {
+    const bool value = convert<bool>("true or false");
+    if (node_.Scalar() != (value ? "true" : "false")) fail("expected true or false, got " + describe());
+    return value;
+  }
   std::string text() const {
     if (!node_.IsScalar()) fail("expected a string, got " + describe());
     return node_.Scalar();
@@ -238,6 +244,34 @@ class Field {
 
 // ---- robot ----------------------------------------------------------------------------------------
 
+/// The stress of a piecewise-linear table at `strain` within its range.
+double tableStress(const std::vector<StressStrainPoint>& t, double strain) {
+  std::size_t k = 1;
+  while (k + 1 < t.size() && t[k].strain < strain) ++k;
+  const StressStrainPoint &a = t[k - 1], &b = t[k];
+  return a.stress + (b.stress - a.stress) * (strain - a.strain) / (b.strain - a.strain);
+}
+
+/// A superelastic hysteresis dissipates: over the strains both tables cover, unloading lies on or below
+/// loading (at every point of either table; between them both are linear). One above it is a contradiction.
+void checkHysteresis(const std::vector<StressStrainPoint>& loading, const std::vector<StressStrainPoint>& unloading,
+                     const Field& f) {
+  const double common = std::min(loading.back().strain, unloading.back().strain);
+  std::vector<double> strains;
+  for (const auto* t : {&loading, &unloading})
+    for (const StressStrainPoint& p : *t)
+      if (p.strain <= common) strains.push_back(p.strain);
+  for (double e : strains) {
+    const double up = tableStress(loading, e), down = tableStress(unloading, e);
+    if (down > up + 1e-9 * std::abs(up)) {
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "lies above the loading table at strain %.6g (%.6g Pa against %.6g Pa): the "
+                    "unloading curve of a hysteresis lies on or below its loading curve", e, down, up);
+      f.fail(buf);
+    }
+  }
+}
+
 std::vector<StressStrainPoint> parseTable(const Field& f) {
   const std::vector<Field> rows = f.items();
   if (rows.size() < 2) f.fail("a stress-strain table needs at least 2 points");
@@ -265,7 +299,9 @@ MaterialDescription parseMaterial(const Field& f) {
     // The modulus of a superelastic material is the initial slope of its loading table, never given.
     f.checkKeys({"type", "poisson_ratio", "loading", "unloading"}, "a superelastic material");
     m.loading = parseTable(f.required("loading"));
-    m.unloading = parseTable(f.required("unloading"));
+    const Field unloading = f.required("unloading");
+    m.unloading = parseTable(unloading);
+    checkHysteresis(m.loading, m.unloading, unloading);
   }
   if (auto nu = f.optional("poisson_ratio")) {
     m.poisson_ratio = nu->number();

@@ -37,6 +37,10 @@ enum class RobotSide {
 /// "inside" / "outside".
 const char* toString(RobotSide side);
 
+/// A parameter's value for a message, to 6 significant digits (std::to_string's fixed 6 decimals wrote
+/// -1e-9 m as -0.000000).
+std::string formatValue(double v);
+
 /// Query of a round wall (sphere, cylinder) of `radius` around `foot`, the point of its centre (or axis)
 /// nearest to p, for p at distance rho from it in the unit direction u.
 SurfaceQuery roundWallQuery(const Eigen::Vector3d& foot, const Eigen::Vector3d& u, double rho, double radius,
