@@ -255,10 +255,13 @@ class ForwardSolver::ContactNewton {
   };
 
   /// The first evaluation, at the warm start (differentiated when it is a predicted start); false when
-  /// the solve ends there.
+  /// the solve ends there. It records no shape: a warm start is rarely the solution, and a pass that does
+  /// not record leaves far open nodes with their bounds (FarGaps). A start within the tolerance is
+  /// recorded by atTolerance (record_behind_): one pass more there, against about 0.14 M instructions fewer
+  /// in case 1's warm fifth step (5.12 -> 4.98 M, session 28).
   bool start() {
     const bool differentiated_start = request_ && request_->predicted_start && differentiated(z_, F_, gaps_, dirs_);
-    if (!differentiated_start && !evaluate(z_, F_, gaps_, dirs_, running_)) return false;
+    if (!differentiated_start && !evaluate(z_, F_, gaps_, dirs_, nullptr)) return false;
     // A start without contact forces whose centreline lies inside a wall (a contact-free shape that has
     // swung through a corner's solid, or deep past a wall) is far from any contact equilibrium, and inside
     // a solid the walls push its nodes out of the nearest face, which need not agree: the solve from it
