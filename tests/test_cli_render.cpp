@@ -164,6 +164,20 @@ TEST(CliRender, AFailedRunLeavesTheFolderAsItWas) {
   EXPECT_EQ(entries(dir / "twice"), (std::set<std::string>{"step_002.png"}));
 }
 
+// A render that was killed leaves its staging folder (.contactrod-render.tmp<PID>); the next render into the
+// folder removes those whose process no longer runs (PID 999999999 never does), and not one whose does (ours).
+TEST(CliRender, AKilledRunsStagingFolderIsRemovedByTheNext) {
+  TempDir dir;
+  fs::create_directories(dir / "out" / ".contactrod-render.tmp999999999");
+  std::ofstream(dir / "out" / ".contactrod-render.tmp999999999" / "step_000.png") << "half";
+  const std::string alive = ".contactrod-render.tmp" + std::to_string(::getpid());
+  fs::create_directories(dir / "out" / alive);
+  const CliRun r = run({"render", wallResult().string(), "-o", (dir / "out").string(), "--step", "2", "--no-export",
+                        "--no-plots", "--width", "160", "--height", "120", "-q"}, dir);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(entries(dir / "out"), (std::set<std::string>{"step_002.png", alive}));
+}
+
 TEST(CliRender, SameInputGivesTheSameBytes) {
   TempDir dir;
   for (const char* out : {"a", "b"})

@@ -8,7 +8,10 @@
 #include <string>
 #include <vector>
 
+#include <signal.h>
 #include <unistd.h>
+
+#include <cerrno>
 
 #include "contactrod/render/export.hpp"
 #include "contactrod/render/plot.hpp"
@@ -17,6 +20,27 @@
 namespace contactrod::render {
 
 namespace {
+
+constexpr const char* kStagingPrefix = ".contactrod-render.tmp";
+
+/// The staging folders of renders into `dir` that were killed (no process of their PID runs): removed, so
+/// that a killed run's leftovers do not stay. A folder whose process still runs (a render into the same
+/// folder at the same time, or a PID reused since) is left alone.
+void removeStaleStaging(const std::filesystem::path& dir) {
+  const std::string prefix = kStagingPrefix;
+  std::error_code ec;
+  std::vector<std::filesystem::path> stale;
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.rfind(prefix, 0) != 0) continue;
+    const std::string digits = name.substr(prefix.size());
+    if (digits.empty() || digits.size() > 9 || digits.find_first_not_of("0123456789") != std::string::npos) continue;
+    const pid_t pid = static_cast<pid_t>(std::stol(digits));
+    if (pid == ::getpid() || ::kill(pid, 0) == 0 || errno != ESRCH) continue;
+    stale.push_back(entry.path());
+  }
+  for (const auto& p : stale) std::filesystem::remove_all(p, ec);
+}
 
 /// The frames, exports and plots of the run, each into the path `file(name)` gives.
 void renderFrames(const ResultDocument& doc, const ResultDocument* truth, const RunOptions& options,
@@ -80,7 +104,8 @@ RunReport renderResult(const ResultDocument& doc, const ResultDocument* truth, c
   // Every file of the run is written into a staging folder inside out_dir and moved into place as one
   // unit at the end (moveFilesIntoPlace): a run that fails leaves the folder as it was.
   const std::filesystem::path dir(out_dir);
-  const std::filesystem::path staging = dir / (".contactrod-render.tmp" + std::to_string(::getpid()));
+  const std::filesystem::path staging = dir / (kStagingPrefix + std::to_string(::getpid()));
+  removeStaleStaging(dir);
   std::vector<std::pair<std::string, std::string>> moves;  // (staged, final)
   auto discard = [&] {  // after a failure: the staged files, and the folder if this run made it
     std::error_code ignored;
