@@ -45,6 +45,14 @@ int runCompare(const CompareArgs& args) {
     std::fprintf(stderr, "contactrod: %s\n", e.what());
     return kExitBadInput;
   }
+  if (!args.out.empty()) {  // first: a table that cannot be shown does not cost the file
+    try {
+      writeFileAtomically(args.out, comparisonJson(comparison, args.estimate, args.truth));
+    } catch (const ResultWriteError& e) {
+      std::fprintf(stderr, "contactrod: %s\n", e.what());
+      return kExitInternal;
+    }
+  }
   if (!args.quiet) {
     // The table may be the only output: a standard output that cannot take it (a full disk, a closed pipe)
     // is an output that cannot be written.
@@ -52,14 +60,6 @@ int runCompare(const CompareArgs& args) {
     if (std::fputs(table.c_str(), stdout) == EOF || std::fflush(stdout) != 0) {
       std::fprintf(stderr, "contactrod: cannot write the comparison table to standard output: %s\n",
                    std::strerror(errno));
-      return kExitInternal;
-    }
-  }
-  if (!args.out.empty()) {
-    try {
-      writeFileAtomically(args.out, comparisonJson(comparison, args.estimate, args.truth));
-    } catch (const ResultWriteError& e) {
-      std::fprintf(stderr, "contactrod: %s\n", e.what());
       return kExitInternal;
     }
   }

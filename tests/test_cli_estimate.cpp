@@ -197,7 +197,7 @@ TEST_F(CliEstimate, SynthRefusesNoiseBeyondWhatAnEstimateCanRead) {
 }
 
 // A tip that no shape of the model can reach is inconsistent at once, not searched for (Estimator::
-// unreachableTip): case 1's seed 1 with step 2's tip 1 m away (the robot reaches 26.3 mm) and step 3's 13.6 mm
+// unreachableTip): case 1's seed 1 with step 2's tip 1 m away (farther than twice the robot's 26.08 mm) and step 3's 13.6 mm
 // past the wall. Before, the first did not end within a minute and the second took 13 s. The other steps are
 // estimated as before, sequentially and jointly (the joint problem leaves the two out); a tip just past the
 // wall, within the noise, is still estimated.

@@ -826,6 +826,52 @@ TEST(MeshWall, ARegionThatCannotReachTheLumenIsAClearError) {
   EXPECT_TRUE(near.converged()) << near.message;
 }
 
+// The far-node bounds of the contact solve's passes (FarGaps, shooting.hpp) on a mesh wall certify through
+// its capped surface's distance: the wall's own distance jumps from about +R to -R across an open end, and a
+// certificate from a node inside the tube near its end would have bounded the nodes past it above zero (the
+// rod leaving the open end then read as free: review of session 28). The straight VSNC robot along the open
+// 2 mm tube, z in [0, 20] mm, its candidate nodes from 13 mm to the tip at 26.08 mm: every bound lies below
+// the exact gap, with and without smoothing, and the nodes past the end keep their (negative) gaps.
+TEST(MeshWall, FarNodeBoundsHoldPastAnOpenEnd) {
+  const Scene scene = loadScene(std::string(CONTACTROD_SOURCE_DIR) + "/scenes/vsnc.yaml");
+  const Robot robot = Robot::build(scene.robot);
+  LoadCase lc = loadCases(scene).front();
+  lc.tensions.assign(lc.tensions.size(), 0.0);
+  const ForwardSolver solver(robot);
+  WarmStart free;
+  ASSERT_TRUE(solver.solve(lc, free).converged());
+  const RepairedMesh mesh = openCylinder();
+  for (const MeshSmoothing smoothing : {MeshSmoothing{false}, MeshSmoothing{true, 0.02e-3}}) {
+    const MeshWallConstraint wall("vessel", mesh, WallSide::Inside, ArcLengthRegion{0.013, robot.length()}, false,
+                                  smoothing);
+    EXPECT_FALSE(wall.distanceIsFreeSideDistance());
+    const ContactSet contacts(robot, {&wall}, 0.2e-3);
+    const int n = static_cast<int>(contacts.nodes().size());
+    const std::vector<char> none(n, 0);
+    const ShootingGrid grid = ShootingGrid::build(robot, lc, robot.length() / 48.0, &contacts, &none);
+    using V = ceres::Jet<double, 2>;
+    auto pass = [&](FarGaps far) {
+      std::vector<V> forces(n, V(0.0)), gaps;
+      Vec3T<V> E0 = free.E0.cast<V>(), M0 = free.M0.cast<V>(), EL, ML;
+      const PassOutput out = shootWithContacts<0, 2>(robot, grid, lc, free.directions, contacts, forces, gaps, E0, M0,
+                                                     EL, ML, nullptr, ForwardOptions{}.piece_tolerance, nullptr,
+                                                     nullptr, nullptr, nullptr, nullptr, far);
+      EXPECT_TRUE(out.ok) << out.message;
+      return gaps;
+    };
+    const std::vector<V> exact = pass(FarGaps::Exact), bounded = pass(FarGaps::Bounded);
+    int past = 0, bounds = 0;
+    for (int i = 0; i < n; ++i) {
+      past += exact[i].a < 0.0;
+      bounds += bounded[i].a != exact[i].a;
+      EXPECT_LE(bounded[i].a, exact[i].a) << "node " << i << " at s = " << contacts.nodes()[i].s;
+    }
+    std::printf("  smoothing %s: %d of %d nodes past the open end, %d bounded\n", smoothing.enabled ? "on" : "off",
+                past, n, bounds);
+    EXPECT_GT(past, 10);
+  }
+}
+
 // Misplaced within reach (the tube 8 mm to the side: the base 6 mm outside it, less than s1 = 13 mm): an
 // equilibrium may exist, so the start is not refused, but the rod starts inside the wall, as deep at 1/8 of
 // the load as at 1/4, and the load continuation cannot start from there. It ends after its first stage

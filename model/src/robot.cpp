@@ -219,12 +219,15 @@ CableRoute cableRoute(const CableDescription& cd, int c, const RobotDescription&
   if (!(route.anchor_s > 0.0) || route.anchor_s > layout.s + 1e-12)
     throw std::invalid_argument("cable " + cname + ": anchor must lie in (0, L]");
   if (cd.friction < 0.0 || !std::isfinite(cd.friction)) throw std::invalid_argument("cable " + cname + ": friction must be >= 0");
-  // A cable runs inside the tube's wall or bore: an offset at or beyond the outer radius of a section it runs
-  // through is no robot (it failed only in the solve, as a piece folded back on itself).
+  // Routed through the notch edges of a notched tube, a cable runs inside the tube's wall or bore: an offset at
+  // or beyond the outer radius of such a section is no robot (it failed only in the solve, as a piece folded
+  // back on itself). Spacer disks may hold a tendon outside a backbone, and are not checked.
   const double radial = route.offset.norm();
   for (int i = 0; i < static_cast<int>(d.sections.size()); ++i) {
     const SectionDescription& sd = d.sections[i];
-    if (layout.section_spans[i].first >= route.anchor_s || !(sd.outer_diameter > 0.0)) continue;
+    const bool through_notches =
+        cd.routing == CableRouting::NotchEdges && sd.kind == SectionDescription::Kind::Notched;
+    if (!through_notches || layout.section_spans[i].first >= route.anchor_s || !(sd.outer_diameter > 0.0)) continue;
     if (!(radial < 0.5 * sd.outer_diameter)) {
       char what[160];
       std::snprintf(what, sizeof what, ": its offset (%.4g mm from the axis) lies outside section %s (outer radius %.4g mm)",

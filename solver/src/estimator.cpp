@@ -91,32 +91,34 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
   // What the kept estimate passes on: its posterior as the next step's priors, and its quantities as the
   // next initial guess unless they contradict its measurements.
   if (out.status == EstimateStatus::Converged && setup_.carry_posterior) carryPosterior(out);
-  if (out.status != EstimateStatus::NotConverged && out.status != EstimateStatus::Failed &&
+  if (out.status != EstimateStatus::NotConverged && out.status != EstimateStatus::Failed && !out.unreachable &&
       !out.priorConflict(setup_.inconsistent_sigmas))
     last_ = out.quantities;
   out.time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;
 }
 
-// Why no shape of the model reaches the measured tip by less than `sigmas` of its sigma, or empty. The
-// centreline is no longer than 1.01 times its arc (axial strain far below 1 %, as ForwardSolver::infeasibleBase
-// assumes), so the tip lies within 1.01 L of the base; and it lies on the free side of every wall that acts at
-// the tip, where the distance to the free side's boundary (1-Lipschitz, WallConstraint::freeSideDistance) is
-// positive. A measured tip beyond either by more than `sigmas` sigma is at least that far from every tip the
-// model has. Estimating it anyway searches through ever more extreme quantities, each trial a contact solve:
-// a tip 20 mm past case 1's wall took 13 s for one step, one 1 m away did not end.
+// Why no shape of the model reaches the measured tip by less than `sigmas` of its sigma, or empty. The tip
+// lies on the free side of every wall that acts at it, where the distance to the free side's boundary
+// (1-Lipschitz, WallConstraint::freeSideDistance) is positive. And the tip lies within kReachPerLength L of
+// the base: a centreline twice as long as its arc is a strain of 100 %, beyond every material of the model
+// (the superelastic tables end at 9 %, a tube's axial strain under its cable is 1e-4 to 1e-3; a soft generic
+// section may stretch by several per cent, so not 1.01 L). A measured tip beyond either by more than
+// `sigmas` sigma is at least that far from every tip the model has.
+// Estimating it anyway searches through ever more extreme quantities, each trial a contact solve: a tip
+// 13.6 mm past case 1's wall took 13 s for one step, one 1 m away did not end.
 std::string Estimator::unreachableTip(const StepMeasurement& m) const {
   const double allowance = setup_.inconsistent_sigmas * m.tip_sigma, L = robot_.length();
   char buf[256];
-  const double reach = (m.tip - m.loads.base_position).norm() - kChordPerArc * L;
+  const double reach = (m.tip - m.loads.base_position).norm() - kReachPerLength * L;
   if (reach > allowance) {
     std::snprintf(buf, sizeof buf, "the measured tip lies %.4g mm from the base, %.3g mm (%.1f sigma) beyond the "
                   "%.4g mm the robot reaches", (m.tip - m.loads.base_position).norm() * 1e3, reach * 1e3,
-                  reach / m.tip_sigma, kChordPerArc * L * 1e3);
+                  reach / m.tip_sigma, kReachPerLength * L * 1e3);
     return buf;
   }
   for (const WallConstraint* wall : walls_) {
-    if (!wall->actsOn(L)) continue;
+    if (!wall->actsOn(L) && !wall->actsOn(L * (1.0 - 1e-12))) continue;  // a region that ends at L to rounding
     const std::optional<double> side = wall->freeSideDistance(m.tip);
     if (side && -*side > allowance) {
       std::snprintf(buf, sizeof buf, "the measured tip lies %.3g mm (%.1f sigma) past wall '%s', where the robot "
@@ -143,9 +145,11 @@ StepEstimate Estimator::estimateStep(const StepMeasurement& m, int index) {
     out.message = why + " (not estimated: the model at the initial guess)";
     out.loads = params.apply(theta.data());
     out.solution = initial_->step(out.loads);
+    out.forward_solves = 1;
     if (out.solution.converged()) {
       out.tip_residual = out.solution.tip().position - m.tip;
       out.tip_direction_residual = tipDirectionResidual(out.solution, m);
+      out.cost = 0.5 * out.tip_residual.squaredNorm() / (m.tip_sigma * m.tip_sigma);  // the tip's part alone
     } else {
       out.status = EstimateStatus::Failed;
       out.message += std::string("; the model fails there: ") + out.solution.message;

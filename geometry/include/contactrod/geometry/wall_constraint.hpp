@@ -86,6 +86,10 @@ class WallConstraint {
   /// x with freeSideDistance(p) - |x - p| - freeSideSlack() > 0 has distance(x) at least that large (the
   /// solver's far-node bound, shooting_pass.hpp). Meaningless where freeSideDistance() gives nothing.
   virtual double freeSideSlack() const { return 0.0; }
+  /// True when distance() is freeSideDistance() itself (an exact distance to a closed or unbounded surface):
+  /// then a query's distance is its own certificate. A mesh wall's distance to its open wall jumps at an
+  /// open end, and is not.
+  virtual bool distanceIsFreeSideDistance() const { return isExactDistance(); }
   /// Contact gap of a rod of outer radius rod_radius whose centreline passes through p: d(p) - rod_radius.
   /// Its gradient with respect to p is query(p).normal.
   double gap(const Eigen::Vector3d& p, double rod_radius) const { return distance(p) - rod_radius; }

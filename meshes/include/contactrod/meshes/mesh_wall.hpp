@@ -67,6 +67,8 @@ class MeshWallConstraint final : public WallConstraint {
   /// tau ln 64: the soft minimum of at most 64 faces of the closed surface lies at most that far below the distance
   /// to it, and so does its blend with the exact distance near the wall; 0 without smoothing.
   double freeSideSlack() const override;
+  /// False: the distance to the wall alone jumps across an open end; the capped surface's does not.
+  bool distanceIsFreeSideDistance() const override { return false; }
   /// The smoothing length tau in use (m); 0 = the exact distance.
   double smoothingLength() const { return smoothing_; }
   std::unique_ptr<WallConstraint> clone() const override;

@@ -88,8 +88,8 @@ class Estimator {
   StepEstimate estimateStep(const StepMeasurement& measurement, int index);
   /// Why no shape of the model reaches the measured tip (StepEstimate::unreachable), or empty.
   std::string unreachableTip(const StepMeasurement& measurement) const;
-  /// The centreline is no longer than this times its arc (its axial strain is far below 1 %).
-  static constexpr double kChordPerArc = 1.01;
+  /// The tip lies within this times the robot's length of its base (unreachableTip).
+  static constexpr double kReachPerLength = 2.0;
   std::vector<double> initialGuess(const UncertainParameters& params) const;
   void solveStep(const UncertainParameters& params, const StepMeasurement& m, std::vector<double>& theta,
                  const Solution& start, const Sensitivity& start_sensitivity, StepProblem& sp, StepEstimate& out);

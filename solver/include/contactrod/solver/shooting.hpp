@@ -117,9 +117,11 @@ struct PassOutput {
 /// - Bounded: a node without force inside an integration step whose wall a node before it on the same pass
 ///   certifies to be far keeps that certificate's lower bound of its gap (above ShootingPass's far margin,
 ///   no derivatives) instead: the wall's distance to the free side is 1-Lipschitz (freeSideDistance) and the
-///   centreline is no longer than 1.01 times its arc, so g(s_j) >= d_i - 1.01 (s_j - s_i) - slack - r_j. The
-///   contact solve needs no more of such a node: phi(0, g) = 0 and its Newton row is e_i for every g > 0.
-///   Its passes that record (the solution's shape and gaps) and the sensitivities stay Exact.
+///   centreline between them no longer than the arc times the largest speed |v| of the pass (times 1.01), so
+///   g(s_j) >= d_i - 1.01 v_max |s_j - s_i| - slack - r_j. The contact solve needs no more of such a node:
+///   phi(0, g) = 0 and its Newton row is e_i for every g > 0. Its passes that record (the solution's shape and
+///   gaps), first-order ends and ForwardSolver::sensitivity stay Exact; the sensitivity on the way reads the
+///   rows of loaded nodes only, which are breakpoints and exact.
 enum class FarGaps { Exact, Bounded };
 
 /// Derivative slots of the uncertain model quantities (MODEL.md §8) in a Jacobian pass: each seeded

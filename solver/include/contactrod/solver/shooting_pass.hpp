@@ -178,7 +178,8 @@ class ShootingPass {
     const std::size_t walls = contacts_->walls().size();
     far_.assign(walls, FarCertificate{});
     far_exact_.resize(walls);
-    for (std::size_t w = 0; w < walls; ++w) far_exact_[w] = contacts_->walls()[w]->isExactDistance();
+    for (std::size_t w = 0; w < walls; ++w) far_exact_[w] = contacts_->walls()[w]->distanceIsFreeSideDistance();
+    top_speed_ = 1.0;
     far_margin_ = kFarMargin * robot_.length();
   }
 
@@ -754,6 +755,7 @@ class ShootingPass {
       } else {
         step(st, por, h);
       }
+      if (far_gaps_ == FarGaps::Bounded) observeSpeed();
       for (const ShootingGrid::InnerNode& in : grid_.innerNodes(iv))
         if (in.substep == k && ok()) innerGap(in, h);
     }
@@ -839,13 +841,23 @@ class ShootingPass {
       clearance = *side - wall.freeSideSlack();
     }
     FarCertificate& c = far_[node.wall];
-    if (clearance > c.clearance - kChordPerArc * std::abs(node.s - c.s)) c = {node.s, clearance};
+    if (clearance > c.clearance - kChordPerArc * top_speed_ * std::abs(node.s - c.s)) c = {node.s, clearance};
   }
 
-  /// The lower bound of an open node's gap that its wall's certificate gives, or -inf.
+  /// The lower bound of an open node's gap that its wall's certificate gives, or -inf. Between them the
+  /// centreline is no longer than the arc times its largest speed |p'| = |v| on the pass so far (every step
+  /// up to the node's), with kChordPerArc for what the stages' samples may miss.
   double farBound(const ContactNode& node) const {
     const FarCertificate& c = far_[node.wall];
-    return c.clearance - kChordPerArc * std::abs(node.s - c.s) - node.rod_radius;
+    return c.clearance - kChordPerArc * top_speed_ * std::abs(node.s - c.s) - node.rod_radius;
+  }
+
+  /// The largest centreline speed |p'| = |v| at the stages of the step just taken (FarGaps::Bounded): about
+  /// 1 + 1e-4 on a tube, more on a soft generic section. Never below 1.
+  void observeSpeed() {
+    double top = top_speed_ * top_speed_;
+    for (const Vec3T<J>& d : step_dp_) top = std::max(top, values(d).squaredNorm());
+    top_speed_ = std::sqrt(top);
   }
 
   /// An open candidate node inside an integration step: its position from the continuous extension of
@@ -1354,11 +1366,13 @@ class ShootingPass {
   const std::vector<J>* contact_forces_ = nullptr;
   std::vector<J>* gaps_ = nullptr;
   std::vector<int> unit_gaps_;  ///< gaps recorded inside the piece being solved
-  /// FarGaps::Bounded: the centreline is no longer than kChordPerArc times its arc (its axial strain is far
-  /// below 1 %, as ForwardSolver::infeasibleBase assumes), and a node is left with its bound only when that
-  /// exceeds kFarMargin L, which also covers the first-order correction of an accepted piece (its mismatch
-  /// is below the piece tolerance) and the dense output's error, both many orders smaller.
+  /// FarGaps::Bounded: the centreline between two nodes is no longer than kChordPerArc times the arc times
+  /// the largest speed |v| the pass has seen (top_speed_; kChordPerArc for what the stage samples miss), and
+  /// a node is left with its bound only when that exceeds kFarMargin L, which also covers the first-order
+  /// correction of an accepted piece (accepted only where that correction is exact to rounding, so a small
+  /// move of the state) and the dense output's error (2.6e-8 m), both orders smaller.
   static constexpr double kChordPerArc = 1.01, kFarMargin = 1e-2;
+  double top_speed_ = 1.0;
   /// Of one wall: at arc length s a node whose distance to the free side (less the wall's slack) is
   /// `clearance`, or none yet (-inf).
   struct FarCertificate {
@@ -1368,7 +1382,7 @@ class ShootingPass {
   FarGaps far_gaps_ = FarGaps::Exact;
   double far_margin_ = 0.0;
   std::vector<FarCertificate> far_, unit_far_;  ///< per wall: on the way, and where the piece being solved began
-  std::vector<char> far_exact_;                 ///< per wall: its distance is exact (its own certificate)
+  std::vector<char> far_exact_;                 ///< per wall: its distance is its free side's (its own certificate)
   StageOut<J> stage_[4];
   StageOut<J> probe_;
   Vec3T<J> step_p0_, step_dp_[4];  ///< start point and stage slopes p' of the last RK4 step
