@@ -304,6 +304,15 @@ TEST_F(CliEstimate, BadTruthAndBadEstimationBlocksAreRejected) {
   EXPECT_EQ(d.code, 2);
   EXPECT_NE(d.err.find("is a directory"), std::string::npos) << d.err;
   EXPECT_FALSE(fs::exists(dir / "x/estimate.yaml"));
+  // A prior's bound below what the quantity allows is named at its own line (it pointed at the block).
+  for (const char* bad : {"friction: {sigma: 0.1, min: -0.5}", "stiffness_scale: {sigma: 0.1, min: 0}"}) {
+    const fs::path bound = write("bound.yaml", std::string("tip_sigma: 1e-4\n") + bad + "\n");
+    const CliRun b = run({"synth", kScene, "--estimation", bound.string(), "-o", (dir / "x").string()});
+    EXPECT_EQ(b.code, 2) << bad;
+    const std::string field = std::string(bad).substr(0, std::string(bad).find(':'));
+    EXPECT_NE(b.err.find(bound.string() + ":2:"), std::string::npos) << b.err;
+    EXPECT_NE(b.err.find("estimation." + field + ".min: must be"), std::string::npos) << b.err;
+  }
   // The block replaces the scene's own, which is then neither read nor validated.
   const fs::path own_bad = write("own_bad.yaml", readFile(kScene) + "estimation: {tip_sigma: -1}\n");
   const fs::path good = write("good.yaml", "tip_sigma: 1e-4\n");

@@ -710,12 +710,18 @@ std::vector<StepDescription> parseSteps(const Field& f, const RobotDescription& 
 // ---- estimation ------------------------------------------------------------------------------------
 
 /// A prior {prior, sigma, min, max}, or `fixed` (not estimated). `fallback` is the default mean.
-std::optional<Prior> parsePrior(const Field& f, double fallback, double lower, double upper) {
+/// A prior block; a `min` below `floor` (or at it, unless `floor_allowed`) is refused at its own line.
+std::optional<Prior> parsePrior(const Field& f, double fallback, double lower, double upper, double floor,
+                                bool floor_allowed) {
   if (f.isScalar() && f.scalarText() == "fixed") return std::nullopt;
   f.checkKeys({"prior", "sigma", "min", "max"}, "a prior (or the word fixed)");
   Prior p{fallback, f.required("sigma").positive(), lower, upper};
   if (auto v = f.optional("prior")) p.mean = v->number();
-  if (auto v = f.optional("min")) p.lower = v->number();
+  if (auto v = f.optional("min")) {
+    p.lower = v->number();
+    if (p.lower < floor || (!floor_allowed && p.lower == floor))
+      v->fail(std::string(floor_allowed ? "must be >= " : "must be > ") + formatNumber(floor));
+  }
   if (auto v = f.optional("max")) p.upper = v->number();
   if (!(p.lower < p.upper)) f.fail("min must be below max");
   if (p.mean < p.lower || p.mean > p.upper) f.fail("the prior mean " + formatNumber(p.mean) + " lies outside [min, max]");
@@ -768,10 +774,8 @@ EstimationDescription parseEstimation(const Field& f, const RobotDescription& ro
   e.setup.friction = Prior{mu, 0.1, 0.0, 0.9};
   e.setup.stiffness_scale = Prior{1.0, 0.1, 0.2, 5.0};
   if (robot.cables.empty()) e.setup.friction.reset();
-  if (auto v = f.optional("friction")) e.setup.friction = parsePrior(*v, mu, 0.0, 0.9);
-  if (auto v = f.optional("stiffness_scale")) e.setup.stiffness_scale = parsePrior(*v, 1.0, 0.2, 5.0);
-  if (e.setup.friction && e.setup.friction->lower < 0.0) f.fail("friction: min must be >= 0");
-  if (e.setup.stiffness_scale && !(e.setup.stiffness_scale->lower > 0.0)) f.fail("stiffness_scale: min must be > 0");
+  if (auto v = f.optional("friction")) e.setup.friction = parsePrior(*v, mu, 0.0, 0.9, 0.0, true);
+  if (auto v = f.optional("stiffness_scale")) e.setup.stiffness_scale = parsePrior(*v, 1.0, 0.2, 5.0, 0.0, false);
   if (auto v = f.optional("free_loads"))
     for (const Field& item : v->items()) {
       e.setup.free_loads.push_back(parseFreeLoad(item, totalLength(robot), steps));
