@@ -120,6 +120,9 @@ TEST_F(ConstraintsCli, BadInputsExitWithStatusTwoAndWriteNothing) {
   EXPECT_EQ(run("constraints " + path("a.stl") + " --roi 100,100,100,200,200,200 -o " + path("x.yaml")), 2);
   EXPECT_NE(err_.find("region of interest"), std::string::npos) << err_;
   EXPECT_EQ(run("constraints " + path("a.stl") + " --scale -1 -o " + path("x.yaml")), 2);
+  // A scale whose coordinates stay finite but whose extent's squares overflow is named as such, not "zero extent".
+  EXPECT_EQ(run("constraints " + path("a.stl") + " --scale 1e300 -o " + path("x.yaml")), 2);
+  EXPECT_NE(err_.find("extent overflows"), std::string::npos) << err_;
   EXPECT_EQ(run("constraints " + path("a.stl")), 2);  // -o is required
   EXPECT_FALSE(fs::exists(path("x.yaml")));
   // An output folder that cannot be made (a file is in its way): I/O error, status 1, nothing written.

@@ -89,7 +89,9 @@ void checkUsable(const TriangleMesh& input, const std::string& name) {
     if (!v.allFinite()) throw MeshError(name, "a vertex has a NaN or infinite coordinate");
   rejectStrayVertices(input, name);
   const double diag = input.diagonal();
-  if (!(diag > 0.0) || !std::isfinite(diag)) throw MeshError(name, "the mesh has zero extent");
+  if (!std::isfinite(diag))  // finite coordinates whose squares overflow (a scale of 1e300)
+    throw MeshError(name, "the mesh's extent overflows (is the scale right?)");
+  if (!(diag > 0.0)) throw MeshError(name, "the mesh has zero extent");
 }
 
 /// Polygon soup -> repaired soup -> consistently oriented soup -> halfedge mesh; then the geometrically

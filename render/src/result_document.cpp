@@ -130,8 +130,11 @@ std::shared_ptr<const WallMesh> loadWallMesh(const Node& n) {
   std::string tried;
   const std::string path = meshPath(n, tried);
   std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec))
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    if (std::filesystem::exists(path, ec))  // a device or a FIFO: it exists, but is no file to read
+      n.at("file").fail("the mesh file " + path + " is not a regular file");
     n.at("file").fail("the mesh file " + path + " does not exist" + (tried.empty() || tried == path ? "" : " (nor " + tried + ")"));
+  }
   RepairedMesh repaired;
   try {
     repaired = importMesh(path, ImportOptions{scale});
