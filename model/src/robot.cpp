@@ -14,9 +14,13 @@ namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
+/// A section in messages: its name in quotes, or #index.
+std::string sectionName(const SectionDescription& s, int index) {
+  return s.name.empty() ? "#" + std::to_string(index) : "'" + s.name + "'";
+}
+
 std::invalid_argument sectionError(const SectionDescription& s, int index, const std::string& what) {
-  const std::string name = s.name.empty() ? "#" + std::to_string(index) : "'" + s.name + "'";
-  return std::invalid_argument("section " + name + ": " + what);
+  return std::invalid_argument("section " + sectionName(s, index) + ": " + what);
 }
 
 double youngsModulus(const MaterialDescription& m) {
@@ -231,8 +235,7 @@ CableRoute cableRoute(const CableDescription& cd, int c, const RobotDescription&
     if (!(radial < 0.5 * sd.outer_diameter)) {
       char what[160];
       std::snprintf(what, sizeof what, ": its offset (%.4g mm from the axis) lies outside section %s (outer radius %.4g mm)",
-                    radial * 1e3, sd.name.empty() ? ("#" + std::to_string(i)).c_str() : ("'" + sd.name + "'").c_str(),
-                    0.5 * sd.outer_diameter * 1e3);
+                    radial * 1e3, sectionName(sd, i).c_str(), 0.5 * sd.outer_diameter * 1e3);
       throw std::invalid_argument("cable " + cname + what);
     }
   }

@@ -15,6 +15,7 @@
 #include <utility>
 
 #include "contactrod/meshes/mesh_wall.hpp"
+#include "contactrod/model/material.hpp"
 #include "contactrod/scenes/result_io.hpp"
 #include "contactrod/scenes/scene.hpp"
 
@@ -244,25 +245,18 @@ class Field {
 
 // ---- robot ----------------------------------------------------------------------------------------
 
-/// The stress of a piecewise-linear table at `strain` within its range.
-double tableStress(const std::vector<StressStrainPoint>& t, double strain) {
-  std::size_t k = 1;
-  while (k + 1 < t.size() && t[k].strain < strain) ++k;
-  const StressStrainPoint &a = t[k - 1], &b = t[k];
-  return a.stress + (b.stress - a.stress) * (strain - a.strain) / (b.strain - a.strain);
-}
-
 /// A superelastic hysteresis dissipates: over the strains both tables cover, unloading lies on or below
 /// loading (at every point of either table; between them both are linear). One above it is a contradiction.
 void checkHysteresis(const std::vector<StressStrainPoint>& loading, const std::vector<StressStrainPoint>& unloading,
                      const Field& f) {
   const double common = std::min(loading.back().strain, unloading.back().strain);
+  const StressStrainCurve up_curve(loading), down_curve(unloading);  // the model's interpolants (valid tables)
   std::vector<double> strains;
   for (const auto* t : {&loading, &unloading})
     for (const StressStrainPoint& p : *t)
       if (p.strain <= common) strains.push_back(p.strain);
   for (double e : strains) {
-    const double up = tableStress(loading, e), down = tableStress(unloading, e);
+    const double up = up_curve.stress(e), down = down_curve.stress(e);
     if (down > up + 1e-9 * std::abs(up)) {
       char buf[200];
       std::snprintf(buf, sizeof buf, "lies above the loading table at strain %.6g (%.6g Pa against %.6g Pa): the "

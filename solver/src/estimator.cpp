@@ -110,11 +110,11 @@ StepEstimate Estimator::step(const StepMeasurement& m, int index) {
 std::string Estimator::unreachableTip(const StepMeasurement& m) const {
   const double allowance = setup_.inconsistent_sigmas * m.tip_sigma, L = robot_.length();
   char buf[256];
-  const double reach = (m.tip - m.loads.base_position).norm() - kReachPerLength * L;
+  const double from_base = (m.tip - m.loads.base_position).norm(), reach = from_base - kReachPerLength * L;
   if (reach > allowance) {
     std::snprintf(buf, sizeof buf, "the measured tip lies %.4g mm from the base, %.3g mm (%.1f sigma) beyond the "
-                  "%.4g mm the robot reaches", (m.tip - m.loads.base_position).norm() * 1e3, reach * 1e3,
-                  reach / m.tip_sigma, kReachPerLength * L * 1e3);
+                  "%.4g mm the robot reaches", from_base * 1e3, reach * 1e3, reach / m.tip_sigma,
+                  kReachPerLength * L * 1e3);
     return buf;
   }
   for (const WallConstraint* wall : walls_) {
